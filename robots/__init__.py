@@ -1,0 +1,1 @@
+"""Robot models and constants (installed from the repository folder robots/)."""

@@ -1,0 +1,46 @@
+"""Configuration of a manager-based RL environment."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from contactmimic.managers.term_cfg import (
+    ActionTermCfg,
+    CommandTermCfg,
+    EventTermCfg,
+    ObservationGroupCfg,
+    RewardTermCfg,
+    TerminationTermCfg,
+)
+from contactmimic.sim.contact_sensors import ContactPair
+from contactmimic.sim.scene import SceneCfg
+from contactmimic.sim.simulator import SimCfg
+
+
+@dataclass
+class RobotCfg:
+    joint_names: tuple[str, ...]
+    root_body: str
+    default_joint_pos: tuple[float, ...]
+    default_root_height: float
+    soft_joint_limit_factor: float = 0.9
+
+
+@dataclass
+class EnvCfg:
+    robot: RobotCfg
+    scene: SceneCfg = field(default_factory=SceneCfg)
+    sim: SimCfg = field(default_factory=SimCfg)
+    episode_length_s: float = 10.0
+    contact_pairs: tuple[ContactPair, ...] = ()
+    """Contact sensors added to the scene, readable as ``env.contacts``."""
+    observations: dict[str, ObservationGroupCfg] = field(default_factory=dict)
+    actions: dict[str, ActionTermCfg] = field(default_factory=dict)
+    commands: dict[str, CommandTermCfg] = field(default_factory=dict)
+    rewards: dict[str, RewardTermCfg] = field(default_factory=dict)
+    terminations: dict[str, TerminationTermCfg] = field(default_factory=dict)
+    events: dict[str, EventTermCfg] = field(default_factory=dict)
+    log_interval_steps: int = 24
+    """Episode statistics are averaged over this many steps (one PPO rollout) and emitted
+    once in ``extras['log']``."""
+    seed: int = 0

@@ -1,0 +1,80 @@
+"""Action terms: map the policy output to actuator commands."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import torch
+
+from contactmimic.errors import ContactMimicError
+from contactmimic.managers.term_cfg import ActionTermCfg
+
+
+class JointPositionAction:
+    """target_j = offset_j + scale_j * a_j, sent to the position servos."""
+
+    def __init__(
+        self,
+        env: Any,
+        joint_names: Sequence[str],
+        scale: Sequence[float] | float,
+        offset: Sequence[float] | None = None,
+        use_default_offset: bool = True,
+    ) -> None:
+        self.env = env
+        robot = env.robot
+        names = list(joint_names)
+        if names != list(robot.joint_names):
+            raise ContactMimicError("JointPositionAction: joint_names must match the robot order")
+        dev = env.device
+        self.dim = len(names)
+        self.scale = torch.as_tensor(scale, device=dev, dtype=torch.float32).expand(self.dim)
+        if offset is not None:
+            self.offset = torch.as_tensor(offset, device=dev, dtype=torch.float32)
+        elif use_default_offset:
+            self.offset = env.default_joint_pos[0].clone()
+        else:
+            self.offset = torch.zeros(self.dim, device=dev)
+        self.raw = torch.zeros(env.num_envs, self.dim, device=dev)
+        self.processed = torch.zeros_like(self.raw)
+
+    def process(self, actions: torch.Tensor) -> None:
+        self.raw[:] = actions
+        self.processed[:] = self.offset + self.scale * actions
+
+    def apply(self) -> None:
+        self.env.robot.set_joint_targets(self.processed)
+
+    def reset(self, env_mask: torch.Tensor) -> None:
+        self.raw.masked_fill_(env_mask[:, None], 0.0)
+
+
+class ActionManager:
+    def __init__(self, terms: dict[str, ActionTermCfg], env: Any) -> None:
+        self.terms = {n: cfg.class_type(env, **cfg.params) for n, cfg in terms.items()}
+        self.total_dim = sum(t.dim for t in self.terms.values())
+        self.action = torch.zeros(env.num_envs, self.total_dim, device=env.device)
+        self.prev_action = torch.zeros_like(self.action)
+
+    def process(self, actions: torch.Tensor) -> None:
+        if actions.shape[-1] != self.total_dim:
+            raise ContactMimicError(
+                f"action has {actions.shape[-1]} entries, the task expects {self.total_dim}"
+            )
+        self.prev_action[:] = self.action
+        self.action[:] = actions
+        i = 0
+        for term in self.terms.values():
+            term.process(actions[:, i : i + term.dim])
+            i += term.dim
+
+    def apply(self) -> None:
+        for term in self.terms.values():
+            term.apply()
+
+    def reset(self, env_mask: torch.Tensor) -> None:
+        self.action.masked_fill_(env_mask[:, None], 0.0)
+        self.prev_action.masked_fill_(env_mask[:, None], 0.0)
+        for term in self.terms.values():
+            term.reset(env_mask)

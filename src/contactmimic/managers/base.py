@@ -1,0 +1,52 @@
+"""Shared pieces of the managers."""
+
+from __future__ import annotations
+
+import inspect
+from typing import Any
+
+import torch
+
+from contactmimic.errors import ContactMimicError
+from contactmimic.managers.term_cfg import TermCfg
+
+
+class ResolvedTerm:
+    """A term ready to call: functions as they are, classes built once with (env, cfg)."""
+
+    def __init__(self, name: str, cfg: TermCfg, env: Any) -> None:
+        self.name = name
+        self.cfg = cfg
+        if inspect.isclass(cfg.func):
+            self.impl = cfg.func(env, cfg)
+        else:
+            self.impl = cfg.func
+            _check_params(name, cfg)
+
+    def __call__(self, env: Any) -> torch.Tensor:
+        return self.impl(env, **self.cfg.params)
+
+    def reset(self, env_mask: torch.Tensor) -> None:
+        reset = getattr(self.impl, "reset", None)
+        if reset is not None and not inspect.isfunction(self.impl):
+            reset(env_mask)
+
+
+def _check_params(name: str, cfg: TermCfg) -> None:
+    sig = inspect.signature(cfg.func)
+    params = list(sig.parameters.values())[1:]
+    accepts_kwargs = any(p.kind == p.VAR_KEYWORD for p in params)
+    known = {p.name for p in params}
+    unknown = [k for k in cfg.params if k not in known]
+    if unknown and not accepts_kwargs:
+        raise ContactMimicError(
+            f"term '{name}': {cfg.func.__name__}() has no parameter(s) {unknown}; "
+            f"it takes {sorted(known)}"
+        )
+    missing = [
+        p.name
+        for p in params
+        if p.default is p.empty and p.kind == p.POSITIONAL_OR_KEYWORD and p.name not in cfg.params
+    ]
+    if missing:
+        raise ContactMimicError(f"term '{name}': missing parameter(s) {missing} in its config")

@@ -1,0 +1,72 @@
+"""Command terms: stateful generators of what the policy should do (e.g. a motion clip)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+
+from contactmimic.managers.term_cfg import CommandTermCfg
+
+
+class CommandTerm:
+    """Base class: subclasses implement ``command``, ``_resample(env_mask)`` and
+    ``_update()``; ``metrics`` holds per-world tensors averaged into the episode log.
+    Resets take a boolean world mask, so nothing waits on the host."""
+
+    def __init__(self, env: Any, **params: Any) -> None:
+        self.env = env
+        self.num_envs = env.num_envs
+        self.device = env.device
+        self.metrics: dict[str, torch.Tensor] = {}
+
+    @property
+    def command(self) -> torch.Tensor:
+        raise NotImplementedError
+
+    def reset(self, env_mask: torch.Tensor) -> dict[str, torch.Tensor]:
+        logs = {k: v.clone() for k, v in self.metrics.items()}
+        for v in self.metrics.values():
+            v.masked_fill_(env_mask, 0.0)
+        self._resample(env_mask)
+        return logs
+
+    def compute(self, dt: float) -> None:
+        self._update()
+
+    def post_reset(self) -> None:
+        """Called once the reset states are in the simulator and kinematics is fresh."""
+
+    def _resample(self, env_mask: torch.Tensor) -> None:
+        raise NotImplementedError
+
+    def _update(self) -> None:
+        raise NotImplementedError
+
+
+class CommandManager:
+    def __init__(self, terms: dict[str, CommandTermCfg], env: Any) -> None:
+        self.terms: dict[str, CommandTerm] = {
+            name: cfg.class_type(env, **cfg.params) for name, cfg in terms.items()
+        }
+
+    def get_term(self, name: str) -> CommandTerm:
+        return self.terms[name]
+
+    def get_command(self, name: str) -> torch.Tensor:
+        return self.terms[name].command
+
+    def compute(self, dt: float) -> None:
+        for term in self.terms.values():
+            term.compute(dt)
+
+    def post_reset(self) -> None:
+        for term in self.terms.values():
+            term.post_reset()
+
+    def reset(self, env_mask: torch.Tensor) -> dict[str, torch.Tensor]:
+        logs: dict[str, torch.Tensor] = {}
+        for name, term in self.terms.items():
+            for k, v in term.reset(env_mask).items():
+                logs[f"Metrics/{name}/{k}"] = v
+        return logs

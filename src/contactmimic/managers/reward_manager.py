@@ -1,0 +1,46 @@
+"""Weighted reward terms (scaled by the control dt) with per-term episode sums."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+
+from contactmimic.managers.base import ResolvedTerm
+from contactmimic.managers.term_cfg import RewardTermCfg
+
+
+class RewardManager:
+    def __init__(self, terms: dict[str, RewardTermCfg], env: Any) -> None:
+        self.env = env
+        self.terms = [ResolvedTerm(n, t, env) for n, t in terms.items() if t.weight != 0.0]
+        n = env.num_envs
+        self.reward_buf = torch.zeros(n, device=env.device)
+        self.episode_sums = torch.zeros(len(self.terms), n, device=env.device)
+        self.step_values = torch.zeros(len(self.terms), n, device=env.device)
+
+    @property
+    def names(self) -> list[str]:
+        return [t.name for t in self.terms]
+
+    def compute(self, dt: float) -> torch.Tensor:
+        self.reward_buf.zero_()
+        for i, term in enumerate(self.terms):
+            value = term(self.env) * (term.cfg.weight * dt)  # type: ignore[attr-defined]
+            self.step_values[i] = value
+            self.reward_buf += value
+        self.episode_sums += self.step_values
+        return self.reward_buf
+
+    def reset(self, env_mask: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Per-world episode sum of each term per second of episode (the env averages
+        it over the worlds in ``env_mask``), then clears those worlds."""
+        denom = self.env.max_episode_length_s
+        logs = {
+            f"Episode_Reward/{t.name}": self.episode_sums[i] / denom
+            for i, t in enumerate(self.terms)
+        }
+        self.episode_sums = torch.where(env_mask, 0.0, self.episode_sums)
+        for t in self.terms:
+            t.reset(env_mask)
+        return logs

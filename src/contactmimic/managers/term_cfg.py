@@ -1,0 +1,70 @@
+"""Dataclass configs of manager terms.
+
+A term is a plain function ``f(env, **params) -> Tensor``. A term that needs state may be
+a class: it is built once as ``cls(env, cfg)`` and then called like the function; if it has
+``reset(env_ids)`` the manager calls it when episodes end.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+
+@dataclass
+class TermCfg:
+    func: Callable[..., Any]
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class UniformNoiseCfg:
+    """Additive noise drawn uniformly from [low, high] per element."""
+
+    low: float
+    high: float
+
+
+@dataclass
+class ObservationTermCfg(TermCfg):
+    noise: UniformNoiseCfg | None = None
+    clip: tuple[float, float] | None = None
+    scale: float | None = None
+
+
+@dataclass
+class ObservationGroupCfg:
+    terms: dict[str, ObservationTermCfg]
+    enable_corruption: bool = True
+    """Apply the terms' noise (actor: yes; privileged critic: no)."""
+
+
+@dataclass
+class RewardTermCfg(TermCfg):
+    weight: float = 1.0
+
+
+@dataclass
+class TerminationTermCfg(TermCfg):
+    time_out: bool = False
+    """A time-out truncates the episode (bootstrapped by PPO) instead of terminating it."""
+
+
+@dataclass
+class EventTermCfg(TermCfg):
+    mode: Literal["startup", "reset", "interval"] = "reset"
+    interval_range_s: tuple[float, float] | None = None
+    """For mode 'interval': seconds between firings, drawn per world after each firing."""
+
+
+@dataclass
+class CommandTermCfg:
+    class_type: type
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class ActionTermCfg:
+    class_type: type
+    params: dict[str, Any] = field(default_factory=dict)

@@ -1,0 +1,73 @@
+"""Event terms ``f(env, env_mask, **params)``; writes are masked (no host sync)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+
+
+def _uniform(shape: tuple[int, ...], lo: float, hi: float, device: Any) -> torch.Tensor:
+    return torch.rand(shape, device=device) * (hi - lo) + lo
+
+
+def push_by_setting_velocity(
+    env: Any, env_mask: torch.Tensor, velocity_range: dict[str, tuple[float, float]]
+) -> None:
+    """Add a random root velocity (world linear, body angular) to the worlds in the mask."""
+    keys = ("x", "y", "z", "roll", "pitch", "yaw")
+    lo = torch.tensor([velocity_range.get(k, (0.0, 0.0))[0] for k in keys], device=env.device)
+    hi = torch.tensor([velocity_range.get(k, (0.0, 0.0))[1] for k in keys], device=env.device)
+    dv = torch.rand(env.num_envs, 6, device=env.device) * (hi - lo) + lo
+    d = env.robot.root_dof_adr
+    env.sim.qvel[:, d : d + 6] += dv * env_mask[:, None].float()
+
+
+def randomize_geom_friction(
+    env: Any,
+    env_mask: torch.Tensor,
+    geom_names: list[str] | None,
+    static_range: tuple[float, float],
+) -> None:
+    """Sliding friction per world (needs 'geom_friction' in SimCfg.per_world_fields).
+    MuJoCo has one sliding coefficient; the static range of the paper is used for it."""
+    import mujoco
+
+    m = env.mj_model
+    field = env.sim.model_field("geom_friction")
+    if geom_names is None:
+        ids = torch.arange(m.ngeom, device=env.device)
+    else:
+        ids = torch.tensor(
+            [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g) for g in geom_names],
+            device=env.device,
+        )
+    new = _uniform((field.shape[0], ids.numel()), *static_range, device=env.device)
+    mask = env_mask[: field.shape[0], None]
+    field[:, ids, 0] = torch.where(mask, new, field[:, ids, 0])
+
+
+def randomize_body_com(
+    env: Any, env_mask: torch.Tensor, body_name: str, ranges: dict[str, tuple[float, float]]
+) -> None:
+    """Shift a body's centre of mass per world (needs 'body_ipos' per world)."""
+    bid = int(env.robot.body_ids([body_name])[0])
+    field = env.sim.model_field("body_ipos")
+    base = torch.as_tensor(env.mj_model.body_ipos[bid], device=env.device, dtype=field.dtype)
+    off = torch.stack(
+        [
+            _uniform((field.shape[0],), *ranges.get(k, (0.0, 0.0)), env.device)
+            for k in ("x", "y", "z")
+        ],
+        dim=-1,
+    )
+    field[:, bid] = torch.where(env_mask[: field.shape[0], None], base + off, field[:, bid])
+
+
+def randomize_default_joint_pos(
+    env: Any, env_mask: torch.Tensor, offset_range: tuple[float, float]
+) -> None:
+    """Perturb the action offset (calibration error) per world."""
+    base = torch.tensor(env.cfg.robot.default_joint_pos, device=env.device)
+    new = base + _uniform(tuple(env.default_joint_pos.shape), *offset_range, env.device)
+    env.default_joint_pos[:] = torch.where(env_mask[:, None], new, env.default_joint_pos)

@@ -1,0 +1,284 @@
+"""BeyondMimic-style motion command: a reference clip on device, reference-state
+initialisation and adaptive (failure-weighted) sampling of start frames by time bins."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from contactmimic.errors import ClipFormatError
+from contactmimic.managers.command_manager import CommandTerm
+from contactmimic.motion.clip import load_clip
+from contactmimic.utils.math import (
+    quat_apply,
+    quat_conj,
+    quat_error_magnitude,
+    quat_from_euler_xyz,
+    quat_mul,
+    yaw_quat,
+)
+
+
+def resolve_clip_path(path: str | Path) -> Path:
+    """Absolute path as given, or relative to the working directory, or to the repository."""
+    p = Path(path)
+    if p.is_absolute() or p.exists():
+        return p
+    repo = Path(__file__).resolve().parents[3]
+    return repo / p
+
+
+class MotionCommand(CommandTerm):
+    """Tracks a clip: ``command`` is the reference joint position and velocity (58)."""
+
+    def __init__(
+        self,
+        env: Any,
+        clip_path: str,
+        anchor_body: str,
+        body_names: Sequence[str],
+        pose_range: dict[str, tuple[float, float]] | None = None,
+        velocity_range: dict[str, tuple[float, float]] | None = None,
+        joint_position_range: tuple[float, float] = (-0.1, 0.1),
+        bin_duration_s: float = 1.0,
+        adaptive_alpha: float = 0.001,
+        adaptive_uniform_ratio: float = 0.1,
+        adaptive_kernel_size: int = 1,
+        adaptive_lambda: float = 0.8,
+    ) -> None:
+        super().__init__(env)
+        clip = load_clip(resolve_clip_path(clip_path), expected_joint_names=env.robot.joint_names)
+        if abs(clip.fps * env.step_dt - 1.0) > 1e-6:
+            raise ClipFormatError(
+                f"clip {clip_path}: {clip.fps:g} fps but the policy runs at "
+                f"{1.0 / env.step_dt:g} Hz; resample the clip to {1.0 / env.step_dt:g} fps"
+            )
+        self.clip = clip
+        dev = self.device
+
+        def t(x: Any) -> torch.Tensor:
+            return torch.as_tensor(x, dtype=torch.float32, device=dev)
+
+        self.num_frames = clip.num_frames
+        self.ref_joint_pos = t(clip.joint_pos)
+        self.ref_joint_vel = t(clip.joint_vel)
+        idx = clip.body_indices(list(body_names))
+        anchor_idx = clip.body_indices([anchor_body])[0]
+        root_idx = clip.body_indices([env.cfg.robot.root_body])[0]
+        self.ref_body_pos = t(clip.body_pos_w[:, idx])
+        self.ref_body_quat = t(clip.body_quat_w[:, idx])
+        self.ref_body_lin_vel = t(clip.body_lin_vel_w[:, idx])
+        self.ref_body_ang_vel = t(clip.body_ang_vel_w[:, idx])
+        self.ref_anchor_pos_all = t(clip.body_pos_w[:, anchor_idx])
+        self.ref_anchor_quat_all = t(clip.body_quat_w[:, anchor_idx])
+        self.ref_root_pos = t(clip.body_pos_w[:, root_idx])
+        self.ref_root_quat = t(clip.body_quat_w[:, root_idx])
+        self.ref_root_lin_vel = t(clip.body_lin_vel_w[:, root_idx])
+        self.ref_root_ang_vel = t(clip.body_ang_vel_w[:, root_idx])
+
+        self.clip_body_names = tuple(body_names)
+        self.body_ids = env.robot.body_ids(list(body_names))
+        self.anchor_id = int(env.robot.body_ids([anchor_body])[0])
+        self.anchor_index_in_bodies = (
+            list(body_names).index(anchor_body) if (anchor_body in body_names) else None
+        )
+
+        self.pose_range = pose_range or {}
+        self.velocity_range = velocity_range or {}
+        self.joint_position_range = joint_position_range
+
+        n = self.num_envs
+        self.time_steps = torch.zeros(n, dtype=torch.long, device=dev)
+        frames_per_bin = max(1, round(bin_duration_s * clip.fps))
+        self.num_bins = max(1, -(-(self.num_frames - 1) // frames_per_bin))
+        self.bin_failed_count = torch.zeros(self.num_bins, device=dev)
+        self.adaptive_alpha = adaptive_alpha
+        self.adaptive_uniform_ratio = adaptive_uniform_ratio
+        k = torch.tensor([adaptive_lambda**i for i in range(adaptive_kernel_size)], device=dev)
+        self.kernel = k / k.sum()
+
+        self.body_pos_relative_w = torch.zeros(n, len(body_names), 3, device=dev)
+        self.body_quat_relative_w = torch.zeros(n, len(body_names), 4, device=dev)
+        for key in (
+            "error_anchor_pos",
+            "error_anchor_rot",
+            "error_body_pos",
+            "error_body_rot",
+            "error_joint_pos",
+            "error_joint_vel",
+            "sampling_entropy",
+            "sampling_top1_bin",
+        ):
+            self.metrics[key] = torch.zeros(n, device=dev)
+
+    # ---------------------------------------------------------------- reference
+    @property
+    def command(self) -> torch.Tensor:
+        return torch.cat((self.joint_pos, self.joint_vel), dim=-1)
+
+    @property
+    def joint_pos(self) -> torch.Tensor:
+        return self.ref_joint_pos[self.time_steps]
+
+    @property
+    def joint_vel(self) -> torch.Tensor:
+        return self.ref_joint_vel[self.time_steps]
+
+    @property
+    def anchor_pos_w(self) -> torch.Tensor:
+        return self.ref_anchor_pos_all[self.time_steps]
+
+    @property
+    def anchor_quat_w(self) -> torch.Tensor:
+        return self.ref_anchor_quat_all[self.time_steps]
+
+    @property
+    def body_pos_w(self) -> torch.Tensor:
+        return self.ref_body_pos[self.time_steps]
+
+    @property
+    def body_quat_w(self) -> torch.Tensor:
+        return self.ref_body_quat[self.time_steps]
+
+    @property
+    def body_lin_vel_w(self) -> torch.Tensor:
+        return self.ref_body_lin_vel[self.time_steps]
+
+    @property
+    def body_ang_vel_w(self) -> torch.Tensor:
+        return self.ref_body_ang_vel[self.time_steps]
+
+    # ---------------------------------------------------------------- robot side
+    @property
+    def robot_anchor_pos_w(self) -> torch.Tensor:
+        return self.env.sim.xpos[:, self.anchor_id]
+
+    @property
+    def robot_anchor_quat_w(self) -> torch.Tensor:
+        return self.env.sim.xquat[:, self.anchor_id]
+
+    @property
+    def robot_body_pos_w(self) -> torch.Tensor:
+        return self.env.sim.xpos[:, self.body_ids]
+
+    @property
+    def robot_body_quat_w(self) -> torch.Tensor:
+        return self.env.sim.xquat[:, self.body_ids]
+
+    @property
+    def robot_body_lin_vel_w(self) -> torch.Tensor:
+        return self.env.sim.body_lin_vel_w()[:, self.body_ids]
+
+    @property
+    def robot_body_ang_vel_w(self) -> torch.Tensor:
+        return self.env.sim.body_ang_vel_w()[:, self.body_ids]
+
+    @property
+    def at_end(self) -> torch.Tensor:
+        """True where the reference has reached its last frame."""
+        return self.time_steps >= self.num_frames - 1
+
+    # ---------------------------------------------------------------- updates
+    def _refresh_relative(self) -> None:
+        """Reference bodies re-expressed around the robot: xy from the robot anchor, z from
+        the reference anchor, rotated by the heading difference only."""
+        ref_anchor_pos = self.anchor_pos_w[:, None]
+        ref_anchor_quat = self.anchor_quat_w[:, None]
+        robot_anchor_pos = self.robot_anchor_pos_w[:, None]
+        robot_anchor_quat = self.robot_anchor_quat_w[:, None]
+        delta_pos = robot_anchor_pos.clone()
+        delta_pos[..., 2] = ref_anchor_pos[..., 2]
+        delta_ori = yaw_quat(quat_mul(robot_anchor_quat, quat_conj(ref_anchor_quat)))
+        nb = self.ref_body_pos.shape[1]
+        delta_ori = delta_ori.expand(-1, nb, -1)
+        self.body_pos_relative_w = delta_pos + quat_apply(
+            delta_ori, self.body_pos_w - ref_anchor_pos
+        )
+        self.body_quat_relative_w = quat_mul(delta_ori, self.body_quat_w)
+
+    def _update(self) -> None:
+        self.time_steps = torch.clamp(self.time_steps + 1, max=self.num_frames - 1)
+        self._refresh_relative()
+        self._update_metrics()
+
+    def _update_metrics(self) -> None:
+        m = self.metrics
+        m["error_anchor_pos"] = (self.anchor_pos_w - self.robot_anchor_pos_w).norm(dim=-1)
+        m["error_anchor_rot"] = quat_error_magnitude(self.anchor_quat_w, self.robot_anchor_quat_w)
+        m["error_body_pos"] = (
+            (self.body_pos_relative_w - self.robot_body_pos_w).norm(dim=-1).mean(-1)
+        )
+        m["error_body_rot"] = quat_error_magnitude(
+            self.body_quat_relative_w, self.robot_body_quat_w
+        ).mean(-1)
+        m["error_joint_pos"] = (self.joint_pos - self.env.robot.joint_pos).norm(dim=-1)
+        m["error_joint_vel"] = (self.joint_vel - self.env.robot.joint_vel).norm(dim=-1)
+
+    def _sampling_probabilities(self) -> torch.Tensor:
+        p = self.bin_failed_count + self.adaptive_uniform_ratio / self.num_bins
+        if self.kernel.numel() > 1:  # spread a bin's failures to the bins before it
+            padded = torch.nn.functional.pad(
+                p[None, None], (0, self.kernel.numel() - 1), mode="replicate"
+            )
+            p = torch.nn.functional.conv1d(padded, self.kernel.flip(0)[None, None]).view(-1)
+        return p / p.sum()
+
+    def _resample(self, env_mask: torch.Tensor) -> None:
+        dev, n = self.device, self.num_envs
+        # Adaptive sampling statistics: failures (not time-outs) per bin of the failing frame.
+        failed = env_mask & self.env.termination_manager.terminated
+        frames_per_bin = (self.num_frames - 1) / self.num_bins
+        fail_bins = (self.time_steps.float() / frames_per_bin).long().clamp(max=self.num_bins - 1)
+        current = torch.zeros(self.num_bins, device=dev).scatter_add_(0, fail_bins, failed.float())
+        self.bin_failed_count = (
+            self.adaptive_alpha * current + (1.0 - self.adaptive_alpha) * self.bin_failed_count
+        )
+
+        probs = self._sampling_probabilities()
+        bins = torch.multinomial(probs, n, replacement=True)
+        frame = ((bins.float() + torch.rand(n, device=dev)) * frames_per_bin).long()
+        frame = frame.clamp(max=self.num_frames - 2)
+        self.time_steps = torch.where(env_mask, frame, self.time_steps)
+        entropy = -(probs * (probs + 1e-12).log()).sum() / torch.log(
+            torch.tensor(float(max(self.num_bins, 2)), device=dev)
+        )
+        self.metrics["sampling_entropy"] = entropy.expand(n).clone()
+        self.metrics["sampling_top1_bin"] = (
+            (probs.argmax().float() / self.num_bins).expand(n).clone()
+        )
+
+        self._write_reference_state(env_mask)
+
+    def _write_reference_state(self, env_mask: torch.Tensor) -> None:
+        """Reference state of the sampled frame plus the configured noise."""
+        n, dev = self.num_envs, self.device
+        ts = self.time_steps
+
+        def draw(ranges: dict[str, tuple[float, float]], keys: Sequence[str]) -> torch.Tensor:
+            lo = torch.tensor([ranges.get(k, (0.0, 0.0))[0] for k in keys], device=dev)
+            hi = torch.tensor([ranges.get(k, (0.0, 0.0))[1] for k in keys], device=dev)
+            return torch.rand(n, len(keys), device=dev) * (hi - lo) + lo
+
+        pose = draw(self.pose_range, ("x", "y", "z", "roll", "pitch", "yaw"))
+        vel = draw(self.velocity_range, ("x", "y", "z", "roll", "pitch", "yaw"))
+        root_pos = self.ref_root_pos[ts] + pose[:, :3]
+        dq = quat_from_euler_xyz(pose[:, 3], pose[:, 4], pose[:, 5])
+        root_quat = quat_mul(dq, self.ref_root_quat[ts])
+        lin = self.ref_root_lin_vel[ts] + vel[:, :3]
+        ang = self.ref_root_ang_vel[ts] + vel[:, 3:]
+        lo, hi = self.joint_position_range
+        joint_pos = (
+            self.ref_joint_pos[ts] + torch.rand_like(self.ref_joint_pos[ts]) * (hi - lo) + lo
+        )
+        limits = self.env.soft_joint_limits
+        joint_pos = torch.clamp(joint_pos, limits[:, 0], limits[:, 1])
+        robot = self.env.robot
+        robot.write_root_state(env_mask, root_pos, root_quat, lin, ang)
+        robot.write_joint_state(env_mask, joint_pos, self.ref_joint_vel[ts])
+
+    def post_reset(self) -> None:
+        """Recompute the robot-relative reference once the reset states are in the sim."""
+        self._refresh_relative()

@@ -1,0 +1,103 @@
+"""Observation terms ``f(env, **params) -> (num_envs, k)``."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+
+from contactmimic.mdp.motion_command import MotionCommand
+from contactmimic.utils.math import matrix_first_two_columns, quat_apply_inverse, subtract_frame
+
+
+def _motion(env: Any, command_name: str) -> MotionCommand:
+    return env.command_manager.get_term(command_name)
+
+
+# proprioception ---------------------------------------------------------------
+def base_lin_vel(env: Any) -> torch.Tensor:
+    return env.robot.root_lin_vel_b
+
+
+def base_ang_vel(env: Any) -> torch.Tensor:
+    return env.robot.root_ang_vel_b
+
+
+def projected_gravity(env: Any) -> torch.Tensor:
+    return env.robot.projected_gravity_b
+
+
+def joint_pos_rel(env: Any) -> torch.Tensor:
+    return env.robot.joint_pos - env.default_joint_pos
+
+
+def joint_pos(env: Any) -> torch.Tensor:
+    return env.robot.joint_pos
+
+
+def joint_vel(env: Any) -> torch.Tensor:
+    return env.robot.joint_vel
+
+
+def last_action(env: Any) -> torch.Tensor:
+    return env.action_manager.action
+
+
+# reference --------------------------------------------------------------------
+def generated_commands(env: Any, command_name: str) -> torch.Tensor:
+    """The command term's vector (motion: reference joint positions and velocities)."""
+    return env.command_manager.get_command(command_name)
+
+
+def motion_anchor_pos_b(env: Any, command_name: str) -> torch.Tensor:
+    """Reference anchor position in the robot anchor frame."""
+    cmd = _motion(env, command_name)
+    pos, _ = subtract_frame(
+        cmd.robot_anchor_pos_w, cmd.robot_anchor_quat_w, cmd.anchor_pos_w, cmd.anchor_quat_w
+    )
+    return pos
+
+
+def motion_anchor_ori_b(env: Any, command_name: str) -> torch.Tensor:
+    """Reference anchor orientation in the robot anchor frame (2 rotation-matrix columns)."""
+    cmd = _motion(env, command_name)
+    _, quat = subtract_frame(
+        cmd.robot_anchor_pos_w, cmd.robot_anchor_quat_w, cmd.anchor_pos_w, cmd.anchor_quat_w
+    )
+    return matrix_first_two_columns(quat)
+
+
+def motion_keypoints_b(env: Any, command_name: str) -> torch.Tensor:
+    """Reference keypoints (tracked body positions, re-expressed around the robot) in the
+    robot anchor frame: the paper's keypoint targets, (N, 3 * bodies)."""
+    cmd = _motion(env, command_name)
+    rel = cmd.body_pos_relative_w - cmd.robot_anchor_pos_w[:, None]
+    q = cmd.robot_anchor_quat_w[:, None].expand(-1, rel.shape[1], -1)
+    return quat_apply_inverse(q, rel).reshape(env.num_envs, -1)
+
+
+# privileged -------------------------------------------------------------------
+def robot_body_pos_b(env: Any, command_name: str) -> torch.Tensor:
+    """Tracked robot body positions in the robot anchor frame, (N, 3 * bodies)."""
+    cmd = _motion(env, command_name)
+    nb = cmd.body_ids.numel()
+    pos, _ = subtract_frame(
+        cmd.robot_anchor_pos_w[:, None].expand(-1, nb, -1),
+        cmd.robot_anchor_quat_w[:, None].expand(-1, nb, -1),
+        cmd.robot_body_pos_w,
+        cmd.robot_body_quat_w,
+    )
+    return pos.reshape(env.num_envs, -1)
+
+
+def robot_body_ori_b(env: Any, command_name: str) -> torch.Tensor:
+    """Tracked robot body orientations in the anchor frame, 2 matrix columns each."""
+    cmd = _motion(env, command_name)
+    nb = cmd.body_ids.numel()
+    _, quat = subtract_frame(
+        cmd.robot_anchor_pos_w[:, None].expand(-1, nb, -1),
+        cmd.robot_anchor_quat_w[:, None].expand(-1, nb, -1),
+        cmd.robot_body_pos_w,
+        cmd.robot_body_quat_w,
+    )
+    return matrix_first_two_columns(quat).reshape(env.num_envs, -1)

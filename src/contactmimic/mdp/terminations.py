@@ -1,0 +1,49 @@
+"""Termination terms ``f(env, **params) -> (num_envs,) bool``."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import torch
+
+from contactmimic.mdp.motion_command import MotionCommand
+from contactmimic.utils.math import quat_apply_inverse
+
+
+def _motion(env: Any, command_name: str) -> MotionCommand:
+    return env.command_manager.get_term(command_name)
+
+
+def time_out(env: Any) -> torch.Tensor:
+    return env.episode_length_buf >= env.max_episode_length
+
+
+def motion_ended(env: Any, command_name: str) -> torch.Tensor:
+    """The reference clip reached its last frame (a time-out, not a failure)."""
+    return _motion(env, command_name).at_end
+
+
+def bad_anchor_height(env: Any, command_name: str, threshold: float) -> torch.Tensor:
+    cmd = _motion(env, command_name)
+    return (cmd.anchor_pos_w[:, 2] - cmd.robot_anchor_pos_w[:, 2]).abs() > threshold
+
+
+def bad_anchor_orientation(env: Any, command_name: str, threshold: float) -> torch.Tensor:
+    """Difference of the z component of gravity projected into reference and robot anchor."""
+    cmd = _motion(env, command_name)
+    g = torch.tensor((0.0, 0.0, -1.0), device=env.device).expand(env.num_envs, 3)
+    ref = quat_apply_inverse(cmd.anchor_quat_w, g)
+    robot = quat_apply_inverse(cmd.robot_anchor_quat_w, g)
+    return (ref[:, 2] - robot[:, 2]).abs() > threshold
+
+
+def bad_body_height(
+    env: Any, command_name: str, body_names: Sequence[str], threshold: float
+) -> torch.Tensor:
+    """Any listed tracked body (end effectors) off its reference height by > threshold."""
+    cmd = _motion(env, command_name)
+    names = list(cmd.clip_body_names)
+    idx = [names.index(b) for b in body_names]
+    err = (cmd.body_pos_relative_w[:, idx, 2] - cmd.robot_body_pos_w[:, idx, 2]).abs()
+    return (err > threshold).any(-1)

@@ -1,0 +1,1 @@
+"""contactmimic.sim."""

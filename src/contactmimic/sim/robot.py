@@ -1,0 +1,130 @@
+"""Named, batched access to the floating-base robot in the simulator."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import mujoco
+import torch
+
+from contactmimic.errors import ContactMimicError
+from contactmimic.sim.simulator import Simulator
+from contactmimic.utils.math import quat_apply_inverse
+
+_GRAVITY_W = (0.0, 0.0, -1.0)
+
+
+class RobotView:
+    """Torch views of the robot's root, joints and bodies across worlds (no copies for
+    positions; velocities of bodies are computed from ``cvel``)."""
+
+    def __init__(self, sim: Simulator, joint_names: Sequence[str], root_body: str) -> None:
+        m = sim.mj_model
+        self.sim = sim
+        self.joint_names = tuple(joint_names)
+        qadr, dadr = [], []
+        for name in self.joint_names:
+            jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+            if jid < 0:
+                raise ContactMimicError(f"joint '{name}' not in the model; check the robot MJCF")
+            qadr.append(int(m.jnt_qposadr[jid]))
+            dadr.append(int(m.jnt_dofadr[jid]))
+        dev = sim.device
+        self.joint_qpos_idx = torch.tensor(qadr, device=dev, dtype=torch.long)
+        self.joint_dof_idx = torch.tensor(dadr, device=dev, dtype=torch.long)
+        self.root_body_id = self.body_ids([root_body])[0].item()
+        root_jnt = int(m.body_jntadr[self.root_body_id])
+        if root_jnt < 0 or m.jnt_type[root_jnt] != mujoco.mjtJoint.mjJNT_FREE:
+            raise ContactMimicError(f"root body '{root_body}' has no free joint")
+        self.root_qpos_adr = int(m.jnt_qposadr[root_jnt])
+        self.root_dof_adr = int(m.jnt_dofadr[root_jnt])
+        act_ids = []
+        for name in self.joint_names:
+            jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+            match = [a for a in range(m.nu) if m.actuator_trnid[a, 0] == jid]
+            if len(match) != 1:
+                raise ContactMimicError(f"joint '{name}' needs exactly one actuator")
+            act_ids.append(match[0])
+        self.actuator_idx = torch.tensor(act_ids, device=dev, dtype=torch.long)
+        jids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in self.joint_names]
+        self.joint_limits = torch.tensor(m.jnt_range[jids], device=dev, dtype=torch.float32)
+        self.gravity_w = torch.tensor(_GRAVITY_W, device=dev).expand(sim.num_worlds, 3)
+
+    def body_ids(self, names: Sequence[str]) -> torch.Tensor:
+        m = self.sim.mj_model
+        ids = []
+        for name in names:
+            bid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
+            if bid < 0:
+                raise ContactMimicError(f"body '{name}' not in the model; check the body names")
+            ids.append(bid)
+        return torch.tensor(ids, device=self.sim.device, dtype=torch.long)
+
+    # root ------------------------------------------------------------------
+    @property
+    def root_pos_w(self) -> torch.Tensor:
+        return self.sim.qpos[:, self.root_qpos_adr : self.root_qpos_adr + 3]
+
+    @property
+    def root_quat_w(self) -> torch.Tensor:
+        return self.sim.qpos[:, self.root_qpos_adr + 3 : self.root_qpos_adr + 7]
+
+    @property
+    def root_lin_vel_w(self) -> torch.Tensor:
+        """MuJoCo's free joint: the first three dofs are the world-frame linear velocity."""
+        return self.sim.qvel[:, self.root_dof_adr : self.root_dof_adr + 3]
+
+    @property
+    def root_ang_vel_b(self) -> torch.Tensor:
+        """MuJoCo's free joint: the last three dofs are the body-frame angular velocity."""
+        return self.sim.qvel[:, self.root_dof_adr + 3 : self.root_dof_adr + 6]
+
+    @property
+    def root_lin_vel_b(self) -> torch.Tensor:
+        return quat_apply_inverse(self.root_quat_w, self.root_lin_vel_w)
+
+    @property
+    def projected_gravity_b(self) -> torch.Tensor:
+        return quat_apply_inverse(self.root_quat_w, self.gravity_w)
+
+    # joints ----------------------------------------------------------------
+    @property
+    def joint_pos(self) -> torch.Tensor:
+        return self.sim.qpos[:, self.joint_qpos_idx]
+
+    @property
+    def joint_vel(self) -> torch.Tensor:
+        return self.sim.qvel[:, self.joint_dof_idx]
+
+    @property
+    def applied_torque(self) -> torch.Tensor:
+        return self.sim.actuator_force[:, self.actuator_idx]
+
+    def write_root_state(
+        self,
+        env_mask: torch.Tensor,
+        pos: torch.Tensor,
+        quat: torch.Tensor,
+        lin_vel_w: torch.Tensor,
+        ang_vel_w: torch.Tensor,
+    ) -> None:
+        """Overwrite the root state of the worlds in ``env_mask`` (inputs are (N, .))."""
+        a, d = self.root_qpos_adr, self.root_dof_adr
+        m = env_mask[:, None]
+        qpos, qvel = self.sim.qpos, self.sim.qvel
+        qpos[:, a : a + 3] = torch.where(m, pos, qpos[:, a : a + 3])
+        qpos[:, a + 3 : a + 7] = torch.where(m, quat, qpos[:, a + 3 : a + 7])
+        qvel[:, d : d + 3] = torch.where(m, lin_vel_w, qvel[:, d : d + 3])
+        ang_b = quat_apply_inverse(quat, ang_vel_w)
+        qvel[:, d + 3 : d + 6] = torch.where(m, ang_b, qvel[:, d + 3 : d + 6])
+
+    def write_joint_state(
+        self, env_mask: torch.Tensor, pos: torch.Tensor, vel: torch.Tensor
+    ) -> None:
+        m = env_mask[:, None]
+        qpos, qvel = self.sim.qpos, self.sim.qvel
+        qpos[:, self.joint_qpos_idx] = torch.where(m, pos, qpos[:, self.joint_qpos_idx])
+        qvel[:, self.joint_dof_idx] = torch.where(m, vel, qvel[:, self.joint_dof_idx])
+
+    def set_joint_targets(self, targets: torch.Tensor) -> None:
+        self.sim.ctrl[:, self.actuator_idx] = targets

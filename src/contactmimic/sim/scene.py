@@ -1,0 +1,87 @@
+"""Scene assembly with ``mujoco.MjSpec``: robot + ground (+ objects added by later tasks)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+
+from contactmimic.errors import ContactMimicError
+
+SpecEditor = Callable[[mujoco.MjSpec], None]
+"""A function that adds things (an object, sensors) to the scene spec in place."""
+
+
+@dataclass
+class SceneCfg:
+    """What goes into the simulated scene."""
+
+    robot_mjcf: Path | None = None
+    """MJCF of the robot; None means the shipped G1 (robots/g1/g1.xml)."""
+    timestep: float = 0.005
+    floor_friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
+    solver_iterations: int = 10
+    solver_ls_iterations: int = 20
+    editors: Sequence[SpecEditor] = field(default_factory=tuple)
+    """Applied in order after the robot and the floor are in the spec (objects, sensors)."""
+
+
+def default_robot_mjcf() -> Path:
+    from contactmimic.robots.g1 import constants as g1
+
+    return Path(g1.MJCF_PATH)
+
+
+def build_scene_spec(cfg: SceneCfg) -> mujoco.MjSpec:
+    """Robot + floor + light (+ editors) as an editable spec."""
+    path = Path(cfg.robot_mjcf) if cfg.robot_mjcf is not None else default_robot_mjcf()
+    if not path.is_file():
+        raise ContactMimicError(
+            f"robot model {path} not found; pass an existing MJCF path in SceneCfg.robot_mjcf"
+        )
+    spec = mujoco.MjSpec.from_file(str(path))
+    spec.option.timestep = cfg.timestep
+    spec.option.iterations = cfg.solver_iterations
+    spec.option.ls_iterations = cfg.solver_ls_iterations
+
+    tex = spec.add_texture(
+        name="grid",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        rgb1=[0.32, 0.34, 0.38],
+        rgb2=[0.22, 0.24, 0.28],
+        width=512,
+        height=512,
+    )
+    mat = spec.add_material(name="floor_mat", texrepeat=[8, 8], reflectance=0.1)
+    mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = tex.name
+    world = spec.worldbody
+    world.add_geom(
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[0.0, 0.0, 0.05],
+        friction=list(cfg.floor_friction),
+        material="floor_mat",
+        contype=1,
+        conaffinity=1,
+        condim=3,
+    )
+    world.add_light(
+        name="sun", pos=[0, 0, 4], dir=[0, 0, -1], diffuse=[0.8, 0.8, 0.8], castshadow=False
+    )
+    for edit in cfg.editors:
+        edit(spec)
+    return spec
+
+
+def compile_scene(cfg: SceneCfg) -> mujoco.MjModel:
+    """Compile the scene to a host MjModel (the source of the device model)."""
+    spec = build_scene_spec(cfg)
+    try:
+        return spec.compile()
+    except ValueError as exc:  # MuJoCo's compiler error
+        raise ContactMimicError(
+            f"scene failed to compile: {exc}; fix the MJCF or the editor"
+        ) from exc

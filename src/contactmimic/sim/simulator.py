@@ -1,0 +1,235 @@
+"""N-world mujoco-warp simulation with zero-copy torch views of its state.
+
+One code path serves warp's CUDA and CPU devices. On CUDA the ``decimation`` physics
+substeps of a control step are captured once as a CUDA graph and replayed on torch's
+current stream, so torch writes (actions, resets) and the physics stay ordered without
+host synchronisation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import mujoco_warp as mjw
+import numpy as np
+import torch
+import warp as wp
+
+from contactmimic.errors import DeviceError, SimulationBufferOverflowError
+
+# Overflow bits that mean contacts or constraints were dropped (solver iteration limits are
+# not losses and are left out on purpose).
+_LOSSY_OVERFLOWS = {
+    int(mjw.OverflowType.NEFC): "constraint rows (njmax)",
+    int(mjw.OverflowType.NJMAX_NNZ): "constraint Jacobian non-zeros (njmax_nnz)",
+    int(mjw.OverflowType.BROADPHASE): "broadphase contact candidates (naconmax)",
+    int(mjw.OverflowType.NARROWPHASE): "contacts (naconmax)",
+    int(mjw.OverflowType.CCD): "CCD contacts (naccdmax)",
+    int(mjw.OverflowType.CONTACT_MATCH): "contact sensor matches",
+}
+
+
+@dataclass
+class SimCfg:
+    """Device-side simulation settings."""
+
+    decimation: int = 4
+    """Physics substeps per control step (dt 0.005 x 4 = 50 Hz policy)."""
+    contacts_per_world: int | None = None
+    """Contact slots per world; None sizes it from the scene (see ``estimate_buffers``)."""
+    constraints_per_world: int | None = None
+    """Constraint rows per world; None sizes it from the contacts and the joint limits."""
+    use_cuda_graph: bool = True
+    per_world_fields: tuple[str, ...] = ()
+    """Model fields given one copy per world, so events can randomise them per world."""
+    overflow_check_interval: int = 24
+    """Control steps between (host-synchronising) overflow checks; 0 disables the cadence
+    (``check_overflow`` can still be called)."""
+
+
+def resolve_device(device: str | None) -> str:
+    """'cuda' / 'cuda:N' / 'cpu' / None (cuda if available, else cpu)."""
+    if device is None:
+        return "cuda:0" if torch.cuda.is_available() else "cpu"
+    if device.startswith("cuda"):
+        if not torch.cuda.is_available():
+            raise DeviceError(
+                f"device '{device}' requested but no CUDA GPU is visible to torch; "
+                "pass --device cpu (or check the NVIDIA driver / CUDA_VISIBLE_DEVICES)"
+            )
+        return device if ":" in device else "cuda:0"
+    if device != "cpu":
+        raise DeviceError(f"unknown device '{device}'; use 'cpu', 'cuda' or 'cuda:N'")
+    return device
+
+
+def estimate_buffers(mjm: mujoco.MjModel) -> tuple[int, int]:
+    """Per-world contact and constraint capacities sized from the scene.
+
+    Every geom that can collide with something may touch the ground or an object with up
+    to 4 contact points (box-plane); the pyramidal cone gives 2*(condim-1) rows a contact.
+    Joint limits and equality constraints add their own rows. A safety factor of 2 keeps
+    crowded frames (a robot sitting on a chair) inside the buffer; if it still overflows,
+    ``Simulator.check_overflow`` says which number to raise.
+    """
+    collidable = int(np.sum((mjm.geom_contype != 0) | (mjm.geom_conaffinity != 0)))
+    contacts = max(16, 2 * 4 * collidable)
+    rows_per_contact = 2 * (int(mjm.geom_condim.max(initial=3)) - 1)
+    limits = int(np.sum(mjm.jnt_limited)) + int(mjm.neq) * 6
+    constraints = contacts * rows_per_contact // 2 + limits + 16
+    return contacts, constraints
+
+
+class Simulator:
+    """Owns the mujoco-warp model and data for ``num_worlds`` worlds."""
+
+    def __init__(self, mjm: mujoco.MjModel, num_worlds: int, device: str, cfg: SimCfg) -> None:
+        self.cfg = cfg
+        self.mj_model = mjm
+        self.mj_data = mujoco.MjData(mjm)
+        self.num_worlds = num_worlds
+        self.device = torch.device(device)
+        self.wp_device = wp.get_device("cpu" if device == "cpu" else device)
+        self.physics_dt = float(mjm.opt.timestep)
+        self.control_dt = self.physics_dt * cfg.decimation
+
+        auto_contacts, auto_constraints = estimate_buffers(mjm)
+        self.contacts_per_world = cfg.contacts_per_world or auto_contacts
+        self.constraints_per_world = cfg.constraints_per_world or auto_constraints
+        if mjm.nkey > 0:
+            mujoco.mj_resetDataKeyframe(mjm, self.mj_data, 0)
+        mujoco.mj_forward(mjm, self.mj_data)
+
+        with wp.ScopedDevice(self.wp_device):
+            batch = {name: num_worlds for name in cfg.per_world_fields}
+            self.wp_model = mjw.put_model(mjm, batch_sizes=batch or None)
+            self.wp_data = mjw.put_data(
+                mjm,
+                self.mj_data,
+                nworld=num_worlds,
+                nconmax=self.contacts_per_world,
+                njmax=self.constraints_per_world,
+            )
+        self._bind_views()
+        self._graphs: dict[str, Any] = {}
+        self._steps_since_check = 0
+
+    # ------------------------------------------------------------------ views
+    def _bind_views(self) -> None:
+        d = self.wp_data
+        self.qpos = wp.to_torch(d.qpos)
+        self.qvel = wp.to_torch(d.qvel)
+        self.qacc = wp.to_torch(d.qacc)
+        self.qacc_warmstart = wp.to_torch(d.qacc_warmstart)
+        self.ctrl = wp.to_torch(d.ctrl)
+        self.xpos = wp.to_torch(d.xpos)
+        self.xquat = wp.to_torch(d.xquat)
+        self.cvel = wp.to_torch(d.cvel)
+        self.subtree_com = wp.to_torch(d.subtree_com)
+        self.xfrc_applied = wp.to_torch(d.xfrc_applied)
+        self.actuator_force = wp.to_torch(d.actuator_force)
+        self.qfrc_actuator = wp.to_torch(d.qfrc_actuator)
+        self.site_xpos = wp.to_torch(d.site_xpos)
+        self.mocap_pos = wp.to_torch(d.mocap_pos)
+        self.mocap_quat = wp.to_torch(d.mocap_quat)
+        self.sensordata = wp.to_torch(d.sensordata)
+        self.geom_xpos = wp.to_torch(d.geom_xpos)
+        self.overflow = wp.to_torch(d.overflow)
+        self.body_rootid = torch.as_tensor(
+            self.mj_model.body_rootid, device=self.device, dtype=torch.long
+        )
+
+    def model_field(self, name: str) -> torch.Tensor:
+        """Zero-copy torch view of a device model field (per world if listed in
+        ``SimCfg.per_world_fields``, else one shared copy with leading size 1)."""
+        return wp.to_torch(getattr(self.wp_model, name))
+
+    def body_lin_vel_w(self) -> torch.Tensor:
+        """World linear velocity of every body origin, (N, nbody, 3)."""
+        ang = self.cvel[..., :3]
+        lin_at_com = self.cvel[..., 3:]
+        offset = self.xpos - self.subtree_com[:, self.body_rootid]
+        return lin_at_com + torch.cross(ang, offset, dim=-1)
+
+    def body_ang_vel_w(self) -> torch.Tensor:
+        """World angular velocity of every body, (N, nbody, 3)."""
+        return self.cvel[..., :3]
+
+    # ------------------------------------------------------------------ stepping
+    def _substeps(self) -> None:
+        for _ in range(self.cfg.decimation):
+            mjw.step(self.wp_model, self.wp_data)
+
+    def _kinematics(self) -> None:
+        mjw.kinematics(self.wp_model, self.wp_data)
+        mjw.com_pos(self.wp_model, self.wp_data)
+        mjw.com_vel(self.wp_model, self.wp_data)
+
+    def step(self) -> None:
+        """Advance every world by one control step (``decimation`` physics steps)."""
+        self._launch("step", self._substeps)
+        if self.cfg.overflow_check_interval > 0:
+            self._steps_since_check += 1
+            if self._steps_since_check >= self.cfg.overflow_check_interval:
+                self.check_overflow()
+
+    def forward_kinematics(self) -> None:
+        """Recompute body poses and velocities from qpos/qvel (after a reset write); the
+        contacts and forces of the reset worlds are recomputed by the next step."""
+        self._launch("kinematics", self._kinematics)
+
+    def forward(self) -> None:
+        """Full MuJoCo forward pass (contacts, forces, sensors) for every world."""
+        self._launch("forward", lambda: mjw.forward(self.wp_model, self.wp_data))
+
+    def _launch(self, name: str, fn: Callable[[], None]) -> None:
+        with wp.ScopedDevice(self.wp_device):
+            if not (self.wp_device.is_cuda and self.cfg.use_cuda_graph):
+                fn()
+                return
+            graph = self._graphs.get(name)
+            if graph is None:
+                graph = self._graphs[name] = self._capture(fn)
+            wp.capture_launch(
+                graph, stream=wp.stream_from_torch(torch.cuda.current_stream(self.device))
+            )
+
+    def _capture(self, fn: Callable[[], None]) -> Any:
+        torch.cuda.synchronize(self.device)
+        fn()  # warm-up: compiles and loads every kernel outside the capture
+        wp.synchronize_device(self.wp_device)
+        with wp.ScopedCapture(device=self.wp_device) as capture:
+            fn()
+        wp.synchronize_device(self.wp_device)
+        return capture.graph
+
+    def clear_warmstart(self, env_mask: torch.Tensor) -> None:
+        """Forget the solver warm start of reset worlds (their old contacts are gone)."""
+        self.qacc_warmstart.masked_fill_(env_mask[:, None], 0.0)
+
+    # ------------------------------------------------------------------ checks
+    def check_overflow(self) -> None:
+        """Raise if any world dropped contacts or constraints since the last check."""
+        self._steps_since_check = 0
+        flags = _or_reduce(self.overflow)
+        lossy = [what for bit, what in _LOSSY_OVERFLOWS.items() if flags & bit]
+        if lossy:
+            raise SimulationBufferOverflowError(
+                f"mujoco-warp buffer overflow: {', '.join(lossy)} exceeded with "
+                f"{self.contacts_per_world} contacts and {self.constraints_per_world} "
+                "constraint rows per world; raise SimCfg.contacts_per_world / "
+                "constraints_per_world (cm-train --contacts-per-world N) and rerun"
+            )
+        self.overflow.zero_()
+
+
+def _or_reduce(x: torch.Tensor) -> int:
+    """Bitwise OR of all entries (one host sync)."""
+    values = torch.unique(x)
+    out = 0
+    for v in values.tolist():
+        out |= int(v)
+    return out

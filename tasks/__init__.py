@@ -1,0 +1,1 @@
+"""Registered tasks: one small module per task, discovered by name."""

@@ -1,0 +1,16 @@
+"""Track-Stand-Squat: BeyondMimic keypoint tracking of the authored stand/squat clip."""
+
+from contactmimic.envs.tracking_cfg import make_tracking_env_cfg
+from contactmimic.registry import TaskSpec, register_task
+from contactmimic.rl.runner_cfg import RunnerCfg
+
+CLIP = "data/humoto_clips/stand_squat.npz"
+
+register_task(
+    TaskSpec(
+        name="Track-Stand-Squat",
+        env_cfg=lambda: make_tracking_env_cfg(CLIP, episode_length_s=10.0),
+        runner_cfg=lambda: RunnerCfg(experiment_name="track_stand_squat"),
+        description="G1 keypoint tracking (BeyondMimic recipe) of an 8 s stand-squat-stand clip",
+    )
+)
