@@ -1,0 +1,51 @@
+"""Shared command-line plumbing: one-line errors, run folders, env construction."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from contactmimic.errors import ContactMimicError
+
+
+def run_cli(main: Callable[[], int | None]) -> int:
+    """Run ``main``; user errors become one ``error:`` line on stderr and exit code 2."""
+    try:
+        return int(main() or 0)
+    except ContactMimicError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+def default_warp_cache() -> None:
+    """Keep warp's kernel cache inside the workspace unless the user chose one."""
+    os.environ.setdefault("WARP_CACHE_PATH", str(Path.cwd() / ".warp_cache"))
+
+
+def to_jsonable(obj: Any) -> Any:
+    """Dataclass configs (with functions and classes inside) as JSON-friendly data."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: to_jsonable(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, dict):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, Path):
+        return str(obj)
+    if callable(obj):
+        return f"{getattr(obj, '__module__', '?')}.{getattr(obj, '__qualname__', repr(obj))}"
+    if isinstance(obj, str | int | float | bool) or obj is None:
+        return obj
+    return repr(obj)
+
+
+def write_json(path: Path, data: Any) -> None:
+    path.write_text(json.dumps(data, indent=2, sort_keys=False))

@@ -1,0 +1,98 @@
+"""cm-play: replay a trained policy, optionally writing a video and an ONNX export."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+
+from contactmimic.cli.common import default_warp_cache, run_cli
+from contactmimic.errors import CheckpointError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="cm-play", description=__doc__)
+    p.add_argument("--checkpoint", required=True, help="model_N.pt inside a cm-train run folder")
+    p.add_argument("--num-envs", type=int, default=1)
+    p.add_argument("--steps", type=int, default=500, help="control steps to run")
+    p.add_argument("--device", default=None, help="cuda, cuda:N or cpu (default: cuda if present)")
+    p.add_argument("--video", default=None, help="write an MP4 of world 0 here")
+    p.add_argument("--export-onnx", default=None, help="write the policy as ONNX here")
+    p.add_argument("--no-terminations", action="store_true",
+                   help="keep episodes running through failures (time-outs still reset)")
+    return p
+
+
+def read_run(checkpoint: Path) -> dict:
+    if not checkpoint.is_file():
+        raise CheckpointError(f"checkpoint {checkpoint} not found; pass a model_N.pt file")
+    run_json = checkpoint.parent / "run.json"
+    if not run_json.is_file():
+        raise CheckpointError(
+            f"{run_json} missing: --checkpoint must point into a cm-train run folder")
+    return json.loads(run_json.read_text())
+
+
+def main() -> int:
+    args = build_parser().parse_args()
+    if args.video:  # MuJoCo picks its GL backend when it is first imported
+        os.environ.setdefault("MUJOCO_GL", "egl")
+    ckpt = Path(args.checkpoint)
+    run = read_run(ckpt)
+    from contactmimic.registry import get_task
+
+    spec = get_task(run["task"])
+    default_warp_cache()
+    import torch
+    from rsl_rl.runners import OnPolicyRunner
+
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
+    from contactmimic.sim.simulator import resolve_device
+
+    device = resolve_device(args.device)
+    env_cfg = spec.env_cfg()
+    if args.no_terminations:
+        env_cfg.terminations = {k: v for k, v in env_cfg.terminations.items() if v.time_out}
+    env_cfg.events = {k: v for k, v in env_cfg.events.items() if v.mode != "interval"}
+    env = ManagerBasedRLEnv(env_cfg, num_envs=args.num_envs, device=device)
+    runner_cfg = spec.runner_cfg()
+    runner = OnPolicyRunner(env, runner_cfg.to_rsl_rl(), log_dir=None, device=device)
+    try:
+        runner.load(str(ckpt), map_location=device)
+    except (RuntimeError, KeyError) as exc:
+        first = str(exc).splitlines()[0]
+        raise CheckpointError(
+            f"checkpoint {ckpt} does not fit task {spec.name} ({first}); use a checkpoint "
+            "trained on this task and its current observation layout") from exc
+    policy = runner.get_inference_policy(device=device)
+
+    if args.export_onnx:
+        from contactmimic.rl.export import export_onnx
+
+        out = export_onnx(runner.alg.get_policy(), env, spec.name, Path(args.export_onnx))
+        print(f"wrote {out}")
+
+    recorder = None
+    if args.video:
+        from contactmimic.cli.video import VideoRecorder, reference_markers
+
+        recorder = VideoRecorder(env, Path(args.video))
+    obs = env.reset()
+    total = torch.zeros(args.num_envs, device=env.device)
+    with torch.inference_mode():
+        for _ in range(args.steps):
+            actions = policy(obs)
+            obs, rew, _, _ = env.step(actions)
+            total += rew
+            if recorder is not None:
+                recorder.capture(reference_markers(env))
+    print(f"{args.steps} steps: mean return {total.mean().item():.3f}")
+    if recorder is not None:
+        path = recorder.save(fps=1.0 / env.step_dt)
+        print(f"wrote {path} ({len(recorder.frames)} frames)")
+    return 0
+
+
+def entry() -> int:
+    return run_cli(main)

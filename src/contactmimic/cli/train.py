@@ -1,0 +1,96 @@
+"""cm-train: train a registered task with rsl-rl's OnPolicyRunner."""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+from pathlib import Path
+
+from contactmimic.cli.common import default_warp_cache, run_cli, to_jsonable, write_json
+from contactmimic.errors import CheckpointError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="cm-train", description=__doc__)
+    p.add_argument("--task", default="Track-Stand-Squat", help="registered task id")
+    p.add_argument("--list", action="store_true", help="print the registered tasks and exit")
+    p.add_argument("--num-envs", type=int, default=None,
+                   help="parallel worlds (default: 4096 on cuda, 8 on cpu)")
+    p.add_argument("--max-iterations", type=int, default=None,
+                   help="PPO iterations (default: the task's; 30000)")
+    p.add_argument("--device", default=None, help="cuda, cuda:N or cpu (default: cuda if present)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--log-dir", default="logs", help="root folder of the runs")
+    p.add_argument("--run-name", default="", help="suffix of the run folder")
+    p.add_argument("--resume", default=None, help="checkpoint (.pt) to continue from")
+    p.add_argument("--save-interval", type=int, default=None, help="iterations between saves")
+    p.add_argument("--contacts-per-world", type=int, default=None,
+                   help="contact buffer slots per world (default: sized from the scene)")
+    p.add_argument("--verbose", action="store_true", help="print rsl-rl's full iteration block")
+    return p
+
+
+def main() -> int:
+    args = build_parser().parse_args()
+    from contactmimic.registry import get_task, list_tasks
+
+    if args.list:
+        for spec in list_tasks():
+            print(f"{spec.name:<40} {spec.description}")
+        return 0
+    spec = get_task(args.task)  # fail fast on an unknown task, before heavy imports
+
+    default_warp_cache()
+    import torch
+    from rsl_rl.runners import OnPolicyRunner
+
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
+    from contactmimic.rl.progress import install_progress_line
+    from contactmimic.sim.simulator import resolve_device
+
+    device = resolve_device(args.device)
+    num_envs = args.num_envs or (4096 if device.startswith("cuda") else 8)
+    env_cfg = spec.env_cfg()
+    env_cfg.seed = args.seed
+    if args.contacts_per_world:
+        env_cfg.sim.contacts_per_world = args.contacts_per_world
+    runner_cfg = spec.runner_cfg()
+    if args.max_iterations is not None:
+        runner_cfg.max_iterations = args.max_iterations
+    if args.save_interval is not None:
+        runner_cfg.save_interval = args.save_interval
+    env_cfg.log_interval_steps = runner_cfg.num_steps_per_env
+
+    stamp = datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
+    run_dir = Path(args.log_dir) / runner_cfg.experiment_name / (
+        stamp + (f"_{args.run_name}" if args.run_name else ""))
+    run_dir.mkdir(parents=True, exist_ok=True)
+    write_json(run_dir / "run.json", {
+        "task": spec.name, "num_envs": num_envs, "device": device, "seed": args.seed,
+        "max_iterations": runner_cfg.max_iterations, "resume": args.resume,
+    })
+    write_json(run_dir / "env_cfg.json", to_jsonable(env_cfg))
+    write_json(run_dir / "agent_cfg.json", to_jsonable(runner_cfg))
+
+    torch.manual_seed(args.seed)
+    print(f"task {spec.name} | {num_envs} worlds on {device} | run folder {run_dir}", flush=True)
+    env = ManagerBasedRLEnv(env_cfg, num_envs=num_envs, device=device)
+    train_cfg = runner_cfg.to_rsl_rl(run_name=args.run_name)
+    train_cfg["seed"] = args.seed
+    runner = OnPolicyRunner(env, train_cfg, log_dir=str(run_dir), device=device)
+    install_progress_line(runner, verbose=args.verbose)
+    if args.resume:
+        path = Path(args.resume)
+        if not path.is_file():
+            raise CheckpointError(f"--resume {path}: no such checkpoint file")
+        runner.load(str(path))
+        print(f"resumed from {path} at iteration {runner.current_learning_iteration}")
+    (run_dir / "rsl_rl_cfg.json").write_text(json.dumps(to_jsonable(train_cfg), indent=2))
+    runner.learn(num_learning_iterations=runner_cfg.max_iterations, init_at_random_ep_len=True)
+    print(f"done: checkpoints and tensorboard events in {run_dir}")
+    return 0
+
+
+def entry() -> int:
+    return run_cli(main)

@@ -1,0 +1,89 @@
+"""Offscreen MuJoCo rendering of world 0 into an MP4 (imageio-ffmpeg ships ffmpeg)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+import torch
+
+from contactmimic.errors import ContactMimicError
+
+_GL_HINT = (
+    "set MUJOCO_GL=egl (GPU or Mesa's EGL, e.g. apt install libegl1 libgl1-mesa-dri) or "
+    "MUJOCO_GL=osmesa (apt install libosmesa6) and rerun"
+)
+
+
+class VideoRecorder:
+    """Copies world 0 from the device, renders it with a camera that follows the pelvis,
+    draws the reference keypoints (green) and, if given, per-body markers."""
+
+    def __init__(self, env: Any, path: Path, width: int = 640, height: int = 480) -> None:
+        self.env = env
+        self.path = Path(path)
+        self.model = env.mj_model
+        self.data = mujoco.MjData(self.model)
+        try:
+            self.renderer = mujoco.Renderer(self.model, height=height, width=width)
+        except Exception as exc:  # no GL backend: MuJoCo raises several kinds
+            backend = os.environ.get("MUJOCO_GL", "<unset>")
+            raise ContactMimicError(
+                f"offscreen rendering failed with MUJOCO_GL={backend} ({type(exc).__name__}: "
+                f"{str(exc).splitlines()[0] if str(exc) else 'no message'}); {_GL_HINT}"
+            ) from exc
+        self.camera = mujoco.MjvCamera()
+        self.camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+        self.camera.trackbodyid = env.robot.root_body_id
+        self.camera.distance = 3.0
+        self.camera.azimuth = 135.0
+        self.camera.elevation = -15.0
+        self.option = mujoco.MjvOption()
+        self.option.geomgroup[:] = 0
+        for g in (0, 1, 2):
+            self.option.geomgroup[g] = 1
+        self.frames: list[np.ndarray] = []
+
+    def capture(self, markers: list[tuple[np.ndarray, tuple[float, float, float, float]]]
+                | None = None) -> None:
+        self.data.qpos[:] = self.env.sim.qpos[0].detach().cpu().numpy()
+        self.data.qvel[:] = self.env.sim.qvel[0].detach().cpu().numpy()
+        if self.model.nmocap:
+            self.data.mocap_pos[:] = self.env.sim.mocap_pos[0].detach().cpu().numpy()
+            self.data.mocap_quat[:] = self.env.sim.mocap_quat[0].detach().cpu().numpy()
+        mujoco.mj_forward(self.model, self.data)
+        self.renderer.update_scene(self.data, camera=self.camera, scene_option=self.option)
+        for pos, rgba in markers or []:
+            self._sphere(pos, 0.03, rgba)
+        self.frames.append(self.renderer.render().copy())
+
+    def _sphere(self, pos: np.ndarray, radius: float, rgba: tuple[float, ...]) -> None:
+        scn = self.renderer.scene
+        if scn.ngeom >= scn.maxgeom:
+            return
+        mujoco.mjv_initGeom(scn.geoms[scn.ngeom], mujoco.mjtGeom.mjGEOM_SPHERE,
+                            np.array([radius, 0, 0]), np.asarray(pos, dtype=np.float64),
+                            np.eye(3).flatten(), np.asarray(rgba, dtype=np.float32))
+        scn.ngeom += 1
+
+    def save(self, fps: float) -> Path:
+        import imageio.v2 as imageio
+
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        with imageio.get_writer(self.path, fps=fps, codec="libx264", quality=7,
+                                macro_block_size=16) as writer:
+            for frame in self.frames:
+                writer.append_data(frame)
+        return self.path
+
+
+def reference_markers(env: Any, command_name: str = "motion") -> list[tuple[np.ndarray, Any]]:
+    """Green spheres at the reference keypoints of world 0 (re-expressed around the robot)."""
+    term = env.command_manager.terms.get(command_name)
+    if term is None or not hasattr(term, "body_pos_relative_w"):
+        return []
+    pts: torch.Tensor = term.body_pos_relative_w[0].detach().cpu()
+    return [(p.numpy(), (0.1, 0.9, 0.2, 0.6)) for p in pts]
