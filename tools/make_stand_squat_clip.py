@@ -18,10 +18,10 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-from contactmimic.robots.g1 import constants as g1
 
 from contactmimic.errors import ContactMimicError
 from contactmimic.motion.clip import MotionClip, default_metadata, load_clip, save_clip
+from contactmimic.robots.g1 import constants as g1
 
 FPS = 50.0
 # Phase durations (s) for the default 8 s clip; other durations scale them proportionally.

@@ -19,8 +19,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--device", default=None, help="cuda, cuda:N or cpu (default: cuda if present)")
     p.add_argument("--video", default=None, help="write an MP4 of world 0 here")
     p.add_argument("--export-onnx", default=None, help="write the policy as ONNX here")
-    p.add_argument("--no-terminations", action="store_true",
-                   help="keep episodes running through failures (time-outs still reset)")
+    p.add_argument(
+        "--no-terminations",
+        action="store_true",
+        help="keep episodes running through failures (time-outs still reset)",
+    )
     return p
 
 
@@ -30,7 +33,8 @@ def read_run(checkpoint: Path) -> dict:
     run_json = checkpoint.parent / "run.json"
     if not run_json.is_file():
         raise CheckpointError(
-            f"{run_json} missing: --checkpoint must point into a cm-train run folder")
+            f"{run_json} missing: --checkpoint must point into a cm-train run folder"
+        )
     return json.loads(run_json.read_text())
 
 
@@ -64,7 +68,8 @@ def main() -> int:
         first = str(exc).splitlines()[0]
         raise CheckpointError(
             f"checkpoint {ckpt} does not fit task {spec.name} ({first}); use a checkpoint "
-            "trained on this task and its current observation layout") from exc
+            "trained on this task and its current observation layout"
+        ) from exc
     policy = runner.get_inference_policy(device=device)
 
     if args.export_onnx:

@@ -15,18 +15,30 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cm-train", description=__doc__)
     p.add_argument("--task", default="Track-Stand-Squat", help="registered task id")
     p.add_argument("--list", action="store_true", help="print the registered tasks and exit")
-    p.add_argument("--num-envs", type=int, default=None,
-                   help="parallel worlds (default: 4096 on cuda, 8 on cpu)")
-    p.add_argument("--max-iterations", type=int, default=None,
-                   help="PPO iterations (default: the task's; 30000)")
+    p.add_argument(
+        "--num-envs",
+        type=int,
+        default=None,
+        help="parallel worlds (default: 4096 on cuda, 8 on cpu)",
+    )
+    p.add_argument(
+        "--max-iterations",
+        type=int,
+        default=None,
+        help="PPO iterations (default: the task's; 30000)",
+    )
     p.add_argument("--device", default=None, help="cuda, cuda:N or cpu (default: cuda if present)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--log-dir", default="logs", help="root folder of the runs")
     p.add_argument("--run-name", default="", help="suffix of the run folder")
     p.add_argument("--resume", default=None, help="checkpoint (.pt) to continue from")
     p.add_argument("--save-interval", type=int, default=None, help="iterations between saves")
-    p.add_argument("--contacts-per-world", type=int, default=None,
-                   help="contact buffer slots per world (default: sized from the scene)")
+    p.add_argument(
+        "--contacts-per-world",
+        type=int,
+        default=None,
+        help="contact buffer slots per world (default: sized from the scene)",
+    )
     p.add_argument("--verbose", action="store_true", help="print rsl-rl's full iteration block")
     return p
 
@@ -63,13 +75,23 @@ def main() -> int:
     env_cfg.log_interval_steps = runner_cfg.num_steps_per_env
 
     stamp = datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
-    run_dir = Path(args.log_dir) / runner_cfg.experiment_name / (
-        stamp + (f"_{args.run_name}" if args.run_name else ""))
+    run_dir = (
+        Path(args.log_dir)
+        / runner_cfg.experiment_name
+        / (stamp + (f"_{args.run_name}" if args.run_name else ""))
+    )
     run_dir.mkdir(parents=True, exist_ok=True)
-    write_json(run_dir / "run.json", {
-        "task": spec.name, "num_envs": num_envs, "device": device, "seed": args.seed,
-        "max_iterations": runner_cfg.max_iterations, "resume": args.resume,
-    })
+    write_json(
+        run_dir / "run.json",
+        {
+            "task": spec.name,
+            "num_envs": num_envs,
+            "device": device,
+            "seed": args.seed,
+            "max_iterations": runner_cfg.max_iterations,
+            "resume": args.resume,
+        },
+    )
     write_json(run_dir / "env_cfg.json", to_jsonable(env_cfg))
     write_json(run_dir / "agent_cfg.json", to_jsonable(runner_cfg))
 
@@ -94,3 +116,7 @@ def main() -> int:
 
 def entry() -> int:
     return run_cli(main)
+
+
+if __name__ == "__main__":
+    raise SystemExit(entry())

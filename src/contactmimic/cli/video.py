@@ -47,8 +47,9 @@ class VideoRecorder:
             self.option.geomgroup[g] = 1
         self.frames: list[np.ndarray] = []
 
-    def capture(self, markers: list[tuple[np.ndarray, tuple[float, float, float, float]]]
-                | None = None) -> None:
+    def capture(
+        self, markers: list[tuple[np.ndarray, tuple[float, float, float, float]]] | None = None
+    ) -> None:
         self.data.qpos[:] = self.env.sim.qpos[0].detach().cpu().numpy()
         self.data.qvel[:] = self.env.sim.qvel[0].detach().cpu().numpy()
         if self.model.nmocap:
@@ -64,17 +65,23 @@ class VideoRecorder:
         scn = self.renderer.scene
         if scn.ngeom >= scn.maxgeom:
             return
-        mujoco.mjv_initGeom(scn.geoms[scn.ngeom], mujoco.mjtGeom.mjGEOM_SPHERE,
-                            np.array([radius, 0, 0]), np.asarray(pos, dtype=np.float64),
-                            np.eye(3).flatten(), np.asarray(rgba, dtype=np.float32))
+        mujoco.mjv_initGeom(
+            scn.geoms[scn.ngeom],
+            mujoco.mjtGeom.mjGEOM_SPHERE,
+            np.array([radius, 0, 0]),
+            np.asarray(pos, dtype=np.float64),
+            np.eye(3).flatten(),
+            np.asarray(rgba, dtype=np.float32),
+        )
         scn.ngeom += 1
 
     def save(self, fps: float) -> Path:
         import imageio.v2 as imageio
 
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        with imageio.get_writer(self.path, fps=fps, codec="libx264", quality=7,
-                                macro_block_size=16) as writer:
+        with imageio.get_writer(
+            self.path, fps=fps, codec="libx264", quality=7, macro_block_size=16
+        ) as writer:
             for frame in self.frames:
                 writer.append_data(frame)
         return self.path

@@ -14,8 +14,11 @@ class _Deterministic(torch.nn.Module):
         super().__init__()
         self.normalizer = actor.obs_normalizer
         self.mlp = actor.mlp
-        self.head = (actor.distribution.as_deterministic_output_module()
-                     if actor.distribution is not None else torch.nn.Identity())
+        self.head = (
+            actor.distribution.as_deterministic_output_module()
+            if actor.distribution is not None
+            else torch.nn.Identity()
+        )
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return self.head(self.mlp(self.normalizer(obs)))
@@ -31,17 +34,26 @@ def export_onnx(actor: Any, env: Any, task: str, path: Path) -> Path:
     obs_dim = int(env.get_observations()["actor"].shape[-1])
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    torch.onnx.export(module, (torch.zeros(1, obs_dim),), str(path), input_names=["obs"],
-                      output_names=["actions"], opset_version=18, dynamo=False)
+    torch.onnx.export(
+        module,
+        (torch.zeros(1, obs_dim),),
+        str(path),
+        input_names=["obs"],
+        output_names=["actions"],
+        opset_version=18,
+        dynamo=False,
+    )
     model = onnx.load(str(path))
     layout = env.observation_manager.describe()["actor"]
     meta = {
         "task": task,
         "joint_names": ",".join(env.robot.joint_names),
-        "kp": json.dumps(list(g1.KP)), "kd": json.dumps(list(g1.KD)),
+        "kp": json.dumps(list(g1.KP)),
+        "kd": json.dumps(list(g1.KD)),
         "effort": json.dumps(list(g1.EFFORT)),
-        "action_scale": json.dumps([float(x) for x in
-                                    env.action_manager.terms["joint_pos"].scale.tolist()]),
+        "action_scale": json.dumps(
+            [float(x) for x in env.action_manager.terms["joint_pos"].scale.tolist()]
+        ),
         "default_joint_pos": json.dumps(list(env.cfg.robot.default_joint_pos)),
         "observation_layout": json.dumps(layout),
         "control_dt": str(env.step_dt),

@@ -113,6 +113,7 @@ class Simulator:
                 nconmax=self.contacts_per_world,
                 njmax=self.constraints_per_world,
             )
+        wp.synchronize_device(self.wp_device)
         self._bind_views()
         self._graphs: dict[str, Any] = {}
         self._steps_since_check = 0
@@ -187,19 +188,24 @@ class Simulator:
 
     def _launch(self, name: str, fn: Callable[[], None]) -> None:
         with wp.ScopedDevice(self.wp_device):
-            if not (self.wp_device.is_cuda and self.cfg.use_cuda_graph):
+            if not self.wp_device.is_cuda:
                 fn()
+                return
+            stream = wp.stream_from_torch(torch.cuda.current_stream(self.device))
+            if not self.cfg.use_cuda_graph:
+                with wp.ScopedStream(stream):
+                    fn()
                 return
             graph = self._graphs.get(name)
             if graph is None:
                 graph = self._graphs[name] = self._capture(fn)
-            wp.capture_launch(
-                graph, stream=wp.stream_from_torch(torch.cuda.current_stream(self.device))
-            )
+            wp.capture_launch(graph, stream=stream)
 
     def _capture(self, fn: Callable[[], None]) -> Any:
         torch.cuda.synchronize(self.device)
-        fn()  # warm-up: compiles and loads every kernel outside the capture
+        # Warm-up outside the capture compiles and loads every kernel (for the step graph
+        # this advances the worlds by one extra control step, once).
+        fn()
         wp.synchronize_device(self.wp_device)
         with wp.ScopedCapture(device=self.wp_device) as capture:
             fn()

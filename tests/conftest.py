@@ -1,0 +1,37 @@
+"""Shared fixtures. The warp kernel cache is pointed at the repository before anything
+imports warp, so CPU kernels compile once (~minutes on a 2-core CI box) and are reused."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+os.environ.setdefault("WARP_CACHE_PATH", str(REPO / ".warp_cache"))
+
+import pytest  # noqa: E402
+import torch  # noqa: E402
+import warp as wp  # noqa: E402
+
+wp.config.quiet = True  # no per-module "load took" lines in the test output
+
+from contactmimic.envs.rl_env import ManagerBasedRLEnv  # noqa: E402
+from contactmimic.registry import get_task  # noqa: E402
+
+TRACKING_TASK = "Track-Stand-Squat"
+TRACKING_NUM_ENVS = 4
+
+
+@pytest.fixture(scope="session")
+def tracking_env() -> Iterator[ManagerBasedRLEnv]:
+    """ONE Track-Stand-Squat env (4 worlds, CPU) shared by every test of the session.
+
+    Tests must not assume a fresh state: call ``env.reset()`` where it matters, and put
+    back anything changed by hand (see ``test_env.py``)."""
+    torch.manual_seed(0)
+    env = ManagerBasedRLEnv(
+        get_task(TRACKING_TASK).env_cfg(), num_envs=TRACKING_NUM_ENVS, device="cpu"
+    )
+    yield env
+    env.close()

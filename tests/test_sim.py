@@ -1,0 +1,172 @@
+"""Physics facts of the simulation layer with the real backend (mujoco-warp on warp's CPU
+device): small box scenes built from raw MJCF, and the G1 scene under PD."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import pytest
+import torch
+
+from contactmimic.errors import ContactMimicError, SimulationBufferOverflowError
+from contactmimic.robots.g1 import constants as g1
+from contactmimic.sim.contact_sensors import ContactPair, ContactSensorView, contact_sensor_editor
+from contactmimic.sim.robot import RobotView
+from contactmimic.sim.scene import SceneCfg, compile_scene
+from contactmimic.sim.simulator import SimCfg, Simulator
+
+G = 9.81
+HALF = 0.1  # box half size (m)
+MASS = 2.0  # box mass (kg)
+STEPS_PER_S = 50  # control steps per second: 0.005 s x decimation 4
+
+
+def boxes_xml(positions: list[tuple[float, float, float]]) -> str:
+    """Floor + one free box (half size HALF, mass MASS) per position; same solver options
+    as the robot scenes so the compiled kernels are shared between tests."""
+    bodies = "\n".join(
+        f"""
+    <body name="box{i}" pos="{x} {y} {z}">
+      <freejoint name="box{i}_free"/>
+      <geom name="box{i}_geom" type="box" size="{HALF} {HALF} {HALF}" mass="{MASS}"
+            friction="1 0.005 0.0001"/>
+    </body>"""
+        for i, (x, y, z) in enumerate(positions)
+    )
+    return f"""
+<mujoco>
+  <option timestep="0.005" iterations="10" ls_iterations="20"/>
+  <worldbody>
+    <geom name="floor" type="plane" size="0 0 0.05" friction="1 0.005 0.0001"/>
+    {bodies}
+  </worldbody>
+</mujoco>"""
+
+
+def one_box_sim(z: float = 0.5, cfg: SimCfg | None = None) -> Simulator:
+    mjm = mujoco.MjModel.from_xml_string(boxes_xml([(0.0, 0.0, z)]))
+    return Simulator(mjm, num_worlds=2, device="cpu", cfg=cfg or SimCfg(decimation=4))
+
+
+def run(sim: Simulator, steps: int) -> None:
+    for _ in range(steps):
+        sim.step()
+
+
+def test_dropped_box_rests_at_half_height() -> None:
+    sim = one_box_sim(z=0.5)
+    run(sim, STEPS_PER_S)  # 1 s: lands after ~0.29 s, then settles
+    z = sim.qpos[:, 2]
+    assert torch.all((z - HALF).abs() < 0.005), z
+    assert torch.all(sim.qvel[:, :3].norm(dim=-1) < 0.05)
+    q = sim.qpos[:, 3:7]
+    assert torch.all(q[:, 0].abs() > 0.999), "box tipped over"
+
+
+def test_qpos_view_is_zero_copy() -> None:
+    sim = one_box_sim(z=0.5)
+    assert sim.qpos.data_ptr() == sim.wp_data.qpos.ptr
+    assert sim.qvel.data_ptr() == sim.wp_data.qvel.ptr
+    sim.qpos[1, 2] = 1.0  # world 1 starts 0.5 m higher than world 0
+    sim.qvel[0, 0] = 0.3  # and world 0 drifts along x
+    steps = 10  # 0.2 s: both still in free fall (world 0 lands at ~0.29 s)
+    run(sim, steps)
+    t = steps * sim.control_dt
+    drop = 0.5 * G * t * t
+    z = sim.qpos[:, 2]
+    assert z[0].item() == pytest.approx(0.5 - drop, abs=0.01)
+    assert z[1].item() == pytest.approx(1.0 - drop, abs=0.01)
+    assert (z[1] - z[0]).item() == pytest.approx(0.5, abs=1e-4)
+    assert sim.qpos[0, 0].item() == pytest.approx(0.3 * t, abs=1e-3)
+    assert sim.qpos[1, 0].item() == pytest.approx(0.0, abs=1e-6)
+    # ... and the physics kept going from the written states: both rest on the floor later.
+    run(sim, 2 * STEPS_PER_S)
+    assert torch.all((sim.qpos[:, 2] - HALF).abs() < 0.005)
+
+
+def test_per_world_friction_changes_sliding_distance() -> None:
+    sim = one_box_sim(z=HALF, cfg=SimCfg(decimation=4, per_world_fields=("geom_friction",)))
+    friction = sim.model_field("geom_friction")
+    assert friction.shape == (2, sim.mj_model.ngeom, 3)
+    mu = (0.2, 0.8)
+    friction[0, :, 0] = mu[0]  # floor and box: MuJoCo takes the larger of the two
+    friction[1, :, 0] = mu[1]
+    v0 = 1.5
+    sim.qvel[:, 0] = v0
+    run(sim, STEPS_PER_S)  # 1 s: both have stopped (low friction stops at ~0.76 s)
+    x = sim.qpos[:, 0]
+    expected = [v0 * v0 / (2.0 * m * G) for m in mu]  # 0.57 m and 0.14 m
+    assert x[0] > x[1] + 0.2, x
+    assert x[0].item() == pytest.approx(expected[0], rel=0.25)
+    assert x[1].item() == pytest.approx(expected[1], rel=0.25)
+    assert torch.all(sim.qvel[:, 0].abs() < 0.05), "boxes should have stopped"
+
+
+def test_buffer_overflow_raises_one_line_error() -> None:
+    grid = [(0.3 * i, 0.3 * j, HALF) for i in range(4) for j in range(2)]  # 8 resting boxes
+    mjm = mujoco.MjModel.from_xml_string(boxes_xml(grid))
+    cfg = SimCfg(
+        decimation=4, contacts_per_world=2, constraints_per_world=8, overflow_check_interval=1
+    )
+    sim = Simulator(mjm, num_worlds=2, device="cpu", cfg=cfg)
+    with pytest.raises(SimulationBufferOverflowError) as info:
+        sim.step()
+    msg = str(info.value)
+    assert isinstance(info.value, ContactMimicError)
+    assert "\n" not in msg
+    assert "overflow" in msg
+    assert "contacts (naconmax)" in msg or "constraint rows (njmax)" in msg
+    assert "2 contacts and 8 constraint rows per world" in msg
+    assert "SimCfg.contacts_per_world" in msg and "constraints_per_world" in msg
+
+
+def test_auto_sized_buffers_do_not_overflow() -> None:
+    grid = [(0.3 * i, 0.3 * j, HALF) for i in range(4) for j in range(2)]
+    mjm = mujoco.MjModel.from_xml_string(boxes_xml(grid))
+    sim = Simulator(mjm, num_worlds=2, device="cpu", cfg=SimCfg(overflow_check_interval=1))
+    run(sim, 5)  # raises if anything overflowed
+    sim.check_overflow()
+
+
+def test_contact_sensor_reads_weight() -> None:
+    spec = mujoco.MjSpec.from_string(boxes_xml([(0.0, 0.0, 0.35)]))
+    pairs = [ContactPair(name="box/floor", body="box0", other="floor")]
+    contact_sensor_editor(pairs)(spec)
+    mjm = spec.compile()
+    sim = Simulator(mjm, num_worlds=2, device="cpu", cfg=SimCfg(decimation=4))
+    view = ContactSensorView(mjm, sim.sensordata, pairs)
+    assert view.names == ("box/floor",)
+    for _ in range(5):  # 0.1 s: 0.05 m of the 0.25 m fall
+        sim.step()
+        assert torch.all(view.force_magnitude() == 0.0)
+    run(sim, STEPS_PER_S)
+    f = view.force_magnitude()
+    assert f.shape == (2, 1)
+    assert torch.allclose(f, torch.full_like(f, MASS * G), rtol=0.05), f
+    fz = view.force()[..., 2]  # the normal is vertical: |Fz| carries the weight
+    assert torch.allclose(fz.abs(), torch.full_like(fz, MASS * G), rtol=0.05)
+
+
+def test_contact_sensor_of_unknown_pair_raises() -> None:
+    mjm = mujoco.MjModel.from_xml_string(boxes_xml([(0.0, 0.0, 0.5)]))
+    sim = Simulator(mjm, num_worlds=2, device="cpu", cfg=SimCfg(decimation=4))
+    with pytest.raises(ContactMimicError, match="not in the scene"):
+        ContactSensorView(mjm, sim.sensordata, [ContactPair("nope", "box0", "floor")])
+
+
+def test_g1_stands_under_pd_at_default_pose() -> None:
+    mjm = compile_scene(SceneCfg())
+    sim = Simulator(mjm, num_worlds=2, device="cpu", cfg=SimCfg(decimation=4))
+    robot = RobotView(sim, g1.JOINT_NAMES, "pelvis")
+    # starts from the "stand" keyframe
+    assert torch.allclose(robot.root_pos_w[:, 2], torch.tensor(g1.DEFAULT_ROOT_HEIGHT))
+    default = torch.tensor(g1.DEFAULT_JOINT_POS).expand(2, -1)
+    robot.set_joint_targets(default)
+    run(sim, 2 * STEPS_PER_S)  # 2 s
+    assert torch.isfinite(sim.qpos).all()
+    assert torch.all(robot.root_pos_w[:, 2] > 0.65), robot.root_pos_w
+    up = -robot.projected_gravity_b[:, 2]  # cos(tilt) of the pelvis
+    assert torch.all(up > math.cos(0.3)), up
+    assert torch.allclose(robot.joint_pos, default, atol=0.1)
+    sim.check_overflow()  # the auto-sized buffers hold a standing G1

@@ -1,0 +1,126 @@
+"""Benchmark: raw physics vs full env step (and optionally one PPO iteration) of a task.
+
+    python tools/bench_env.py --task Track-Stand-Squat --num-envs 4096 --device cuda \
+        --steps 200 --ppo-iterations 5 --append-md docs/benchmarks.md
+
+Raw physics = ``Simulator.step`` (decimation substeps, CUDA graph on GPU) of the task's own
+scene with fixed servo targets; full env = ``env.step`` (actions, physics, commands,
+rewards, terminations, resets, observations). Both are timed after a warm-up that compiles
+every kernel, with the device synchronised around each timed block.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+os.environ.setdefault("WARP_CACHE_PATH", str(Path.cwd() / ".warp_cache"))
+
+import torch
+
+from contactmimic.envs.rl_env import ManagerBasedRLEnv
+from contactmimic.registry import get_task
+from contactmimic.sim.simulator import resolve_device
+
+
+def _sync(device: str) -> None:
+    if device.startswith("cuda"):
+        torch.cuda.synchronize()
+
+
+def _timed(fn, steps: int, device: str) -> float:
+    _sync(device)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        fn()
+    _sync(device)
+    return time.perf_counter() - t0
+
+
+def device_name(device: str) -> str:
+    if device.startswith("cuda"):
+        return torch.cuda.get_device_name(torch.device(device))
+    return f"CPU ({platform.processor() or platform.machine()}, {torch.get_num_threads()} threads)"
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--task", default="Track-Stand-Squat")
+    p.add_argument("--num-envs", type=int, default=64)
+    p.add_argument("--device", default=None)
+    p.add_argument("--steps", type=int, default=100)
+    p.add_argument("--warmup", type=int, default=10)
+    p.add_argument("--ppo-iterations", type=int, default=0)
+    p.add_argument("--append-md", default=None, help="append a result row to this Markdown file")
+    p.add_argument("--json", default=None, help="write the result as JSON here")
+    args = p.parse_args()
+
+    device = resolve_device(args.device)
+    spec = get_task(args.task)
+    t_build = time.perf_counter()
+    env = ManagerBasedRLEnv(spec.env_cfg(), num_envs=args.num_envs, device=device)
+    actions = torch.zeros(args.num_envs, env.num_actions, device=env.device)
+
+    def env_step() -> None:
+        actions.normal_(0.0, 0.3)
+        env.step(actions)
+
+    for _ in range(args.warmup):
+        env.sim.step()
+        env_step()
+    _sync(device)
+    build_s = time.perf_counter() - t_build
+
+    raw_s = _timed(env.sim.step, args.steps, device)
+    env_s = _timed(env_step, args.steps, device)
+    n = args.num_envs
+    result = {
+        "date": datetime.date.today().isoformat(),
+        "task": args.task,
+        "device": device_name(device),
+        "num_envs": n,
+        "decimation": env.cfg.sim.decimation,
+        "steps": args.steps,
+        "raw_physics_steps_per_s": n * args.steps / raw_s,
+        "env_steps_per_s": n * args.steps / env_s,
+        "raw_ms_per_step": 1e3 * raw_s / args.steps,
+        "env_ms_per_step": 1e3 * env_s / args.steps,
+        "build_and_warmup_s": build_s,
+    }
+    result["env_over_raw"] = result["env_steps_per_s"] / result["raw_physics_steps_per_s"]
+
+    if args.ppo_iterations > 0:
+        from rsl_rl.runners import OnPolicyRunner
+
+        cfg = spec.runner_cfg()
+        runner = OnPolicyRunner(env, cfg.to_rsl_rl(), log_dir=None, device=device)
+        runner.learn(1)  # warm-up (allocations, autotuning)
+        _sync(device)
+        t0 = time.perf_counter()
+        runner.learn(args.ppo_iterations)
+        _sync(device)
+        result["ppo_iteration_s"] = (time.perf_counter() - t0) / args.ppo_iterations
+        result["ppo_steps_per_env"] = cfg.num_steps_per_env
+
+    print(json.dumps(result, indent=2))
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=2))
+    if args.append_md:
+        ppo = f"{result['ppo_iteration_s']:.3f}" if "ppo_iteration_s" in result else "-"
+        row = (
+            f"| {result['date']} | {result['device']} | {args.task} | {n} | "
+            f"{result['raw_physics_steps_per_s']:,.0f} ({result['raw_ms_per_step']:.2f} ms) | "
+            f"{result['env_steps_per_s']:,.0f} ({result['env_ms_per_step']:.2f} ms) | "
+            f"{100 * result['env_over_raw']:.0f}% | {ppo} |\n"
+        )
+        with open(args.append_md, "a") as f:
+            f.write(row)
+
+
+if __name__ == "__main__":
+    main()
