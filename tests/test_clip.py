@@ -10,10 +10,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
-from contactmimic.robots.g1 import constants as g1
 
 from contactmimic.errors import ClipFormatError
 from contactmimic.motion.clip import MotionClip, default_metadata, load_clip, save_clip
+from contactmimic.robots.g1 import constants as g1
 
 REPO = Path(__file__).resolve().parents[1]
 CLIP_PATH = REPO / "data" / "humoto_clips" / "stand_squat.npz"

@@ -3,8 +3,6 @@ device): small box scenes built from raw MJCF, and the G1 scene under PD."""
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 import pytest
 import torch
@@ -98,32 +96,46 @@ def test_per_world_friction_changes_sliding_distance() -> None:
     x = sim.qpos[:, 0]
     expected = [v0 * v0 / (2.0 * m * G) for m in mu]  # 0.57 m and 0.14 m
     assert x[0] > x[1] + 0.2, x
-    assert x[0].item() == pytest.approx(expected[0], rel=0.25)
-    assert x[1].item() == pytest.approx(expected[1], rel=0.25)
+    assert x[0].item() == pytest.approx(expected[0], rel=0.1)
+    assert x[1].item() == pytest.approx(expected[1], rel=0.1)
     assert torch.all(sim.qvel[:, 0].abs() < 0.05), "boxes should have stopped"
 
 
+def box_grid(z: float) -> list[tuple[float, float, float]]:
+    return [(0.3 * i, 0.3 * j, z) for i in range(4) for j in range(2)]  # 8 boxes
+
+
 def test_buffer_overflow_raises_one_line_error() -> None:
-    grid = [(0.3 * i, 0.3 * j, HALF) for i in range(4) for j in range(2)]  # 8 resting boxes
-    mjm = mujoco.MjModel.from_xml_string(boxes_xml(grid))
+    # 5 mm above the floor: no contact at start, 8 boxes x 4 points once they land
+    mjm = mujoco.MjModel.from_xml_string(boxes_xml(box_grid(HALF + 0.005)))
     cfg = SimCfg(
         decimation=4, contacts_per_world=2, constraints_per_world=8, overflow_check_interval=1
     )
     sim = Simulator(mjm, num_worlds=2, device="cpu", cfg=cfg)
     with pytest.raises(SimulationBufferOverflowError) as info:
-        sim.step()
+        run(sim, 10)  # lands within ~0.03 s; checked after every control step
     msg = str(info.value)
     assert isinstance(info.value, ContactMimicError)
     assert "\n" not in msg
     assert "overflow" in msg
-    assert "contacts (naconmax)" in msg or "constraint rows (njmax)" in msg
+    assert "exceeded" in msg and ("(naconmax)" in msg or "(njmax)" in msg)  # what overflowed
     assert "2 contacts and 8 constraint rows per world" in msg
     assert "SimCfg.contacts_per_world" in msg and "constraints_per_world" in msg
 
 
+def test_overflow_in_initial_state_raises_one_line_error() -> None:
+    mjm = mujoco.MjModel.from_xml_string(boxes_xml(box_grid(HALF - 0.001)))  # touching
+    cfg = SimCfg(contacts_per_world=2, constraints_per_world=8)
+    with pytest.raises(SimulationBufferOverflowError) as info:
+        Simulator(mjm, num_worlds=2, device="cpu", cfg=cfg)
+    msg = str(info.value)
+    assert "\n" not in msg
+    assert "initial state has 32 contacts" in msg
+    assert "SimCfg.contacts_per_world" in msg
+
+
 def test_auto_sized_buffers_do_not_overflow() -> None:
-    grid = [(0.3 * i, 0.3 * j, HALF) for i in range(4) for j in range(2)]
-    mjm = mujoco.MjModel.from_xml_string(boxes_xml(grid))
+    mjm = mujoco.MjModel.from_xml_string(boxes_xml(box_grid(HALF - 0.001)))
     sim = Simulator(mjm, num_worlds=2, device="cpu", cfg=SimCfg(overflow_check_interval=1))
     run(sim, 5)  # raises if anything overflowed
     sim.check_overflow()
@@ -156,6 +168,9 @@ def test_contact_sensor_of_unknown_pair_raises() -> None:
 
 
 def test_g1_stands_under_pd_at_default_pose() -> None:
+    """Position servos at the default pose hold the stand keyframe for 0.75 s, and the
+    batched mujoco-warp worlds follow C MuJoCo. (Pure PD at these gains tips forward at
+    ~1.1 s, see the xfail in test_g1_model.py, so 2 s would test the gains, not the sim.)"""
     mjm = compile_scene(SceneCfg())
     sim = Simulator(mjm, num_worlds=2, device="cpu", cfg=SimCfg(decimation=4))
     robot = RobotView(sim, g1.JOINT_NAMES, "pelvis")
@@ -163,10 +178,18 @@ def test_g1_stands_under_pd_at_default_pose() -> None:
     assert torch.allclose(robot.root_pos_w[:, 2], torch.tensor(g1.DEFAULT_ROOT_HEIGHT))
     default = torch.tensor(g1.DEFAULT_JOINT_POS).expand(2, -1)
     robot.set_joint_targets(default)
-    run(sim, 2 * STEPS_PER_S)  # 2 s
+    steps = round(0.75 / sim.control_dt)
+    run(sim, steps)
     assert torch.isfinite(sim.qpos).all()
     assert torch.all(robot.root_pos_w[:, 2] > 0.65), robot.root_pos_w
     up = -robot.projected_gravity_b[:, 2]  # cos(tilt) of the pelvis
-    assert torch.all(up > math.cos(0.3)), up
-    assert torch.allclose(robot.joint_pos, default, atol=0.1)
+    assert torch.all(up > 0.9), up
     sim.check_overflow()  # the auto-sized buffers hold a standing G1
+
+    d = mujoco.MjData(mjm)  # C MuJoCo reference
+    mujoco.mj_resetDataKeyframe(mjm, d, 0)
+    d.ctrl[robot.actuator_idx.numpy()] = g1.DEFAULT_JOINT_POS
+    for _ in range(steps * sim.cfg.decimation):
+        mujoco.mj_step(mjm, d)
+    ref = torch.as_tensor(d.qpos[:3], dtype=torch.float32).expand(2, -1)
+    assert torch.allclose(robot.root_pos_w, ref, atol=1e-3), (robot.root_pos_w, ref)

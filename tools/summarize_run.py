@@ -35,7 +35,9 @@ def main() -> None:
     p.add_argument("--json", type=Path, default=None)
     args = p.parse_args()
     scalars = load_scalars(args.run_dir)
-    tags = [t for t in args.tags if t in scalars]
+    # a tag ending in "/" selects every scalar under that prefix
+    tags = [t for want in args.tags for t in sorted(scalars)
+            if t == want or (want.endswith("/") and t.startswith(want))]
     steps = sorted({s for t in tags for s, _ in scalars[t]})
     if not steps:
         raise SystemExit(f"no scalars found in {args.run_dir}")

@@ -33,7 +33,9 @@ class JointPositionAction:
         if offset is not None:
             self.offset = torch.as_tensor(offset, device=dev, dtype=torch.float32)
         elif use_default_offset:
-            self.offset = env.default_joint_pos[0].clone()
+            # (N, dim) view, not a copy: per-world changes of env.default_joint_pos (the
+            # start-up calibration-offset event) reach the servo targets.
+            self.offset = env.default_joint_pos
         else:
             self.offset = torch.zeros(self.dim, device=dev)
         self.raw = torch.zeros(env.num_envs, self.dim, device=dev)

@@ -219,11 +219,12 @@ class MotionCommand(CommandTerm):
 
     def _sampling_probabilities(self) -> torch.Tensor:
         p = self.bin_failed_count + self.adaptive_uniform_ratio / self.num_bins
-        if self.kernel.numel() > 1:  # spread a bin's failures to the bins before it
+        if self.kernel.numel() > 1:  # spread a bin's failures to the bins before it:
+            # p'[i] = sum_j kernel[j] * p[i + j] (conv1d is a cross-correlation)
             padded = torch.nn.functional.pad(
                 p[None, None], (0, self.kernel.numel() - 1), mode="replicate"
             )
-            p = torch.nn.functional.conv1d(padded, self.kernel.flip(0)[None, None]).view(-1)
+            p = torch.nn.functional.conv1d(padded, self.kernel[None, None]).view(-1)
         return p / p.sum()
 
     def _resample(self, env_mask: torch.Tensor) -> None:

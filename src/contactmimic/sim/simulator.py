@@ -102,10 +102,24 @@ class Simulator:
         if mjm.nkey > 0:
             mujoco.mj_resetDataKeyframe(mjm, self.mj_data, 0)
         mujoco.mj_forward(mjm, self.mj_data)
+        if (
+            self.mj_data.ncon > self.contacts_per_world
+            or self.mj_data.nefc > self.constraints_per_world
+        ):  # put_data would raise a bare ValueError
+            raise SimulationBufferOverflowError(
+                f"mujoco-warp buffer overflow: the initial state has {self.mj_data.ncon} "
+                f"contacts and {self.mj_data.nefc} constraint rows but the buffers hold "
+                f"{self.contacts_per_world} contacts and {self.constraints_per_world} "
+                "constraint rows per world; raise SimCfg.contacts_per_world / "
+                "constraints_per_world (cm-train --contacts-per-world N) and rerun"
+            )
 
         with wp.ScopedDevice(self.wp_device):
             batch = {name: num_worlds for name in cfg.per_world_fields}
             self.wp_model = mjw.put_model(mjm, batch_sizes=batch or None)
+            # Solver iteration limits are not losses: don't print them from every kernel.
+            quiet = int(mjw.OverflowType.ITERATIONS) | int(mjw.OverflowType.LS_ITERATIONS)
+            self.wp_model.opt.warn_overflow = int(self.wp_model.opt.warn_overflow) & ~quiet
             self.wp_data = mjw.put_data(
                 mjm,
                 self.mj_data,

@@ -1,0 +1,50 @@
+"""Task registry: lookup, listing and the error for an unknown task id."""
+
+from __future__ import annotations
+
+import pytest
+
+from contactmimic.envs.env_cfg import EnvCfg
+from contactmimic.errors import ContactMimicError, UnknownTaskError
+from contactmimic.registry import TaskSpec, get_task, list_tasks, register_task
+from contactmimic.rl.runner_cfg import RunnerCfg
+
+
+def test_unknown_task_names_the_list_command() -> None:
+    with pytest.raises(UnknownTaskError) as info:
+        get_task("Nope")
+    msg = str(info.value)
+    assert isinstance(info.value, ContactMimicError)
+    assert "'Nope'" in msg and "cm-train --list" in msg
+    assert "\n" not in msg
+
+
+def test_unknown_task_suggests_close_names() -> None:
+    with pytest.raises(UnknownTaskError, match="did you mean Track-Stand-Squat"):
+        get_task("Track-Stand-Squad")
+
+
+def test_list_tasks_includes_stand_squat() -> None:
+    tasks = list_tasks()
+    names = [t.name for t in tasks]
+    assert "Track-Stand-Squat" in names
+    assert names == sorted(names)
+    assert all(isinstance(t, TaskSpec) and t.description for t in tasks)
+
+
+def test_task_builds_configs() -> None:
+    spec = get_task("Track-Stand-Squat")
+    env_cfg = spec.env_cfg()
+    assert isinstance(env_cfg, EnvCfg)
+    assert env_cfg.episode_length_s == 10.0
+    assert {"actor", "critic"} <= set(env_cfg.observations)
+    assert isinstance(spec.runner_cfg(), RunnerCfg)
+    assert spec.env_cfg() is not env_cfg  # a fresh config per call: tasks can edit theirs
+
+
+def test_registering_a_different_spec_twice_fails() -> None:
+    spec = get_task("Track-Stand-Squat")
+    assert register_task(spec) is spec  # the same spec again is fine
+    clash = TaskSpec(name=spec.name, env_cfg=spec.env_cfg, runner_cfg=spec.runner_cfg)
+    with pytest.raises(ValueError, match="registered twice"):
+        register_task(clash)
