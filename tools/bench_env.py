@@ -58,12 +58,15 @@ def main() -> None:
     p.add_argument("--ppo-iterations", type=int, default=0)
     p.add_argument("--append-md", default=None, help="append a result row to this Markdown file")
     p.add_argument("--json", default=None, help="write the result as JSON here")
+    p.add_argument("--eager", action="store_true", help="do not capture the env step as a graph")
     args = p.parse_args()
 
     device = resolve_device(args.device)
     spec = get_task(args.task)
     t_build = time.perf_counter()
-    env = ManagerBasedRLEnv(spec.env_cfg(), num_envs=args.num_envs, device=device)
+    env_cfg = spec.env_cfg()
+    env_cfg.capture_step_graph = not args.eager
+    env = ManagerBasedRLEnv(env_cfg, num_envs=args.num_envs, device=device)
     actions = torch.zeros(args.num_envs, env.num_actions, device=env.device)
 
     def env_step() -> None:
@@ -91,6 +94,7 @@ def main() -> None:
         "raw_ms_per_step": 1e3 * raw_s / args.steps,
         "env_ms_per_step": 1e3 * env_s / args.steps,
         "build_and_warmup_s": build_s,
+        "env_step_graph": bool(env._use_step_graph and env._step_graph is not None),
     }
     result["env_over_raw"] = result["env_steps_per_s"] / result["raw_physics_steps_per_s"]
 

@@ -12,11 +12,11 @@ from pathlib import Path
 
 os.environ.setdefault("WARP_CACHE_PATH", str(Path.cwd() / ".warp_cache"))
 
-import torch  # noqa: E402
-from torch.profiler import ProfilerActivity, profile  # noqa: E402
+import torch
+from torch.profiler import ProfilerActivity, profile
 
-from contactmimic.envs.rl_env import ManagerBasedRLEnv  # noqa: E402
-from contactmimic.registry import get_task  # noqa: E402
+from contactmimic.envs.rl_env import ManagerBasedRLEnv
+from contactmimic.registry import get_task
 
 
 def main() -> None:

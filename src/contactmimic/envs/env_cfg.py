@@ -44,3 +44,5 @@ class EnvCfg:
     """Episode statistics are averaged over this many steps (one PPO rollout) and emitted
     once in ``extras['log']``."""
     seed: int = 0
+    capture_step_graph: bool = True
+    """On CUDA, replay the whole env step as one CUDA graph (after 3 eager steps)."""

@@ -8,6 +8,8 @@ work on boolean world masks, so the step never waits on the host.
 from __future__ import annotations
 
 import dataclasses
+import warnings
+from collections.abc import Callable, Hashable
 from typing import Any
 
 import torch
@@ -72,41 +74,104 @@ class ManagerBasedRLEnv(VecEnv):
         self._log_count = torch.zeros((), device=dev)
         self._steps_in_log_window = 0
 
+        self._constants: dict[Hashable, Any] = {}
+        self._actions_in = torch.zeros(num_envs, self.num_actions, device=dev)
+        self._rewards = torch.zeros(num_envs, device=dev)
+        self._dones = torch.zeros(num_envs, dtype=torch.bool, device=dev)
+        self._time_outs = torch.zeros(num_envs, dtype=torch.bool, device=dev)
+        self._use_step_graph = self.device.startswith("cuda") and cfg.capture_step_graph
+        self._step_graph: torch.cuda.CUDAGraph | None = None
+        self._eager_steps_before_capture = 3
+        self.obs_buf: TensorDict | None = None
+
         self.event_manager.apply("startup")
         everyone = torch.ones(num_envs, dtype=torch.bool, device=dev)
         self._reset(everyone, log=False)
-        self.obs_buf = self.observation_manager.compute()
+        self._write_observations()
+
+    # ----------------------------------------------------------------- helpers
+    def constant(self, key: Hashable, build: Callable[[], Any]) -> Any:
+        """A device constant built once (terms use it for index tensors, so the step does
+        no host-to-device copies and can be captured in a CUDA graph)."""
+        value = self._constants.get(key)
+        if value is None:
+            value = self._constants[key] = build()
+        return value
 
     # ----------------------------------------------------------------- VecEnv
     def get_observations(self) -> TensorDict:
         return self.obs_buf
 
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
-        self.action_manager.process(actions.to(self.device))
-        self.action_manager.apply()
-        self.sim.step()
-        self.episode_length_buf += 1
+        self._actions_in.copy_(actions)
+        if self._use_step_graph:
+            self._graph_step()
+        else:
+            self._step_core()
         self.common_step_counter += 1
-
-        self.command_manager.compute(self.step_dt)
-        dones = self.termination_manager.compute()
-        rewards = self.reward_manager.compute(self.step_dt).clone()
-        time_outs = self.termination_manager.time_outs.clone()
-        self._reset(dones)
-        self.event_manager.apply("interval", dt=self.step_dt)
-        self.obs_buf = self.observation_manager.compute()
-
-        extras: dict[str, Any] = {"time_outs": time_outs}
+        self.sim.after_step()
+        # Outputs are copies: rsl-rl keeps references across steps, the buffers are reused.
+        extras: dict[str, Any] = {"time_outs": self._time_outs.clone()}
         self._steps_in_log_window += 1
         if self._steps_in_log_window >= self.cfg.log_interval_steps:
             extras["log"] = self._flush_logs()
-        return self.obs_buf, rewards, dones.clone(), extras
+        return self.obs_buf.clone(), self._rewards.clone(), self._dones.clone(), extras
+
+    def _step_core(self) -> None:
+        """All device work of one step, writing into persistent buffers only."""
+        self.action_manager.process(self._actions_in)
+        self.action_manager.apply()
+        self.sim.physics_step()
+        self.episode_length_buf += 1
+        self.command_manager.compute(self.step_dt)
+        self._dones.copy_(self.termination_manager.compute())
+        self._rewards.copy_(self.reward_manager.compute(self.step_dt))
+        self._time_outs.copy_(self.termination_manager.time_outs)
+        self._reset(self._dones)
+        self.event_manager.apply("interval", dt=self.step_dt)
+        self._write_observations()
+
+    def _write_observations(self) -> None:
+        obs = self.observation_manager.compute()
+        if self.obs_buf is None:
+            self.obs_buf = obs.clone()
+        else:
+            self.obs_buf.update_(obs)
+
+    def _graph_step(self) -> None:
+        """CUDA: after a few eager steps, capture the whole step (torch terms and the
+        mujoco-warp substeps) in one CUDA graph and replay it."""
+        if self._step_graph is None:
+            if self._eager_steps_before_capture > 0:
+                self._eager_steps_before_capture -= 1
+                self._step_core()
+                return
+            try:
+                self._step_graph = self._capture_step()
+            except Exception as exc:  # keep training correct, just slower
+                warnings.warn(
+                    f"CUDA graph capture of the env step failed ({exc!r}); stepping eagerly",
+                    stacklevel=2,
+                )
+                self._use_step_graph = False
+                torch.cuda.synchronize(self.device)
+                self._step_core()
+                return
+        self._step_graph.replay()
+
+    def _capture_step(self) -> torch.cuda.CUDAGraph:
+        graph = torch.cuda.CUDAGraph()
+        torch.cuda.synchronize(self.device)
+        with torch.cuda.graph(graph), self.sim.external_capture():
+            self._step_core()
+        graph.replay()  # capturing only records: this performs the step
+        return graph
 
     def reset(self) -> TensorDict:
         """Reset every world (rsl-rl does not need it; tools and tests do)."""
         self._reset(torch.ones(self.num_envs, dtype=torch.bool, device=self.device), log=False)
-        self.obs_buf = self.observation_manager.compute()
-        return self.obs_buf
+        self._write_observations()
+        return self.obs_buf.clone()
 
     # ----------------------------------------------------------------- resets
     def _reset(self, env_mask: torch.Tensor, log: bool = True) -> None:
@@ -126,9 +191,10 @@ class ManagerBasedRLEnv(VecEnv):
         if log:
             w = env_mask.float()
             for k, v in logs.items():
-                s = (v.float() * w).sum()
-                self._log_sums[k] = self._log_sums[k] + s if k in self._log_sums else s
-            self._log_count = self._log_count + w.sum()
+                if k not in self._log_sums:
+                    self._log_sums[k] = torch.zeros((), device=self.device)
+                self._log_sums[k].add_((v.float() * w).sum())
+            self._log_count.add_(w.sum())
 
     def _flush_logs(self) -> dict[str, torch.Tensor]:
         """Means over the episodes that ended in the window; where none ended, the last
@@ -140,8 +206,8 @@ class ManagerBasedRLEnv(VecEnv):
             last = self._log_last.get(k, torch.zeros_like(mean))
             out[k] = torch.where(has, mean, last)
             self._log_last[k] = out[k]
-        self._log_sums = {}
-        self._log_count = torch.zeros((), device=self.device)
+            s.zero_()
+        self._log_count.zero_()
         self._steps_in_log_window = 0
         return out
 

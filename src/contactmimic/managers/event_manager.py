@@ -35,7 +35,7 @@ class EventManager:
     def _draw_interval(self, name: str, cfg: EventTermCfg, env_mask: torch.Tensor) -> None:
         lo, hi = cfg.interval_range_s  # type: ignore[misc]
         drawn = torch.rand(self.env.num_envs, device=self.env.device) * (hi - lo) + lo
-        self.time_left[name] = torch.where(env_mask, drawn, self.time_left[name])
+        self.time_left[name].copy_(torch.where(env_mask, drawn, self.time_left[name]))
 
     def apply(self, mode: str, env_mask: torch.Tensor | None = None, dt: float = 0.0) -> None:
         if mode == "interval":

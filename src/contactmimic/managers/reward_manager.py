@@ -40,7 +40,7 @@ class RewardManager:
             f"Episode_Reward/{t.name}": self.episode_sums[i] / denom
             for i, t in enumerate(self.terms)
         }
-        self.episode_sums = torch.where(env_mask, 0.0, self.episode_sums)
+        self.episode_sums.masked_fill_(env_mask[None, :], 0.0)
         for t in self.terms:
             t.reset(env_mask)
         return logs

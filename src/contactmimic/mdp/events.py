@@ -16,8 +16,13 @@ def push_by_setting_velocity(
 ) -> None:
     """Add a random root velocity (world linear, body angular) to the worlds in the mask."""
     keys = ("x", "y", "z", "roll", "pitch", "yaw")
-    lo = torch.tensor([velocity_range.get(k, (0.0, 0.0))[0] for k in keys], device=env.device)
-    hi = torch.tensor([velocity_range.get(k, (0.0, 0.0))[1] for k in keys], device=env.device)
+    lo, hi = env.constant(
+        ("push_range", id(velocity_range)),
+        lambda: torch.tensor(
+            [[velocity_range.get(k, (0.0, 0.0))[i] for k in keys] for i in (0, 1)],
+            device=env.device,
+        ),
+    )
     dv = torch.rand(env.num_envs, 6, device=env.device) * (hi - lo) + lo
     d = env.robot.root_dof_adr
     env.sim.qvel[:, d : d + 6] += dv * env_mask[:, None].float()

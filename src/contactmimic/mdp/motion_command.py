@@ -3,6 +3,7 @@ initialisation and adaptive (failure-weighted) sampling of start frames by time 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -29,6 +30,17 @@ def resolve_clip_path(path: str | Path) -> Path:
         return p
     repo = Path(__file__).resolve().parents[3]
     return repo / p
+
+
+_AXES = ("x", "y", "z", "roll", "pitch", "yaw")
+
+
+def _range_tensors(
+    ranges: dict[str, tuple[float, float]], dev: Any
+) -> tuple[torch.Tensor, torch.Tensor]:
+    lo = torch.tensor([ranges.get(k, (0.0, 0.0))[0] for k in _AXES], device=dev)
+    hi = torch.tensor([ranges.get(k, (0.0, 0.0))[1] for k in _AXES], device=dev)
+    return lo, hi
 
 
 class MotionCommand(CommandTerm):
@@ -114,6 +126,27 @@ class MotionCommand(CommandTerm):
         ):
             self.metrics[key] = torch.zeros(n, device=dev)
 
+    # ---------------------------------------------------------------- reset noise
+    @property
+    def pose_range(self) -> dict[str, tuple[float, float]]:
+        """Root pose noise at reset per axis (x, y, z, roll, pitch, yaw)."""
+        return self._pose_range
+
+    @pose_range.setter
+    def pose_range(self, ranges: dict[str, tuple[float, float]]) -> None:
+        self._pose_range = dict(ranges)
+        self._pose_lo, self._pose_hi = _range_tensors(self._pose_range, self.device)
+
+    @property
+    def velocity_range(self) -> dict[str, tuple[float, float]]:
+        """Root velocity noise at reset per axis (x, y, z, roll, pitch, yaw)."""
+        return self._velocity_range
+
+    @velocity_range.setter
+    def velocity_range(self, ranges: dict[str, tuple[float, float]]) -> None:
+        self._velocity_range = dict(ranges)
+        self._vel_lo, self._vel_hi = _range_tensors(self._velocity_range, self.device)
+
     # ---------------------------------------------------------------- reference
     @property
     def command(self) -> torch.Tensor:
@@ -194,28 +227,30 @@ class MotionCommand(CommandTerm):
         delta_ori = yaw_quat(quat_mul(robot_anchor_quat, quat_conj(ref_anchor_quat)))
         nb = self.ref_body_pos.shape[1]
         delta_ori = delta_ori.expand(-1, nb, -1)
-        self.body_pos_relative_w = delta_pos + quat_apply(
-            delta_ori, self.body_pos_w - ref_anchor_pos
+        self.body_pos_relative_w.copy_(
+            delta_pos + quat_apply(delta_ori, self.body_pos_w - ref_anchor_pos)
         )
-        self.body_quat_relative_w = quat_mul(delta_ori, self.body_quat_w)
+        self.body_quat_relative_w.copy_(quat_mul(delta_ori, self.body_quat_w))
 
     def _update(self) -> None:
-        self.time_steps = torch.clamp(self.time_steps + 1, max=self.num_frames - 1)
+        self.time_steps.copy_(torch.clamp(self.time_steps + 1, max=self.num_frames - 1))
         self._refresh_relative()
         self._update_metrics()
 
     def _update_metrics(self) -> None:
         m = self.metrics
-        m["error_anchor_pos"] = (self.anchor_pos_w - self.robot_anchor_pos_w).norm(dim=-1)
-        m["error_anchor_rot"] = quat_error_magnitude(self.anchor_quat_w, self.robot_anchor_quat_w)
-        m["error_body_pos"] = (
+        m["error_anchor_pos"].copy_((self.anchor_pos_w - self.robot_anchor_pos_w).norm(dim=-1))
+        m["error_anchor_rot"].copy_(
+            quat_error_magnitude(self.anchor_quat_w, self.robot_anchor_quat_w)
+        )
+        m["error_body_pos"].copy_(
             (self.body_pos_relative_w - self.robot_body_pos_w).norm(dim=-1).mean(-1)
         )
-        m["error_body_rot"] = quat_error_magnitude(
-            self.body_quat_relative_w, self.robot_body_quat_w
-        ).mean(-1)
-        m["error_joint_pos"] = (self.joint_pos - self.env.robot.joint_pos).norm(dim=-1)
-        m["error_joint_vel"] = (self.joint_vel - self.env.robot.joint_vel).norm(dim=-1)
+        m["error_body_rot"].copy_(
+            quat_error_magnitude(self.body_quat_relative_w, self.robot_body_quat_w).mean(-1)
+        )
+        m["error_joint_pos"].copy_((self.joint_pos - self.env.robot.joint_pos).norm(dim=-1))
+        m["error_joint_vel"].copy_((self.joint_vel - self.env.robot.joint_vel).norm(dim=-1))
 
     def _sampling_probabilities(self) -> torch.Tensor:
         p = self.bin_failed_count + self.adaptive_uniform_ratio / self.num_bins
@@ -234,22 +269,19 @@ class MotionCommand(CommandTerm):
         frames_per_bin = (self.num_frames - 1) / self.num_bins
         fail_bins = (self.time_steps.float() / frames_per_bin).long().clamp(max=self.num_bins - 1)
         current = torch.zeros(self.num_bins, device=dev).scatter_add_(0, fail_bins, failed.float())
-        self.bin_failed_count = (
-            self.adaptive_alpha * current + (1.0 - self.adaptive_alpha) * self.bin_failed_count
-        )
+        self.bin_failed_count.mul_(1.0 - self.adaptive_alpha).add_(self.adaptive_alpha * current)
 
+        # Inverse-CDF sampling of bins (capturable in a CUDA graph, unlike multinomial).
         probs = self._sampling_probabilities()
-        bins = torch.multinomial(probs, n, replacement=True)
+        cdf = probs.cumsum(0)
+        u = torch.rand(n, device=dev) * cdf[-1]
+        bins = torch.searchsorted(cdf, u).clamp(max=self.num_bins - 1)
         frame = ((bins.float() + torch.rand(n, device=dev)) * frames_per_bin).long()
         frame = frame.clamp(max=self.num_frames - 2)
-        self.time_steps = torch.where(env_mask, frame, self.time_steps)
-        entropy = -(probs * (probs + 1e-12).log()).sum() / torch.log(
-            torch.tensor(float(max(self.num_bins, 2)), device=dev)
-        )
-        self.metrics["sampling_entropy"] = entropy.expand(n).clone()
-        self.metrics["sampling_top1_bin"] = (
-            (probs.argmax().float() / self.num_bins).expand(n).clone()
-        )
+        self.time_steps.copy_(torch.where(env_mask, frame, self.time_steps))
+        entropy = -(probs * (probs + 1e-12).log()).sum() / math.log(max(self.num_bins, 2))
+        self.metrics["sampling_entropy"].copy_(entropy.expand(n))
+        self.metrics["sampling_top1_bin"].copy_((probs.argmax().float() / self.num_bins).expand(n))
 
         self._write_reference_state(env_mask)
 
@@ -258,13 +290,8 @@ class MotionCommand(CommandTerm):
         n, dev = self.num_envs, self.device
         ts = self.time_steps
 
-        def draw(ranges: dict[str, tuple[float, float]], keys: Sequence[str]) -> torch.Tensor:
-            lo = torch.tensor([ranges.get(k, (0.0, 0.0))[0] for k in keys], device=dev)
-            hi = torch.tensor([ranges.get(k, (0.0, 0.0))[1] for k in keys], device=dev)
-            return torch.rand(n, len(keys), device=dev) * (hi - lo) + lo
-
-        pose = draw(self.pose_range, ("x", "y", "z", "roll", "pitch", "yaw"))
-        vel = draw(self.velocity_range, ("x", "y", "z", "roll", "pitch", "yaw"))
+        pose = self._pose_lo + torch.rand(n, 6, device=dev) * (self._pose_hi - self._pose_lo)
+        vel = self._vel_lo + torch.rand(n, 6, device=dev) * (self._vel_hi - self._vel_lo)
         root_pos = self.ref_root_pos[ts] + pose[:, :3]
         dq = quat_from_euler_xyz(pose[:, 3], pose[:, 4], pose[:, 5])
         root_quat = quat_mul(dq, self.ref_root_quat[ts])

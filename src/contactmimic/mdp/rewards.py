@@ -67,6 +67,9 @@ def joint_pos_limits(env: Any) -> torch.Tensor:
 
 def undesired_contacts(env: Any, pair_names: Sequence[str], threshold: float = 1.0) -> torch.Tensor:
     """Number of listed contact pairs whose net force exceeds ``threshold`` newtons."""
-    idx = [env.contacts.names.index(n) for n in pair_names]
+    idx = env.constant(
+        ("contact_index", tuple(pair_names)),
+        lambda: torch.tensor([env.contacts.names.index(n) for n in pair_names], device=env.device),
+    )
     force = env.contacts.force_magnitude()[:, idx]
     return (force > threshold).float().sum(-1)

@@ -32,7 +32,7 @@ def bad_anchor_height(env: Any, command_name: str, threshold: float) -> torch.Te
 def bad_anchor_orientation(env: Any, command_name: str, threshold: float) -> torch.Tensor:
     """Difference of the z component of gravity projected into reference and robot anchor."""
     cmd = _motion(env, command_name)
-    g = torch.tensor((0.0, 0.0, -1.0), device=env.device).expand(env.num_envs, 3)
+    g = env.robot.gravity_w
     ref = quat_apply_inverse(cmd.anchor_quat_w, g)
     robot = quat_apply_inverse(cmd.robot_anchor_quat_w, g)
     return (ref[:, 2] - robot[:, 2]).abs() > threshold
@@ -43,7 +43,9 @@ def bad_body_height(
 ) -> torch.Tensor:
     """Any listed tracked body (end effectors) off its reference height by > threshold."""
     cmd = _motion(env, command_name)
-    names = list(cmd.clip_body_names)
-    idx = [names.index(b) for b in body_names]
+    idx = env.constant(
+        ("tracked_index", tuple(body_names)),
+        lambda: torch.tensor([cmd.clip_body_names.index(b) for b in body_names], device=env.device),
+    )
     err = (cmd.body_pos_relative_w[:, idx, 2] - cmd.robot_body_pos_w[:, idx, 2]).abs()
     return (err > threshold).any(-1)

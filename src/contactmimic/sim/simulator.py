@@ -8,7 +8,8 @@ host synchronisation.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import contextlib
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -130,6 +131,7 @@ class Simulator:
         wp.synchronize_device(self.wp_device)
         self._bind_views()
         self._graphs: dict[str, Any] = {}
+        self._external_capture = False
         self._steps_since_check = 0
 
     # ------------------------------------------------------------------ views
@@ -185,11 +187,34 @@ class Simulator:
 
     def step(self) -> None:
         """Advance every world by one control step (``decimation`` physics steps)."""
+        self.physics_step()
+        self.after_step()
+
+    def physics_step(self) -> None:
+        """The device work of ``step`` (no host interaction; capturable)."""
         self._launch("step", self._substeps)
+
+    def after_step(self) -> None:
+        """Host-side cadence: every ``overflow_check_interval`` steps, check overflows."""
         if self.cfg.overflow_check_interval > 0:
             self._steps_since_check += 1
             if self._steps_since_check >= self.cfg.overflow_check_interval:
                 self.check_overflow()
+
+    @contextlib.contextmanager
+    def external_capture(self) -> Iterator[None]:
+        """While torch captures a CUDA graph: launch warp work eagerly on torch's capture
+        stream (recorded into torch's graph) and tell warp a capture is under way."""
+        stream = wp.stream_from_torch(torch.cuda.current_stream(self.device))
+        self._external_capture = True
+        try:
+            with (
+                wp.ScopedDevice(self.wp_device),
+                wp.ScopedCapture(device=self.wp_device, stream=stream, external=True),
+            ):
+                yield
+        finally:
+            self._external_capture = False
 
     def forward_kinematics(self) -> None:
         """Recompute body poses and velocities from qpos/qvel (after a reset write); the
@@ -206,7 +231,7 @@ class Simulator:
                 fn()
                 return
             stream = wp.stream_from_torch(torch.cuda.current_stream(self.device))
-            if not self.cfg.use_cuda_graph:
+            if not self.cfg.use_cuda_graph or self._external_capture:
                 with wp.ScopedStream(stream):
                     fn()
                 return
