@@ -58,14 +58,18 @@ def main() -> None:
     p.add_argument("--ppo-iterations", type=int, default=0)
     p.add_argument("--append-md", default=None, help="append a result row to this Markdown file")
     p.add_argument("--json", default=None, help="write the result as JSON here")
-    p.add_argument("--eager", action="store_true", help="do not capture the env step as a graph")
+    p.add_argument(
+        "--step-graph",
+        action="store_true",
+        help="capture the whole env step as one CUDA graph (experimental)",
+    )
     args = p.parse_args()
 
     device = resolve_device(args.device)
     spec = get_task(args.task)
     t_build = time.perf_counter()
     env_cfg = spec.env_cfg()
-    env_cfg.capture_step_graph = not args.eager
+    env_cfg.capture_step_graph = args.step_graph
     env = ManagerBasedRLEnv(env_cfg, num_envs=args.num_envs, device=device)
     actions = torch.zeros(args.num_envs, env.num_actions, device=env.device)
 

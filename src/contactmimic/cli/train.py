@@ -39,6 +39,11 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="contact buffer slots per world (default: sized from the scene)",
     )
+    p.add_argument(
+        "--step-graph",
+        action="store_true",
+        help="CUDA: capture the whole env step as one CUDA graph (experimental)",
+    )
     p.add_argument("--verbose", action="store_true", help="print rsl-rl's full iteration block")
     return p
 
@@ -65,6 +70,7 @@ def main() -> int:
     num_envs = args.num_envs or (4096 if device.startswith("cuda") else 8)
     env_cfg = spec.env_cfg()
     env_cfg.seed = args.seed
+    env_cfg.capture_step_graph = args.step_graph
     if args.contacts_per_world:
         env_cfg.sim.contacts_per_world = args.contacts_per_world
     runner_cfg = spec.runner_cfg()

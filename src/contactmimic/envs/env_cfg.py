@@ -44,5 +44,6 @@ class EnvCfg:
     """Episode statistics are averaged over this many steps (one PPO rollout) and emitted
     once in ``extras['log']``."""
     seed: int = 0
-    capture_step_graph: bool = True
-    """On CUDA, replay the whole env step as one CUDA graph (after 3 eager steps)."""
+    capture_step_graph: bool = False
+    """On CUDA, replay the whole env step as one CUDA graph (after 3 eager steps).
+    Experimental: off by default until verified on a GPU (docs/benchmarks.md)."""

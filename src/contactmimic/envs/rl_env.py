@@ -8,7 +8,6 @@ work on boolean world masks, so the step never waits on the host.
 from __future__ import annotations
 
 import dataclasses
-import warnings
 from collections.abc import Callable, Hashable
 from typing import Any
 
@@ -17,6 +16,7 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from contactmimic.envs.env_cfg import EnvCfg
+from contactmimic.errors import ContactMimicError
 from contactmimic.managers.action_manager import ActionManager
 from contactmimic.managers.command_manager import CommandManager
 from contactmimic.managers.event_manager import EventManager
@@ -69,8 +69,9 @@ class ManagerBasedRLEnv(VecEnv):
         self.event_manager = EventManager(cfg.events, self)
         self.observation_manager = ObservationManager(cfg.observations, self)
 
-        self._log_sums: dict[str, torch.Tensor] = {}
-        self._log_last: dict[str, torch.Tensor] = {}
+        self._log_keys: list[str] = []
+        self._log_sums = torch.zeros(0, device=dev)
+        self._log_last = torch.zeros(0, device=dev)
         self._log_count = torch.zeros((), device=dev)
         self._steps_in_log_window = 0
 
@@ -148,15 +149,14 @@ class ManagerBasedRLEnv(VecEnv):
                 return
             try:
                 self._step_graph = self._capture_step()
-            except Exception as exc:  # keep training correct, just slower
-                warnings.warn(
-                    f"CUDA graph capture of the env step failed ({exc!r}); stepping eagerly",
-                    stacklevel=2,
-                )
-                self._use_step_graph = False
-                torch.cuda.synchronize(self.device)
-                self._step_core()
-                return
+            except Exception as exc:
+                # A failed capture leaves torch's CUDA RNG mid-capture: stepping on in this
+                # process is not safe, so stop with the way out.
+                raise ContactMimicError(
+                    f"CUDA graph capture of the env step failed ({type(exc).__name__}: "
+                    f"{str(exc).splitlines()[0] if str(exc) else ''}); run without "
+                    "--step-graph (EnvCfg.capture_step_graph=False)"
+                ) from exc
         self._step_graph.replay()
 
     def _capture_step(self) -> torch.cuda.CUDAGraph:
@@ -189,27 +189,28 @@ class ManagerBasedRLEnv(VecEnv):
         self.command_manager.post_reset()
         self.episode_length_buf.masked_fill_(env_mask, 0)
         if log:
-            w = env_mask.float()
-            for k, v in logs.items():
-                if k not in self._log_sums:
-                    self._log_sums[k] = torch.zeros((), device=self.device)
-                self._log_sums[k].add_((v.float() * w).sum())
-            self._log_count.add_(w.sum())
+            self._accumulate_logs(logs, env_mask.float())
+
+    def _accumulate_logs(self, logs: dict[str, torch.Tensor], w: torch.Tensor) -> None:
+        """Add the ended episodes' values (per world, weighted by the reset mask) to the
+        window sums: one stacked matrix-vector product, on device."""
+        if list(logs) != self._log_keys:
+            self._log_keys = list(logs)
+            self._log_sums = torch.zeros(len(logs), device=self.device)
+            self._log_last = torch.zeros(len(logs), device=self.device)
+        values = torch.stack([v.float().expand(self.num_envs) for v in logs.values()])
+        self._log_sums.add_(values @ w)
+        self._log_count.add_(w.sum())
 
     def _flush_logs(self) -> dict[str, torch.Tensor]:
         """Means over the episodes that ended in the window; where none ended, the last
         window's values are repeated (kept on device: no host sync)."""
-        out = {}
-        has = self._log_count > 0
-        for k, s in self._log_sums.items():
-            mean = s / self._log_count.clamp(min=1.0)
-            last = self._log_last.get(k, torch.zeros_like(mean))
-            out[k] = torch.where(has, mean, last)
-            self._log_last[k] = out[k]
-            s.zero_()
+        mean = self._log_sums / self._log_count.clamp(min=1.0)
+        self._log_last = torch.where(self._log_count > 0, mean, self._log_last)
+        self._log_sums.zero_()
         self._log_count.zero_()
         self._steps_in_log_window = 0
-        return out
+        return {k: self._log_last[i] for i, k in enumerate(self._log_keys)}
 
     def close(self) -> None:
         pass

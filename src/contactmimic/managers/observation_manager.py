@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import inspect
+import math
 from typing import Any
 
 import torch
@@ -20,25 +22,67 @@ class ObservationManager:
             for g, cfg in groups.items()
         }
         self.layout: dict[str, list[tuple[str, int]]] = {}
+        self._column_cache: dict[str, dict[str, torch.Tensor | None]] = {}
 
-    def compute_group(self, group: str) -> torch.Tensor:
-        cfg = self.groups[group]
-        parts = []
-        for term in self.terms[group]:
-            tcfg = term.cfg
-            value = term(self.env).reshape(self.env.num_envs, -1).float()
-            if cfg.enable_corruption and tcfg.noise is not None:
-                noise = torch.rand_like(value) * (tcfg.noise.high - tcfg.noise.low)
-                value = value + noise + tcfg.noise.low
-            if tcfg.clip is not None:
-                value = value.clamp(*tcfg.clip)
-            if tcfg.scale is not None:
-                value = value * tcfg.scale
-            parts.append(value)
-        return torch.cat(parts, dim=-1)
+    def _raw(self, term: ResolvedTerm, memo: dict[Any, torch.Tensor] | None) -> torch.Tensor:
+        """A term's value; plain-function terms with equal parameters are computed once per
+        ``compute`` (the critic repeats most actor terms)."""
+        key = None
+        if memo is not None and not inspect.isclass(term.cfg.func):
+            key = (term.cfg.func, repr(sorted(term.cfg.params.items())))
+            if key in memo:
+                return memo[key]
+        value = term(self.env).reshape(self.env.num_envs, -1).float()
+        if key is not None:
+            memo[key] = value  # type: ignore[index]
+        return value
+
+    def _columns(self, group: str, widths: list[int]) -> dict[str, torch.Tensor | None]:
+        """Per-column noise range, clip range and scale of a group (built once)."""
+        cols = self._column_cache.get(group)
+        if cols is not None:
+            return cols
+        dev = self.env.device
+        lo, hi, cmin, cmax, scale = [], [], [], [], []
+        for term, w in zip(self.terms[group], widths, strict=True):
+            t = term.cfg
+            lo += [t.noise.low if t.noise else 0.0] * w
+            hi += [t.noise.high if t.noise else 0.0] * w
+            cmin += [t.clip[0] if t.clip else -math.inf] * w
+            cmax += [t.clip[1] if t.clip else math.inf] * w
+            scale += [t.scale if t.scale is not None else 1.0] * w
+        terms = [t.cfg for t in self.terms[group]]
+        cols = {
+            "noise_lo": torch.tensor(lo, device=dev) if any(t.noise for t in terms) else None,
+            "noise_hi": torch.tensor(hi, device=dev),
+            "clip_min": torch.tensor(cmin, device=dev) if any(t.clip for t in terms) else None,
+            "clip_max": torch.tensor(cmax, device=dev),
+            "scale": torch.tensor(scale, device=dev)
+            if any(t.scale is not None for t in terms)
+            else None,
+        }
+        self._column_cache[group] = cols
+        return cols
+
+    def compute_group(
+        self, group: str, memo: dict[Any, torch.Tensor] | None = None
+    ) -> torch.Tensor:
+        """Terms concatenated in config order, then noise -> clip -> scale per column."""
+        parts = [self._raw(t, memo) for t in self.terms[group]]
+        value = torch.cat(parts, dim=-1)
+        cols = self._columns(group, [p.shape[1] for p in parts])
+        lo = cols["noise_lo"]
+        if self.groups[group].enable_corruption and lo is not None:
+            value = value + lo + torch.rand_like(value) * (cols["noise_hi"] - lo)
+        if cols["clip_min"] is not None:
+            value = torch.maximum(torch.minimum(value, cols["clip_max"]), cols["clip_min"])
+        if cols["scale"] is not None:
+            value = value * cols["scale"]
+        return value
 
     def compute(self) -> TensorDict:
-        out = {g: self.compute_group(g) for g in self.groups}
+        memo: dict[Any, torch.Tensor] = {}
+        out = {g: self.compute_group(g, memo) for g in self.groups}
         return TensorDict(out, batch_size=[self.env.num_envs], device=self.env.device)
 
     def describe(self) -> dict[str, list[tuple[str, int]]]:

@@ -232,7 +232,10 @@ class Simulator:
                 return
             stream = wp.stream_from_torch(torch.cuda.current_stream(self.device))
             if not self.cfg.use_cuda_graph or self._external_capture:
-                with wp.ScopedStream(stream):
+                # No event sync with warp's previous stream: during an external (torch)
+                # capture that stream is not capturing, and a dependency on it would
+                # invalidate the capture. Torch's stream already orders the work.
+                with wp.ScopedStream(stream, sync_enter=False, sync_exit=False):
                     fn()
                 return
             graph = self._graphs.get(name)

@@ -4,20 +4,45 @@ from __future__ import annotations
 
 import torch
 
+_HAMILTON: dict[tuple[torch.device, torch.dtype], torch.Tensor] = {}
+
+
+def _hamilton_tensor(device: torch.device, dtype: torch.dtype) -> torch.Tensor:
+    """H with (q1 * q2)_k = sum_ij q1_i q2_j H[i, j, k], flattened to (16, 4)."""
+    key = (device, dtype)
+    h = _HAMILTON.get(key)
+    if h is None:
+        table = torch.zeros(4, 4, 4, dtype=dtype)
+        # w, x, y, z = 0, 1, 2, 3; entries (i, j, k, sign) of the Hamilton product
+        for i, j, k, sgn in (
+            (0, 0, 0, 1),
+            (1, 1, 0, -1),
+            (2, 2, 0, -1),
+            (3, 3, 0, -1),
+            (0, 1, 1, 1),
+            (1, 0, 1, 1),
+            (2, 3, 1, 1),
+            (3, 2, 1, -1),
+            (0, 2, 2, 1),
+            (1, 3, 2, -1),
+            (2, 0, 2, 1),
+            (3, 1, 2, 1),
+            (0, 3, 3, 1),
+            (1, 2, 3, 1),
+            (2, 1, 3, -1),
+            (3, 0, 3, 1),
+        ):
+            table[i, j, k] = sgn
+        h = _HAMILTON[key] = table.reshape(16, 4).to(device)
+    return h
+
 
 def quat_mul(q1: torch.Tensor, q2: torch.Tensor) -> torch.Tensor:
-    """Hamilton product q1 * q2 (broadcasting over leading dims)."""
-    w1, x1, y1, z1 = q1.unbind(-1)
-    w2, x2, y2, z2 = q2.unbind(-1)
-    return torch.stack(
-        (
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-        ),
-        dim=-1,
-    )
+    """Hamilton product q1 * q2 (broadcasting over leading dims), as one outer product and
+    one matrix product (few kernels: the env step calls this often)."""
+    q1, q2 = torch.broadcast_tensors(q1, q2)
+    outer = (q1.unsqueeze(-1) * q2.unsqueeze(-2)).flatten(-2)
+    return outer @ _hamilton_tensor(q1.device, q1.dtype)
 
 
 def quat_conj(q: torch.Tensor) -> torch.Tensor:
