@@ -101,3 +101,7 @@ def main() -> int:
 
 def entry() -> int:
     return run_cli(main)
+
+
+if __name__ == "__main__":
+    raise SystemExit(entry())
