@@ -21,6 +21,7 @@ import numpy as np
 
 from contactmimic.errors import ContactMimicError
 from contactmimic.motion.clip import MotionClip, default_metadata, load_clip, save_clip
+from contactmimic.motion.fk import clip_from_poses
 from contactmimic.robots.g1 import constants as g1
 
 FPS = 50.0
@@ -59,42 +60,6 @@ def squat_profile(num_frames: int, duration: float) -> np.ndarray:
             s[inside] = 1.0 - min_jerk(x[inside])
         start += d
     return s
-
-
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack(
-        (
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ),
-        axis=-1,
-    )
-
-
-def finite_diff(x: np.ndarray, dt: float) -> np.ndarray:
-    """Central differences along axis 0, one-sided at the ends."""
-    return np.gradient(x, dt, axis=0)
-
-
-def angular_velocity(q: np.ndarray, dt: float) -> np.ndarray:
-    """World-frame angular velocity from wxyz quaternions (T, ..., 4), central differences."""
-    q = q.astype(np.float64)
-    nxt = np.concatenate((q[1:], q[-1:]))
-    prv = np.concatenate((q[:1], q[:-1]))
-    span = np.full(q.shape[0], 2.0 * dt)
-    span[0] = span[-1] = dt
-    conj = prv * np.array([1.0, -1.0, -1.0, -1.0])
-    dq = quat_mul(nxt, conj)  # world-frame rotation from prv to nxt
-    dq *= np.where(dq[..., :1] < 0.0, -1.0, 1.0)
-    vec = dq[..., 1:]
-    norm = np.linalg.norm(vec, axis=-1, keepdims=True)
-    angle = 2.0 * np.arctan2(norm, dq[..., :1])
-    axis = np.divide(vec, norm, out=np.zeros_like(vec), where=norm > 1e-12)
-    return axis * angle / span.reshape(-1, *([1] * (q.ndim - 1)))
 
 
 class Posture:
@@ -214,24 +179,14 @@ def make_clip(duration: float) -> MotionClip:
         body_quat[t] = d.xquat[1:]
     body_quat /= np.linalg.norm(body_quat, axis=-1, keepdims=True)
 
-    dt = 1.0 / FPS
-    body_lin_vel = finite_diff(body_pos, dt)
-    body_ang_vel = angular_velocity(body_quat, dt)
-    root = posture.pelvis - 1
-    return MotionClip(
-        fps=FPS,
-        joint_names=tuple(g1.JOINT_NAMES),
-        joint_pos=joint_pos.astype(np.float32),
-        joint_vel=finite_diff(joint_pos, dt).astype(np.float32),
-        root_pos=body_pos[:, root].astype(np.float32),
-        root_quat=body_quat[:, root].astype(np.float32),
-        root_lin_vel=body_lin_vel[:, root].astype(np.float32),
-        root_ang_vel=body_ang_vel[:, root].astype(np.float32),
-        body_names=tuple(m.body(i).name for i in range(1, m.nbody)),
-        body_pos_w=body_pos.astype(np.float32),
-        body_quat_w=body_quat.astype(np.float32),
-        body_lin_vel_w=body_lin_vel.astype(np.float32),
-        body_ang_vel_w=body_ang_vel.astype(np.float32),
+    return clip_from_poses(
+        FPS,
+        g1.JOINT_NAMES,
+        joint_pos,
+        [m.body(i).name for i in range(1, m.nbody)],
+        body_pos,
+        body_quat,
+        root_index=posture.pelvis - 1,
         contact_body_names=tuple(g1.CONTACT_BODIES),
         metadata=default_metadata(
             source="authored: tools/make_stand_squat_clip.py",
