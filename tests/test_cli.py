@@ -41,6 +41,17 @@ def test_unknown_task_is_one_clear_line() -> None:
     assert "Track-Stand-Squat" in line and "cm-train --list" in line
 
 
+@pytest.mark.skipif(__import__("torch").cuda.is_available(), reason="needs a machine without GPU")
+def test_missing_gpu_is_one_clear_line() -> None:
+    line = one_error_line(run("contactmimic.cli.train", "--device", "cuda"))
+    assert "no CUDA GPU" in line and "--device cpu" in line
+
+
+def test_resume_missing_checkpoint_is_one_clear_line(tmp_path: Path) -> None:
+    line = one_error_line(run("contactmimic.cli.train", "--resume", str(tmp_path / "x.pt")))
+    assert "no such checkpoint" in line
+
+
 def test_play_missing_checkpoint_is_one_clear_line(tmp_path: Path) -> None:
     line = one_error_line(run("contactmimic.cli.play", "--checkpoint",
                               str(tmp_path / "model_9.pt")))

@@ -57,6 +57,8 @@ def main() -> int:
             print(f"{spec.name:<40} {spec.description}")
         return 0
     spec = get_task(args.task)  # fail fast on an unknown task, before heavy imports
+    if args.resume and not Path(args.resume).is_file():
+        raise CheckpointError(f"--resume {args.resume}: no such checkpoint file")
 
     default_warp_cache()
     import torch
@@ -110,8 +112,6 @@ def main() -> int:
     install_progress_line(runner, verbose=args.verbose)
     if args.resume:
         path = Path(args.resume)
-        if not path.is_file():
-            raise CheckpointError(f"--resume {path}: no such checkpoint file")
         runner.load(str(path))
         print(f"resumed from {path} at iteration {runner.current_learning_iteration}")
     (run_dir / "rsl_rl_cfg.json").write_text(json.dumps(to_jsonable(train_cfg), indent=2))
