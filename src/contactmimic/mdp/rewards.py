@@ -57,12 +57,13 @@ def action_rate_l2(env: Any) -> torch.Tensor:
 
 
 def joint_pos_limits(env: Any) -> torch.Tensor:
-    """Total violation (rad) of the soft joint limits."""
+    """Sum of squared violations (rad^2) of the soft joint limits (the paper's quadratic
+    joint-limit term)."""
     q = env.robot.joint_pos
     lim = env.soft_joint_limits
     below = (lim[:, 0] - q).clamp(min=0.0)
     above = (q - lim[:, 1]).clamp(min=0.0)
-    return (below + above).sum(-1)
+    return (below**2 + above**2).sum(-1)
 
 
 def undesired_contacts(env: Any, pair_names: Sequence[str], threshold: float = 1.0) -> torch.Tensor:

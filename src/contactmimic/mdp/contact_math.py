@@ -1,0 +1,66 @@
+"""The paper's contact-aware reward arithmetic (section 3.1) on batched tensors.
+
+Inputs are per (body, part) pair, flattened or not: ``target`` is the reference label
+c̄ in {0, 1}, ``actual`` the simulated contact c in {0, 1} (|F| > 1 N), ``distance`` d(b, p)
+from the body origin to the part surface. A ``valid`` mask selects the pairs that count
+(the task-relevant pairs); the sets are S+ = {valid, target = 1}, S- = {valid, target = 0}.
+Rates over an empty set count as 1 (so TPR = 1 with nothing to touch, TNR = 1 with nothing
+to avoid); the distance terms follow the same rule (r+ = 1 over an empty S+, r- = 0 over an
+empty S-).
+"""
+
+from __future__ import annotations
+
+import torch
+
+
+def _sets(target: torch.Tensor, valid: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
+    t = target.flatten(1).float()
+    if valid is None:
+        return t, 1.0 - t
+    v = valid.float()
+    v = (v[None] if v.dim() == target.dim() - 1 else v).flatten(1).expand_as(t)
+    return t * v, (1.0 - t) * v
+
+
+def _rate(hits: torch.Tensor, members: torch.Tensor) -> torch.Tensor:
+    """sum(hits over members) / |members|, 1 where the set is empty."""
+    n = members.sum(-1)
+    return torch.where(n > 0, (hits * members).sum(-1) / n.clamp(min=1.0), 1.0)
+
+
+def true_positive_rate(target: torch.Tensor, actual: torch.Tensor,
+                       valid: torch.Tensor | None = None) -> torch.Tensor:
+    pos, _ = _sets(target, valid)
+    return _rate(actual.flatten(1).float(), pos)
+
+
+def true_negative_rate(target: torch.Tensor, actual: torch.Tensor,
+                       valid: torch.Tensor | None = None) -> torch.Tensor:
+    _, neg = _sets(target, valid)
+    return _rate(1.0 - actual.flatten(1).float(), neg)
+
+
+def label_match(target: torch.Tensor, actual: torch.Tensor, mode: str = "balanced",
+                fp_weight: float = 1.0, valid: torch.Tensor | None = None) -> torch.Tensor:
+    """r_lm: ``balanced`` = (TPR + TNR) / 2; ``tp_fp`` = TPR - fp_weight * FPR."""
+    tpr = true_positive_rate(target, actual, valid)
+    tnr = true_negative_rate(target, actual, valid)
+    if mode == "balanced":
+        return 0.5 * (tpr + tnr)
+    if mode == "tp_fp":
+        return tpr - fp_weight * (1.0 - tnr)
+    raise ValueError(f"label_match mode '{mode}': use 'balanced' or 'tp_fp'")
+
+
+def contact_distance(target: torch.Tensor, distance: torch.Tensor, sigma: float = 0.2,
+                     delta: float = 0.05, valid: torch.Tensor | None = None) -> torch.Tensor:
+    """r_cd = r+ + r-: r+ = mean over S+ of exp(-d^2 / (2 sigma^2)); r- = -(fraction of S-
+    with d < delta)."""
+    pos, neg = _sets(target, valid)
+    d = distance.flatten(1)
+    r_pos = _rate(torch.exp(-(d**2) / (2.0 * sigma**2)), pos)
+    n_neg = neg.sum(-1)
+    close = (d < delta).float()
+    r_neg = -torch.where(n_neg > 0, (close * neg).sum(-1) / n_neg.clamp(min=1.0), 0.0)
+    return r_pos + r_neg
