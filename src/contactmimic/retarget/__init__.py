@@ -1,0 +1,1 @@
+"""Retargeting tools: contact-label extraction from retargeted trajectories (``labels``)."""
