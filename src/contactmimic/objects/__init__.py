@@ -39,6 +39,7 @@ from contactmimic.objects.parts import (
     as_quat,
     as_vec3,
 )
+from contactmimic.objects.serialize import object_from_dict, object_to_dict
 
 __all__ = [
     "GEOM_TYPES",
@@ -62,8 +63,10 @@ __all__ = [
     "make_whiteboard",
     "object_body_id",
     "object_editor",
+    "object_from_dict",
     "object_mocap_id",
     "object_qpos_adr",
+    "object_to_dict",
     "park_pos",
     "part_geom_ids",
     "part_surface_distance",

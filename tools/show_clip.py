@@ -1,0 +1,158 @@
+"""Look at a clip: kinematic replay with its object (contact bodies highlighted red while
+their label is on) to MP4, and a PNG timeline of the contact labels.
+
+    python tools/show_clip.py data/humoto_clips/sit_and_squat.npz --video out.mp4 \
+        --timeline out.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco
+import numpy as np
+
+from contactmimic.errors import ContactMimicError
+from contactmimic.motion.clip import MotionClip, load_clip
+from contactmimic.robots.g1 import constants as g1
+
+HIGHLIGHT = np.array([0.9, 0.1, 0.1, 1.0], dtype=np.float32)
+
+
+def clip_object(clip: MotionClip):  # -> ObjectCfg | None
+    from contactmimic.objects.serialize import object_from_dict
+
+    desc = clip.metadata.get("object")
+    return object_from_dict(desc) if desc else None
+
+
+def build_model(clip: MotionClip) -> tuple[mujoco.MjModel, object]:
+    from contactmimic.sim.scene import SceneCfg, compile_scene
+
+    obj = clip_object(clip)
+    editors = ()
+    if obj is not None:
+        from contactmimic.objects.mjcf import object_editor
+
+        editors = (object_editor(obj),)
+    return compile_scene(SceneCfg(editors=editors)), obj
+
+
+def set_frame(m: mujoco.MjModel, d: mujoco.MjData, clip: MotionClip, t: int, obj) -> None:
+    d.qpos[:3] = clip.root_pos[t]
+    d.qpos[3:7] = clip.root_quat[t]
+    for j, name in enumerate(clip.joint_names):
+        d.qpos[m.jnt_qposadr[m.joint(name).id]] = clip.joint_pos[t, j]
+    if obj is not None and clip.object_pose is not None:
+        from contactmimic.objects.mjcf import set_object_pose
+
+        set_object_pose(m, d, obj, clip.object_pose[t, :3], clip.object_pose[t, 3:])
+    mujoco.mj_forward(m, d)
+
+
+def render_video(clip: MotionClip, out: Path, width: int = 640, height: int = 480) -> Path:
+    import imageio.v2 as imageio
+
+    m, obj = build_model(clip)
+    d = mujoco.MjData(m)
+    try:
+        renderer = mujoco.Renderer(m, height=height, width=width)
+    except Exception as exc:
+        raise ContactMimicError(
+            f"offscreen rendering failed with MUJOCO_GL={os.environ.get('MUJOCO_GL')} "
+            f"({type(exc).__name__}); set MUJOCO_GL=egl or osmesa and rerun"
+        ) from exc
+    body_geoms = {
+        b: [
+            g
+            for g in range(m.ngeom)
+            if m.geom_bodyid[g] == m.body(b).id and m.geom_group[g] == g1.VISUAL_GROUP
+        ]
+        for b in clip.contact_body_names
+    }
+    base_rgba = m.geom_rgba.copy()
+    cam = mujoco.MjvCamera()
+    cam.lookat[:] = clip.root_pos[0] + np.array([0.3, 0.0, -0.2])
+    cam.distance, cam.azimuth, cam.elevation = 3.2, 140.0, -20.0
+    command = clip.contact_command
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with imageio.get_writer(out, fps=clip.fps, codec="libx264", macro_block_size=16) as w:
+        for t in range(clip.num_frames):
+            m.geom_rgba[:] = base_rgba
+            for b, name in enumerate(clip.contact_body_names):
+                if command[t, b]:
+                    m.geom_rgba[body_geoms[name]] = HIGHLIGHT
+            set_frame(m, d, clip, t, obj)
+            renderer.update_scene(d, camera=cam)
+            w.append_data(renderer.render())
+    return out
+
+
+def plot_timeline(clip: MotionClip, out: Path) -> Path:
+    """Rows: contact bodies; columns: time; colour: the part each body touches."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+
+    labels = clip.contact_labels
+    parts = list(clip.object_part_names) or ["(none)"]
+    nb = len(clip.contact_body_names)
+    grid = np.zeros((nb, clip.num_frames))
+    if labels is not None:
+        for p in range(labels.shape[2]):
+            grid[labels[:, :, p].T.astype(bool)] = p + 1
+    colors = ["#f2f2f2", "#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd"]
+    cmap = ListedColormap(colors[: len(parts) + 1])
+    fig, ax = plt.subplots(figsize=(10, 0.35 * nb + 1.6))
+    t_end = (clip.num_frames - 1) / clip.fps
+    ax.imshow(
+        grid,
+        aspect="auto",
+        interpolation="nearest",
+        cmap=cmap,
+        vmin=0,
+        vmax=len(parts),
+        extent=(0.0, t_end, nb - 0.5, -0.5),
+    )
+    ax.set_yticks(range(nb), [b.replace("_link", "") for b in clip.contact_body_names])
+    ax.set_xlabel("time (s)")
+    variant = clip.metadata.get("variant", "")
+    ax.set_title(
+        f"{clip.metadata.get('name', out.stem)}: contact labels ({variant}) on {clip.object_name or 'no object'}"
+    )
+    handles = [plt.Rectangle((0, 0), 1, 1, color=colors[i + 1]) for i in range(len(parts))]
+    ax.legend(handles, parts, loc="upper right", fontsize=8, title="part")
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("clip", type=Path)
+    p.add_argument("--video", type=Path, default=None)
+    p.add_argument("--timeline", type=Path, default=None)
+    args = p.parse_args()
+    try:
+        clip = load_clip(args.clip, expected_joint_names=g1.JOINT_NAMES)
+        if args.video:
+            print(f"wrote {render_video(clip, args.video)}")
+        if args.timeline:
+            print(f"wrote {plot_timeline(clip, args.timeline)}")
+    except ContactMimicError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
