@@ -124,9 +124,8 @@ def plot_timeline(clip: MotionClip, out: Path) -> Path:
     ax.set_yticks(range(nb), [b.replace("_link", "") for b in clip.contact_body_names])
     ax.set_xlabel("time (s)")
     variant = clip.metadata.get("variant", "")
-    ax.set_title(
-        f"{clip.metadata.get('name', out.stem)}: contact labels ({variant}) on {clip.object_name or 'no object'}"
-    )
+    name = clip.metadata.get("name", out.stem)
+    ax.set_title(f"{name}: contact labels ({variant}) on {clip.object_name or 'no object'}")
     handles = [plt.Rectangle((0, 0), 1, 1, color=colors[i + 1]) for i in range(len(parts))]
     ax.legend(handles, parts, loc="upper right", fontsize=8, title="part")
     fig.tight_layout()
