@@ -1,9 +1,9 @@
 """Reference contact-label extraction on crafted G1 poses next to a chair (C MuJoCo).
 
 The G1 stands upright (all joints 0) with its root at (x, 0, z). Its pelvis collision
-capsule (radius 0.07, axis along y, 7 cm below the pelvis origin) then has its lowest point
-at z - 0.14 and its back at x - 0.07. The default chair (origin at the world origin) has its
-seat top at z = 0.45 and the front face of its backrest at x = -0.195."""
+capsule (radius 0.075, axis along y, 11.5 cm below the pelvis origin) then has its lowest
+point at z - 0.19 and its back at x - 0.075. The default chair (origin at the world origin)
+has its seat top at z = 0.45 and the front face of its backrest at x = -0.195."""
 
 from __future__ import annotations
 
@@ -26,8 +26,8 @@ from contactmimic.sim.scene import SceneCfg, compile_scene
 
 SEAT_TOP = 0.45
 BACKREST_FRONT = -0.195
-PELVIS_DROP = 0.14  # pelvis origin -> lowest point of its capsule
-PELVIS_BACK = 0.07  # pelvis origin -> back of its capsule
+PELVIS_DROP = 0.19  # pelvis origin -> lowest point of its capsule
+PELVIS_BACK = 0.075  # pelvis origin -> back of its capsule
 PELVIS = g1.CONTACT_BODIES.index("pelvis")
 SEAT, BACKREST, LEGS = 0, 1, 2
 
@@ -77,7 +77,7 @@ def test_pelvis_on_seat_is_labelled_and_chair_moved_away_is_not(
     assert moved[0, PELVIS].tolist() == [0, 0, 0]
     # ... and with the pelvis moved forward until its capsule is 2 cm past the seat front
     away = extract_contact_labels(
-        fixed_model, seat_gap_pose(0.005, x=0.225 + 0.07 + 0.02)[None], CHAIR
+        fixed_model, seat_gap_pose(0.005, x=0.225 + PELVIS_BACK + 0.02)[None], CHAIR
     )
     assert away[0, PELVIS].tolist() == [0, 0, 0]
     # the threshold is a parameter

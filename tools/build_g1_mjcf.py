@@ -87,8 +87,10 @@ def _side_geoms(side: str) -> list[Geom]:
 
 
 GEOMS: list[Geom] = [
-    Geom("pelvis_collision", "pelvis", "capsule", (0.07,),
-         fromto=(0.0, -0.05, -0.07, 0.0, 0.05, -0.07)),
+    # Pelvis with the hip-motor housings: it reaches as low as the thighs at the hip
+    # joints (z -0.19), so a seated robot rests on its pelvis, as a seated person does.
+    Geom("pelvis_collision", "pelvis", "capsule", (0.075,),
+         fromto=(0.0, -0.055, -0.115, 0.0, 0.055, -0.115)),
     Geom("abdomen_collision", "torso_link", "capsule", (0.07,),
          fromto=(0.0, 0.0, 0.03, 0.0, 0.0, 0.1)),
     Geom("torso_collision", "torso_link", "box", (0.07, 0.09, 0.1), pos=(0.0, 0.0, 0.19)),

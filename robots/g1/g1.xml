@@ -55,8 +55,8 @@
     <body name="pelvis" pos="0 0 0.793" childclass="g1">
       <inertial pos="0 0 -0.07605" quat="0.9999999 0 -0.0003991 0" mass="3.813" diaginertia="0.010549 0.0093089 0.0079184" />
       <freejoint name="floating_base_joint" />
-      <geom name="pelvis_collision" class="collision" type="capsule" size="0.07" fromto="0 -0.05 -0.07 0 0.05 -0.07" />
-      <geom class="visual" type="capsule" size="0.07" fromto="0 -0.05 -0.07 0 0.05 -0.07" />
+      <geom name="pelvis_collision" class="collision" type="capsule" size="0.075" fromto="0 -0.055 -0.115 0 0.055 -0.115" />
+      <geom class="visual" type="capsule" size="0.075" fromto="0 -0.055 -0.115 0 0.055 -0.115" />
       <site name="imu_in_pelvis" pos="0.04525 0 -0.08339" />
       <body name="left_hip_pitch_link" pos="0 0.064452 -0.1027">
         <inertial pos="0.002741 0.047791 -0.02606" quat="0.9548625 0.2939641 0.0302556 0.030122" mass="1.35" diaginertia="0.00181517 0.00153422 0.00116212" />
