@@ -1,0 +1,345 @@
+"""glTF 2.0 reading: the GLB container (header, JSON and BIN chunks), the JSON document and
+the accessors (buffer views, strides, sparse values, normalized integers) into a ``Gltf``.
+
+Every problem with the input file is a one-line
+:class:`~contactmimic.errors.ClipFormatError` that names the file and the fix.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import struct
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from contactmimic.errors import ClipFormatError
+from contactmimic.retarget.gltf_math import decompose_matrix
+from contactmimic.retarget.gltf_types import (
+    Animation,
+    Channel,
+    Gltf,
+    Mesh,
+    Node,
+    Primitive,
+    Skin,
+    _order,
+)
+
+_FIX = "pass a HUMOTO sequence .glb (glTF 2.0 binary)"
+_GLB_MAGIC = b"glTF"
+_CHUNK_JSON = 0x4E4F534A
+_CHUNK_BIN = 0x004E4942
+_COMPONENTS: dict[int, np.dtype] = {
+    5120: np.dtype("<i1"),
+    5121: np.dtype("<u1"),
+    5122: np.dtype("<i2"),
+    5123: np.dtype("<u2"),
+    5125: np.dtype("<u4"),
+    5126: np.dtype("<f4"),
+}
+_NORMALIZE: dict[int, float] = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0}
+_TYPES: dict[str, int] = {
+    "SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16,
+}  # fmt: skip
+_PATH_WIDTH: dict[str, int] = {"translation": 3, "rotation": 4, "scale": 3}
+
+
+# ---------------------------------------------------------------------------------------------
+# Reading
+# ---------------------------------------------------------------------------------------------
+def read_glb(path: str | Path) -> Gltf:
+    """Parse a binary glTF 2.0 (``.glb``) file; a ``.gltf`` JSON file is accepted as well."""
+    path = Path(path)
+    name = path.name
+    if not path.is_file():
+        raise ClipFormatError(f"file {path} does not exist; {_FIX}")
+    data = path.read_bytes()
+    if path.suffix.lower() == ".gltf":
+        return _parse(path, _json(data, name), None)
+    if len(data) < 12:
+        raise ClipFormatError(
+            f"file {name} is not a GLB ({len(data)} bytes, shorter than the 12-byte header); {_FIX}"
+        )
+    magic, version, length = struct.unpack_from("<4sII", data, 0)
+    if magic != _GLB_MAGIC:
+        raise ClipFormatError(f"file {name} is not a GLB (bad magic {magic!r}); {_FIX}")
+    if version != 2:
+        raise ClipFormatError(
+            f"file {name} is GLB version {version}, only version 2 (glTF 2.0) is read; "
+            "re-export it as glTF 2.0 binary"
+        )
+    if length > len(data):
+        raise ClipFormatError(
+            f"file {name} is truncated: the GLB header declares {length} bytes but the file has "
+            f"{len(data)}; copy or export the sequence again"
+        )
+    offset, chunks = 12, []
+    while offset < length:
+        if offset + 8 > length:
+            raise ClipFormatError(
+                f"file {name} is truncated inside a chunk header at byte {offset}; "
+                "copy or export the sequence again"
+            )
+        chunk_len, chunk_type = struct.unpack_from("<II", data, offset)
+        start, stop = offset + 8, offset + 8 + chunk_len
+        if stop > length:
+            raise ClipFormatError(
+                f"file {name} is truncated: chunk {len(chunks)} needs bytes {start}..{stop} of "
+                f"{length}; copy or export the sequence again"
+            )
+        chunks.append((chunk_type, data[start:stop]))
+        offset = stop + (-stop % 4)  # chunks are 4-byte aligned
+    if not chunks or chunks[0][0] != _CHUNK_JSON:
+        raise ClipFormatError(f"file {name} is not a valid GLB (first chunk is not JSON); {_FIX}")
+    bin_chunk = next((c for t, c in chunks[1:] if t == _CHUNK_BIN), None)
+    return _parse(path, _json(chunks[0][1], name), bin_chunk)
+
+
+def _json(raw: bytes, name: str) -> dict[str, Any]:
+    try:
+        doc = json.loads(raw.decode("utf-8").rstrip("\x00 "))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ClipFormatError(
+            f"file {name}: its glTF JSON is not valid ({str(exc).splitlines()[0]}); {_FIX}"
+        ) from exc
+    if not isinstance(doc, dict):
+        raise ClipFormatError(f"file {name}: its glTF JSON is not an object; {_FIX}")
+    version = str(doc.get("asset", {}).get("version", ""))
+    if not version.startswith("2"):
+        raise ClipFormatError(
+            f"file {name}: glTF asset version {version or 'missing'!r} is not 2.x; {_FIX}"
+        )
+    return doc
+
+
+class _Reader:
+    """Accessor decoding with bounds checks against the file's buffers."""
+
+    def __init__(self, path: Path, doc: dict[str, Any], bin_chunk: bytes | None) -> None:
+        self.name, self.doc = path.name, doc
+        self.buffers: list[bytes] = []
+        for i, buf in enumerate(doc.get("buffers", [])):
+            uri = buf.get("uri")
+            if uri is None:
+                if i != 0 or bin_chunk is None:
+                    raise self.fail(f"buffer {i} has no uri and there is no GLB BIN chunk")
+                blob = bin_chunk
+            elif uri.startswith("data:"):
+                blob = base64.b64decode(uri.split(",", 1)[1])
+            else:
+                ext = path.parent / uri
+                if not ext.is_file():
+                    raise self.fail(f"buffer {i} refers to {uri!r}, which is not next to the file")
+                blob = ext.read_bytes()
+            need = int(buf.get("byteLength", len(blob)))
+            if need > len(blob):
+                raise self.fail(f"buffer {i} declares {need} bytes but has {len(blob)} (truncated)")
+            self.buffers.append(blob)
+
+    def fail(self, problem: str) -> ClipFormatError:
+        return ClipFormatError(f"file {self.name}: {problem}; copy or export the sequence again")
+
+    def item(self, key: str, index: Any) -> dict[str, Any]:
+        items = self.doc.get(key, [])
+        if not isinstance(index, int) or not 0 <= index < len(items):
+            raise self.fail(f"{key} index {index!r} is out of range (the file has {len(items)})")
+        return items[index]
+
+    def _view(
+        self, view_index: int, offset: int, count: int, ncomp: int, dtype: np.dtype
+    ) -> np.ndarray:
+        view = self.item("bufferViews", view_index)
+        b = view.get("buffer")
+        if not isinstance(b, int) or not 0 <= b < len(self.buffers):
+            raise self.fail(f"bufferView {view_index} refers to missing buffer {b!r}")
+        buf = self.buffers[b]
+        elem = ncomp * dtype.itemsize
+        stride = int(view.get("byteStride", 0)) or elem
+        start = int(view.get("byteOffset", 0)) + offset
+        need = (count - 1) * stride + elem if count else 0
+        view_len = int(view.get("byteLength", 0))
+        if offset + need > view_len or start + need > len(buf):
+            raise self.fail(
+                f"bufferView {view_index} is too short: {count} elements of {elem} bytes "
+                f"(stride {stride}) from byte {offset} need {need}, it has {view_len - offset}"
+            )
+        if count == 0:
+            return np.zeros((0, ncomp), dtype=dtype)
+        return np.ndarray(
+            (count, ncomp), dtype=dtype, buffer=buf, offset=start, strides=(stride, dtype.itemsize)
+        ).copy()
+
+    def accessor(self, index: Any) -> np.ndarray:
+        """(count,) for SCALAR, (count, n) for VECn, (count, n, n) for MATn; float64 unless the
+        accessor holds (unnormalized) integers."""
+        acc = self.item("accessors", index)
+        ctype, atype = acc.get("componentType"), acc.get("type")
+        if ctype not in _COMPONENTS or atype not in _TYPES:
+            raise self.fail(f"accessor {index} has componentType {ctype!r} / type {atype!r}")
+        dtype, ncomp, count = _COMPONENTS[ctype], _TYPES[atype], int(acc.get("count", 0))
+        if "bufferView" in acc:
+            out = self._view(acc["bufferView"], int(acc.get("byteOffset", 0)), count, ncomp, dtype)
+        else:
+            out = np.zeros((count, ncomp), dtype=dtype)
+        sparse = acc.get("sparse")
+        if sparse:
+            n = int(sparse["count"])
+            ind = sparse["indices"]
+            idx = self._view(
+                ind["bufferView"],
+                int(ind.get("byteOffset", 0)),
+                n,
+                1,
+                _COMPONENTS[ind["componentType"]],
+            )[:, 0].astype(np.int64)
+            val = sparse["values"]
+            vals = self._view(val["bufferView"], int(val.get("byteOffset", 0)), n, ncomp, dtype)
+            if idx.size and (idx.min() < 0 or idx.max() >= count):
+                raise self.fail(f"accessor {index} has sparse indices outside 0..{count - 1}")
+            out[idx] = vals
+        if dtype.kind == "f":
+            out = out.astype(np.float64)
+        elif acc.get("normalized"):
+            out = np.maximum(out.astype(np.float64) / _NORMALIZE[ctype], -1.0)
+        if atype.startswith("MAT"):
+            n = int(atype[3])
+            return np.swapaxes(out.reshape(count, n, n), 1, 2)  # glTF stores column-major
+        return out[:, 0] if ncomp == 1 else out
+
+
+def _parse(path: Path, doc: dict[str, Any], bin_chunk: bytes | None) -> Gltf:
+    try:
+        return _parse_doc(path, doc, bin_chunk)
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+        problem = f"{type(exc).__name__}: {exc}".splitlines()[0]
+        raise ClipFormatError(
+            f"file {path.name}: malformed glTF content ({problem}); copy or export the "
+            "sequence again"
+        ) from exc
+
+
+def _parse_doc(path: Path, doc: dict[str, Any], bin_chunk: bytes | None) -> Gltf:
+    r = _Reader(path, doc, bin_chunk)
+    nodes = [_node(r, i, n) for i, n in enumerate(doc.get("nodes", []))]
+    parents = np.full(len(nodes), -1, dtype=np.int64)
+    for i, n in enumerate(nodes):
+        for c in n.children:
+            if not 0 <= c < len(nodes) or c == i:
+                raise r.fail(f"node {i} has an invalid child {c}")
+            if parents[c] != -1:
+                raise r.fail(f"node {c} has two parents ({parents[c]} and {i})")
+            parents[c] = i
+    names, seen = [], {}
+    for i, n in enumerate(nodes):
+        key = n.name or f"node{i}"
+        if key in seen:
+            key = f"{key}#{i}"
+        seen[key] = i
+        names.append(key)
+    skins = []
+    for i, s in enumerate(doc.get("skins", [])):
+        joints = tuple(int(j) for j in s.get("joints", []))
+        if any(not 0 <= j < len(nodes) for j in joints):
+            raise r.fail(f"skin {i} lists a joint that is not a node")
+        ibm = r.accessor(s["inverseBindMatrices"]) if "inverseBindMatrices" in s else None
+        skins.append(Skin(s.get("name", f"skin{i}"), joints, s.get("skeleton"), ibm))
+    animations = [_animation(r, i, a, len(nodes)) for i, a in enumerate(doc.get("animations", []))]
+    meshes = [_mesh(r, i, m) for i, m in enumerate(doc.get("meshes", []))]
+    for i, n in enumerate(nodes):
+        if n.mesh is not None and not 0 <= n.mesh < len(meshes):
+            raise r.fail(f"node {i} refers to mesh {n.mesh}, which does not exist")
+    gltf = Gltf(path, doc, nodes, parents, tuple(names), skins, animations, meshes, r.buffers)
+    _order(gltf)  # raises on cycles
+    return gltf
+
+
+def _node(r: _Reader, i: int, raw: dict[str, Any]) -> Node:
+    try:
+        t = np.array(raw.get("translation", (0.0, 0.0, 0.0)), dtype=np.float64).reshape(3)
+        q = np.array(raw.get("rotation", (0.0, 0.0, 0.0, 1.0)), dtype=np.float64).reshape(4)
+        s = np.array(raw.get("scale", (1.0, 1.0, 1.0)), dtype=np.float64).reshape(3)
+        m = raw.get("matrix")
+        matrix = None if m is None else np.array(m, dtype=np.float64).reshape(4, 4).T
+    except (ValueError, TypeError) as exc:
+        raise r.fail(f"node {i} has a malformed transform ({exc})") from exc
+    if matrix is not None and not np.allclose(matrix, np.eye(4)):
+        # glTF: animated nodes use TRS; decompose so channels can override single parts.
+        t, q, s = decompose_matrix(matrix)
+    else:
+        matrix = None
+    return Node(
+        raw.get("name", ""),
+        t,
+        q / max(np.linalg.norm(q), 1e-12),
+        s,
+        matrix,
+        tuple(int(c) for c in raw.get("children", [])),
+        raw.get("mesh"),
+        raw.get("skin"),
+    )
+
+
+def _animation(r: _Reader, i: int, raw: dict[str, Any], num_nodes: int) -> Animation:
+    samplers, channels = raw.get("samplers", []), []
+    for c in raw.get("channels", []):
+        target = c.get("target", {})
+        path, node = target.get("path"), target.get("node")
+        if path not in _PATH_WIDTH or node is None:
+            continue  # morph-target weights or pointer extensions: not needed
+        if not 0 <= node < num_nodes:
+            raise r.fail(f"animation {i} targets node {node}, which does not exist")
+        sampler_index = c.get("sampler")
+        if not isinstance(sampler_index, int) or not 0 <= sampler_index < len(samplers):
+            raise r.fail(f"animation {i} channel refers to missing sampler {sampler_index!r}")
+        sampler = samplers[sampler_index]
+        interp = sampler.get("interpolation", "LINEAR")
+        if interp not in ("LINEAR", "STEP"):
+            raise ClipFormatError(
+                f"file {r.name}: animation {i} uses {interp} interpolation, only LINEAR and STEP "
+                "are read; re-export the sequence with sampled linear keyframes"
+            )
+        times = r.accessor(sampler.get("input")).astype(np.float64).reshape(-1)
+        values = r.accessor(sampler.get("output")).astype(np.float64)
+        values = values.reshape(len(values), -1)
+        if len(times) == 0 or len(values) != len(times):
+            raise r.fail(
+                f"animation {i} sampler {sampler_index} has {len(times)} times and "
+                f"{len(values)} values"
+            )
+        if values.shape[1] != _PATH_WIDTH[path]:
+            raise r.fail(f"animation {i} {path} values have {values.shape[1]} components")
+        if np.any(np.diff(times) < 0):
+            raise r.fail(f"animation {i} sampler {sampler_index} times are not increasing")
+        channels.append(Channel(int(node), path, interp, times, values))
+    return Animation(raw.get("name", f"animation{i}"), channels)
+
+
+def _mesh(r: _Reader, i: int, raw: dict[str, Any]) -> Mesh:
+    prims = []
+    for p in raw.get("primitives", []):
+        mode = p.get("mode", 4)
+        attrs = p.get("attributes", {})
+        if mode not in (4, 5, 6) or "POSITION" not in attrs:
+            continue  # points / lines: no surface
+        pos = r.accessor(attrs["POSITION"]).astype(np.float64).reshape(-1, 3)
+        if "indices" in p:
+            idx = r.accessor(p["indices"]).astype(np.int64).reshape(-1)
+        else:
+            idx = np.arange(len(pos), dtype=np.int64)
+        if idx.size and (idx.min() < 0 or idx.max() >= len(pos)):
+            raise r.fail(f"mesh {i} has indices outside its {len(pos)} vertices")
+        prims.append(Primitive(pos, _triangles(idx, mode)))
+    return Mesh(raw.get("name", f"mesh{i}"), prims)
+
+
+def _triangles(idx: np.ndarray, mode: int) -> np.ndarray:
+    if mode == 4:
+        return idx[: len(idx) // 3 * 3].reshape(-1, 3)
+    k = np.arange(max(len(idx) - 2, 0))
+    if mode == 5:  # strip: flip every other triangle to keep the winding
+        a, b = np.where(k % 2 == 0, k, k + 1), np.where(k % 2 == 0, k + 1, k)
+        return np.stack((idx[a], idx[b], idx[k + 2]), axis=1)
+    return np.stack((np.full_like(k, idx[0]), idx[k + 1], idx[k + 2]), axis=1)  # fan

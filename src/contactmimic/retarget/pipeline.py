@@ -1,0 +1,207 @@
+"""Authored motion -> retargeted clips: the original, and the far (inflated-geometry)
+variant, with contact labels, diagnostics and the numbers of the clip table."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from contactmimic.motion.clip import MotionClip
+from contactmimic.objects.mjcf import object_editor
+from contactmimic.objects.parts import ObjectCfg
+from contactmimic.objects.serialize import object_to_dict
+from contactmimic.retarget.authoring import MotionScript, SketchModel, min_jerk, script_track
+from contactmimic.retarget.ik import RetargetCfg, RetargetResult, qpos_to_clip, retarget
+from contactmimic.retarget.labels import extract_contact_labels, reference_contact_report
+from contactmimic.robots.g1 import constants as g1
+from contactmimic.sim.scene import SceneCfg, compile_scene
+
+SOURCE = "authored: tools/make_clips.py (keyframed sketch + IK retargeting; not HUMOTO data)"
+
+
+@dataclass
+class AuthoredClips:
+    original: MotionClip
+    far: MotionClip | None
+    report: dict[str, Any] = field(default_factory=dict)
+
+
+def _scene(obj: ObjectCfg) -> mujoco.MjModel:
+    return compile_scene(SceneCfg(editors=(object_editor(obj),)))
+
+
+def object_poses(script: MotionScript, num_frames: int) -> np.ndarray | None:
+    """(T, 7) pose of a free target object (None for fixed ones): the box of Pick-Up-Box
+    rides with the hands; other free objects stay where they are placed."""
+    obj = script.object()
+    if obj.fixed:
+        return None
+    poses = np.tile(np.array([*obj.pos, *obj.quat]), (num_frames, 1))
+    if script.name == "Pick-Up-Box":
+        from contactmimic.retarget.motions import box_pose_schedule
+
+        sched = box_pose_schedule(script)
+        times = np.arange(num_frames) / script.fps
+        z = np.empty(num_frames)
+        for i, t in enumerate(times):
+            j = max(0, min(int(np.searchsorted([s[0] for s in sched], t, side="right")) - 1,
+                           len(sched) - 2))
+            (t0, z0), (t1, z1) = sched[j], sched[j + 1]
+            z[i] = z0 + float(min_jerk(np.array((t - t0) / (t1 - t0)))) * (z1 - z0)
+        poses[:, 2] = z - obj.parts["surface"][0].size[2] + obj.pos[2]
+    return poses
+
+
+def _solve(script: MotionScript, obj: ObjectCfg, track: Any, poses: np.ndarray | None
+           ) -> tuple[mujoco.MjModel, RetargetResult]:
+    m = _scene(obj)
+    res = retarget(track, m, RetargetCfg(), objects=(obj,),
+                   object_poses={obj.name: poses} if poses is not None else None)
+    return m, res
+
+
+def support_check(m: mujoco.MjModel, qpos: np.ndarray, labels: np.ndarray,
+                  margin: float = 0.01) -> dict[str, float]:
+    """Static plausibility: the centre of mass over the support (soles on the floor, plus
+    the bodies resting on the object). Returns the fraction of frames supported and the
+    largest distance of the CoM outside the support polygon."""
+    d = mujoco.MjData(m)
+    soles = [m.geom(f"{s}_foot_collision").id for s in ("left", "right")]
+    contact_ids = [m.body(b).id for b in g1.CONTACT_BODIES]
+    root = m.body("pelvis").id
+    outside = []
+    for t in range(qpos.shape[0]):
+        d.qpos[:] = qpos[t]
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        pts = []
+        for g in soles:
+            rot = d.geom_xmat[g].reshape(3, 3)
+            for sx in (-1, 1):
+                for sy in (-1, 1):
+                    c = d.geom_xpos[g] + rot @ (m.geom_size[g] * np.array([sx, sy, -1.0]))
+                    if c[2] < 0.015:
+                        pts.append(c[:2])
+        for b, bid in enumerate(contact_ids):
+            if labels[t, b].any():
+                pts.append(d.xpos[bid][:2])
+        outside.append(_distance_outside(d.subtree_com[root][:2], np.array(pts)))
+    out = np.array(outside)
+    return {"supported_fraction": float(np.mean(out <= margin)),
+            "max_com_outside_m": float(out.max())}
+
+
+def _distance_outside(p: np.ndarray, pts: np.ndarray) -> float:
+    """Distance of p outside the convex hull of pts (0 inside); inf without support."""
+    if len(pts) == 0:
+        return float("inf")
+    hull = _hull(pts)
+    if len(hull) < 3:
+        return float(np.min(np.linalg.norm(pts - p, axis=1)))
+    inside = all(np.cross(b - a, p - a) >= 0 for a, b in zip(hull, np.roll(hull, -1, 0),
+                                                           strict=True))
+    if inside:
+        return 0.0
+    best = np.inf
+    for a, b in zip(hull, np.roll(hull, -1, 0), strict=True):
+        u = np.clip(np.dot(p - a, b - a) / max(np.dot(b - a, b - a), 1e-12), 0.0, 1.0)
+        best = min(best, float(np.linalg.norm(a + u * (b - a) - p)))
+    return best
+
+
+def _hull(pts: np.ndarray) -> np.ndarray:
+    """Counter-clockwise convex hull (monotone chain)."""
+    pts = np.unique(np.round(pts, 6), axis=0)
+    if len(pts) < 3:
+        return pts
+    pts = pts[np.lexsort((pts[:, 1], pts[:, 0]))]
+
+    def half(points: np.ndarray) -> list[np.ndarray]:
+        out: list[np.ndarray] = []
+        for q in points:
+            while len(out) >= 2 and np.cross(out[-1] - out[-2], q - out[-2]) <= 0:
+                out.pop()
+            out.append(q)
+        return out
+
+    lower, upper = half(pts), half(pts[::-1])
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def author(script: MotionScript, sketch: SketchModel | None = None) -> AuthoredClips:
+    track, _ = script_track(script, sketch)
+    obj = script.object()
+    poses = object_poses(script, track.num_frames)
+    m, res = _solve(script, obj, track, poses)
+    labels = extract_contact_labels(m, res.qpos, obj, object_pose=poses)
+    parts = obj.part_names
+    target = reference_contact_report(labels, g1.CONTACT_BODIES, parts, script.target_parts,
+                                      script.target_bodies)
+    report: dict[str, Any] = {
+        "name": script.name, "object": obj.name, "fixed": obj.fixed,
+        "frames": track.num_frames, "duration_s": (track.num_frames - 1) / script.fps,
+        "target_parts": list(script.target_parts), "target_bodies": list(script.target_bodies),
+        "ref_target_bodies": target.mean_bodies, "target_contact_fraction":
+        target.contact_frame_fraction,
+        "max_penetration_m": float(max(0.0, -res.min_obstacle_distance.min())),
+        "max_keypoint_error_m": float(np.nanmax(res.max_keypoint_error)),
+        "max_foot_slide_m": float(np.nanmax(res.foot_slide)) if res.foot_slide.size else 0.0,
+        **support_check(m, res.qpos, labels),
+    }
+    meta = {"name": script.name, "source": SOURCE, "variant": "original", "inflation_m": 0.0,
+            "description": script.description, "object": object_to_dict(obj),
+            "target_parts": list(script.target_parts),
+            "target_bodies": list(script.target_bodies)}
+    original = qpos_to_clip(m, res.qpos, script.fps, meta, object_name=obj.name,
+                            object_part_names=parts, object_pose=poses, contact_labels=labels)
+    far = None
+    if script.inflation_m is not None:
+        delta = script.inflation_m
+        inflated = obj.inflated(list(script.target_parts), delta)
+        m_far, res_far = _solve(script, inflated, track, poses)
+        labels_far = extract_contact_labels(m, res_far.qpos, obj, object_pose=poses)
+        body_idx = [g1.CONTACT_BODIES.index(b) for b in script.target_bodies]
+        part_idx = [parts.index(p) for p in script.target_parts]
+        labels_far[np.ix_(range(labels_far.shape[0]), body_idx, part_idx)] = 0
+        report.update(_shift_report(m, res.qpos, res_far.qpos, labels, body_idx, part_idx))
+        report["far_min_clearance_to_target_m"] = _min_clearance(
+            m, res_far.qpos, obj, script, poses)
+        report["far_max_penetration_m"] = float(max(0.0, -res_far.min_obstacle_distance.min()))
+        far = qpos_to_clip(m, res_far.qpos, script.fps,
+                           {**meta, "variant": "inflated", "inflation_m": delta},
+                           object_name=obj.name, object_part_names=parts, object_pose=poses,
+                           contact_labels=labels_far)
+        del m_far
+    report["inflation_m"] = script.inflation_m
+    return AuthoredClips(original, far, report)
+
+
+def _shift_report(m: mujoco.MjModel, q: np.ndarray, q_far: np.ndarray, labels: np.ndarray,
+                  body_idx: list[int], part_idx: list[int]) -> dict[str, float]:
+    """Mean and max displacement of the target bodies between original and far poses,
+    over the frames where the original had the target contact."""
+    from contactmimic.motion.fk import body_poses
+
+    ids = [m.body(g1.CONTACT_BODIES[b]).id for b in body_idx]
+    p0, _ = body_poses(m, q, ids)
+    p1, _ = body_poses(m, q_far, ids)
+    shift = np.linalg.norm(p1 - p0, axis=-1)  # (T, nb)
+    mask = labels[:, body_idx][:, :, part_idx].any(-1).astype(bool)
+    if not mask.any():
+        return {"shift_mean_m": float("nan"), "shift_min_m": float("nan"),
+                "shift_max_m": float("nan")}
+    return {"shift_mean_m": float(shift[mask].mean()), "shift_min_m": float(shift[mask].min()),
+            "shift_max_m": float(shift[mask].max())}
+
+
+def _min_clearance(m: mujoco.MjModel, q_far: np.ndarray, obj: ObjectCfg, script: MotionScript,
+                   poses: np.ndarray | None) -> float:
+    from contactmimic.retarget.labels import contact_distances
+
+    d = contact_distances(m, q_far, obj, object_pose=poses, distmax=1.0)
+    body_idx = [g1.CONTACT_BODIES.index(b) for b in script.target_bodies]
+    part_idx = [obj.part_names.index(p) for p in script.target_parts]
+    return float(np.nanmin(d[:, body_idx][:, :, part_idx]))
