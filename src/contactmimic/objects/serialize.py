@@ -13,6 +13,7 @@ def object_to_dict(obj: ObjectCfg) -> dict[str, Any]:
     return {
         "name": obj.name, "kind": obj.kind, "fixed": obj.fixed, "mass": obj.mass,
         "friction": obj.friction, "pos": list(obj.pos), "quat": list(obj.quat),
+        "part_order": list(obj.part_names),
         "parts": {
             part: [{"type": g.type, "size": list(g.size), "pos": list(g.pos),
                     "quat": list(g.quat)} for g in geoms]
@@ -29,6 +30,8 @@ def object_from_dict(data: dict[str, Any]) -> ObjectCfg:
                         for g in geoms)
             for part, geoms in data["parts"].items()
         }
+        order = data.get("part_order", list(parts))
+        parts = {p: parts[p] for p in order}
         return ObjectCfg(name=data["name"], kind=data["kind"], parts=parts,
                          fixed=bool(data["fixed"]), mass=float(data["mass"]),
                          friction=float(data["friction"]), pos=tuple(data["pos"]),

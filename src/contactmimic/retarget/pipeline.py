@@ -19,6 +19,10 @@ from contactmimic.retarget.labels import extract_contact_labels, reference_conta
 from contactmimic.robots.g1 import constants as g1
 from contactmimic.sim.scene import SceneCfg, compile_scene
 
+CONTACT_GAP = 0.004
+"""Distance the retargeter keeps between robot and object geoms: a contact rests 4 mm from
+the surface, inside the 1 cm label threshold, with no penetration."""
+
 SOURCE = "authored: tools/make_clips.py (keyframed sketch + IK retargeting; not HUMOTO data)"
 
 
@@ -47,24 +51,58 @@ def object_poses(script: MotionScript, num_frames: int) -> np.ndarray | None:
         times = np.arange(num_frames) / script.fps
         z = np.empty(num_frames)
         for i, t in enumerate(times):
-            j = max(0, min(int(np.searchsorted([s[0] for s in sched], t, side="right")) - 1,
-                           len(sched) - 2))
+            j = max(
+                0,
+                min(
+                    int(np.searchsorted([s[0] for s in sched], t, side="right")) - 1, len(sched) - 2
+                ),
+            )
             (t0, z0), (t1, z1) = sched[j], sched[j + 1]
             z[i] = z0 + float(min_jerk(np.array((t - t0) / (t1 - t0)))) * (z1 - z0)
         poses[:, 2] = z - obj.parts["surface"][0].size[2] + obj.pos[2]
     return poses
 
 
-def _solve(script: MotionScript, obj: ObjectCfg, track: Any, poses: np.ndarray | None
-           ) -> tuple[mujoco.MjModel, RetargetResult]:
+def _solve(
+    script: MotionScript,
+    obj: ObjectCfg,
+    track: Any,
+    poses: np.ndarray | None,
+    sketch_q0: np.ndarray,
+) -> tuple[mujoco.MjModel, RetargetResult]:
+    """Retarget ``track`` around ``obj``, starting from the sketch's first configuration."""
     m = _scene(obj)
-    res = retarget(track, m, RetargetCfg(), objects=(obj,),
-                   object_poses={obj.name: poses} if poses is not None else None)
+    init = sketch_q0 if poses is None else np.concatenate((sketch_q0, poses[0]))
+    plant = planted_feet(track)
+    res = retarget(
+        track,
+        m,
+        RetargetCfg(collision_min_distance=CONTACT_GAP),
+        objects=(obj,),
+        object_poses={obj.name: poses} if poses is not None else None,
+        init_qpos=init if init.shape[0] == m.nq else None,
+        plant=plant,
+    )
     return m, res
 
 
-def support_check(m: mujoco.MjModel, qpos: np.ndarray, labels: np.ndarray,
-                  margin: float = 0.01) -> dict[str, float]:
+def planted_feet(track: Any, settle_frames: int = 10, speed: float = 0.005) -> np.ndarray:
+    """(T, 2) feet to pin: the authored foot target has rested on the floor for
+    ``settle_frames`` (so the solved foot has reached it before it is pinned in place)."""
+    out = np.zeros((track.num_frames, 2), dtype=bool)
+    for f, name in enumerate(("left_foot", "right_foot")):
+        pos = track.positions[:, track.names.index(name)]
+        vel = np.linalg.norm(np.diff(pos, axis=0, prepend=pos[:1]), axis=-1)
+        still = (pos[:, 2] < 0.01) & (vel < speed)
+        for t in range(track.num_frames):
+            out[t, f] = bool(still[max(0, t - settle_frames) : t + 1].all()) and t >= settle_frames
+    out[:settle_frames] = out[settle_frames]
+    return out
+
+
+def support_check(
+    m: mujoco.MjModel, qpos: np.ndarray, labels: np.ndarray, margin: float = 0.01
+) -> dict[str, float]:
     """Static plausibility: the centre of mass over the support (soles on the floor, plus
     the bodies resting on the object). Returns the fraction of frames supported and the
     largest distance of the CoM outside the support polygon."""
@@ -78,20 +116,24 @@ def support_check(m: mujoco.MjModel, qpos: np.ndarray, labels: np.ndarray,
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         pts = []
-        for g in soles:
+        for g in soles:  # a sole whose lowest corner is on the floor supports with its area
             rot = d.geom_xmat[g].reshape(3, 3)
-            for sx in (-1, 1):
-                for sy in (-1, 1):
-                    c = d.geom_xpos[g] + rot @ (m.geom_size[g] * np.array([sx, sy, -1.0]))
-                    if c[2] < 0.015:
-                        pts.append(c[:2])
+            corners = [
+                d.geom_xpos[g] + rot @ (m.geom_size[g] * np.array([sx, sy, -1.0]))
+                for sx in (-1, 1)
+                for sy in (-1, 1)
+            ]
+            if min(c[2] for c in corners) < 0.015:
+                pts += [c[:2] for c in corners]
         for b, bid in enumerate(contact_ids):
             if labels[t, b].any():
                 pts.append(d.xpos[bid][:2])
         outside.append(_distance_outside(d.subtree_com[root][:2], np.array(pts)))
     out = np.array(outside)
-    return {"supported_fraction": float(np.mean(out <= margin)),
-            "max_com_outside_m": float(out.max())}
+    return {
+        "supported_fraction": float(np.mean(out <= margin)),
+        "max_com_outside_m": float(out.max()),
+    }
 
 
 def _distance_outside(p: np.ndarray, pts: np.ndarray) -> float:
@@ -101,8 +143,9 @@ def _distance_outside(p: np.ndarray, pts: np.ndarray) -> float:
     hull = _hull(pts)
     if len(hull) < 3:
         return float(np.min(np.linalg.norm(pts - p, axis=1)))
-    inside = all(np.cross(b - a, p - a) >= 0 for a, b in zip(hull, np.roll(hull, -1, 0),
-                                                           strict=True))
+    inside = all(
+        np.cross(b - a, p - a) >= 0 for a, b in zip(hull, np.roll(hull, -1, 0), strict=True)
+    )
     if inside:
         return 0.0
     best = np.inf
@@ -132,55 +175,85 @@ def _hull(pts: np.ndarray) -> np.ndarray:
 
 
 def author(script: MotionScript, sketch: SketchModel | None = None) -> AuthoredClips:
-    track, _ = script_track(script, sketch)
+    track, sketch_q = script_track(script, sketch)
     obj = script.object()
     poses = object_poses(script, track.num_frames)
-    m, res = _solve(script, obj, track, poses)
+    m, res = _solve(script, obj, track, poses, sketch_q[0])
     labels = extract_contact_labels(m, res.qpos, obj, object_pose=poses)
     parts = obj.part_names
-    target = reference_contact_report(labels, g1.CONTACT_BODIES, parts, script.target_parts,
-                                      script.target_bodies)
+    target = reference_contact_report(
+        labels, g1.CONTACT_BODIES, parts, script.target_parts, script.target_bodies
+    )
     report: dict[str, Any] = {
-        "name": script.name, "object": obj.name, "fixed": obj.fixed,
-        "frames": track.num_frames, "duration_s": (track.num_frames - 1) / script.fps,
-        "target_parts": list(script.target_parts), "target_bodies": list(script.target_bodies),
-        "ref_target_bodies": target.mean_bodies, "target_contact_fraction":
-        target.contact_frame_fraction,
+        "name": script.name,
+        "object": obj.name,
+        "fixed": obj.fixed,
+        "frames": track.num_frames,
+        "duration_s": (track.num_frames - 1) / script.fps,
+        "target_parts": list(script.target_parts),
+        "target_bodies": list(script.target_bodies),
+        "ref_target_bodies": target.mean_bodies,
+        "target_contact_fraction": target.contact_frame_fraction,
         "max_penetration_m": float(max(0.0, -res.min_obstacle_distance.min())),
         "max_keypoint_error_m": float(np.nanmax(res.max_keypoint_error)),
         "max_foot_slide_m": float(np.nanmax(res.foot_slide)) if res.foot_slide.size else 0.0,
         **support_check(m, res.qpos, labels),
     }
-    meta = {"name": script.name, "source": SOURCE, "variant": "original", "inflation_m": 0.0,
-            "description": script.description, "object": object_to_dict(obj),
-            "target_parts": list(script.target_parts),
-            "target_bodies": list(script.target_bodies)}
-    original = qpos_to_clip(m, res.qpos, script.fps, meta, object_name=obj.name,
-                            object_part_names=parts, object_pose=poses, contact_labels=labels)
+    meta = {
+        "name": script.name,
+        "source": SOURCE,
+        "variant": "original",
+        "inflation_m": 0.0,
+        "description": script.description,
+        "object": object_to_dict(obj),
+        "target_parts": list(script.target_parts),
+        "target_bodies": list(script.target_bodies),
+    }
+    original = qpos_to_clip(
+        m,
+        res.qpos,
+        script.fps,
+        meta,
+        object_name=obj.name,
+        object_part_names=parts,
+        object_pose=poses,
+        contact_labels=labels,
+    )
     far = None
     if script.inflation_m is not None:
         delta = script.inflation_m
         inflated = obj.inflated(list(script.target_parts), delta)
-        m_far, res_far = _solve(script, inflated, track, poses)
+        m_far, res_far = _solve(script, inflated, track, poses, sketch_q[0])
         labels_far = extract_contact_labels(m, res_far.qpos, obj, object_pose=poses)
         body_idx = [g1.CONTACT_BODIES.index(b) for b in script.target_bodies]
         part_idx = [parts.index(p) for p in script.target_parts]
         labels_far[np.ix_(range(labels_far.shape[0]), body_idx, part_idx)] = 0
         report.update(_shift_report(m, res.qpos, res_far.qpos, labels, body_idx, part_idx))
-        report["far_min_clearance_to_target_m"] = _min_clearance(
-            m, res_far.qpos, obj, script, poses)
+        report.update(_far_report(m, res.qpos, res_far.qpos, obj, script, poses, labels))
         report["far_max_penetration_m"] = float(max(0.0, -res_far.min_obstacle_distance.min()))
-        far = qpos_to_clip(m, res_far.qpos, script.fps,
-                           {**meta, "variant": "inflated", "inflation_m": delta},
-                           object_name=obj.name, object_part_names=parts, object_pose=poses,
-                           contact_labels=labels_far)
+        far = qpos_to_clip(
+            m,
+            res_far.qpos,
+            script.fps,
+            {**meta, "variant": "inflated", "inflation_m": delta},
+            object_name=obj.name,
+            object_part_names=parts,
+            object_pose=poses,
+            contact_labels=labels_far,
+        )
         del m_far
     report["inflation_m"] = script.inflation_m
     return AuthoredClips(original, far, report)
 
 
-def _shift_report(m: mujoco.MjModel, q: np.ndarray, q_far: np.ndarray, labels: np.ndarray,
-                  body_idx: list[int], part_idx: list[int]) -> dict[str, float]:
+def _shift_report(
+    m: mujoco.MjModel,
+    q: np.ndarray,
+    q_far: np.ndarray,
+    labels: np.ndarray,
+    body_idx: list[int],
+    part_idx: list[int],
+) -> dict[str, float]:
     """Mean and max displacement of the target bodies between original and far poses,
     over the frames where the original had the target contact."""
     from contactmimic.motion.fk import body_poses
@@ -191,17 +264,54 @@ def _shift_report(m: mujoco.MjModel, q: np.ndarray, q_far: np.ndarray, labels: n
     shift = np.linalg.norm(p1 - p0, axis=-1)  # (T, nb)
     mask = labels[:, body_idx][:, :, part_idx].any(-1).astype(bool)
     if not mask.any():
-        return {"shift_mean_m": float("nan"), "shift_min_m": float("nan"),
-                "shift_max_m": float("nan")}
-    return {"shift_mean_m": float(shift[mask].mean()), "shift_min_m": float(shift[mask].min()),
-            "shift_max_m": float(shift[mask].max())}
+        return {
+            "shift_mean_m": float("nan"),
+            "shift_min_m": float("nan"),
+            "shift_max_m": float("nan"),
+        }
+    return {
+        "shift_mean_m": float(shift[mask].mean()),
+        "shift_min_m": float(shift[mask].min()),
+        "shift_max_m": float(shift[mask].max()),
+    }
 
 
-def _min_clearance(m: mujoco.MjModel, q_far: np.ndarray, obj: ObjectCfg, script: MotionScript,
-                   poses: np.ndarray | None) -> float:
+def _clearance(
+    m: mujoco.MjModel,
+    qpos: np.ndarray,
+    obj: ObjectCfg,
+    script: MotionScript,
+    poses: np.ndarray | None,
+) -> np.ndarray:
+    """(T, target bodies, target parts) distance of body geoms to the original parts."""
     from contactmimic.retarget.labels import contact_distances
 
-    d = contact_distances(m, q_far, obj, object_pose=poses, distmax=1.0)
+    d = contact_distances(m, qpos, obj, object_pose=poses, distmax=1.0)
     body_idx = [g1.CONTACT_BODIES.index(b) for b in script.target_bodies]
     part_idx = [obj.part_names.index(p) for p in script.target_parts]
-    return float(np.nanmin(d[:, body_idx][:, :, part_idx]))
+    return d[:, body_idx][:, :, part_idx]
+
+
+def _far_report(
+    m: mujoco.MjModel,
+    q: np.ndarray,
+    q_far: np.ndarray,
+    obj: ObjectCfg,
+    script: MotionScript,
+    poses: np.ndarray | None,
+    labels: np.ndarray,
+) -> dict[str, float]:
+    """How far the far clip keeps the target bodies from the (original) target parts: the
+    clearance gained over the frames where the original had the contact, and the smallest
+    clearance of the far clip overall."""
+    d0 = _clearance(m, q, obj, script, poses)
+    d1 = _clearance(m, q_far, obj, script, poses)
+    body_idx = [g1.CONTACT_BODIES.index(b) for b in script.target_bodies]
+    part_idx = [obj.part_names.index(p) for p in script.target_parts]
+    mask = labels[:, body_idx][:, :, part_idx].astype(bool)
+    gain = (d1 - d0)[mask]
+    return {
+        "far_clearance_gain_mean_m": float(gain.mean()) if gain.size else float("nan"),
+        "far_clearance_gain_min_m": float(gain.min()) if gain.size else float("nan"),
+        "far_min_clearance_to_target_m": float(np.nanmin(d1)),
+    }
