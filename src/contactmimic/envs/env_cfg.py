@@ -12,6 +12,7 @@ from contactmimic.managers.term_cfg import (
     RewardTermCfg,
     TerminationTermCfg,
 )
+from contactmimic.objects.parts import ObjectCfg
 from contactmimic.sim.contact_sensors import ContactPair
 from contactmimic.sim.scene import SceneCfg
 from contactmimic.sim.simulator import SimCfg
@@ -34,6 +35,9 @@ class EnvCfg:
     episode_length_s: float = 10.0
     contact_pairs: tuple[ContactPair, ...] = ()
     """Contact sensors added to the scene, readable as ``env.contacts``."""
+    object: ObjectCfg | None = None
+    """The task's object: added to the scene, with (body, part) contact sensing readable as
+    ``env.object_contacts``."""
     observations: dict[str, ObservationGroupCfg] = field(default_factory=dict)
     actions: dict[str, ActionTermCfg] = field(default_factory=dict)
     commands: dict[str, CommandTermCfg] = field(default_factory=dict)

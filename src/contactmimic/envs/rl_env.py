@@ -37,15 +37,28 @@ class ManagerBasedRLEnv(VecEnv):
         torch.manual_seed(cfg.seed)
 
         scene_cfg = cfg.scene
-        if cfg.contact_pairs:
-            scene_cfg = dataclasses.replace(
-                scene_cfg, editors=(*scene_cfg.editors, contact_sensor_editor(cfg.contact_pairs))
-            )
+        pairs = tuple(cfg.contact_pairs)
+        editors = list(scene_cfg.editors)
+        if cfg.object is not None:
+            from contactmimic.objects.mjcf import object_editor
+            from contactmimic.sim.object_contacts import object_contact_pairs
+
+            editors.append(object_editor(cfg.object))
+            pairs += object_contact_pairs(cfg.object)
+        if pairs:
+            editors.append(contact_sensor_editor(pairs))
+        scene_cfg = dataclasses.replace(scene_cfg, editors=tuple(editors))
         self.mj_model = compile_scene(scene_cfg)
         cfg.sim.decimation = max(1, cfg.sim.decimation)
         self.sim = Simulator(self.mj_model, num_envs, self.device, cfg.sim)
         self.robot = RobotView(self.sim, cfg.robot.joint_names, cfg.robot.root_body)
         self.contacts = ContactSensorView(self.mj_model, self.sim.sensordata, cfg.contact_pairs)
+        self.object_contacts = None
+        if cfg.object is not None:
+            from contactmimic.sim.object_contacts import ObjectContactView
+
+            self.object_contacts = ObjectContactView(self.mj_model, self.sim.sensordata,
+                                                     cfg.object)
         self.step_dt = self.sim.control_dt
         self.max_episode_length_s = cfg.episode_length_s
         self.max_episode_length = round(cfg.episode_length_s / self.step_dt)

@@ -76,3 +76,28 @@ def randomize_default_joint_pos(
     base = torch.tensor(env.cfg.robot.default_joint_pos, device=env.device)
     new = base + _uniform(tuple(env.default_joint_pos.shape), *offset_range, env.device)
     env.default_joint_pos[:] = torch.where(env_mask[:, None], new, env.default_joint_pos)
+
+
+def randomize_body_mass(env: Any, env_mask: torch.Tensor, body_names: list[str] | None,
+                        scale_range: tuple[float, float]) -> None:
+    """Scale body masses per world (needs 'body_mass' per world); None = the robot's links."""
+    m = env.mj_model
+    field = env.sim.model_field("body_mass")
+    if body_names is None:
+        root = env.robot.root_body_id
+        ids = [b for b in range(m.nbody) if m.body_rootid[b] == root]
+    else:
+        ids = [m.body(b).id for b in body_names]
+    idx = torch.tensor(ids, device=env.device)
+    base = torch.as_tensor(m.body_mass[ids], device=env.device, dtype=field.dtype)
+    scale = _uniform((field.shape[0], len(ids)), *scale_range, env.device)
+    field[:, idx] = torch.where(env_mask[: field.shape[0], None], base * scale, field[:, idx])
+
+
+def randomize_joint_friction(env: Any, env_mask: torch.Tensor, range: tuple[float, float]
+                             ) -> None:
+    """Joint (dof) friction loss of the robot's hinges per world (needs 'dof_frictionloss')."""
+    field = env.sim.model_field("dof_frictionloss")
+    idx = env.robot.joint_dof_idx
+    new = _uniform((field.shape[0], idx.numel()), *range, env.device)
+    field[:, idx] = torch.where(env_mask[: field.shape[0], None], new, field[:, idx])

@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from contactmimic.errors import ClipFormatError
@@ -60,36 +61,44 @@ class MotionCommand(CommandTerm):
         adaptive_uniform_ratio: float = 0.1,
         adaptive_kernel_size: int = 1,
         adaptive_lambda: float = 0.8,
+        extra_clip_paths: Sequence[str] = (),
     ) -> None:
         super().__init__(env)
-        clip = load_clip(resolve_clip_path(clip_path), expected_joint_names=env.robot.joint_names)
-        if abs(clip.fps * env.step_dt - 1.0) > 1e-6:
-            raise ClipFormatError(
-                f"clip {clip_path}: {clip.fps:g} fps but the policy runs at "
-                f"{1.0 / env.step_dt:g} Hz; resample the clip to {1.0 / env.step_dt:g} fps"
-            )
+        clip = self._load(clip_path, env)
+        extra = [self._load(p, env) for p in extra_clip_paths]
+        for other, path in zip(extra, extra_clip_paths, strict=True):
+            if other.num_frames != clip.num_frames or other.body_names != clip.body_names:
+                raise ClipFormatError(
+                    f"clip {path}: {other.num_frames} frames / {len(other.body_names)} bodies "
+                    f"but {clip_path} has {clip.num_frames} / {len(clip.body_names)}; variants "
+                    "of one motion must come from the same keypoint track (tools/make_clips.py)")
         self.clip = clip
+        self.clips = [clip, *extra]
         dev = self.device
 
-        def t(x: Any) -> torch.Tensor:
-            return torch.as_tensor(x, dtype=torch.float32, device=dev)
+        def t(get: Any) -> torch.Tensor:
+            """One field of every clip, stacked along time: (C * T, ...)."""
+            return torch.as_tensor(np.concatenate([get(c) for c in self.clips]),
+                                   dtype=torch.float32, device=dev)
 
         self.num_frames = clip.num_frames
-        self.ref_joint_pos = t(clip.joint_pos)
-        self.ref_joint_vel = t(clip.joint_vel)
+        self.ref_joint_pos = t(lambda c: c.joint_pos)
+        self.ref_joint_vel = t(lambda c: c.joint_vel)
         idx = clip.body_indices(list(body_names))
         anchor_idx = clip.body_indices([anchor_body])[0]
         root_idx = clip.body_indices([env.cfg.robot.root_body])[0]
-        self.ref_body_pos = t(clip.body_pos_w[:, idx])
-        self.ref_body_quat = t(clip.body_quat_w[:, idx])
-        self.ref_body_lin_vel = t(clip.body_lin_vel_w[:, idx])
-        self.ref_body_ang_vel = t(clip.body_ang_vel_w[:, idx])
-        self.ref_anchor_pos_all = t(clip.body_pos_w[:, anchor_idx])
-        self.ref_anchor_quat_all = t(clip.body_quat_w[:, anchor_idx])
-        self.ref_root_pos = t(clip.body_pos_w[:, root_idx])
-        self.ref_root_quat = t(clip.body_quat_w[:, root_idx])
-        self.ref_root_lin_vel = t(clip.body_lin_vel_w[:, root_idx])
-        self.ref_root_ang_vel = t(clip.body_ang_vel_w[:, root_idx])
+        self.ref_body_pos = t(lambda c: c.body_pos_w[:, idx])
+        self.ref_body_quat = t(lambda c: c.body_quat_w[:, idx])
+        self.ref_body_lin_vel = t(lambda c: c.body_lin_vel_w[:, idx])
+        self.ref_body_ang_vel = t(lambda c: c.body_ang_vel_w[:, idx])
+        self.ref_anchor_pos_all = t(lambda c: c.body_pos_w[:, anchor_idx])
+        self.ref_anchor_quat_all = t(lambda c: c.body_quat_w[:, anchor_idx])
+        self.ref_root_pos = t(lambda c: c.body_pos_w[:, root_idx])
+        self.ref_root_quat = t(lambda c: c.body_quat_w[:, root_idx])
+        self.ref_root_lin_vel = t(lambda c: c.body_lin_vel_w[:, root_idx])
+        self.ref_root_ang_vel = t(lambda c: c.body_ang_vel_w[:, root_idx])
+        self.clip_index = torch.zeros(self.num_envs, dtype=torch.long, device=dev)
+        """Per world: which of ``clips`` (0 = the main clip) the reference comes from."""
 
         self.clip_body_names = tuple(body_names)
         self.body_ids = env.robot.body_ids(list(body_names))
@@ -126,6 +135,15 @@ class MotionCommand(CommandTerm):
         ):
             self.metrics[key] = torch.zeros(n, device=dev)
 
+    @staticmethod
+    def _load(path: str, env: Any) -> Any:
+        clip = load_clip(resolve_clip_path(path), expected_joint_names=env.robot.joint_names)
+        if abs(clip.fps * env.step_dt - 1.0) > 1e-6:
+            raise ClipFormatError(
+                f"clip {path}: {clip.fps:g} fps but the policy runs at "
+                f"{1.0 / env.step_dt:g} Hz; resample the clip to {1.0 / env.step_dt:g} fps")
+        return clip
+
     # ---------------------------------------------------------------- reset noise
     @property
     def pose_range(self) -> dict[str, tuple[float, float]]:
@@ -153,36 +171,41 @@ class MotionCommand(CommandTerm):
         return torch.cat((self.joint_pos, self.joint_vel), dim=-1)
 
     @property
+    def frame(self) -> torch.Tensor:
+        """Per world: the row of the stacked reference arrays (clip and time step)."""
+        return self.clip_index * self.num_frames + self.time_steps
+
+    @property
     def joint_pos(self) -> torch.Tensor:
-        return self.ref_joint_pos[self.time_steps]
+        return self.ref_joint_pos[self.frame]
 
     @property
     def joint_vel(self) -> torch.Tensor:
-        return self.ref_joint_vel[self.time_steps]
+        return self.ref_joint_vel[self.frame]
 
     @property
     def anchor_pos_w(self) -> torch.Tensor:
-        return self.ref_anchor_pos_all[self.time_steps]
+        return self.ref_anchor_pos_all[self.frame]
 
     @property
     def anchor_quat_w(self) -> torch.Tensor:
-        return self.ref_anchor_quat_all[self.time_steps]
+        return self.ref_anchor_quat_all[self.frame]
 
     @property
     def body_pos_w(self) -> torch.Tensor:
-        return self.ref_body_pos[self.time_steps]
+        return self.ref_body_pos[self.frame]
 
     @property
     def body_quat_w(self) -> torch.Tensor:
-        return self.ref_body_quat[self.time_steps]
+        return self.ref_body_quat[self.frame]
 
     @property
     def body_lin_vel_w(self) -> torch.Tensor:
-        return self.ref_body_lin_vel[self.time_steps]
+        return self.ref_body_lin_vel[self.frame]
 
     @property
     def body_ang_vel_w(self) -> torch.Tensor:
-        return self.ref_body_ang_vel[self.time_steps]
+        return self.ref_body_ang_vel[self.frame]
 
     # ---------------------------------------------------------------- robot side
     @property
@@ -288,7 +311,7 @@ class MotionCommand(CommandTerm):
     def _write_reference_state(self, env_mask: torch.Tensor) -> None:
         """Reference state of the sampled frame plus the configured noise."""
         n, dev = self.num_envs, self.device
-        ts = self.time_steps
+        ts = self.frame
 
         pose = self._pose_lo + torch.rand(n, 6, device=dev) * (self._pose_hi - self._pose_lo)
         vel = self._vel_lo + torch.rand(n, 6, device=dev) * (self._vel_hi - self._vel_lo)

@@ -1,0 +1,123 @@
+"""The ContactMimic recipe: the tracking recipe plus the object, the contact command and
+its augmentations, contact observations and the contact-aware rewards (paper 3.1-3.2,
+appendix B; weights and parameters from the paper's tables)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from contactmimic.envs.env_cfg import EnvCfg
+from contactmimic.envs.tracking_cfg import (
+    CMD,
+    critic_terms,
+    floor_contact_pairs,
+    make_tracking_env_cfg,
+    paper_actor_terms,
+)
+from contactmimic.managers.term_cfg import (
+    CommandTermCfg,
+    EventTermCfg,
+    ObservationTermCfg,
+    RewardTermCfg,
+    UniformNoiseCfg,
+)
+from contactmimic.mdp import contact_terms, events
+from contactmimic.mdp.contact_command import ContactMotionCommand
+from contactmimic.mdp.motion_command import resolve_clip_path
+from contactmimic.motion.clip import load_clip
+from contactmimic.objects.serialize import object_from_dict
+
+Variant = Literal["full", "keypoint_only", "no_aug"]
+
+
+@dataclass(frozen=True)
+class MotionSettings:
+    """Per-motion settings (paper table: per-motion training settings)."""
+
+    name: str
+    clip: str
+    far_clip: str | None
+    mode: Literal["balanced", "tp_fp"]
+    p_remove: float = 0.3
+    p_flip: float = 0.2
+    p_far: float = 0.3
+    """Probability of the far (inflated-geometry) keypoints; the paper gives none, ours."""
+    key_joint: str = "waist_pitch_joint"
+    """The joint whose torque the evaluation reports (cm-eval)."""
+
+
+def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg:
+    """``full``: ContactMimic; ``keypoint_only``: the BeyondMimic baseline (no contact obs
+    or rewards, contact clip only); ``no_aug``: contact obs and rewards, no augmentation."""
+    clip = load_clip(resolve_clip_path(m.clip))
+    obj = object_from_dict(clip.metadata["object"])
+    cfg = make_tracking_env_cfg(
+        m.clip,
+        episode_length_s=15.0,
+        actor="beyondmimic" if variant == "keypoint_only" else "paper",
+        joint_reset_range=0.35,
+    )
+    cfg.object = obj
+    aug = variant == "full"
+    motion = cfg.commands["motion"]
+    cfg.commands["motion"] = CommandTermCfg(
+        ContactMotionCommand,
+        {
+            **motion.params,
+            "far_clip_path": m.far_clip if aug else None,
+            "p_remove": m.p_remove if aug else 0.0,
+            "p_flip": m.p_flip if aug else 0.0,
+            "p_far": m.p_far if aug else 0.0,
+        },
+    )
+    cfg.sim.per_world_fields = (*cfg.sim.per_world_fields, "body_mass", "dof_frictionloss")
+    cfg.events["link_masses"] = EventTermCfg(
+        events.randomize_body_mass, {"body_names": None, "scale_range": (0.9, 1.1)}, mode="startup"
+    )
+    cfg.events["joint_friction"] = EventTermCfg(
+        events.randomize_joint_friction, {"range": (0.0, 0.3)}, mode="startup"
+    )
+    cfg.events["object_friction"] = EventTermCfg(
+        events.randomize_geom_friction,
+        {
+            "geom_names": [
+                f"{obj.name}/{p}/{i}" for p, g in obj.parts.items() for i in range(len(g))
+            ],
+            "static_range": (0.4, 1.2),
+        },
+        mode="startup",
+    )
+    if not obj.fixed:
+        cfg.events["object_mass"] = EventTermCfg(
+            events.randomize_body_mass,
+            {"body_names": [obj.name], "scale_range": (0.7, 1.3)},
+            mode="startup",
+        )
+    if variant == "keypoint_only":
+        return cfg
+
+    actor = paper_actor_terms()
+    actor["contact_command"] = ObservationTermCfg(
+        contact_terms.contact_command, CMD, noise=UniformNoiseCfg(-0.1, 0.1)
+    )
+    cfg.observations["actor"].terms = actor
+    critic = critic_terms()
+    critic["contact_command"] = ObservationTermCfg(contact_terms.contact_command, CMD)
+    critic["actual_contact"] = ObservationTermCfg(contact_terms.actual_contact_state)
+    if not obj.fixed:
+        critic["object_pose_b"] = ObservationTermCfg(contact_terms.object_pose_b, CMD)
+    cfg.observations["critic"].terms = critic
+    cfg.rewards["contact_label_match"] = RewardTermCfg(
+        contact_terms.contact_label_match, {**CMD, "mode": m.mode, "fp_weight": 1.0}, weight=4.0
+    )
+    cfg.rewards["contact_distance"] = RewardTermCfg(
+        contact_terms.contact_distance, {**CMD, "sigma": 0.2, "delta": 0.05}, weight=3.0
+    )
+    floor = floor_contact_pairs()
+    cfg.rewards["undesired_contacts"] = RewardTermCfg(
+        contact_terms.undesired_contacts_unless_commanded,
+        {**CMD, "pair_names": [p.name for p in floor], "pair_bodies": [p.body for p in floor]},
+        weight=-0.1,
+    )
+    return cfg

@@ -1,0 +1,156 @@
+"""Contact-conditioned motion command: the motion command plus the reference contact
+labels c̄[t, b, p], the object in the scene, and the per-episode augmentations of the paper
+(section 3.2): label flip, object removal, inflated-geometry (far) keypoints and their
+composition with the flip.
+
+Per episode (at reset) each world draws: ``removed`` with p_remove (object parked out of
+reach, every label 0); otherwise ``far`` with p_far (the far clip's keypoints) and ``flip``
+with p_flip. The task labels (target bodies x target parts) are on for near keypoints and
+off for far ones, and the flip swaps that: near + flip = label off, far + flip = label on
+(the original clip's task labels on the far keypoints).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import torch
+
+from contactmimic.errors import ClipFormatError
+from contactmimic.mdp.motion_command import MotionCommand
+from contactmimic.objects.mjcf import object_mocap_id, object_qpos_adr, park_pos
+from contactmimic.objects.serialize import object_from_dict
+
+VARIANTS = ("near_on", "near_off", "far_off", "far_on", "removed")
+
+
+class ContactMotionCommand(MotionCommand):
+    def __init__(
+        self,
+        env: Any,
+        clip_path: str,
+        far_clip_path: str | None = None,
+        p_remove: float = 0.0,
+        p_flip: float = 0.0,
+        p_far: float = 0.0,
+        **motion: Any,
+    ) -> None:
+        extra = (far_clip_path,) if far_clip_path else ()
+        super().__init__(env, clip_path, extra_clip_paths=extra, **motion)
+        clip = self.clip
+        if clip.contact_labels is None or "object" not in clip.metadata:
+            raise ClipFormatError(
+                f"clip {clip_path} has no contact labels or object; contact tasks need a clip "
+                "from tools/make_clips.py"
+            )
+        self.object = object_from_dict(clip.metadata["object"])
+        dev = self.device
+        parts = list(clip.object_part_names)
+        if parts != list(self.object.part_names):
+            raise ClipFormatError(
+                f"clip {clip_path}: object parts {parts} do not match its "
+                f"object description {list(self.object.part_names)}"
+            )
+        self.part_names = tuple(parts)
+        self.body_names = tuple(clip.contact_body_names)
+        labels = np.concatenate([c.contact_labels for c in self.clips])  # (C*T, B, P)
+        self.ref_labels = torch.as_tensor(labels, dtype=torch.float32, device=dev)
+        self.orig_labels = self.ref_labels[: self.num_frames]
+        task = torch.zeros(len(self.body_names), len(parts), device=dev)
+        for b in clip.metadata["target_bodies"]:
+            for p in clip.metadata["target_parts"]:
+                task[self.body_names.index(b), parts.index(p)] = 1.0
+        self.task_mask = task
+        self.p_remove, self.p_flip = p_remove, p_flip
+        self.p_far = p_far if far_clip_path else 0.0
+        n = self.num_envs
+        self.removed = torch.zeros(n, dtype=torch.bool, device=dev)
+        self.flip = torch.zeros(n, dtype=torch.bool, device=dev)
+        self.override = torch.full((n, len(self.body_names)), -1.0, device=dev)
+        """Test-time per-body command override: -1 follow the clip, 0 off, 1 on."""
+        poses = clip.object_pose
+        if poses is None:
+            poses = np.tile(np.array([*self.object.pos, *self.object.quat]), (clip.num_frames, 1))
+        self.ref_object_pose = torch.as_tensor(poses, dtype=torch.float32, device=dev)
+        self.park = torch.tensor([*park_pos(self.object), *self.object.quat], device=dev)
+        m = env.mj_model
+        self._mocap = object_mocap_id(m, self.object) if self.object.fixed else None
+        self._qadr = None if self.object.fixed else object_qpos_adr(m, self.object)
+        self._dadr = (
+            None if self.object.fixed else int(m.jnt_dofadr[m.joint(f"{self.object.name}/free").id])
+        )
+        for v in VARIANTS:
+            self.metrics[f"variant_{v}"] = torch.zeros(n, device=dev)
+
+    # ------------------------------------------------------------------ labels
+    @property
+    def target_labels(self) -> torch.Tensor:
+        """(N, B, P) the commanded c̄ this step, augmentations applied."""
+        labels = self.ref_labels[self.frame]
+        on = (self.clip_index == 0) ^ self.flip  # task labels on: near xor flip
+        task = self.orig_labels[self.time_steps] * self.task_mask * on[:, None, None].float()
+        out = labels * (1.0 - self.task_mask) + task
+        out = out * (~self.removed)[:, None, None].float()
+        keep = self.override < 0  # (N, B)
+        forced = self.override.clamp(min=0.0)[:, :, None] * self.task_mask[None]
+        return torch.where(keep[:, :, None], out, forced.expand_as(out))
+
+    @property
+    def contact_command(self) -> torch.Tensor:
+        """(N, B) the conditioning vector c̄[t, b] = max over parts."""
+        return self.target_labels.amax(dim=-1)
+
+    # ------------------------------------------------------------------ object
+    @property
+    def object_pose_w(self) -> tuple[torch.Tensor, torch.Tensor]:
+        sim = self.env.sim
+        if self._mocap is not None:
+            return sim.mocap_pos[:, self._mocap], sim.mocap_quat[:, self._mocap]
+        a = self._qadr
+        return sim.qpos[:, a : a + 3], sim.qpos[:, a + 3 : a + 7]
+
+    def _write_object(self, env_mask: torch.Tensor) -> None:
+        pose = self.ref_object_pose[self.time_steps]
+        pose = torch.where(self.removed[:, None], self.park.expand_as(pose), pose)
+        m = env_mask[:, None]
+        sim = self.env.sim
+        if self._mocap is not None:
+            k = self._mocap
+            sim.mocap_pos[:, k] = torch.where(m, pose[:, :3], sim.mocap_pos[:, k])
+            sim.mocap_quat[:, k] = torch.where(m, pose[:, 3:], sim.mocap_quat[:, k])
+        else:
+            a, d = self._qadr, self._dadr
+            sim.qpos[:, a : a + 7] = torch.where(m, pose, sim.qpos[:, a : a + 7])
+            sim.qvel[:, d : d + 6] = torch.where(m, 0.0, sim.qvel[:, d : d + 6])
+
+    # ------------------------------------------------------------------ resets
+    def _resample(self, env_mask: torch.Tensor) -> None:
+        n, dev = self.num_envs, self.device
+        removed = torch.rand(n, device=dev) < self.p_remove
+        far = (torch.rand(n, device=dev) < self.p_far) & ~removed
+        flip = (torch.rand(n, device=dev) < self.p_flip) & ~removed
+        self.removed.copy_(torch.where(env_mask, removed, self.removed))
+        self.flip.copy_(torch.where(env_mask, flip, self.flip))
+        self.clip_index.copy_(torch.where(env_mask, far.long(), self.clip_index))
+        super()._resample(env_mask)
+        self._write_object(env_mask)
+        near = self.clip_index == 0
+        kinds = {
+            "near_on": near & ~self.flip,
+            "near_off": near & self.flip,
+            "far_off": ~near & ~self.flip,
+            "far_on": ~near & self.flip,
+        }
+        for k, v in kinds.items():
+            self.metrics[f"variant_{k}"].copy_((v & ~self.removed).float())
+        self.metrics["variant_removed"].copy_(self.removed.float())
+
+    def set_contact_override(
+        self, value: float | None, bodies: Sequence[str] | None = None
+    ) -> None:
+        """Test time: force the task labels of ``bodies`` (default all task bodies) on (1)
+        or off (0); None follows the clip again."""
+        idx = [self.body_names.index(b) for b in (bodies or self.body_names)]
+        self.override[:, idx] = -1.0 if value is None else float(value)

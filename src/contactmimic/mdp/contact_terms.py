@@ -1,0 +1,100 @@
+"""Contact-aware observation and reward terms (paper section 3.1). They read the command's
+commanded labels c̄[b, p] and the env's object contact view (|F|(b, p), d(b, p))."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+
+from contactmimic.mdp import contact_math
+from contactmimic.mdp.contact_command import ContactMotionCommand
+from contactmimic.utils.math import matrix_first_two_columns, subtract_frame
+
+
+def _cmd(env: Any, command_name: str) -> ContactMotionCommand:
+    return env.command_manager.get_term(command_name)
+
+
+def actual_contact(env: Any, threshold: float = 1.0) -> torch.Tensor:
+    """(N, B, P) c[b, p] = |F| > threshold newtons."""
+    return env.object_contacts.in_contact(threshold)
+
+
+def body_part_distance(env: Any, command_name: str) -> torch.Tensor:
+    """(N, B, P) d(b, p): body origin to part surface (m)."""
+    pos, quat = _cmd(env, command_name).object_pose_w
+    return env.object_contacts.distance(env.sim.xpos, pos, quat)
+
+
+# observations ------------------------------------------------------------------
+def contact_command(env: Any, command_name: str) -> torch.Tensor:
+    """(N, B) the reference contact label c̄[t, b] the policy is conditioned on."""
+    return _cmd(env, command_name).contact_command
+
+
+def actual_contact_state(env: Any, threshold: float = 1.0) -> torch.Tensor:
+    """(N, B * P) the simulated contact state (privileged, critic)."""
+    return actual_contact(env, threshold).flatten(1).float()
+
+
+def object_pose_b(env: Any, command_name: str) -> torch.Tensor:
+    """(N, 9) the object's position and orientation (2 matrix columns) in the robot anchor
+    frame (privileged: a free object's state)."""
+    cmd = _cmd(env, command_name)
+    pos, quat = cmd.object_pose_w
+    p, q = subtract_frame(cmd.robot_anchor_pos_w, cmd.robot_anchor_quat_w, pos, quat)
+    return torch.cat((p, matrix_first_two_columns(q)), dim=-1)
+
+
+# rewards -----------------------------------------------------------------------
+def contact_label_match(
+    env: Any,
+    command_name: str,
+    mode: str = "balanced",
+    fp_weight: float = 1.0,
+    threshold: float = 1.0,
+) -> torch.Tensor:
+    """r_lm over all (body, part) pairs: ``balanced`` (TPR + TNR) / 2 or ``tp_fp``
+    TPR - fp_weight * FPR; empty sets count as rate 1."""
+    target = _cmd(env, command_name).target_labels
+    return contact_math.label_match(
+        target, actual_contact(env, threshold), mode=mode, fp_weight=fp_weight
+    )
+
+
+def contact_distance(
+    env: Any, command_name: str, sigma: float = 0.2, delta: float = 0.05
+) -> torch.Tensor:
+    """r_cd = mean over S+ of exp(-d^2 / 2 sigma^2) - fraction of S- closer than delta."""
+    target = _cmd(env, command_name).target_labels
+    return contact_math.contact_distance(
+        target, body_part_distance(env, command_name), sigma=sigma, delta=delta
+    )
+
+
+def undesired_contacts_unless_commanded(
+    env: Any,
+    command_name: str,
+    pair_names: list[str],
+    pair_bodies: list[str],
+    threshold: float = 1.0,
+) -> torch.Tensor:
+    """Floor contacts of bodies that should not touch the ground, except bodies whose
+    contact label is on (a commanded contact is never undesired)."""
+    cmd = _cmd(env, command_name)
+    idx = env.constant(
+        ("contact_index", tuple(pair_names)),
+        lambda: torch.tensor([env.contacts.names.index(n) for n in pair_names], device=env.device),
+    )
+    body_col = env.constant(
+        ("label_column", tuple(pair_bodies)),
+        lambda: torch.tensor(
+            [cmd.body_names.index(b) if b in cmd.body_names else -1 for b in pair_bodies],
+            device=env.device,
+        ),
+    )
+    touching = env.contacts.force_magnitude()[:, idx] > threshold
+    labels = torch.cat((cmd.contact_command, torch.zeros_like(cmd.contact_command[:, :1])), 1)
+    commanded = labels[:, body_col] > 0.5  # -1 picks the zero column
+    return (touching & ~commanded).float().sum(-1)

@@ -1,0 +1,110 @@
+"""Contact conditioning with the real simulator on CPU: a commanded contact produces force,
+removal of the object removes it, distances are analytic, augmentations and the command."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from contactmimic.envs.rl_env import ManagerBasedRLEnv
+from contactmimic.mdp import contact_terms
+from contactmimic.objects.distance import part_surface_distance
+from contactmimic.registry import get_task
+
+PELVIS, SEAT = 0, 0  # CONTACT_BODIES[0] is the pelvis; the chair's first part is the seat
+
+
+@pytest.fixture(scope="module")
+def sit_env() -> ManagerBasedRLEnv:
+    cfg = get_task("Sit-And-Squat").env_cfg()
+    cfg.events = {k: v for k, v in cfg.events.items() if v.mode != "interval"}  # no pushes
+    cfg.terminations = {}
+    return ManagerBasedRLEnv(cfg, num_envs=2, device="cpu")
+
+
+def seat_frame(env: ManagerBasedRLEnv) -> int:
+    cmd = env.command_manager.get_term("motion")
+    seated = np.flatnonzero(cmd.clip.contact_labels[:, PELVIS, SEAT])
+    return int(seated[len(seated) // 2])
+
+
+def hold_reference_pose(env: ManagerBasedRLEnv, frame: int, removed: list[bool]) -> None:
+    """Both worlds on the reference frame (no noise), world i's chair parked if removed[i]."""
+    cmd = env.command_manager.get_term("motion")
+    everyone = torch.ones(env.num_envs, dtype=torch.bool)
+    saved = cmd.pose_range, cmd.velocity_range, cmd.joint_position_range, cmd.p_remove
+    cmd.pose_range, cmd.velocity_range, cmd.joint_position_range = {}, {}, (0.0, 0.0)
+    env.reset()
+    cmd.time_steps[:] = frame
+    cmd.clip_index[:] = 0
+    cmd.flip[:] = False
+    cmd.removed[:] = torch.tensor(removed)
+    cmd._write_reference_state(everyone)
+    cmd._write_object(everyone)
+    env.sim.clear_warmstart(everyone)
+    env.sim.forward_kinematics()
+    cmd.post_reset()
+    cmd.pose_range, cmd.velocity_range, cmd.joint_position_range, cmd.p_remove = saved
+
+
+def test_pelvis_pressed_on_seat_makes_contact_and_removal_clears_it(sit_env) -> None:
+    env = sit_env
+    cmd = env.command_manager.get_term("motion")
+    hold_reference_pose(env, seat_frame(env), removed=[False, True])
+    env.robot.set_joint_targets(cmd.joint_pos)
+    for _ in range(5):  # 0.1 s: the pelvis settles onto the seat
+        env.sim.step()
+    force = env.object_contacts.force()[:, PELVIS, SEAT]
+    assert force[0] > 1.0, force  # a commanded contact produces force > 1 N
+    assert env.object_contacts.in_contact()[0, PELVIS, SEAT]
+    assert env.object_contacts.impulse(env.step_dt)[0, PELVIS, SEAT] > 0.0
+    assert force[1] == 0.0 and not env.object_contacts.in_contact()[1].any()
+    # the command: label on where the object is, off where it was removed
+    assert cmd.contact_command[0, PELVIS] == 1.0 and cmd.contact_command[1].sum() == 0.0
+
+
+def test_body_part_distance_is_the_analytic_distance(sit_env) -> None:
+    env = sit_env
+    cmd = env.command_manager.get_term("motion")
+    hold_reference_pose(env, 0, removed=[False, False])
+    d = contact_terms.body_part_distance(env, "motion")  # (N, B, P)
+    pos, quat = cmd.object_pose_w
+    pelvis = env.sim.xpos[:, env.object_contacts.body_ids[PELVIS]]
+    ref = part_surface_distance(pelvis, cmd.object, "seat", pos, quat)
+    assert torch.allclose(d[:, PELVIS, SEAT], ref, atol=1e-5)
+    # crafted: put the pelvis origin 0.30 m straight above the seat's top face
+    seat = cmd.object.parts["seat"][0]
+    top = torch.tensor([seat.pos[0], seat.pos[1], seat.pos[2] + seat.size[2]]) + pos[0]
+    env.robot.root_pos_w[0] = top + torch.tensor([0.0, 0.0, 0.30])
+    env.sim.forward_kinematics()
+    d = contact_terms.body_part_distance(env, "motion")
+    assert d[0, PELVIS, SEAT] == pytest.approx(0.30, abs=1e-4)
+
+
+def test_augmentations_and_override(sit_env) -> None:
+    env = sit_env
+    cmd = env.command_manager.get_term("motion")
+    frame = seat_frame(env)
+    hold_reference_pose(env, frame, removed=[False, False])
+    assert cmd.contact_command[:, PELVIS].tolist() == [1.0, 1.0]
+    cmd.flip[0] = True  # near keypoints + flip = label off
+    assert cmd.contact_command[:, PELVIS].tolist() == [0.0, 1.0]
+    cmd.flip[0] = False
+    cmd.set_contact_override(0.0, ["pelvis"])
+    assert cmd.contact_command[:, PELVIS].tolist() == [0.0, 0.0]
+    cmd.set_contact_override(None)
+    assert cmd.contact_command[:, PELVIS].tolist() == [1.0, 1.0]
+
+
+def test_variant_probabilities_at_reset() -> None:
+    cfg = get_task("Pick-Up-Box").env_cfg()
+    env = ManagerBasedRLEnv(cfg, num_envs=64, device="cpu")
+    cmd = env.command_manager.get_term("motion")
+    removed = cmd.removed.float().mean().item()
+    far = (cmd.clip_index == 1).float().mean().item()
+    assert 0.1 < removed < 0.5 and 0.05 < far < 0.45  # p_rem 0.3, p_far 0.3 of the rest
+    assert not (cmd.removed & (cmd.clip_index == 1)).any()
+    # a removed free box is parked far away, resting on the floor
+    pos, _ = cmd.object_pose_w
+    assert (pos[cmd.removed, 0] > 50.0).all() and (pos[~cmd.removed, 0] < 5.0).all()

@@ -1,0 +1,38 @@
+"""Every registered task trains for 2 PPO iterations on CPU (few worlds, real simulator)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+from rsl_rl.runners import OnPolicyRunner
+
+from contactmimic.envs.rl_env import ManagerBasedRLEnv
+from contactmimic.registry import get_task, list_tasks
+
+TASKS = [t.name for t in list_tasks()]
+
+
+def test_thirty_contact_tasks_are_registered() -> None:
+    contact = [t for t in TASKS if t != "Track-Stand-Squat"]
+    assert len(contact) == 30
+    for suffix in ("-Keypoint-Only", "-No-Aug"):
+        assert sum(t.endswith(suffix) for t in contact) == 10
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_task_trains_two_iterations(task: str) -> None:
+    spec = get_task(task)
+    env_cfg = spec.env_cfg()
+    runner_cfg = spec.runner_cfg()
+    runner_cfg.num_steps_per_env = 8
+    env_cfg.log_interval_steps = runner_cfg.num_steps_per_env
+    env = ManagerBasedRLEnv(env_cfg, num_envs=2, device="cpu")
+    runner = OnPolicyRunner(env, runner_cfg.to_rsl_rl(), log_dir=None, device="cpu")
+    runner.learn(num_learning_iterations=2)
+    assert runner.current_learning_iteration == 1
+    obs = env.get_observations()
+    assert all(torch.isfinite(v).all() for v in obs.values())
+    params = [p for p in runner.alg.get_policy().parameters()]
+    assert all(math.isfinite(float(p.sum())) for p in params)
