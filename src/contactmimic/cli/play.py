@@ -19,6 +19,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--device", default=None, help="cuda, cuda:N or cpu (default: cuda if present)")
     p.add_argument("--video", default=None, help="write an MP4 of world 0 here")
     p.add_argument("--export-onnx", default=None, help="write the policy as ONNX here")
+    p.add_argument("--contact", choices=("clip", "on", "off"), default="clip",
+                   help="contact command on the same keypoints: follow the clip's labels, or "
+                   "force the task's contact labels on / off (contact tasks)")
+    p.add_argument("--contact-bodies", nargs="*", default=None,
+                   help="bodies the --contact override applies to (default: the task's bodies)")
     p.add_argument(
         "--no-terminations",
         action="store_true",
@@ -80,10 +85,19 @@ def main() -> int:
 
     recorder = None
     if args.video:
-        from contactmimic.cli.video import VideoRecorder, reference_markers
+        from contactmimic.cli.video import VideoRecorder, contact_markers, reference_markers
 
         recorder = VideoRecorder(env, Path(args.video))
     obs = env.reset()
+    command = env.command_manager.get_term("motion")
+    if args.contact != "clip" or args.contact_bodies:
+        if not hasattr(command, "set_contact_override"):
+            raise CheckpointError(f"--contact needs a contact task; {spec.name} has no contact "
+                                  "command")
+        bodies = args.contact_bodies or command.clip.metadata.get("target_bodies")
+        value = None if args.contact == "clip" else float(args.contact == "on")
+        command.set_contact_override(value, bodies)
+        obs = env.get_observations()
     total = torch.zeros(args.num_envs, device=env.device)
     with torch.inference_mode():
         for _ in range(args.steps):
@@ -91,7 +105,7 @@ def main() -> int:
             obs, rew, _, _ = env.step(actions)
             total += rew
             if recorder is not None:
-                recorder.capture(reference_markers(env))
+                recorder.capture(reference_markers(env) + contact_markers(env))
     print(f"{args.steps} steps: mean return {total.mean().item():.3f}")
     if recorder is not None:
         path = recorder.save(fps=1.0 / env.step_dt)

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from contactmimic.errors import ClipFormatError
+from contactmimic.errors import ClipFormatError, ContactMimicError
 from contactmimic.mdp.motion_command import MotionCommand
 from contactmimic.objects.mjcf import object_mocap_id, object_qpos_adr, park_pos
 from contactmimic.objects.serialize import object_from_dict
@@ -152,5 +152,10 @@ class ContactMotionCommand(MotionCommand):
     ) -> None:
         """Test time: force the task labels of ``bodies`` (default all task bodies) on (1)
         or off (0); None follows the clip again."""
-        idx = [self.body_names.index(b) for b in (bodies or self.body_names)]
+        bodies = list(bodies or self.body_names)
+        unknown = [b for b in bodies if b not in self.body_names]
+        if unknown:
+            raise ContactMimicError(
+                f"unknown contact bodies {unknown}; choose from {', '.join(self.body_names)}")
+        idx = [self.body_names.index(b) for b in bodies]
         self.override[:, idx] = -1.0 if value is None else float(value)
