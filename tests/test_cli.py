@@ -99,3 +99,61 @@ def test_play_writes_video_and_onnx(trained_run: Path, tmp_path: Path) -> None:
     assert len(json.loads(meta["kp"])) == 29
     layout = json.loads(meta["observation_layout"])
     assert sum(w for _, w in layout) == model.graph.input[0].type.tensor_type.shape.dim[1].dim_value
+
+
+@pytest.fixture(scope="module")
+def contact_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    log_dir = tmp_path_factory.mktemp("contact_runs")
+    proc = run("contactmimic.cli.train", "--task", "Sit-And-Squat", "--num-envs", "2",
+               "--max-iterations", "2", "--device", "cpu", "--log-dir", str(log_dir))
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    (run_dir,) = (log_dir / "sit_and_squat").iterdir()
+    return run_dir
+
+
+def test_eval_writes_json_markdown_and_plots(contact_run: Path, tmp_path: Path) -> None:
+    out = tmp_path / "eval"
+    proc = run("contactmimic.cli.eval", "--checkpoint", str(contact_run / "model_1.pt"),
+               "--episodes", "2", "--max-steps", "40", "--device", "cpu", "--probe",
+               "--out", str(out))
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    result = json.loads((out / "results.json").read_text())
+    assert set(result["sets"]) == {"near_on", "far_off", "near_off", "far_on"}
+    for metrics in result["sets"].values():
+        assert set(metrics) >= {"contact_bodies", "contact_impulse_Ns", "key_joint_torque_Nm",
+                                "mpjpe_cm", "failure_rate"}
+        assert metrics["mpjpe_cm"]["mean"] >= 0.0
+    assert result["ref_contact_bodies"]["near_on"] > 0.0
+    assert {"input_f1", "layer2_f1", "chance_f1", "reference_label_f1"} <= set(result["probe"])
+    table = (out / "results.md").read_text()
+    assert "near + on" in table and "far + on" in table and "(Ref" in table
+    for key in ("contact_bodies", "contact_impulse_Ns", "key_joint_torque_Nm"):
+        assert (out / f"arrows_{key}.png").stat().st_size > 10_000
+
+
+def test_eval_mismatched_checkpoint_is_one_clear_line(contact_run: Path, tmp_path: Path
+                                                      ) -> None:
+    import shutil
+
+    bad = tmp_path / "bad_run"
+    shutil.copytree(contact_run, bad)
+    meta = json.loads((bad / "run.json").read_text())
+    meta["task"] = "Sit-And-Squat-Keypoint-Only"  # a different observation layout
+    (bad / "run.json").write_text(json.dumps(meta))
+    line = one_error_line(run("contactmimic.cli.eval", "--checkpoint", str(bad / "model_1.pt"),
+                              "--episodes", "2", "--device", "cpu"))
+    assert "does not fit task Sit-And-Squat-Keypoint-Only" in line
+    meta["task"] = "No-Such-Task"
+    (bad / "run.json").write_text(json.dumps(meta))
+    line = one_error_line(run("contactmimic.cli.eval", "--checkpoint", str(bad / "model_1.pt")))
+    assert "unknown task 'No-Such-Task'" in line
+
+
+def test_play_contact_override(contact_run: Path) -> None:
+    proc = run("contactmimic.cli.play", "--checkpoint", str(contact_run / "model_1.pt"),
+               "--device", "cpu", "--steps", "5", "--contact", "off")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    line = one_error_line(run("contactmimic.cli.play", "--checkpoint",
+                              str(contact_run / "model_1.pt"), "--device", "cpu", "--steps",
+                              "5", "--contact", "on", "--contact-bodies", "nose"))
+    assert "unknown contact bodies ['nose']" in line

@@ -49,3 +49,26 @@ def to_jsonable(obj: Any) -> Any:
 
 def write_json(path: Path, data: Any) -> None:
     path.write_text(json.dumps(data, indent=2, sort_keys=False))
+
+
+def init_warp(device: str) -> None:
+    """Initialise warp before the env. On a CPU run, warp's native note that no CUDA driver
+    is present (printed straight to stderr) is not news: it is kept off the terminal so that
+    errors stay one line."""
+    import warp as wp
+
+    wp.config.quiet = True
+    if device != "cpu":
+        wp.init()
+        return
+    import sys
+
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+            wp.init()
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)

@@ -7,7 +7,7 @@ import json
 import os
 from pathlib import Path
 
-from contactmimic.cli.common import default_warp_cache, run_cli
+from contactmimic.cli.common import default_warp_cache, init_warp, run_cli
 from contactmimic.errors import CheckpointError
 
 
@@ -60,6 +60,7 @@ def main() -> int:
     from contactmimic.sim.simulator import resolve_device
 
     device = resolve_device(args.device)
+    init_warp(device)
     env_cfg = spec.env_cfg()
     if args.no_terminations:
         env_cfg.terminations = {k: v for k, v in env_cfg.terminations.items() if v.time_out}

@@ -7,7 +7,7 @@ import datetime
 import json
 from pathlib import Path
 
-from contactmimic.cli.common import default_warp_cache, run_cli, to_jsonable, write_json
+from contactmimic.cli.common import default_warp_cache, init_warp, run_cli, to_jsonable, write_json
 from contactmimic.errors import CheckpointError
 
 
@@ -69,6 +69,7 @@ def main() -> int:
     from contactmimic.sim.simulator import resolve_device
 
     device = resolve_device(args.device)
+    init_warp(device)
     num_envs = args.num_envs or (4096 if device.startswith("cuda") else 8)
     env_cfg = spec.env_cfg()
     env_cfg.seed = args.seed

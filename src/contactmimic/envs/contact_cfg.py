@@ -65,7 +65,7 @@ def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg
         ContactMotionCommand,
         {
             **motion.params,
-            "far_clip_path": m.far_clip if aug else None,
+            "far_clip_path": m.far_clip,
             "p_remove": m.p_remove if aug else 0.0,
             "p_flip": m.p_flip if aug else 0.0,
             "p_far": m.p_far if aug else 0.0,

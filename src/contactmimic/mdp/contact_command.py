@@ -147,6 +147,30 @@ class ContactMotionCommand(MotionCommand):
             self.metrics[f"variant_{k}"].copy_((v & ~self.removed).float())
         self.metrics["variant_removed"].copy_(self.removed.float())
 
+    def start_episode(self, env_mask: torch.Tensor, frame: int = 0, far: bool = False,
+                      flip: bool = False, removed: bool = False) -> None:
+        """Put the worlds in ``env_mask`` at ``frame`` of one trajectory set (evaluation:
+        near/far keypoints x label on/off, or the object removed), exactly on the reference
+        (no reset noise). The caller then refreshes kinematics (``eval.rollout`` does)."""
+        if far and self.num_clips < 2:
+            raise ContactMimicError("this task has no far (inflated-geometry) clip")
+        m = env_mask
+        self.time_steps.copy_(torch.where(m, frame, self.time_steps))
+        self.clip_index.copy_(torch.where(m, int(far), self.clip_index))
+        self.flip.copy_(torch.where(m, flip, self.flip))
+        self.removed.copy_(torch.where(m, removed, self.removed))
+        saved = self.pose_range, self.velocity_range, self.joint_position_range
+        self.pose_range, self.velocity_range, self.joint_position_range = {}, {}, (0.0, 0.0)
+        try:
+            self._write_reference_state(m)
+        finally:
+            self.pose_range, self.velocity_range, self.joint_position_range = saved
+        self._write_object(m)
+
+    @property
+    def num_clips(self) -> int:
+        return len(self.clips)
+
     def set_contact_override(
         self, value: float | None, bodies: Sequence[str] | None = None
     ) -> None:

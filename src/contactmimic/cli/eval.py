@@ -1,0 +1,166 @@
+"""cm-eval: the paper's evaluation of a checkpoint (four trajectory sets, metrics, tables,
+arrow plots), comparisons of several runs, the linear probe, and all runs at once."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from contactmimic.cli.common import default_warp_cache, init_warp, run_cli
+from contactmimic.errors import CheckpointError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="cm-eval", description=__doc__)
+    p.add_argument("--checkpoint", default=None, help="model_N.pt of a contact task run")
+    p.add_argument("--compare", nargs="+", default=None, metavar="CKPT",
+                   help="evaluate several checkpoints and put them side by side")
+    p.add_argument("--all", default=None, metavar="RUNS_DIR",
+                   help="evaluate the latest checkpoint of every run under RUNS_DIR")
+    p.add_argument("--probe", action="store_true", help="also run the linear probe")
+    p.add_argument("--episodes", type=int, default=16, help="episodes per trajectory set")
+    p.add_argument("--out", default=None, help="output folder (default: <run>/eval)")
+    p.add_argument("--results-md", default=None,
+                   help="with --all: write the combined tables here (e.g. docs/results.md)")
+    p.add_argument("--device", default=None, help="cuda, cuda:N or cpu")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--max-steps", type=int, default=None,
+                   help="cap the steps per episode (default: the whole clip; for quick checks)")
+    p.add_argument("--no-terminations", action="store_true",
+                   help="run every episode to the end of the clip")
+    return p
+
+
+def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
+    from contactmimic.cli.play import read_run
+    from contactmimic.registry import get_task
+
+    run = read_run(ckpt)
+    spec = get_task(run["task"])
+    import torch
+    from rsl_rl.runners import OnPolicyRunner
+
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
+    from contactmimic.eval.metrics import summarize
+    from contactmimic.eval.probe import ProbeRecorder
+    from contactmimic.eval.rollout import SETS, run_set
+    from contactmimic.sim.simulator import resolve_device
+
+    device = resolve_device(args.device)
+    init_warp(device)
+    torch.manual_seed(args.seed)
+    cfg = spec.env_cfg()
+    cfg.seed = args.seed
+    cfg.events = {k: v for k, v in cfg.events.items() if v.mode != "interval"}  # no pushes
+    if args.no_terminations:
+        cfg.terminations = {k: v for k, v in cfg.terminations.items() if v.time_out}
+    env = ManagerBasedRLEnv(cfg, num_envs=args.episodes, device=device)
+    cmd = env.command_manager.get_term("motion")
+    if not hasattr(cmd, "start_episode"):
+        raise CheckpointError(f"cm-eval needs a contact task; {spec.name} has no contact "
+                              "command (use a task from `cm-train --list` with an object)")
+    runner = OnPolicyRunner(env, spec.runner_cfg().to_rsl_rl(), log_dir=None, device=device)
+    try:
+        runner.load(str(ckpt), map_location=device)
+    except (RuntimeError, KeyError) as exc:
+        raise CheckpointError(
+            f"checkpoint {ckpt} does not fit task {spec.name} ({str(exc).splitlines()[0]}); "
+            "its observation or action size differs from the task's") from exc
+    policy = runner.get_inference_policy(device=device)
+    key_joint = _key_joint(spec.name)
+    probe = ProbeRecorder(runner.alg.get_policy()) if args.probe else None
+    sets, ref = {}, {}
+    for name in SETS:
+        rollout = run_set(env, policy, name, key_joint, max_steps=args.max_steps,
+                          on_step=probe.after_policy if probe else None)
+        sets[name] = summarize(rollout)
+        ref[name] = _reference_count(cmd, name)
+    result = {"task": spec.name, "checkpoint": str(ckpt), "episodes": args.episodes,
+              "seed": args.seed, "key_joint": key_joint, "sets": sets,
+              "ref_contact_bodies": ref, "terminations": not args.no_terminations,
+              "max_steps": args.max_steps}
+    if probe is not None:
+        result["probe"] = probe.report(seed=args.seed)
+    return result
+
+
+def _key_joint(task: str) -> str:
+    import contactmimic.tasks.contact_motions as motions
+
+    base = task.removesuffix("-Keypoint-Only").removesuffix("-No-Aug")
+    for m in motions.MOTIONS:
+        if m.name == base:
+            return m.key_joint
+    return "waist_pitch_joint"
+
+
+def _reference_count(cmd: Any, set_name: str) -> float:
+    """The clip's Ref: mean number of bodies on the target part in the reference labels of
+    the keypoints this set tracks (0 for far and removed sets)."""
+    from contactmimic.eval.rollout import set_spec
+
+    spec = set_spec(cmd, set_name)
+    if spec["removed"] or spec["far"]:
+        return 0.0
+    parts = [cmd.part_names.index(p) for p in cmd.clip.metadata["target_parts"]]
+    return float(cmd.orig_labels[:, :, parts].amax(-1).sum(-1).mean())
+
+
+def main() -> int:
+    args = build_parser().parse_args()
+    default_warp_cache()
+    from contactmimic.eval.report import comparison_table, controllability_table, write_outputs
+
+    if args.all:
+        runs = sorted(p.parent for p in Path(args.all).rglob("run.json"))
+        ckpts = [max(r.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
+                 for r in runs if list(r.glob("model_*.pt"))]
+        if not ckpts:
+            raise CheckpointError(f"no run folders with checkpoints under {args.all}")
+        results = [evaluate(c, args) for c in ckpts]
+        for c, r in zip(ckpts, results, strict=True):
+            write_outputs(r, c.parent / "eval")
+        if args.results_md:
+            text = "# Results\n\nGenerated by `cm-eval --all` (never edited by hand).\n\n"
+            for r in results:
+                text += f"## {r['task']}\n\n{controllability_table(r)}\n\n"
+            text += "## Side by side (near + on, near + off)\n\n"
+            text += comparison_table(results, ("near_on", "near_off")) + "\n"
+            Path(args.results_md).write_text(text)
+        print(f"evaluated {len(results)} runs")
+        return 0
+    if args.compare:
+        results = [evaluate(Path(c), args) for c in args.compare]
+        out = Path(args.out or "eval_compare")
+        out.mkdir(parents=True, exist_ok=True)
+        from contactmimic.eval.report import arrow_plots
+
+        md = ("## Necessity (near + on)\n\n" + comparison_table(results, ("near_on",))
+              + "\n\n## Ablation (near + on vs near + off)\n\n"
+              + comparison_table(results, ("near_on", "near_off")) + "\n")
+        (out / "compare.md").write_text(md)
+        (out / "compare.json").write_text(json.dumps(results, indent=2))
+        arrow_plots(results, out)
+        print(md)
+        return 0
+    if not args.checkpoint:
+        raise CheckpointError("pass --checkpoint model_N.pt, --compare A.pt B.pt or --all DIR")
+    ckpt = Path(args.checkpoint)
+    result = evaluate(ckpt, args)
+    out = Path(args.out) if args.out else ckpt.parent / "eval"
+    paths = write_outputs(result, out)
+    print(controllability_table(result))
+    if "probe" in result:
+        print("probe:", json.dumps(result["probe"]))
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+def entry() -> int:
+    return run_cli(main)
+
+
+if __name__ == "__main__":
+    raise SystemExit(entry())

@@ -1,0 +1,1 @@
+"""Evaluation: trajectory sets, metrics, tables, plots and the linear probe (cm-eval)."""

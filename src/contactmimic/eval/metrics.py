@@ -1,0 +1,86 @@
+"""Per-episode metrics of the paper's evaluation (docs/metrics.md), on recorded rollouts.
+
+A rollout holds per-step arrays of one batch of episodes (E episodes in parallel worlds) and
+a per-step ``alive`` mask (an episode stops counting once it fails)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class Rollout:
+    dt: float
+    alive: np.ndarray  # (T, E) bool: the step counts for the episode
+    failed: np.ndarray  # (E,) bool: the episode ended by a termination before the clip end
+    force: np.ndarray  # (T, E, B, P) |F| (N) per (body, part)
+    target_parts: tuple[int, ...]
+    body_pos: np.ndarray  # (T, E, K, 3) tracked robot bodies, world
+    ref_body_pos: np.ndarray  # (T, E, K, 3) reference bodies (re-expressed around the robot)
+    pelvis_index: int  # row of the pelvis in the K tracked bodies
+    key_torque: np.ndarray  # (T, E) N m at the task's key joint
+    object_pos: np.ndarray | None = None  # (T, E, 3) free objects
+    threshold: float = 1.0
+
+
+def _mean_over_alive(x: np.ndarray, alive: np.ndarray) -> np.ndarray:
+    """(T, E) -> (E,) mean over the steps where ``alive``."""
+    n = alive.sum(0)
+    return np.where(n > 0, (x * alive).sum(0) / np.maximum(n, 1), np.nan)
+
+
+def contact_bodies(r: Rollout) -> np.ndarray:
+    """(E,) mean number of bodies touching a target part (|F| > threshold) per step."""
+    touching = (r.force[..., list(r.target_parts)] > r.threshold).any(-1).sum(-1)  # (T, E)
+    return _mean_over_alive(touching.astype(float), r.alive)
+
+
+def contact_impulse(r: Rollout) -> np.ndarray:
+    """(E,) sum over the episode of |F| dt on the target parts (N s)."""
+    f = r.force[..., list(r.target_parts)].sum((-1, -2))  # (T, E)
+    return (f * r.alive).sum(0) * r.dt
+
+
+def key_joint_torque(r: Rollout) -> np.ndarray:
+    """(E,) mean (signed) torque at the key joint (N m)."""
+    return _mean_over_alive(r.key_torque, r.alive)
+
+
+def mpjpe_cm(r: Rollout) -> np.ndarray:
+    """(E,) mean per-joint position error of the tracked bodies, pelvis-relative (cm)."""
+    p = r.body_pos - r.body_pos[:, :, r.pelvis_index : r.pelvis_index + 1]
+    q = r.ref_body_pos - r.ref_body_pos[:, :, r.pelvis_index : r.pelvis_index + 1]
+    err = np.linalg.norm(p - q, axis=-1).mean(-1)  # (T, E)
+    return 100.0 * _mean_over_alive(err, r.alive)
+
+
+def object_displacement(r: Rollout) -> np.ndarray:
+    """(E,) distance between the object's first and last position of the episode (m)."""
+    if r.object_pos is None:
+        return np.full(r.alive.shape[1], np.nan)
+    last = np.maximum(r.alive.sum(0) - 1, 0)
+    end = r.object_pos[last, np.arange(r.alive.shape[1])]
+    return np.linalg.norm(end - r.object_pos[0], axis=-1)
+
+
+METRICS = {
+    "contact_bodies": contact_bodies,
+    "contact_impulse_Ns": contact_impulse,
+    "key_joint_torque_Nm": key_joint_torque,
+    "mpjpe_cm": mpjpe_cm,
+    "object_displacement_m": object_displacement,
+}
+
+
+def summarize(r: Rollout) -> dict[str, dict[str, float]]:
+    """Mean and std over episodes of every metric, plus the failure rate."""
+    out = {}
+    for name, fn in METRICS.items():
+        v = fn(r)
+        v = v[np.isfinite(v)]
+        out[name] = {"mean": float(v.mean()) if v.size else float("nan"),
+                     "std": float(v.std()) if v.size else float("nan")}
+    out["failure_rate"] = {"mean": float(r.failed.mean()), "std": float(r.failed.std())}
+    return out

@@ -1,0 +1,83 @@
+"""Run a policy on the paper's four trajectory sets and record what the metrics need."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import torch
+
+from contactmimic.eval.metrics import Rollout
+
+SETS: dict[str, tuple[bool, bool]] = {
+    "near_on": (False, False), "far_off": (True, False),
+    "near_off": (False, True), "far_on": (True, True),
+}
+"""Set -> (far keypoints, flip): near keypoints carry the label on, far ones off, and the
+flip swaps it (ContactMotionCommand)."""
+
+
+def set_spec(cmd: Any, name: str) -> dict[str, bool]:
+    """The command settings of a set. Without a far clip (Sit-And-Squat) the far sets are
+    the object removed, as in the paper: far_off = removed, far_on = removed + label on."""
+    far, flip = SETS[name]
+    if far and cmd.num_clips < 2:
+        return {"far": False, "flip": False, "removed": True, "force_on": flip}
+    return {"far": far, "flip": flip, "removed": False, "force_on": False}
+
+
+def start_set(env: Any, name: str) -> None:
+    cmd = env.command_manager.get_term("motion")
+    spec = set_spec(cmd, name)
+    everyone = torch.ones(env.num_envs, dtype=torch.bool, device=env.device)
+    env.reset()
+    cmd.start_episode(everyone, 0, far=spec["far"], flip=spec["flip"], removed=spec["removed"])
+    cmd.set_contact_override(1.0 if spec["force_on"] else None,
+                             list(cmd.clip.metadata["target_bodies"]))
+    env.sim.clear_warmstart(everyone)
+    env.sim.forward_kinematics()
+    cmd.post_reset()
+    env.episode_length_buf.zero_()
+    env.action_manager.reset(everyone)
+    env._write_observations()
+
+
+def run_set(env: Any, policy: Callable[[Any], torch.Tensor], name: str, key_joint: str,
+            max_steps: int | None = None,
+            on_step: Callable[[Any, Any, torch.Tensor], None] | None = None) -> Rollout:
+    """One episode per world over the whole clip (frame 0 to the end)."""
+    cmd = env.command_manager.get_term("motion")
+    start_set(env, name)
+    steps = cmd.num_frames - 1 if max_steps is None else min(max_steps, cmd.num_frames - 1)
+    jidx = env.robot.joint_names.index(key_joint)
+    pelvis = list(cmd.clip_body_names).index(env.cfg.robot.root_body)
+    parts = tuple(cmd.part_names.index(p) for p in cmd.clip.metadata["target_parts"])
+    alive = torch.ones(env.num_envs, dtype=torch.bool, device=env.device)
+    failed = torch.zeros_like(alive)
+    rec: dict[str, list[torch.Tensor]] = {k: [] for k in
+                                          ("alive", "force", "body", "ref", "tau", "obj")}
+    obs = env.get_observations()
+    with torch.inference_mode():
+        for _ in range(steps):
+            actions = policy(obs)
+            if on_step is not None:
+                on_step(env, obs, alive)
+            obs, _, dones, extras = env.step(actions)
+            rec["alive"].append(alive.clone())
+            rec["force"].append(env.object_contacts.force())
+            rec["body"].append(cmd.robot_body_pos_w.clone())
+            rec["ref"].append(cmd.body_pos_relative_w.clone())
+            rec["tau"].append(env.robot.applied_torque[:, jidx].clone())
+            rec["obj"].append(cmd.object_pose_w[0].clone())
+            failed |= alive & dones & ~extras["time_outs"]
+            alive &= ~dones
+    cmd.set_contact_override(None)
+
+    def stack(k: str) -> np.ndarray:
+        return torch.stack(rec[k]).cpu().numpy()
+
+    return Rollout(dt=env.step_dt, alive=stack("alive"), failed=failed.cpu().numpy(),
+                   force=stack("force"), target_parts=parts, body_pos=stack("body"),
+                   ref_body_pos=stack("ref"), pelvis_index=pelvis, key_torque=stack("tau"),
+                   object_pos=None if cmd.object.fixed else stack("obj"))
