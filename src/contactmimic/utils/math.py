@@ -123,10 +123,3 @@ def subtract_frame(
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Pose of frame b expressed in frame a: (R_a^T (p_b - p_a), q_a^-1 q_b)."""
     return quat_apply_inverse(quat_a, pos_b - pos_a), quat_mul(quat_conj(quat_a), quat_b)
-
-
-def sample_uniform(
-    lo: float | torch.Tensor, hi: float | torch.Tensor, shape: tuple[int, ...], device: torch.device
-) -> torch.Tensor:
-    """Uniform samples in [lo, hi) of the given shape."""
-    return torch.rand(shape, device=device) * (hi - lo) + lo
