@@ -58,6 +58,8 @@ def init_warp(device: str) -> None:
     import warp as wp
 
     wp.config.quiet = True
+    if hasattr(wp, "LOG_WARNING"):  # no per-module "load took" lines
+        wp.config.log_level = wp.LOG_WARNING
     if device != "cpu":
         wp.init()
         return
@@ -72,3 +74,11 @@ def init_warp(device: str) -> None:
     finally:
         os.dup2(saved, 2)
         os.close(saved)
+
+
+def quiet_stdout(enabled: bool = True) -> Any:
+    """A context that swallows stdout (rsl-rl prints its model summaries on construction)."""
+    import contextlib
+    import io
+
+    return contextlib.redirect_stdout(io.StringIO()) if enabled else contextlib.nullcontext()

@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from contactmimic.cli.common import default_warp_cache, init_warp, run_cli
+from contactmimic.cli.common import default_warp_cache, init_warp, quiet_stdout, run_cli
 from contactmimic.errors import CheckpointError
 
 
@@ -61,7 +61,9 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
     if not hasattr(cmd, "start_episode"):
         raise CheckpointError(f"cm-eval needs a contact task; {spec.name} has no contact "
                               "command (use a task from `cm-train --list` with an object)")
-    runner = OnPolicyRunner(env, spec.runner_cfg().to_rsl_rl(), log_dir=None, device=device)
+    with quiet_stdout():
+        runner = OnPolicyRunner(env, spec.runner_cfg().to_rsl_rl(), log_dir=None,
+                                device=device)
     try:
         runner.load(str(ckpt), map_location=device)
     except (RuntimeError, KeyError) as exc:

@@ -7,7 +7,7 @@ import json
 import os
 from pathlib import Path
 
-from contactmimic.cli.common import default_warp_cache, init_warp, run_cli
+from contactmimic.cli.common import default_warp_cache, init_warp, quiet_stdout, run_cli
 from contactmimic.errors import CheckpointError
 
 
@@ -67,7 +67,8 @@ def main() -> int:
     env_cfg.events = {k: v for k, v in env_cfg.events.items() if v.mode != "interval"}
     env = ManagerBasedRLEnv(env_cfg, num_envs=args.num_envs, device=device)
     runner_cfg = spec.runner_cfg()
-    runner = OnPolicyRunner(env, runner_cfg.to_rsl_rl(), log_dir=None, device=device)
+    with quiet_stdout():
+        runner = OnPolicyRunner(env, runner_cfg.to_rsl_rl(), log_dir=None, device=device)
     try:
         runner.load(str(ckpt), map_location=device)
     except (RuntimeError, KeyError) as exc:

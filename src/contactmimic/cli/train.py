@@ -7,7 +7,14 @@ import datetime
 import json
 from pathlib import Path
 
-from contactmimic.cli.common import default_warp_cache, init_warp, run_cli, to_jsonable, write_json
+from contactmimic.cli.common import (
+    default_warp_cache,
+    init_warp,
+    quiet_stdout,
+    run_cli,
+    to_jsonable,
+    write_json,
+)
 from contactmimic.errors import CheckpointError
 
 
@@ -109,7 +116,8 @@ def main() -> int:
     env = ManagerBasedRLEnv(env_cfg, num_envs=num_envs, device=device)
     train_cfg = runner_cfg.to_rsl_rl(run_name=args.run_name)
     train_cfg["seed"] = args.seed
-    runner = OnPolicyRunner(env, train_cfg, log_dir=str(run_dir), device=device)
+    with quiet_stdout(not args.verbose):
+        runner = OnPolicyRunner(env, train_cfg, log_dir=str(run_dir), device=device)
     install_progress_line(runner, verbose=args.verbose)
     if args.resume:
         path = Path(args.resume)
