@@ -1,0 +1,109 @@
+"""Shared pieces of the authored motions: stances, foot targets, the G1-scale chair and
+its sit-down / stand-up keyframes, and combining objects into one."""
+
+from __future__ import annotations
+
+import math
+
+from contactmimic.objects.library import make_chair
+from contactmimic.objects.parts import ObjectCfg
+from contactmimic.retarget.authoring import Keyframe, Pose
+
+STAND = Pose()
+FEET = {"left_foot": (0.04, 0.118, 0.0), "right_foot": (0.04, -0.118, 0.0)}
+"""Where the soles' keypoints (foot sites) are when standing at the origin."""
+
+
+def yaw_quat(deg: float) -> tuple[float, float, float, float]:
+    a = math.radians(deg) / 2.0
+    return (math.cos(a), 0.0, 0.0, math.sin(a))
+
+
+def combine(name: str, *objects: ObjectCfg) -> ObjectCfg:
+    """One fixed object made of several (parts prefixed with each object's name where
+    names clash), so a clip with a chair and a table stays a one-object clip."""
+    import numpy as np
+
+    from contactmimic.objects.parts import PrimitiveGeom
+
+    names = [p for o in objects for p in o.part_names]
+    parts: dict[str, tuple[PrimitiveGeom, ...]] = {}
+    for obj in objects:
+        w, x, y, z = obj.quat
+        rot = np.array(
+            [
+                [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+            ]
+        )
+        for part, geoms in obj.parts.items():
+            key = part if names.count(part) == 1 else f"{obj.name}_{part}"
+            moved = []
+            for g in geoms:
+                pos = tuple(float(v) for v in rot @ np.asarray(g.pos) + np.asarray(obj.pos))
+                gq = np.zeros(4)
+                import mujoco
+
+                mujoco.mju_mulQuat(gq, np.asarray(obj.quat), np.asarray(g.quat))
+                moved.append(PrimitiveGeom(g.type, g.size, pos=pos, quat=tuple(gq)))
+            parts[key] = tuple(moved)
+    return ObjectCfg(
+        name=name,
+        kind="+".join(o.kind for o in objects),
+        parts=parts,
+        fixed=True,
+        friction=objects[0].friction,
+    )
+
+
+def feet_with(**override: tuple[float, float, float]) -> dict[str, tuple[float, float, float]]:
+    return {**FEET, **override}
+
+
+# ---------------------------------------------------------------- chair motions
+SEAT_H = 0.35
+CHAIR_X = -0.36  # seat centre behind the robot: it sits down backwards onto it
+PELVIS_ON_SEAT = (CHAIR_X, 0.0, SEAT_H + 0.19 - 0.02)  # pelvis capsule 2 cm into the seat
+DOWN = Pose(
+    joints={
+        "hip_pitch": -0.9,
+        "knee": 0.75,
+        "ankle_pitch": -0.1,
+        "waist_pitch": 0.5,
+        "shoulder_pitch": -0.9,
+    },
+    root_xy=(-0.04, 0.0),
+)
+SIT = Pose(
+    joints={
+        "hip_pitch": -1.2,
+        "knee": 0.85,
+        "ankle_pitch": 0.3,
+        "waist_pitch": 0.1,
+        "shoulder_pitch": -0.2,
+    },
+    root_xy=(-0.33, 0.0),
+    root_height=0.53,
+)
+
+
+def g1_chair(**kw: float) -> ObjectCfg:
+    return make_chair(seat_height=SEAT_H, seat_size=(0.40, 0.42), pos=(CHAIR_X, 0.0, 0.0), **kw)
+
+
+def sit_down(t0: float) -> list[Keyframe]:
+    seat = {**FEET, "pelvis": PELVIS_ON_SEAT}
+    return [
+        Keyframe(t0, STAND, FEET),
+        Keyframe(t0 + 1.2, DOWN, FEET),
+        Keyframe(t0 + 2.2, SIT, seat),
+    ]
+
+
+def stand_up(t0: float) -> list[Keyframe]:
+    return [Keyframe(t0 + 1.0, DOWN, FEET), Keyframe(t0 + 2.2, STAND, FEET)]
+
+
+# ---------------------------------------------------------------- table motions
+TABLE_H = 0.55

@@ -1,0 +1,233 @@
+"""Authored table, whiteboard and box motions: Sit-Front-Table, Sit-On-Table,
+Lean-Against-Table, Wipe-Whiteboard, Pick-Up-Box."""
+
+from __future__ import annotations
+
+from contactmimic.objects.library import make_box, make_table, make_whiteboard
+from contactmimic.retarget.authoring import Keyframe, MotionScript, Pose
+from contactmimic.retarget.motion_common import (
+    DOWN,
+    FEET,
+    PELVIS_ON_SEAT,
+    SIT,
+    STAND,
+    TABLE_H,
+    combine,
+    feet_with,
+    g1_chair,
+)
+
+
+def sit_front_table() -> MotionScript:
+    """Starts seated at the table (sitting down with the knees under the top needs a path
+    a per-frame IK cannot plan): hands from the lap onto the top, hold, back."""
+    table = make_table(height=TABLE_H, top_size=(0.6, 1.0), pos=(0.33, 0.0, 0.0))
+    scene = combine("chair_table", g1_chair(), table)
+    seat = {**FEET, "pelvis": PELVIS_ON_SEAT}
+    reach = Pose(
+        joints={**SIT.joints, "waist_pitch": 0.35, "shoulder_pitch": -1.0, "elbow": -0.3},
+        root_xy=SIT.root_xy,
+        root_height=SIT.root_height,
+    )
+    hands = {
+        **seat,
+        "left_hand": (0.10, 0.17, TABLE_H + 0.02),
+        "right_hand": (0.10, -0.17, TABLE_H + 0.02),
+    }
+    over = {
+        **seat,
+        "left_hand": (-0.02, 0.20, TABLE_H + 0.15),
+        "right_hand": (-0.02, -0.20, TABLE_H + 0.15),
+    }
+    kfs = (
+        Keyframe(0.0, SIT, seat),
+        Keyframe(1.0, SIT, seat),
+        Keyframe(1.7, reach, over),
+        Keyframe(2.4, reach, hands),
+        Keyframe(4.4, reach, hands),
+        Keyframe(5.1, reach, over),
+        Keyframe(5.8, SIT, seat),
+        Keyframe(6.6, SIT, seat),
+    )
+    return MotionScript(
+        "Sit-Front-Table",
+        "seated at the table: hands from the lap onto the top, hold, back to the lap",
+        kfs,
+        (scene,),
+        "chair_table",
+        ("top",),
+        ("left_wrist_yaw_link", "right_wrist_yaw_link"),
+    )
+
+
+def sit_on_table() -> MotionScript:
+    height = 0.36
+    table = make_table(height=height, top_size=(0.6, 1.0), pos=(-0.38, 0.0, 0.0))
+    on_top = (-0.20, 0.0, height + 0.19 - 0.02)
+    sit = Pose(
+        joints={**SIT.joints, "shoulder_pitch": 0.3, "shoulder_roll": 0.25},
+        root_xy=(-0.22, 0.0),
+        root_height=0.54,
+    )
+    seat = {
+        **FEET,
+        "pelvis": on_top,
+        "left_hand": (-0.22, 0.26, height + 0.02),
+        "right_hand": (-0.22, -0.26, height + 0.02),
+    }
+    kfs = (
+        Keyframe(0.0, STAND, FEET),
+        Keyframe(0.8, STAND, FEET),
+        Keyframe(2.0, DOWN, FEET),
+        Keyframe(3.0, sit, seat),
+        Keyframe(5.6, sit, seat),
+        Keyframe(6.6, DOWN, FEET),
+        Keyframe(7.8, STAND, FEET),
+        Keyframe(8.4, STAND, FEET),
+    )
+    return MotionScript(
+        "Sit-On-Table",
+        "sit on the table's edge with both hands on the top, rise",
+        kfs,
+        (table,),
+        "table",
+        ("top",),
+        ("pelvis", "left_wrist_yaw_link", "right_wrist_yaw_link"),
+    )
+
+
+def lean_against_table() -> MotionScript:
+    table = make_table(height=TABLE_H, top_size=(0.6, 1.0), pos=(0.62, 0.0, 0.0))
+    lean = Pose(
+        joints={
+            "hip_pitch": -0.55,
+            "knee": 0.15,
+            "ankle_pitch": 0.2,
+            "waist_pitch": 0.3,
+            "shoulder_pitch": -1.1,
+            "elbow": -0.4,
+        },
+        root_xy=(-0.04, 0.0),
+    )
+    hands = feet_with(
+        left_hand=(0.42, 0.18, TABLE_H + 0.02), right_hand=(0.42, -0.18, TABLE_H + 0.02)
+    )
+    kfs = (
+        Keyframe(0.0, STAND, FEET),
+        Keyframe(1.0, STAND, FEET),
+        Keyframe(2.4, lean, hands),
+        Keyframe(4.8, lean, hands),
+        Keyframe(6.2, STAND, FEET),
+        Keyframe(7.0, STAND, FEET),
+    )
+    return MotionScript(
+        "Lean-Against-Table",
+        "lean forward onto the table with both hands, hold, stand up",
+        kfs,
+        (table,),
+        "table",
+        ("top",),
+        ("left_wrist_yaw_link", "right_wrist_yaw_link"),
+    )
+
+
+# ---------------------------------------------------------------- whiteboard, box
+def wipe_whiteboard() -> MotionScript:
+    board_x = 0.42
+    board = make_whiteboard(
+        board_size=(1.0, 0.6), board_bottom=0.65, foot_length=0.5, pos=(board_x, 0.0, 0.0)
+    )
+    reach = Pose(
+        joints={
+            "right_shoulder_pitch": -1.5,
+            "right_elbow": -0.5,
+            "right_shoulder_roll": -0.1,
+            "left_shoulder_pitch": 0.1,
+            "waist_pitch": 0.1,
+        },
+        root_xy=(0.0, 0.0),
+    )
+    z = 0.95
+
+    def at(y: float) -> dict[str, tuple[float, float, float]]:
+        return feet_with(right_hand=(board_x - 0.02, y, z))
+
+    kfs = [
+        Keyframe(0.0, STAND, FEET),
+        Keyframe(1.0, STAND, FEET),
+        Keyframe(2.0, reach, feet_with(right_hand=(board_x - 0.15, -0.15, z))),
+        Keyframe(2.6, reach, at(-0.15)),
+    ]
+    t = 2.6
+    for y in (0.10, -0.20, 0.10, -0.15):
+        t += 0.9
+        kfs.append(Keyframe(t, reach, at(y)))
+    kfs += [
+        Keyframe(t + 0.6, reach, feet_with(right_hand=(board_x - 0.15, -0.15, z))),
+        Keyframe(t + 1.8, STAND, FEET),
+        Keyframe(t + 2.4, STAND, FEET),
+    ]
+    return MotionScript(
+        "Wipe-Whiteboard",
+        "put the right hand on the board, wipe side to side four times, take it away",
+        tuple(kfs),
+        (board,),
+        "whiteboard",
+        ("board",),
+        ("right_wrist_yaw_link",),
+    )
+
+
+def pick_up_box() -> MotionScript:
+    size = 0.24
+    box = make_box(size=(size, 0.30, size), mass=1.5, pos=(0.30, 0.0, size / 2))
+    squat = Pose(
+        joints={
+            "hip_pitch": -1.3,
+            "knee": 1.4,
+            "ankle_pitch": -0.35,
+            "waist_pitch": 0.45,
+            "shoulder_pitch": -0.9,
+            "elbow": -0.5,
+        },
+        root_xy=(-0.12, 0.0),
+    )
+    hold = Pose(joints={"shoulder_pitch": -0.9, "elbow": 0.3, "waist_pitch": 0.05})
+    half_w = 0.15
+
+    def hands(z: float) -> dict[str, tuple[float, float, float]]:
+        return feet_with(left_hand=(0.30, half_w + 0.01, z), right_hand=(0.30, -half_w - 0.01, z))
+
+    lift_z = 0.55
+    kfs = (
+        Keyframe(0.0, STAND, FEET),
+        Keyframe(0.8, STAND, FEET),
+        Keyframe(
+            2.2,
+            squat,
+            feet_with(
+                left_hand=(0.30, half_w + 0.08, size / 2 + 0.02),
+                right_hand=(0.30, -half_w - 0.08, size / 2 + 0.02),
+            ),
+        ),
+        Keyframe(2.8, squat, hands(size / 2)),
+        Keyframe(3.2, squat, hands(size / 2)),
+        Keyframe(4.8, hold, hands(lift_z)),
+        Keyframe(6.6, hold, hands(lift_z)),
+    )
+    return MotionScript(
+        "Pick-Up-Box",
+        "squat, grasp the box from both sides, lift it to the chest, hold",
+        kfs,
+        (box,),
+        "box",
+        ("surface",),
+        ("left_wrist_yaw_link", "right_wrist_yaw_link"),
+    )
+
+
+def box_pose_schedule(script: MotionScript) -> list[tuple[float, float]]:
+    """(time, box centre height) keyframes of Pick-Up-Box: on the floor until grasped,
+    carried with the hands from 3.2 s to 4.8 s, then held."""
+    size = script.object().parts["surface"][0].size[2]
+    return [(0.0, size), (3.2, size), (4.8, 0.55), (script.duration, 0.55)]
