@@ -34,5 +34,5 @@ def test_task_trains_two_iterations(task: str) -> None:
     assert runner.current_learning_iteration == 1
     obs = env.get_observations()
     assert all(torch.isfinite(v).all() for v in obs.values())
-    params = [p for p in runner.alg.get_policy().parameters()]
-    assert all(math.isfinite(float(p.sum())) for p in params)
+    params = list(runner.alg.get_policy().parameters())
+    assert all(math.isfinite(float(p.detach().sum())) for p in params)
