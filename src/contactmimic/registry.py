@@ -6,7 +6,8 @@ import difflib
 import importlib
 import pkgutil
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.errors import UnknownTaskError
@@ -19,6 +20,8 @@ class TaskSpec:
     env_cfg: Callable[[], EnvCfg]
     runner_cfg: Callable[[], RunnerCfg]
     description: str = ""
+    info: dict[str, Any] = field(default_factory=dict)
+    """Task facts tools need (e.g. ``key_joint`` for cm-eval)."""
 
 
 _TASKS: dict[str, TaskSpec] = {}

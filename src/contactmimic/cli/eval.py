@@ -71,7 +71,7 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
             f"checkpoint {ckpt} does not fit task {spec.name} ({str(exc).splitlines()[0]}); "
             "its observation or action size differs from the task's") from exc
     policy = runner.get_inference_policy(device=device)
-    key_joint = _key_joint(spec.name)
+    key_joint = spec.info.get("key_joint", "waist_pitch_joint")
     probe = ProbeRecorder(runner.alg.get_policy()) if args.probe else None
     sets, ref = {}, {}
     for name in SETS:
@@ -89,16 +89,6 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
     if probe is not None:
         result["probe"] = probe.report(seed=args.seed)
     return result
-
-
-def _key_joint(task: str) -> str:
-    import contactmimic.tasks.contact_motions as motions
-
-    base = task.removesuffix("-Keypoint-Only").removesuffix("-No-Aug")
-    for m in motions.MOTIONS:
-        if m.name == base:
-            return m.key_joint
-    return "waist_pitch_joint"
 
 
 def _reference_count(cmd: Any, set_name: str) -> float:

@@ -121,3 +121,36 @@ def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg
         weight=-0.1,
     )
     return cfg
+
+
+VARIANTS: dict[str, tuple[Variant, str]] = {
+    "": ("full", "ContactMimic"),
+    "-Keypoint-Only": (
+        "keypoint_only",
+        "BeyondMimic baseline: no contact obs/rewards, contact clip only",
+    ),
+    "-No-Aug": ("no_aug", "ablation: contact obs/rewards, no augmentation"),
+}
+
+
+def register_contact_motion(m: MotionSettings) -> None:
+    """Register <Task>, <Task>-Keypoint-Only and <Task>-No-Aug for one motion."""
+    from contactmimic.registry import TaskSpec, register_task
+    from contactmimic.rl.runner_cfg import RunnerCfg
+
+    for suffix, (variant, what) in VARIANTS.items():
+        register_task(
+            TaskSpec(
+                name=f"{m.name}{suffix}",
+                env_cfg=lambda v=variant: make_contact_env_cfg(m, v),
+                runner_cfg=lambda s=suffix: RunnerCfg(
+                    experiment_name=(m.name + s).lower().replace("-", "_")
+                ),
+                description=f"{m.name}: {what}",
+                info={"key_joint": m.key_joint, "motion": m.name, "variant": variant},
+            )
+        )
+
+
+def clip_path(stem: str) -> str:
+    return f"data/humoto_clips/{stem}.npz"

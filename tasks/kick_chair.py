@@ -1,0 +1,15 @@
+"""Kick-Chair: the right foot kicks a free chair's front leg. Registers Kick-Chair, Kick-Chair-
+Keypoint-Only and Kick-Chair-No-Aug.
+"""
+
+from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
+
+register_contact_motion(
+    MotionSettings(
+        name="Kick-Chair",
+        clip=clip_path("kick_chair"),
+        far_clip=clip_path("kick_chair_far"),
+        mode="tp_fp",
+        key_joint="right_knee_joint",
+    )
+)

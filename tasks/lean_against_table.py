@@ -1,0 +1,15 @@
+"""Lean-Against-Table: standing, leaning onto the table top with both hands. Registers Lean-
+Against-Table, Lean-Against-Table-Keypoint-Only and Lean-Against-Table-No-Aug.
+"""
+
+from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
+
+register_contact_motion(
+    MotionSettings(
+        name="Lean-Against-Table",
+        clip=clip_path("lean_against_table"),
+        far_clip=clip_path("lean_against_table_far"),
+        mode="balanced",
+        key_joint="waist_pitch_joint",
+    )
+)

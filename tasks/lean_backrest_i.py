@@ -1,0 +1,15 @@
+"""Lean-Backrest-I: seated, the torso leans back against the backrest. Registers Lean-Backrest-I,
+Lean-Backrest-I-Keypoint-Only and Lean-Backrest-I-No-Aug.
+"""
+
+from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
+
+register_contact_motion(
+    MotionSettings(
+        name="Lean-Backrest-I",
+        clip=clip_path("lean_backrest_i"),
+        far_clip=clip_path("lean_backrest_i_far"),
+        mode="balanced",
+        key_joint="left_hip_pitch_joint",
+    )
+)

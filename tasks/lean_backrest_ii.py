@@ -1,0 +1,15 @@
+"""Lean-Backrest-II: seated, two leans against the backrest. Registers Lean-Backrest-II, Lean-
+Backrest-II-Keypoint-Only and Lean-Backrest-II-No-Aug.
+"""
+
+from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
+
+register_contact_motion(
+    MotionSettings(
+        name="Lean-Backrest-II",
+        clip=clip_path("lean_backrest_ii"),
+        far_clip=clip_path("lean_backrest_ii_far"),
+        mode="balanced",
+        key_joint="left_hip_pitch_joint",
+    )
+)

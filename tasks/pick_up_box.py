@@ -1,0 +1,15 @@
+"""Pick-Up-Box: squat, grasp a free box from both sides, lift it. Registers Pick-Up-Box, Pick-Up-
+Box-Keypoint-Only and Pick-Up-Box-No-Aug.
+"""
+
+from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
+
+register_contact_motion(
+    MotionSettings(
+        name="Pick-Up-Box",
+        clip=clip_path("pick_up_box"),
+        far_clip=clip_path("pick_up_box_far"),
+        mode="tp_fp",
+        key_joint="left_shoulder_pitch_joint",
+    )
+)

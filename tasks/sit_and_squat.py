@@ -1,0 +1,15 @@
+"""Sit-And-Squat: sitting down on a chair; without the chair, a squat (no inflation). Registers
+Sit-And-Squat, Sit-And-Squat-Keypoint-Only and Sit-And-Squat-No-Aug.
+"""
+
+from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
+
+register_contact_motion(
+    MotionSettings(
+        name="Sit-And-Squat",
+        clip=clip_path("sit_and_squat"),
+        far_clip=None,
+        mode="balanced",
+        key_joint="left_knee_joint",
+    )
+)

@@ -1,0 +1,15 @@
+"""Sit-Front-Table: seated at a table, both hands onto the table top. Registers Sit-Front-Table,
+Sit-Front-Table-Keypoint-Only and Sit-Front-Table-No-Aug.
+"""
+
+from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
+
+register_contact_motion(
+    MotionSettings(
+        name="Sit-Front-Table",
+        clip=clip_path("sit_front_table"),
+        far_clip=clip_path("sit_front_table_far"),
+        mode="balanced",
+        key_joint="waist_pitch_joint",
+    )
+)

@@ -1,0 +1,16 @@
+"""Sit-On-Table: sitting on the table's edge, hands on the top (no removal). Registers Sit-On-
+Table, Sit-On-Table-Keypoint-Only and Sit-On-Table-No-Aug.
+"""
+
+from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
+
+register_contact_motion(
+    MotionSettings(
+        name="Sit-On-Table",
+        clip=clip_path("sit_on_table"),
+        far_clip=clip_path("sit_on_table_far"),
+        mode="balanced",
+        key_joint="left_hip_pitch_joint",
+        p_remove=0.0,
+    )
+)

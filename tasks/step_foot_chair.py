@@ -1,0 +1,15 @@
+"""Step-Foot-Chair: the right foot onto the chair seat and back. Registers Step-Foot-Chair, Step-
+Foot-Chair-Keypoint-Only and Step-Foot-Chair-No-Aug.
+"""
+
+from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
+
+register_contact_motion(
+    MotionSettings(
+        name="Step-Foot-Chair",
+        clip=clip_path("step_foot_chair"),
+        far_clip=clip_path("step_foot_chair_far"),
+        mode="balanced",
+        key_joint="right_knee_joint",
+    )
+)

@@ -1,0 +1,15 @@
+"""Wipe-Whiteboard: right hand on the whiteboard's board surface, wiping. Registers Wipe-
+Whiteboard, Wipe-Whiteboard-Keypoint-Only and Wipe-Whiteboard-No-Aug.
+"""
+
+from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
+
+register_contact_motion(
+    MotionSettings(
+        name="Wipe-Whiteboard",
+        clip=clip_path("wipe_whiteboard"),
+        far_clip=clip_path("wipe_whiteboard_far"),
+        mode="tp_fp",
+        key_joint="right_wrist_pitch_joint",
+    )
+)
