@@ -32,20 +32,11 @@ def seat_frame(env: ManagerBasedRLEnv) -> int:
 def hold_reference_pose(env: ManagerBasedRLEnv, frame: int, removed: list[bool]) -> None:
     """Both worlds on the reference frame (no noise), world i's chair parked if removed[i]."""
     cmd = env.command_manager.get_term("motion")
-    everyone = torch.ones(env.num_envs, dtype=torch.bool)
-    saved = cmd.pose_range, cmd.velocity_range, cmd.joint_position_range, cmd.p_remove
-    cmd.pose_range, cmd.velocity_range, cmd.joint_position_range = {}, {}, (0.0, 0.0)
     env.reset()
-    cmd.time_steps[:] = frame
-    cmd.clip_index[:] = 0
-    cmd.flip[:] = False
-    cmd.removed[:] = torch.tensor(removed)
-    cmd._write_reference_state(everyone)
-    cmd._write_object(everyone)
-    env.sim.clear_warmstart(everyone)
-    env.sim.forward_kinematics()
-    cmd.post_reset()
-    cmd.pose_range, cmd.velocity_range, cmd.joint_position_range, cmd.p_remove = saved
+    for i, gone in enumerate(removed):
+        world = torch.arange(env.num_envs) == i
+        cmd.start_episode(world, frame, removed=gone)
+    env.refresh_after_state_write(torch.ones(env.num_envs, dtype=torch.bool))
 
 
 def test_pelvis_pressed_on_seat_makes_contact_and_removal_clears_it(sit_env) -> None:

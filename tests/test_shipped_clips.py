@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from contactmimic.motion.clip import MotionClip, load_clip
+from contactmimic.motion.fk import clip_frame_qpos
 from contactmimic.objects.mjcf import object_editor, set_object_pose
 from contactmimic.objects.serialize import object_from_dict
 from contactmimic.retarget.motions import MOTIONS
@@ -39,11 +40,9 @@ def min_robot_object_distance(clip: MotionClip, stride: int = 5) -> float:
     d = mujoco.MjData(m)
     robot = [g for g in range(m.ngeom) if m.geom_group[g] == g1.COLLISION_GROUP]
     objg = [g for g in range(m.ngeom) if m.geom(g).name.startswith(f"{obj.name}/")]
-    qadr = [m.jnt_qposadr[m.joint(j).id] for j in clip.joint_names]
     worst = np.inf
     for t in range(0, clip.num_frames, stride):
-        d.qpos[:3], d.qpos[3:7] = clip.root_pos[t], clip.root_quat[t]
-        d.qpos[qadr] = clip.joint_pos[t]
+        clip_frame_qpos(m, clip, t, d.qpos)
         if clip.object_pose is not None:
             set_object_pose(m, d, obj, clip.object_pose[t, :3], clip.object_pose[t, 3:])
         mujoco.mj_kinematics(m, d)

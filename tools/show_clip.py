@@ -17,8 +17,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco
 import numpy as np
 
+from contactmimic.cli.video import open_renderer
 from contactmimic.errors import ContactMimicError
 from contactmimic.motion.clip import MotionClip, load_clip
+from contactmimic.motion.fk import clip_frame_qpos
 from contactmimic.robots.g1 import constants as g1
 
 HIGHLIGHT = np.array([0.9, 0.1, 0.1, 1.0], dtype=np.float32)
@@ -44,10 +46,7 @@ def build_model(clip: MotionClip) -> tuple[mujoco.MjModel, object]:
 
 
 def set_frame(m: mujoco.MjModel, d: mujoco.MjData, clip: MotionClip, t: int, obj) -> None:
-    d.qpos[:3] = clip.root_pos[t]
-    d.qpos[3:7] = clip.root_quat[t]
-    for j, name in enumerate(clip.joint_names):
-        d.qpos[m.jnt_qposadr[m.joint(name).id]] = clip.joint_pos[t, j]
+    clip_frame_qpos(m, clip, t, d.qpos)
     if obj is not None and clip.object_pose is not None:
         from contactmimic.objects.mjcf import set_object_pose
 
@@ -60,13 +59,7 @@ def render_video(clip: MotionClip, out: Path, width: int = 640, height: int = 48
 
     m, obj = build_model(clip)
     d = mujoco.MjData(m)
-    try:
-        renderer = mujoco.Renderer(m, height=height, width=width)
-    except Exception as exc:
-        raise ContactMimicError(
-            f"offscreen rendering failed with MUJOCO_GL={os.environ.get('MUJOCO_GL')} "
-            f"({type(exc).__name__}); set MUJOCO_GL=egl or osmesa and rerun"
-        ) from exc
+    renderer = open_renderer(m, height, width)
     body_geoms = {
         b: [
             g

@@ -18,6 +18,18 @@ _GL_HINT = (
 )
 
 
+def open_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
+    """An offscreen renderer, or one error line naming the GL setting to fix."""
+    try:
+        return mujoco.Renderer(model, height=height, width=width)
+    except Exception as exc:  # no GL backend: MuJoCo raises several kinds
+        backend = os.environ.get("MUJOCO_GL", "<unset>")
+        raise ContactMimicError(
+            f"offscreen rendering failed with MUJOCO_GL={backend} ({type(exc).__name__}: "
+            f"{str(exc).splitlines()[0] if str(exc) else 'no message'}); {_GL_HINT}"
+        ) from exc
+
+
 class VideoRecorder:
     """Copies world 0 from the device, renders it with a camera that follows the pelvis,
     draws the reference keypoints (green) and, if given, per-body markers."""
@@ -27,14 +39,7 @@ class VideoRecorder:
         self.path = Path(path)
         self.model = env.mj_model
         self.data = mujoco.MjData(self.model)
-        try:
-            self.renderer = mujoco.Renderer(self.model, height=height, width=width)
-        except Exception as exc:  # no GL backend: MuJoCo raises several kinds
-            backend = os.environ.get("MUJOCO_GL", "<unset>")
-            raise ContactMimicError(
-                f"offscreen rendering failed with MUJOCO_GL={backend} ({type(exc).__name__}: "
-                f"{str(exc).splitlines()[0] if str(exc) else 'no message'}); {_GL_HINT}"
-            ) from exc
+        self.renderer = open_renderer(self.model, height, width)
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
         self.camera.trackbodyid = env.robot.root_body_id

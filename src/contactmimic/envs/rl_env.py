@@ -197,12 +197,17 @@ class ManagerBasedRLEnv(VecEnv):
         self.event_manager.reset(env_mask)
         logs.update(self.command_manager.reset(env_mask))  # writes the initial states
         logs["Episode/length_s"] = self.episode_length_buf.float() * self.step_dt
-        self.sim.clear_warmstart(env_mask)
-        self.sim.forward_kinematics()
-        self.command_manager.post_reset()
+        self.refresh_after_state_write(env_mask)
         self.episode_length_buf.masked_fill_(env_mask, 0)
         if log:
             self._accumulate_logs(logs, env_mask.float())
+
+    def refresh_after_state_write(self, env_mask: torch.Tensor) -> None:
+        """After qpos/qvel of the worlds in ``env_mask`` were overwritten: forget their solver
+        warm start, recompute kinematics and let the commands re-express their references."""
+        self.sim.clear_warmstart(env_mask)
+        self.sim.forward_kinematics()
+        self.command_manager.post_reset()
 
     def _accumulate_logs(self, logs: dict[str, torch.Tensor], w: torch.Tensor) -> None:
         """Add the ended episodes' values (per world, weighted by the reset mask) to the

@@ -7,8 +7,6 @@ from __future__ import annotations
 import functools
 import math
 
-import mujoco
-
 from contactmimic.envs.env_cfg import EnvCfg, RobotCfg
 from contactmimic.managers.action_manager import JointPositionAction
 from contactmimic.managers.term_cfg import (
@@ -25,6 +23,7 @@ from contactmimic.mdp import events, observations, rewards, terminations
 from contactmimic.mdp.motion_command import MotionCommand
 from contactmimic.robots.g1 import constants as g1
 from contactmimic.sim.contact_sensors import ContactPair
+from contactmimic.sim.scene import robot_model
 from contactmimic.sim.simulator import SimCfg
 
 CMD = {"command_name": "motion"}
@@ -37,7 +36,7 @@ def _noise(x: float) -> UniformNoiseCfg:
 @functools.cache
 def robot_collision_bodies() -> tuple[str, ...]:
     """Bodies of the G1 that carry collision geometry, in model order."""
-    m = mujoco.MjModel.from_xml_path(str(g1.MJCF_PATH))
+    m = robot_model()
     ids = sorted(
         {
             int(m.geom_bodyid[g])

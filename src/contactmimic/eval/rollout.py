@@ -35,9 +35,7 @@ def start_set(env: Any, name: str) -> None:
     cmd.start_episode(everyone, 0, far=spec["far"], flip=spec["flip"], removed=spec["removed"])
     cmd.set_contact_override(1.0 if spec["force_on"] else None,
                              list(cmd.clip.metadata["target_bodies"]))
-    env.sim.clear_warmstart(everyone)
-    env.sim.forward_kinematics()
-    cmd.post_reset()
+    env.refresh_after_state_write(everyone)
     env.episode_length_buf.zero_()
     env.action_manager.reset(everyone)
     env._write_observations()

@@ -142,3 +142,12 @@ def clip_from_poses(
         body_ang_vel_w=body_ang_vel.astype(np.float32),
         **fields,
     )
+
+
+def clip_frame_qpos(model: mujoco.MjModel, clip: Any, t: int, qpos: np.ndarray) -> np.ndarray:
+    """Write frame ``t`` of a clip's robot (root pose, joints) into ``qpos`` of ``model``
+    (other DoFs, e.g. an object's, are left as they are); returns ``qpos``."""
+    qpos[:3] = clip.root_pos[t]
+    qpos[3:7] = clip.root_quat[t]
+    qpos[joint_qpos_adr(model, clip.joint_names)] = clip.joint_pos[t]
+    return qpos

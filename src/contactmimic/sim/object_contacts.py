@@ -8,7 +8,6 @@ of a contact-capable body and each geom of a part; a fixed reduction sums them i
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Mapping, Sequence
 
 import mujoco
@@ -19,17 +18,12 @@ from contactmimic.objects.mjcf import geom_name
 from contactmimic.objects.parts import ObjectCfg
 from contactmimic.robots.g1 import constants as g1
 from contactmimic.sim.contact_sensors import ContactPair, ContactSensorView
+from contactmimic.sim.scene import robot_model
 
 
-@functools.cache
 def _geom_owner(geom: str) -> str:
-    m = _robot_model()
+    m = robot_model()
     return m.body(int(m.geom_bodyid[m.geom(geom).id])).name
-
-
-@functools.cache
-def _robot_model() -> mujoco.MjModel:
-    return mujoco.MjModel.from_xml_path(str(g1.MJCF_PATH))
 
 
 def object_contact_pairs(

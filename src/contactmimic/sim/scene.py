@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +27,12 @@ class SceneCfg:
     solver_ls_iterations: int = 20
     editors: Sequence[SpecEditor] = field(default_factory=tuple)
     """Applied in order after the robot and the floor are in the spec (objects, sensors)."""
+
+
+@functools.cache
+def robot_model() -> mujoco.MjModel:
+    """The shipped G1 alone (compiled once): for name and geometry lookups at config time."""
+    return mujoco.MjModel.from_xml_path(str(default_robot_mjcf()))
 
 
 def default_robot_mjcf() -> Path:

@@ -221,10 +221,6 @@ class Simulator:
         contacts and forces of the reset worlds are recomputed by the next step."""
         self._launch("kinematics", self._kinematics)
 
-    def forward(self) -> None:
-        """Full MuJoCo forward pass (contacts, forces, sensors) for every world."""
-        self._launch("forward", lambda: mjw.forward(self.wp_model, self.wp_data))
-
     def _launch(self, name: str, fn: Callable[[], None]) -> None:
         with wp.ScopedDevice(self.wp_device):
             if not self.wp_device.is_cuda:
