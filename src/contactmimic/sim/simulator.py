@@ -132,6 +132,7 @@ class Simulator:
         self._bind_views()
         self._graphs: dict[str, Any] = {}
         self._external_capture = False
+        self._capture_stream: Any = None
         self._steps_since_check = 0
 
     # ------------------------------------------------------------------ views
@@ -206,6 +207,10 @@ class Simulator:
         """While torch captures a CUDA graph: launch warp work eagerly on torch's capture
         stream (recorded into torch's graph) and tell warp a capture is under way."""
         stream = wp.stream_from_torch(torch.cuda.current_stream(self.device))
+        # Warp finds an active capture by its Stream object (``device.captures``): the
+        # launches must reuse this very object, or conditional nodes (the solver's
+        # ``capture_while``) fall back to a host loop that synchronises mid-capture.
+        self._capture_stream = stream
         self._external_capture = True
         try:
             with (
@@ -215,6 +220,7 @@ class Simulator:
                 yield
         finally:
             self._external_capture = False
+            self._capture_stream = None
 
     def forward_kinematics(self) -> None:
         """Recompute body poses and velocities from qpos/qvel (after a reset write); the
@@ -226,7 +232,9 @@ class Simulator:
             if not self.wp_device.is_cuda:
                 fn()
                 return
-            stream = wp.stream_from_torch(torch.cuda.current_stream(self.device))
+            stream = self._capture_stream or wp.stream_from_torch(
+                torch.cuda.current_stream(self.device)
+            )
             if not self.cfg.use_cuda_graph or self._external_capture:
                 # No event sync with warp's previous stream: during an external (torch)
                 # capture that stream is not capturing, and a dependency on it would
