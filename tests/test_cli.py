@@ -78,6 +78,18 @@ def test_train_writes_checkpoint_events_and_config(trained_run: Path) -> None:
     assert meta["task"] == "Track-Stand-Squat" and meta["num_envs"] == 4
     env_cfg = json.loads((trained_run / "env_cfg.json").read_text())
     assert env_cfg["rewards"]["motion_body_pos"]["weight"] == 1.0
+    assert meta["contacts_per_world"] is None  # recorded for play / eval
+
+
+def test_play_and_eval_rebuild_the_trained_contact_buffer() -> None:
+    from contactmimic.cli.common import env_cfg_for_run
+    from contactmimic.registry import get_task
+
+    spec = get_task("Sit-And-Squat")
+    default = spec.env_cfg().sim.contacts_per_world
+    run_info = {"task": spec.name, "contacts_per_world": 321}
+    assert env_cfg_for_run(spec, run_info).sim.contacts_per_world == 321
+    assert env_cfg_for_run(spec, {"task": spec.name}).sim.contacts_per_world == default
 
 
 def test_play_writes_video_and_onnx(trained_run: Path, tmp_path: Path) -> None:

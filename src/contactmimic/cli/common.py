@@ -30,6 +30,15 @@ def default_warp_cache() -> None:
     os.environ.setdefault("WARP_CACHE_PATH", str(Path.cwd() / ".warp_cache"))
 
 
+def env_cfg_for_run(spec: Any, run: dict[str, Any]) -> Any:
+    """The task's env config with the overrides ``cm-train`` recorded in the run's
+    ``run.json`` (so play and eval build the scene the policy was trained in)."""
+    cfg = spec.env_cfg()
+    if run.get("contacts_per_world"):
+        cfg.sim.contacts_per_world = int(run["contacts_per_world"])
+    return cfg
+
+
 def to_jsonable(obj: Any) -> Any:
     """Dataclass configs (with functions and classes inside) as JSON-friendly data."""
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):

@@ -8,7 +8,13 @@ import json
 from pathlib import Path
 from typing import Any
 
-from contactmimic.cli.common import default_warp_cache, init_warp, quiet_stdout, run_cli
+from contactmimic.cli.common import (
+    default_warp_cache,
+    env_cfg_for_run,
+    init_warp,
+    quiet_stdout,
+    run_cli,
+)
 from contactmimic.errors import CheckpointError
 
 
@@ -51,7 +57,7 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
     device = resolve_device(args.device)
     init_warp(device)
     torch.manual_seed(args.seed)
-    cfg = spec.env_cfg()
+    cfg = env_cfg_for_run(spec, run)
     cfg.seed = args.seed
     cfg.events = {k: v for k, v in cfg.events.items() if v.mode != "interval"}  # no pushes
     if args.no_terminations:

@@ -7,7 +7,13 @@ import json
 import os
 from pathlib import Path
 
-from contactmimic.cli.common import default_warp_cache, init_warp, quiet_stdout, run_cli
+from contactmimic.cli.common import (
+    default_warp_cache,
+    env_cfg_for_run,
+    init_warp,
+    quiet_stdout,
+    run_cli,
+)
 from contactmimic.errors import CheckpointError
 
 
@@ -61,7 +67,7 @@ def main() -> int:
 
     device = resolve_device(args.device)
     init_warp(device)
-    env_cfg = spec.env_cfg()
+    env_cfg = env_cfg_for_run(spec, run)
     if args.no_terminations:
         env_cfg.terminations = {k: v for k, v in env_cfg.terminations.items() if v.time_out}
     env_cfg.events = {k: v for k, v in env_cfg.events.items() if v.mode != "interval"}

@@ -106,6 +106,7 @@ def main() -> int:
             "seed": args.seed,
             "max_iterations": runner_cfg.max_iterations,
             "resume": args.resume,
+            "contacts_per_world": args.contacts_per_world,
         },
     )
     write_json(run_dir / "env_cfg.json", to_jsonable(env_cfg))
