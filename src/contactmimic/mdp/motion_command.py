@@ -173,7 +173,7 @@ class MotionCommand(CommandTerm):
     @property
     def frame(self) -> torch.Tensor:
         """Per world: the row of the stacked reference arrays (clip and time step)."""
-        return self.clip_index * self.num_frames + self.time_steps
+        return torch.add(self.time_steps, self.clip_index, alpha=self.num_frames)
 
     @property
     def joint_pos(self) -> torch.Tensor:

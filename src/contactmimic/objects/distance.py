@@ -26,25 +26,15 @@ import torch
 
 from contactmimic.errors import ContactMimicError
 from contactmimic.objects.parts import ObjectCfg
+from contactmimic.utils.math import quat_apply_inverse
 
 _TYPE_CODE: dict[str, int] = {"box": 0, "capsule": 1, "cylinder": 2, "sphere": 3}
-
-
-def _cross(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """Cross product over the last axis with full broadcasting (torch.linalg.cross needs
-    equal ranks)."""
-    ax, ay, az = a.unbind(-1)
-    bx, by, bz = b.unbind(-1)
-    return torch.stack((ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx), dim=-1)
 
 
 def quat_rotate_inverse(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
     """Rotate ``v`` (..., 3) by the inverse of unit quaternion ``q`` (..., 4) (w, x, y, z);
     broadcasting."""
-    w = q[..., :1]
-    u = q[..., 1:]
-    t = 2.0 * _cross(u, v)
-    return v - w * t + _cross(u, t)
+    return quat_apply_inverse(q, v)
 
 
 def primitive_sdf(p: torch.Tensor, types: torch.Tensor, sizes: torch.Tensor) -> torch.Tensor:

@@ -45,46 +45,56 @@ def quat_mul(q1: torch.Tensor, q2: torch.Tensor) -> torch.Tensor:
     return outer @ _hamilton_tensor(q1.device, q1.dtype)
 
 
+_CONSTANTS: dict[tuple[str, torch.device, torch.dtype], torch.Tensor] = {}
+
+
+def _constant(name: str, build: list, device: torch.device, dtype: torch.dtype) -> torch.Tensor:
+    key = (name, device, dtype)
+    t = _CONSTANTS.get(key)
+    if t is None:
+        t = _CONSTANTS[key] = torch.tensor(build, dtype=dtype, device=device)
+    return t
+
+
 def quat_conj(q: torch.Tensor) -> torch.Tensor:
-    """Conjugate (the inverse of a unit quaternion)."""
-    return torch.cat((q[..., :1], -q[..., 1:]), dim=-1)
+    """Conjugate (the inverse of a unit quaternion), as one multiply."""
+    return q * _constant("conj", [1.0, -1.0, -1.0, -1.0], q.device, q.dtype)
 
 
 def quat_apply(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-    """Rotate vectors v by unit quaternions q."""
-    w = q[..., :1]
-    xyz = q[..., 1:]
-    t = 2.0 * torch.cross(xyz, v, dim=-1)
-    return v + w * t + torch.cross(xyz, t, dim=-1)
+    """Rotate vectors v by unit quaternions q (through the rotation matrix: fewer kernels
+    than the cross-product form)."""
+    return (quat_to_matrix(q) @ v.unsqueeze(-1)).squeeze(-1)
 
 
 def quat_apply_inverse(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-    """Rotate vectors v by the inverse of unit quaternions q."""
-    return quat_apply(quat_conj(q), v)
+    """Rotate vectors v by the inverse of unit quaternions q (R^T v)."""
+    return (v.unsqueeze(-2) @ quat_to_matrix(q)).squeeze(-2)
 
 
 def quat_from_euler_xyz(roll: torch.Tensor, pitch: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
     """Quaternion of the intrinsic rotation yaw(z) * pitch(y) * roll(x)."""
-    cr, sr = torch.cos(roll * 0.5), torch.sin(roll * 0.5)
-    cp, sp = torch.cos(pitch * 0.5), torch.sin(pitch * 0.5)
-    cy, sy = torch.cos(yaw * 0.5), torch.sin(yaw * 0.5)
-    return torch.stack(
-        (
-            cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-        ),
-        dim=-1,
+    half = 0.5 * torch.stack((roll, pitch, yaw), dim=-1)
+    cs = torch.stack((half.cos(), half.sin()), dim=-1)  # (..., axis, [cos, sin])
+    # per axis: (cos, sin) -> (w, x, y, z) of the rotation about that axis
+    axis_quats = cs.unsqueeze(-2) @ _constant(
+        "axes",
+        [[[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]],
+         [[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]],
+         [[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]]],
+        roll.device, roll.dtype,
     )
+    qx, qy, qz = axis_quats.squeeze(-2).unbind(-2)
+    return quat_mul(quat_mul(qz, qy), qx)
 
 
 def yaw_quat(q: torch.Tensor) -> torch.Tensor:
     """The heading (rotation about world z) part of q."""
     w, x, y, z = q.unbind(-1)
-    yaw = torch.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    zeros = torch.zeros_like(yaw)
-    return quat_from_euler_xyz(zeros, zeros, yaw)
+    half = 0.5 * torch.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    # (cos(yaw/2), 0, 0, sin(yaw/2)) without building the three Euler factors
+    cs = torch.stack((half.cos(), half.sin()), dim=-1)
+    return cs @ _constant("yaw", [[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]], q.device, q.dtype)
 
 
 def quat_error_magnitude(q1: torch.Tensor, q2: torch.Tensor) -> torch.Tensor:
@@ -93,23 +103,32 @@ def quat_error_magnitude(q1: torch.Tensor, q2: torch.Tensor) -> torch.Tensor:
     return 2.0 * torch.atan2(dq[..., 1:].norm(dim=-1), dq[..., 0].abs())
 
 
+def _matrix_tables(device: torch.device, dtype: torch.dtype) -> tuple[torch.Tensor, torch.Tensor]:
+    """(M, c) with R(q).flatten() = c + (q outer q).flatten() @ M for unit quaternions."""
+    key = ("rotmat", device, dtype)
+    m = _CONSTANTS.get(key)
+    if m is None:
+        table = torch.zeros(4, 4, 9, dtype=dtype)
+        w, x, y, z = 0, 1, 2, 3
+        # R = I + 2 * (quadratic terms); each entry's terms as (i, j, coefficient)
+        for k, terms in enumerate((
+            ((y, y, -2), (z, z, -2)), ((x, y, 2), (w, z, -2)), ((x, z, 2), (w, y, 2)),
+            ((x, y, 2), (w, z, 2)), ((x, x, -2), (z, z, -2)), ((y, z, 2), (w, x, -2)),
+            ((x, z, 2), (w, y, -2)), ((y, z, 2), (w, x, 2)), ((x, x, -2), (y, y, -2)),
+        )):
+            for i, j, coef in terms:
+                table[i, j, k] += coef
+        m = _CONSTANTS[key] = table.reshape(16, 9).to(device)
+        _CONSTANTS[("rotmat_c", device, dtype)] = torch.eye(3, dtype=dtype).flatten().to(device)
+    return m, _CONSTANTS[("rotmat_c", device, dtype)]
+
+
 def quat_to_matrix(q: torch.Tensor) -> torch.Tensor:
-    """Rotation matrices (..., 3, 3) of unit quaternions."""
-    w, x, y, z = q.unbind(-1)
-    return torch.stack(
-        (
-            1 - 2 * (y * y + z * z),
-            2 * (x * y - w * z),
-            2 * (x * z + w * y),
-            2 * (x * y + w * z),
-            1 - 2 * (x * x + z * z),
-            2 * (y * z - w * x),
-            2 * (x * z - w * y),
-            2 * (y * z + w * x),
-            1 - 2 * (x * x + y * y),
-        ),
-        dim=-1,
-    ).reshape(*q.shape[:-1], 3, 3)
+    """Rotation matrices (..., 3, 3) of unit quaternions (one outer product, one matrix
+    product: few kernels)."""
+    m, c = _matrix_tables(q.device, q.dtype)
+    outer = (q.unsqueeze(-1) * q.unsqueeze(-2)).flatten(-2)
+    return torch.addmm(c, outer.reshape(-1, 16), m).reshape(*q.shape[:-1], 3, 3)
 
 
 def matrix_first_two_columns(q: torch.Tensor) -> torch.Tensor:
