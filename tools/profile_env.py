@@ -1,22 +1,59 @@
 """Where the env step spends its time: torch profiler over a few steps (dev tool).
 
     python tools/profile_env.py --num-envs 4096 --device cuda --steps 10
+    python tools/profile_env.py --task Sit-And-Squat --num-envs 4 --device cpu --count-ops
 """
 
 from __future__ import annotations
 
 import argparse
+import collections
 import os
 import time
+import traceback
 from pathlib import Path
 
 os.environ.setdefault("WARP_CACHE_PATH", str(Path.cwd() / ".warp_cache"))
 
 import torch
 from torch.profiler import ProfilerActivity, profile
+from torch.utils._python_dispatch import TorchDispatchMode
 
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.registry import get_task
+
+# Ops that only make views (no kernel launch on a GPU).
+VIEW_OPS = {
+    "aten.view", "aten.unsqueeze", "aten.select", "aten.slice", "aten.expand",
+    "aten._unsafe_view", "aten.squeeze", "aten.as_strided", "aten.reshape", "aten.alias",
+    "aten.t", "aten.transpose", "aten.unbind", "aten.split", "aten.permute", "aten.detach",
+    "aten.narrow", "aten.split_with_sizes", "aten._reshape_alias", "aten.lift_fresh",
+    "aten.empty", "aten.empty_like",
+}
+
+
+def count_ops(env: ManagerBasedRLEnv, act: torch.Tensor, rows: int) -> None:
+    """Count the ops one ``env.step`` dispatches, and where the non-view ones come from."""
+    ops: collections.Counter[str] = collections.Counter()
+    lines: collections.Counter[str] = collections.Counter()
+
+    class Counting(TorchDispatchMode):
+        def __torch_dispatch__(self, func, types, args=(), kwargs=None):  # type: ignore[no-untyped-def]
+            name = str(func.overloadpacket)
+            ops[name] += 1
+            if name not in VIEW_OPS:
+                frames = [f for f in traceback.extract_stack() if "contactmimic" in f.filename]
+                if frames:
+                    f = frames[-1]
+                    lines[f"{f.filename.split('src/')[-1]}:{f.lineno}  {f.line}"] += 1
+            return func(*args, **(kwargs or {}))
+
+    with Counting():
+        env.step(act)
+    kernels = sum(v for k, v in ops.items() if k not in VIEW_OPS)
+    print(f"torch ops per env step: {sum(ops.values())} ({kernels} not views)")
+    for line, n in lines.most_common(rows):
+        print(f"{n:5d}  {line}")
 
 
 def main() -> None:
@@ -26,11 +63,20 @@ def main() -> None:
     p.add_argument("--device", default=None)
     p.add_argument("--steps", type=int, default=10)
     p.add_argument("--rows", type=int, default=30)
+    p.add_argument(
+        "--count-ops",
+        action="store_true",
+        help="count the torch ops of one env step (kernel-launching ones apart from views) "
+        "and list the source lines that issue the most",
+    )
     args = p.parse_args()
     env = ManagerBasedRLEnv(get_task(args.task).env_cfg(), args.num_envs, args.device)
     act = torch.zeros(args.num_envs, env.num_actions, device=env.device)
     for _ in range(5):
         env.step(act)
+    if args.count_ops:
+        count_ops(env, act, args.rows)
+        return
     cuda = env.device.startswith("cuda")
     acts = [ProfilerActivity.CPU] + ([ProfilerActivity.CUDA] if cuda else [])
     sections = {
