@@ -31,10 +31,8 @@ from contactmimic.utils.math import quat_apply_inverse
 _TYPE_CODE: dict[str, int] = {"box": 0, "capsule": 1, "cylinder": 2, "sphere": 3}
 
 
-def quat_rotate_inverse(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-    """Rotate ``v`` (..., 3) by the inverse of unit quaternion ``q`` (..., 4) (w, x, y, z);
-    broadcasting."""
-    return quat_apply_inverse(q, v)
+# Kept under this name for the objects package's public API.
+quat_rotate_inverse = quat_apply_inverse
 
 
 def primitive_sdf(p: torch.Tensor, types: torch.Tensor, sizes: torch.Tensor) -> torch.Tensor:
@@ -95,10 +93,10 @@ class PartGeometry:
         self, points: torch.Tensor, obj_pos: torch.Tensor, obj_quat: torch.Tensor
     ) -> torch.Tensor:
         """(..., G) signed distance of each point to each primitive's surface."""
-        p_obj = quat_rotate_inverse(obj_quat, points - obj_pos)  # (..., 3) object frame
+        p_obj = quat_apply_inverse(obj_quat, points - obj_pos)  # (..., 3) object frame
         sizes = self.sizes.to(points.dtype)
         rel = p_obj.unsqueeze(-2) - self.pos.to(points.dtype)  # (..., G, 3)
-        p_geom = quat_rotate_inverse(self.quat.to(points.dtype), rel)
+        p_geom = quat_apply_inverse(self.quat.to(points.dtype), rel)
         return primitive_sdf(p_geom, self.types, sizes)
 
     def distance(

@@ -2,39 +2,65 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import torch
 
-_HAMILTON: dict[tuple[torch.device, torch.dtype], torch.Tensor] = {}
+_CONSTANTS: dict[tuple[str, torch.device, torch.dtype], torch.Tensor] = {}
 
 
-def _hamilton_tensor(device: torch.device, dtype: torch.dtype) -> torch.Tensor:
+def _constant(
+    name: str, build: list | Callable[[], torch.Tensor], device: torch.device, dtype: torch.dtype
+) -> torch.Tensor:
+    """A constant table on ``device`` in ``dtype``, built once per (name, device, dtype)
+    from a nested list or a function returning a CPU tensor."""
+    key = (name, device, dtype)
+    t = _CONSTANTS.get(key)
+    if t is None:
+        value = build() if callable(build) else torch.tensor(build)
+        t = _CONSTANTS[key] = value.to(device=device, dtype=dtype)
+    return t
+
+
+def _hamilton_table() -> torch.Tensor:
     """H with (q1 * q2)_k = sum_ij q1_i q2_j H[i, j, k], flattened to (16, 4)."""
-    key = (device, dtype)
-    h = _HAMILTON.get(key)
-    if h is None:
-        table = torch.zeros(4, 4, 4, dtype=dtype)
-        # w, x, y, z = 0, 1, 2, 3; entries (i, j, k, sign) of the Hamilton product
-        for i, j, k, sgn in (
-            (0, 0, 0, 1),
-            (1, 1, 0, -1),
-            (2, 2, 0, -1),
-            (3, 3, 0, -1),
-            (0, 1, 1, 1),
-            (1, 0, 1, 1),
-            (2, 3, 1, 1),
-            (3, 2, 1, -1),
-            (0, 2, 2, 1),
-            (1, 3, 2, -1),
-            (2, 0, 2, 1),
-            (3, 1, 2, 1),
-            (0, 3, 3, 1),
-            (1, 2, 3, 1),
-            (2, 1, 3, -1),
-            (3, 0, 3, 1),
-        ):
-            table[i, j, k] = sgn
-        h = _HAMILTON[key] = table.reshape(16, 4).to(device)
-    return h
+    table = torch.zeros(4, 4, 4, dtype=torch.float64)
+    # w, x, y, z = 0, 1, 2, 3; entries (i, j, k, sign) of the Hamilton product
+    for i, j, k, sgn in (
+        (0, 0, 0, 1),
+        (1, 1, 0, -1),
+        (2, 2, 0, -1),
+        (3, 3, 0, -1),
+        (0, 1, 1, 1),
+        (1, 0, 1, 1),
+        (2, 3, 1, 1),
+        (3, 2, 1, -1),
+        (0, 2, 2, 1),
+        (1, 3, 2, -1),
+        (2, 0, 2, 1),
+        (3, 1, 2, 1),
+        (0, 3, 3, 1),
+        (1, 2, 3, 1),
+        (2, 1, 3, -1),
+        (3, 0, 3, 1),
+    ):
+        table[i, j, k] = sgn
+    return table.reshape(16, 4)
+
+
+def _rotation_table() -> torch.Tensor:
+    """M with R(q).flatten() = I.flatten() + (q outer q).flatten() @ M for unit q."""
+    table = torch.zeros(4, 4, 9, dtype=torch.float64)
+    w, x, y, z = 0, 1, 2, 3
+    # R = I + 2 * (quadratic terms); each entry's terms as (i, j, coefficient)
+    for k, terms in enumerate((
+        ((y, y, -2), (z, z, -2)), ((x, y, 2), (w, z, -2)), ((x, z, 2), (w, y, 2)),
+        ((x, y, 2), (w, z, 2)), ((x, x, -2), (z, z, -2)), ((y, z, 2), (w, x, -2)),
+        ((x, z, 2), (w, y, -2)), ((y, z, 2), (w, x, 2)), ((x, x, -2), (y, y, -2)),
+    )):
+        for i, j, coef in terms:
+            table[i, j, k] += coef
+    return table.reshape(16, 9)
 
 
 def quat_mul(q1: torch.Tensor, q2: torch.Tensor) -> torch.Tensor:
@@ -42,18 +68,7 @@ def quat_mul(q1: torch.Tensor, q2: torch.Tensor) -> torch.Tensor:
     one matrix product (few kernels: the env step calls this often)."""
     q1, q2 = torch.broadcast_tensors(q1, q2)
     outer = (q1.unsqueeze(-1) * q2.unsqueeze(-2)).flatten(-2)
-    return outer @ _hamilton_tensor(q1.device, q1.dtype)
-
-
-_CONSTANTS: dict[tuple[str, torch.device, torch.dtype], torch.Tensor] = {}
-
-
-def _constant(name: str, build: list, device: torch.device, dtype: torch.dtype) -> torch.Tensor:
-    key = (name, device, dtype)
-    t = _CONSTANTS.get(key)
-    if t is None:
-        t = _CONSTANTS[key] = torch.tensor(build, dtype=dtype, device=device)
-    return t
+    return outer @ _constant("hamilton", _hamilton_table, q1.device, q1.dtype)
 
 
 def quat_conj(q: torch.Tensor) -> torch.Tensor:
@@ -103,30 +118,11 @@ def quat_error_magnitude(q1: torch.Tensor, q2: torch.Tensor) -> torch.Tensor:
     return 2.0 * torch.atan2(dq[..., 1:].norm(dim=-1), dq[..., 0].abs())
 
 
-def _matrix_tables(device: torch.device, dtype: torch.dtype) -> tuple[torch.Tensor, torch.Tensor]:
-    """(M, c) with R(q).flatten() = c + (q outer q).flatten() @ M for unit quaternions."""
-    key = ("rotmat", device, dtype)
-    m = _CONSTANTS.get(key)
-    if m is None:
-        table = torch.zeros(4, 4, 9, dtype=dtype)
-        w, x, y, z = 0, 1, 2, 3
-        # R = I + 2 * (quadratic terms); each entry's terms as (i, j, coefficient)
-        for k, terms in enumerate((
-            ((y, y, -2), (z, z, -2)), ((x, y, 2), (w, z, -2)), ((x, z, 2), (w, y, 2)),
-            ((x, y, 2), (w, z, 2)), ((x, x, -2), (z, z, -2)), ((y, z, 2), (w, x, -2)),
-            ((x, z, 2), (w, y, -2)), ((y, z, 2), (w, x, 2)), ((x, x, -2), (y, y, -2)),
-        )):
-            for i, j, coef in terms:
-                table[i, j, k] += coef
-        m = _CONSTANTS[key] = table.reshape(16, 9).to(device)
-        _CONSTANTS[("rotmat_c", device, dtype)] = torch.eye(3, dtype=dtype).flatten().to(device)
-    return m, _CONSTANTS[("rotmat_c", device, dtype)]
-
-
 def quat_to_matrix(q: torch.Tensor) -> torch.Tensor:
     """Rotation matrices (..., 3, 3) of unit quaternions (one outer product, one matrix
     product: few kernels)."""
-    m, c = _matrix_tables(q.device, q.dtype)
+    m = _constant("rotation", _rotation_table, q.device, q.dtype)
+    c = _constant("identity", lambda: torch.eye(3).flatten(), q.device, q.dtype)
     outer = (q.unsqueeze(-1) * q.unsqueeze(-2)).flatten(-2)
     return torch.addmm(c, outer.reshape(-1, 16), m).reshape(*q.shape[:-1], 3, 3)
 
