@@ -1,0 +1,78 @@
+"""Benchmark: what the contact sensors cost in raw physics.
+
+    python tools/bench_contact_sensing.py --task Sit-And-Squat --num-envs 4096 --device cuda
+
+Builds the task's scene twice, with its (body, object part) contact sensors and without
+them, and times ``Simulator.step`` (decimation substeps, CUDA graph on GPU) of each with
+the robot at its keyframe. The difference is what sensing contacts through mujoco-warp's
+contact sensors costs per control step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import datetime
+import json
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault("WARP_CACHE_PATH", str(Path.cwd() / ".warp_cache"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_env import _timed, device_name
+
+from contactmimic.registry import get_task
+from contactmimic.sim.contact_sensors import contact_sensor_editor
+from contactmimic.sim.scene import compile_scene
+from contactmimic.sim.simulator import Simulator, resolve_device
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--task", default="Sit-And-Squat")
+    p.add_argument("--num-envs", type=int, default=64)
+    p.add_argument("--device", default=None)
+    p.add_argument("--steps", type=int, default=100)
+    p.add_argument("--warmup", type=int, default=10)
+    p.add_argument("--json", default=None, help="write the result as JSON here")
+    args = p.parse_args()
+
+    device = resolve_device(args.device)
+    cfg = get_task(args.task).env_cfg()
+    editors = list(cfg.scene.editors)
+    pairs = tuple(cfg.contact_pairs)
+    if cfg.object is not None:
+        from contactmimic.objects.mjcf import object_editor
+        from contactmimic.sim.object_contacts import object_contact_pairs
+
+        editors.append(object_editor(cfg.object))
+        pairs += object_contact_pairs(cfg.object)
+    result: dict[str, object] = {
+        "date": datetime.date.today().isoformat(),
+        "task": args.task,
+        "device": device_name(device),
+        "num_envs": args.num_envs,
+        "decimation": cfg.sim.decimation,
+        "contact_sensors": len(pairs),
+    }
+    for label, extra in (("with_sensors", [contact_sensor_editor(pairs)]), ("no_sensors", [])):
+        scene = dataclasses.replace(cfg.scene, editors=tuple(editors + extra))
+        sim = Simulator(compile_scene(scene), args.num_envs, device, cfg.sim)
+        for _ in range(args.warmup):
+            sim.step()
+        seconds = _timed(sim.step, args.steps, device)
+        result[f"{label}_ms_per_step"] = 1e3 * seconds / args.steps
+        result[f"{label}_steps_per_s"] = args.num_envs * args.steps / seconds
+        del sim
+    result["sensor_share"] = 1.0 - result["no_sensors_ms_per_step"] / result[
+        "with_sensors_ms_per_step"
+    ]
+    print(json.dumps(result, indent=2))
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=2))
+
+
+if __name__ == "__main__":
+    main()
