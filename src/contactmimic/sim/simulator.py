@@ -4,6 +4,11 @@ One code path serves warp's CUDA and CPU devices. On CUDA the ``decimation`` phy
 substeps of a control step are captured once as a CUDA graph and replayed on torch's
 current stream, so torch writes (actions, resets) and the physics stay ordered without
 host synchronisation.
+
+Contact forces, when a scene asks for them (``enable_contact_forces``), are computed once
+per control step after the last substep, inside the same (captured) function: the 6D
+world-frame force of every contact in mujoco-warp's contact buffer, read by torch reducers
+(``sim/contact_reduction.py``).
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ import numpy as np
 import torch
 import warp as wp
 
-from contactmimic.errors import DeviceError, SimulationBufferOverflowError
+from contactmimic.errors import ContactMimicError, DeviceError, SimulationBufferOverflowError
 
 # Overflow bits that mean contacts or constraints were dropped (solver iteration limits are
 # not losses and are left out on purpose).
@@ -134,6 +139,10 @@ class Simulator:
         self._external_capture = False
         self._capture_stream: Any = None
         self._steps_since_check = 0
+        self._contact_ids: wp.array | None = None
+        self._contact_force: wp.array | None = None
+        self._contact_force_w: torch.Tensor | None = None
+        self._after_physics: list[Callable[[], object]] = []
 
     # ------------------------------------------------------------------ views
     def _bind_views(self) -> None:
@@ -156,9 +165,51 @@ class Simulator:
         self.sensordata = wp.to_torch(d.sensordata)
         self.geom_xpos = wp.to_torch(d.geom_xpos)
         self.overflow = wp.to_torch(d.overflow)
+        # mujoco-warp's contact buffer, shared by all worlds: entries >= nacon[0] are stale.
+        self.naconmax = int(d.naconmax)
+        self.nacon = wp.to_torch(d.nacon)  # (1,) contacts detected, all worlds together
+        self.contact_geom = wp.to_torch(d.contact.geom)  # (naconmax, 2) geom ids
+        self.contact_worldid = wp.to_torch(d.contact.worldid)  # (naconmax,)
         self.body_rootid = torch.as_tensor(
             self.mj_model.body_rootid, device=self.device, dtype=torch.long
         )
+
+    # ------------------------------------------------------------------ contact forces
+    def enable_contact_forces(self) -> None:
+        """From the next step on, compute every contact's force after the last substep.
+
+        Graphs captured before are dropped (they lack the computation). Until the first
+        step the forces read zero."""
+        if self._contact_force is not None:
+            return
+        with wp.ScopedDevice(self.wp_device):
+            self._contact_ids = wp.array(np.arange(self.naconmax, dtype=np.int32), dtype=int)
+            self._contact_force = wp.zeros(self.naconmax, dtype=wp.spatial_vector)
+        self._contact_force_w = wp.to_torch(self._contact_force)
+        self._graphs.clear()
+
+    @property
+    def contact_force_w(self) -> torch.Tensor:
+        """(naconmax, 6) world-frame force xyz and torque xyz of each contact of the last
+        step, the force acting on ``contact_geom[:, 1]`` from ``contact_geom[:, 0]``; zero
+        at and beyond ``nacon``. Needs ``enable_contact_forces``."""
+        if self._contact_force_w is None:
+            raise ContactMimicError(
+                "contact forces are off; call Simulator.enable_contact_forces() before stepping"
+            )
+        return self._contact_force_w
+
+    def run_after_physics(self, fn: Callable[[], object]) -> None:
+        """Run ``fn`` (device work only, e.g. a contact reduction) after every
+        ``physics_step``, on torch's current stream (so it is part of a captured env step)."""
+        self._after_physics.append(fn)
+
+    def _contact_forces(self) -> None:
+        if self._contact_force is None or self._contact_ids is None:
+            return
+        self._contact_force.zero_()  # the kernel skips entries >= nacon
+        # mujoco-warp 4.0 exports contact_force (mujoco_warp._src.support); pinned to 4.0.x
+        mjw.contact_force(self.wp_model, self.wp_data, self._contact_ids, True, self._contact_force)
 
     def model_field(self, name: str) -> torch.Tensor:
         """Zero-copy torch view of a device model field (per world if listed in
@@ -180,6 +231,7 @@ class Simulator:
     def _substeps(self) -> None:
         for _ in range(self.cfg.decimation):
             mjw.step(self.wp_model, self.wp_data)
+        self._contact_forces()  # once per control step, from the last substep's contacts
 
     def _kinematics(self) -> None:
         mjw.kinematics(self.wp_model, self.wp_data)
@@ -194,6 +246,8 @@ class Simulator:
     def physics_step(self) -> None:
         """The device work of ``step`` (no host interaction; capturable)."""
         self._launch("step", self._substeps)
+        for fn in self._after_physics:
+            fn()
 
     def after_step(self) -> None:
         """Host-side cadence: every ``overflow_check_interval`` steps, check overflows."""
