@@ -9,7 +9,8 @@ import torch
 
 from contactmimic.errors import ContactMimicError, SimulationBufferOverflowError
 from contactmimic.robots.g1 import constants as g1
-from contactmimic.sim.contact_sensors import ContactPair, ContactSensorView, contact_sensor_editor
+from contactmimic.sim.contact_reduction import attach_reducer
+from contactmimic.sim.contact_sensors import ContactPair, ContactSensorView, contact_pair_slots
 from contactmimic.sim.robot import RobotView
 from contactmimic.sim.scene import SceneCfg, compile_scene
 from contactmimic.sim.simulator import SimCfg, Simulator
@@ -141,14 +142,13 @@ def test_auto_sized_buffers_do_not_overflow() -> None:
     sim.check_overflow()
 
 
-def test_contact_sensor_reads_weight() -> None:
-    spec = mujoco.MjSpec.from_string(boxes_xml([(0.0, 0.0, 0.35)]))
-    pairs = [ContactPair(name="box/floor", body="box0", other="floor")]
-    contact_sensor_editor(pairs)(spec)
-    mjm = spec.compile()
+def test_contact_pair_reads_weight() -> None:
+    mjm = mujoco.MjModel.from_xml_string(boxes_xml([(0.0, 0.0, 0.35)]))
     sim = Simulator(mjm, num_worlds=2, device="cpu", cfg=SimCfg(decimation=4))
-    view = ContactSensorView(mjm, sim.sensordata, pairs)
+    pairs = [ContactPair(name="box/floor", body="box0", other="floor")]
+    view = ContactSensorView(attach_reducer(sim, contact_pair_slots(mjm, pairs)), pairs)
     assert view.names == ("box/floor",)
+    assert torch.all(view.force_magnitude() == 0.0)  # before the first step
     for _ in range(5):  # 0.1 s: 0.05 m of the 0.25 m fall
         sim.step()
         assert torch.all(view.force_magnitude() == 0.0)
@@ -156,15 +156,19 @@ def test_contact_sensor_reads_weight() -> None:
     f = view.force_magnitude()
     assert f.shape == (2, 1)
     assert torch.allclose(f, torch.full_like(f, MASS * G), rtol=0.05), f
-    fz = view.force()[..., 2]  # the normal is vertical: |Fz| carries the weight
-    assert torch.allclose(fz.abs(), torch.full_like(fz, MASS * G), rtol=0.05)
+    fz = view.force()[..., 2]  # the box presses down on the floor with its weight
+    assert torch.allclose(fz, torch.full_like(fz, -MASS * G), rtol=0.05), fz
 
 
-def test_contact_sensor_of_unknown_pair_raises() -> None:
+def test_contact_pair_of_unknown_body_or_slot_raises() -> None:
     mjm = mujoco.MjModel.from_xml_string(boxes_xml([(0.0, 0.0, 0.5)]))
     sim = Simulator(mjm, num_worlds=2, device="cpu", cfg=SimCfg(decimation=4))
     with pytest.raises(ContactMimicError, match="not in the scene"):
-        ContactSensorView(mjm, sim.sensordata, [ContactPair("nope", "box0", "floor")])
+        contact_pair_slots(mjm, [ContactPair("nope", "no_such_body", "floor")])
+    pairs = [ContactPair(name="box/floor", body="box0", other="floor")]
+    forces = attach_reducer(sim, contact_pair_slots(mjm, pairs))
+    with pytest.raises(ContactMimicError, match="not reduced here"):
+        ContactSensorView(forces, [ContactPair("nope", "box0", "floor")])
 
 
 def test_g1_stands_under_pd_at_default_pose() -> None:

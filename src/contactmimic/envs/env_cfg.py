@@ -34,9 +34,10 @@ class EnvCfg:
     sim: SimCfg = field(default_factory=SimCfg)
     episode_length_s: float = 10.0
     contact_pairs: tuple[ContactPair, ...] = ()
-    """Contact sensors added to the scene, readable as ``env.contacts``."""
+    """(body, geom/body) pairs whose net contact force is reduced from the contact buffer
+    each step, readable as ``env.contacts``."""
     object: ObjectCfg | None = None
-    """The task's object: added to the scene, with (body, part) contact sensing readable as
+    """The task's object: added to the scene, with (body, part) contact forces readable as
     ``env.object_contacts``."""
     observations: dict[str, ObservationGroupCfg] = field(default_factory=dict)
     actions: dict[str, ActionTermCfg] = field(default_factory=dict)

@@ -23,7 +23,8 @@ from contactmimic.managers.event_manager import EventManager
 from contactmimic.managers.observation_manager import ObservationManager
 from contactmimic.managers.reward_manager import RewardManager
 from contactmimic.managers.termination_manager import TerminationManager
-from contactmimic.sim.contact_sensors import ContactSensorView, contact_sensor_editor
+from contactmimic.sim.contact_reduction import attach_reducer
+from contactmimic.sim.contact_sensors import ContactSensorView, contact_pair_slots
 from contactmimic.sim.robot import RobotView
 from contactmimic.sim.scene import compile_scene
 from contactmimic.sim.simulator import Simulator, resolve_device
@@ -37,28 +38,31 @@ class ManagerBasedRLEnv(VecEnv):
         torch.manual_seed(cfg.seed)
 
         scene_cfg = cfg.scene
-        pairs = tuple(cfg.contact_pairs)
         editors = list(scene_cfg.editors)
         if cfg.object is not None:
             from contactmimic.objects.mjcf import object_editor
-            from contactmimic.sim.object_contacts import object_contact_pairs
 
             editors.append(object_editor(cfg.object))
-            pairs += object_contact_pairs(cfg.object)
-        if pairs:
-            editors.append(contact_sensor_editor(pairs))
         scene_cfg = dataclasses.replace(scene_cfg, editors=tuple(editors))
         self.mj_model = compile_scene(scene_cfg)
         cfg.sim.decimation = max(1, cfg.sim.decimation)
         self.sim = Simulator(self.mj_model, num_envs, self.device, cfg.sim)
         self.robot = RobotView(self.sim, cfg.robot.joint_names, cfg.robot.root_body)
-        self.contacts = ContactSensorView(self.mj_model, self.sim.sensordata, cfg.contact_pairs)
+        # One reduction of the contact buffer per step serves the pair and object views.
+        slots = contact_pair_slots(self.mj_model, cfg.contact_pairs)
+        if cfg.object is not None:
+            from contactmimic.sim.object_contacts import object_contact_slots
+
+            slots += object_contact_slots(self.mj_model, cfg.object)
+        self.contact_forces = attach_reducer(self.sim, slots)
+        self.contacts = ContactSensorView(self.contact_forces, cfg.contact_pairs)
         self.object_contacts = None
         if cfg.object is not None:
             from contactmimic.sim.object_contacts import ObjectContactView
 
-            self.object_contacts = ObjectContactView(self.mj_model, self.sim.sensordata,
-                                                     cfg.object)
+            self.object_contacts = ObjectContactView(
+                self.mj_model, self.contact_forces, cfg.object
+            )
         self.step_dt = self.sim.control_dt
         self.max_episode_length_s = cfg.episode_length_s
         self.max_episode_length = round(cfg.episode_length_s / self.step_dt)

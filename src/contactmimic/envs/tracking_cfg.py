@@ -48,7 +48,7 @@ def robot_collision_bodies() -> tuple[str, ...]:
 
 
 def floor_contact_pairs() -> tuple[ContactPair, ...]:
-    """One floor-contact sensor per robot body with collision geometry that must not touch
+    """One floor-contact pair per robot body with collision geometry that must not touch
     the ground (all but feet and hands)."""
     exempt = set(g1.UNDESIRED_CONTACT_EXEMPT)
     return tuple(

@@ -1,9 +1,11 @@
 """(robot body, object part) contact forces and distances, batched on device.
 
-Forces come from MuJoCo contact sensors (found + net force) between each robot geom owner
-of a contact-capable body and each geom of a part; a fixed reduction sums them into
-|F|(b, p). Distances d(b, p) from a body's origin to a part's surface are analytic
-(``objects.distance``). Nothing here leaves the device.
+Forces come from the env's contact reduction (``contact_reduction.py``): one slot per
+(contact-capable body b, part p), side A the robot geoms of b (``g1.CONTACT_GEOMS[b]``),
+side B the part's geoms, so |F|(b, p) is the magnitude of the net force between b and p
+(MuJoCo's netforce semantic: opposing contacts cancel). Distances d(b, p) from a body's
+origin to a part's surface are analytic (``objects.distance``). Nothing here leaves the
+device.
 """
 
 from __future__ import annotations
@@ -14,11 +16,35 @@ import mujoco
 import torch
 
 from contactmimic.objects.distance import build_part_geometry
-from contactmimic.objects.mjcf import geom_name
+from contactmimic.objects.mjcf import geom_name, part_geom_ids
 from contactmimic.objects.parts import ObjectCfg
 from contactmimic.robots.g1 import constants as g1
-from contactmimic.sim.contact_sensors import ContactPair, ContactSensorView
+from contactmimic.sim.contact_reduction import ContactSlot, GeomPairForceReducer, geom_ids
+from contactmimic.sim.contact_sensors import ContactPair
 from contactmimic.sim.scene import robot_model
+
+
+def object_slot_name(obj: ObjectCfg, body: str, part: str) -> str:
+    return f"{obj.name}/{body}/{part}"
+
+
+def object_contact_slots(
+    mjm: mujoco.MjModel,
+    obj: ObjectCfg,
+    contact_bodies: Sequence[str] = g1.CONTACT_BODIES,
+    body_geoms: Mapping[str, Sequence[str]] = g1.CONTACT_GEOMS,
+) -> list[ContactSlot]:
+    """One reduction slot per (contact-capable body, part), bodies major."""
+    parts = part_geom_ids(mjm, obj)
+    return [
+        ContactSlot(
+            name=object_slot_name(obj, b, part),
+            side_a=geom_ids(mjm, body_geoms[b]),
+            side_b=parts[part],
+        )
+        for b in contact_bodies
+        for part in obj.part_names
+    ]
 
 
 def _geom_owner(geom: str) -> str:
@@ -31,7 +57,9 @@ def object_contact_pairs(
     contact_bodies: Sequence[str] = g1.CONTACT_BODIES,
     body_geoms: Mapping[str, Sequence[str]] = g1.CONTACT_GEOMS,
 ) -> tuple[ContactPair, ...]:
-    """One contact sensor per (robot body owning a geom of b, geom of part p)."""
+    """The MuJoCo contact sensors the object's contacts used to be read from: one per
+    (robot body owning a geom of b, geom of part p). Only for comparisons with the
+    reduction (``contact_sensor_editor``; the env's scene has no contact sensors)."""
     pairs = []
     for b in contact_bodies:
         owners = sorted({_geom_owner(g) for g in body_geoms[b]})
@@ -54,28 +82,24 @@ class ObjectContactView:
     def __init__(
         self,
         mjm: mujoco.MjModel,
-        sensordata: torch.Tensor,
+        forces: GeomPairForceReducer,
         obj: ObjectCfg,
         contact_bodies: Sequence[str] = g1.CONTACT_BODIES,
-        body_geoms: Mapping[str, Sequence[str]] = g1.CONTACT_GEOMS,
     ) -> None:
-        pairs = object_contact_pairs(obj, contact_bodies, body_geoms)
-        self.sensors = ContactSensorView(mjm, sensordata, pairs)
+        self.forces = forces
         self.bodies = tuple(contact_bodies)
         self.parts = obj.part_names
-        dev = sensordata.device
-        nb, npart = len(self.bodies), len(self.parts)
-        reduce = torch.zeros(nb * npart, len(pairs), device=dev)
-        for s, p in enumerate(pairs):
-            _, b, _, part, _ = p.name.split("/")
-            reduce[self.bodies.index(b) * npart + self.parts.index(part), s] = 1.0
-        self._reduce = reduce.T.contiguous()
+        dev = forces.latest_net_force.device
+        names = [object_slot_name(obj, b, p) for b in self.bodies for p in self.parts]
+        self._slots = torch.tensor(
+            [forces.slot_index(n) for n in names], dtype=torch.long, device=dev
+        )
         self.geometry = build_part_geometry(obj, device=dev)
         self.body_ids = torch.tensor([mjm.body(b).id for b in self.bodies], device=dev)
 
     def force(self) -> torch.Tensor:
-        """(N, B, P) contact force magnitude (N): sum over the pair's geoms of |net force|."""
-        f = self.sensors.force_magnitude() @ self._reduce
+        """(N, B, P) magnitude (N) of the net contact force between body b and part p."""
+        f = self.forces.latest_net_force[:, self._slots].norm(dim=-1)
         return f.view(-1, len(self.bodies), len(self.parts))
 
     def in_contact(self, threshold: float = 1.0) -> torch.Tensor:

@@ -1,0 +1,160 @@
+"""The contact reduction against MuJoCo's contact sensors, on one scene that has both: the
+Sit-And-Squat chair scene with the sensors the env used to have, the pelvis pressed on the
+seat and the feet on the floor (real simulator, CPU)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+from contactmimic.envs.rl_env import ManagerBasedRLEnv
+from contactmimic.errors import ContactMimicError
+from contactmimic.registry import get_task
+from contactmimic.sim.contact_reduction import ContactSlot, GeomPairForceReducer, attach_reducer
+from contactmimic.sim.contact_sensors import (
+    ContactPair,
+    contact_sensor_editor,
+    contact_sensor_force,
+)
+from contactmimic.sim.object_contacts import object_contact_pairs, object_slot_name
+from contactmimic.sim.simulator import SimCfg, Simulator
+
+PELVIS, SEAT = 0, 0  # CONTACT_BODIES[0] is the pelvis; the chair's first part is the seat
+FEET = ("left_ankle_roll_link", "right_ankle_roll_link")
+ATOL = 1e-3  # N: the same contacts summed in another order
+
+
+@pytest.fixture(scope="module")
+def sensed_env() -> ManagerBasedRLEnv:
+    """Sit-And-Squat (2 worlds, no pushes) with the feet's floor pairs added and, in the
+    scene, one MuJoCo contact sensor per floor pair and per (geom owner, part geom)."""
+    cfg = get_task("Sit-And-Squat").env_cfg()
+    cfg.events = {k: v for k, v in cfg.events.items() if v.mode != "interval"}
+    cfg.terminations = {}
+    feet = tuple(ContactPair(name=f"{b}/floor", body=b, other="floor") for b in FEET)
+    cfg.contact_pairs = (*cfg.contact_pairs, *feet)
+    sensors = contact_sensor_editor((*cfg.contact_pairs, *object_contact_pairs(cfg.object)))
+    cfg.scene = dataclasses.replace(cfg.scene, editors=(*cfg.scene.editors, sensors))
+    return ManagerBasedRLEnv(cfg, num_envs=2, device="cpu")
+
+
+def press_pelvis_on_seat(env: ManagerBasedRLEnv) -> None:
+    """World 0 on a seated reference frame, world 1 the same with the chair removed."""
+    cmd = env.command_manager.get_term("motion")
+    seated = np.flatnonzero(cmd.clip.contact_labels[:, PELVIS, SEAT])
+    frame = int(seated[len(seated) // 2])
+    env.reset()
+    for i, removed in enumerate((False, True)):
+        cmd.start_episode(torch.arange(env.num_envs) == i, frame, removed=removed)
+    env.refresh_after_state_write(torch.ones(env.num_envs, dtype=torch.bool))
+    env.robot.set_joint_targets(cmd.joint_pos)
+    for _ in range(5):  # 0.1 s: the pelvis settles onto the seat
+        env.sim.step()
+
+
+def test_fresh_env_reads_zero_force(sensed_env) -> None:
+    # runs first in this module: nothing has stepped the env yet
+    assert torch.all(sensed_env.contact_forces.latest_net_force == 0.0)
+    assert torch.all(sensed_env.object_contacts.force() == 0.0)
+
+
+def test_reduction_matches_the_contact_sensors(sensed_env) -> None:
+    env = sensed_env
+    press_pelvis_on_seat(env)
+    # floor pairs: one sensor each, same direction convention (body on the floor)
+    pairs = env.cfg.contact_pairs
+    sensed = contact_sensor_force(env.mj_model, env.sim.sensordata, pairs)
+    reduced = env.contacts.force()
+    assert torch.allclose(reduced, sensed, atol=ATOL), (reduced - sensed).abs().max()
+    feet = [env.contacts.names.index(f"{b}/floor") for b in FEET]
+    assert torch.all(env.contacts.force_magnitude()[:, feet] > 1.0)
+    others = [i for i in range(len(pairs)) if i not in feet]
+    assert torch.all(env.contacts.force_magnitude()[:, others] == 0.0)
+
+    # object slots: the vector sum of each slot's sensors (one per geom owner and part geom)
+    obj, view = env.cfg.object, env.object_contacts
+    sensor_pairs = object_contact_pairs(obj)
+    per_pair = contact_sensor_force(env.mj_model, env.sim.sensordata, sensor_pairs)
+    expected = torch.zeros(env.num_envs, len(view.bodies), len(view.parts), 3)
+    single = torch.zeros(len(view.bodies), len(view.parts), dtype=torch.long)
+    for k, p in enumerate(sensor_pairs):
+        _, body, _, part, _ = p.name.split("/")
+        b, q = view.bodies.index(body), view.parts.index(part)
+        expected[:, b, q] += per_pair[:, k]
+        single[b, q] += 1
+    slots = [
+        env.contact_forces.slot_index(object_slot_name(obj, b, q))
+        for b in view.bodies
+        for q in view.parts
+    ]
+    vectors = env.contact_forces.latest_net_force[:, slots].view(expected.shape)
+    assert torch.allclose(vectors, expected, atol=ATOL), (vectors - expected).abs().max()
+    one = single == 1  # slots read by exactly one sensor, e.g. (pelvis, seat)
+    assert one[PELVIS, SEAT]
+    magnitude = view.force()
+    assert torch.allclose(magnitude[:, one], expected[:, one].norm(dim=-1), atol=ATOL)
+    assert magnitude[0, PELVIS, SEAT] > 1.0, magnitude[0]
+    touching = magnitude > 0.0
+    assert touching[0].sum() >= 1 and not touching[1].any()  # the chair is gone in world 1
+    assert torch.all(expected[1] == 0.0)
+
+
+def box_sim() -> Simulator:
+    """A body of two stacked boxes (``a`` below, ``b`` on top) on a floor; the solver
+    options of the other box scenes, so the compiled kernels are shared."""
+    xml = """
+<mujoco>
+  <option timestep="0.005" iterations="10" ls_iterations="20"/>
+  <worldbody>
+    <geom name="floor" type="plane" size="0 0 0.05" friction="1 0.005 0.0001"/>
+    <body name="box" pos="0 0 0.1"><freejoint/>
+      <geom name="a" type="box" size="0.1 0.1 0.1" mass="2" friction="1 0.005 0.0001"/>
+      <geom name="b" type="box" size="0.05 0.05 0.05" pos="0 0 0.15" mass="1"
+            friction="1 0.005 0.0001"/>
+    </body>
+  </worldbody>
+</mujoco>"""
+    mjm = mujoco.MjModel.from_xml_string(xml)
+    return Simulator(mjm, num_worlds=2, device="cpu", cfg=SimCfg(decimation=4))
+
+
+def test_a_geom_pair_in_two_slots_raises() -> None:
+    sim = box_sim()
+    floor, a, b = (sim.mj_model.geom(n).id for n in ("floor", "a", "b"))
+    duplicate = [ContactSlot("box", (a, b), (floor,)), ContactSlot("top", (b,), (floor,))]
+    with pytest.raises(ContactMimicError, match="in contact slots 'box' and 'top'"):
+        GeomPairForceReducer(sim.mj_model, duplicate, sim)
+    reversed_pair = [ContactSlot("box", (a,), (floor,)), ContactSlot("floor", (floor,), (a,))]
+    with pytest.raises(ContactMimicError, match="in contact slots"):
+        GeomPairForceReducer(sim.mj_model, reversed_pair, sim)
+    with pytest.raises(ContactMimicError, match="on both sides"):
+        GeomPairForceReducer(sim.mj_model, [ContactSlot("x", (a, floor), (floor,))], sim)
+
+
+def test_reduction_sign_follows_the_slot_sides() -> None:
+    sim = box_sim()
+    floor, a = sim.mj_model.geom("floor").id, sim.mj_model.geom("a").id
+    slots = [ContactSlot("box_on_floor", (a,), (floor,))]
+    forces = attach_reducer(sim, slots)
+    for _ in range(25):  # 0.5 s resting on the floor
+        sim.step()
+    weight = float(sim.mj_model.body("box").mass[0]) * 9.81  # 3 kg
+    fz = forces.latest_net_force[:, 0, 2]
+    assert torch.allclose(fz, torch.full_like(fz, -weight), rtol=0.05), fz  # box pushes down
+    flipped = GeomPairForceReducer(sim.mj_model, [ContactSlot("floor_on_box", (floor,), (a,))], sim)
+    assert torch.allclose(flipped.net_force(), -forces.net_force())
+
+
+def test_contact_forces_off_until_enabled_and_enabling_drops_captured_graphs() -> None:
+    sim = box_sim()
+    with pytest.raises(ContactMimicError, match="enable_contact_forces"):
+        sim.contact_force_w  # noqa: B018
+    sim._graphs["step"] = object()  # stands for a CUDA graph captured without the forces
+    sim.enable_contact_forces()
+    assert not sim._graphs
+    assert sim.contact_force_w.shape == (sim.naconmax, 6)
+    assert torch.all(sim.contact_force_w == 0.0)  # before the first step
