@@ -1,11 +1,16 @@
-"""Benchmark: what the contact sensors cost in raw physics.
+"""Benchmark: contact sensing through MuJoCo contact sensors vs the contact reduction.
 
     python tools/bench_contact_sensing.py --task Sit-And-Squat --num-envs 4096 --device cuda
 
-Builds the task's scene twice, with its (body, object part) contact sensors and without
-them, and times ``Simulator.step`` (decimation substeps, CUDA graph on GPU) of each with
-the robot at its keyframe. The difference is what sensing contacts through mujoco-warp's
-contact sensors costs per control step.
+Times ``Simulator.step`` (decimation substeps, CUDA graph on GPU) of the task's scene with
+the robot at its keyframe, three ways:
+- ``with_sensors``: the contact sensors the env used to have (one MuJoCo contact sensor per
+  floor pair and per (robot geom owner, object part geom), ``contact_sensor_editor``),
+  evaluated by mujoco-warp at every substep;
+- ``with_reduction``: no sensors; the env's contact sensing now: every contact's force once
+  per control step, reduced on device into the same (body, other) slots
+  (``sim/contact_reduction.py``);
+- ``no_sensing``: raw physics alone.
 """
 
 from __future__ import annotations
@@ -24,7 +29,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_env import _timed, device_name
 
 from contactmimic.registry import get_task
-from contactmimic.sim.contact_sensors import contact_sensor_editor
+from contactmimic.sim.contact_reduction import attach_reducer
+from contactmimic.sim.contact_sensors import contact_pair_slots, contact_sensor_editor
 from contactmimic.sim.scene import compile_scene
 from contactmimic.sim.simulator import Simulator, resolve_device
 
@@ -57,18 +63,27 @@ def main() -> None:
         "decimation": cfg.sim.decimation,
         "contact_sensors": len(pairs),
     }
-    for label, extra in (("with_sensors", [contact_sensor_editor(pairs)]), ("no_sensors", [])):
+    for label in ("with_sensors", "with_reduction", "no_sensing"):
+        extra = [contact_sensor_editor(pairs)] if label == "with_sensors" else []
         scene = dataclasses.replace(cfg.scene, editors=tuple(editors + extra))
         sim = Simulator(compile_scene(scene), args.num_envs, device, cfg.sim)
+        if label == "with_reduction":
+            slots = contact_pair_slots(sim.mj_model, cfg.contact_pairs)
+            if cfg.object is not None:
+                from contactmimic.sim.object_contacts import object_contact_slots
+
+                slots += object_contact_slots(sim.mj_model, cfg.object)
+            attach_reducer(sim, slots)
+            result["reduction_slots"] = len(slots)
         for _ in range(args.warmup):
             sim.step()
         seconds = _timed(sim.step, args.steps, device)
         result[f"{label}_ms_per_step"] = 1e3 * seconds / args.steps
         result[f"{label}_steps_per_s"] = args.num_envs * args.steps / seconds
         del sim
-    result["sensor_share"] = 1.0 - result["no_sensors_ms_per_step"] / result[
-        "with_sensors_ms_per_step"
-    ]
+    raw = result["no_sensing_ms_per_step"]
+    result["sensor_share"] = 1.0 - raw / result["with_sensors_ms_per_step"]
+    result["reduction_share"] = 1.0 - raw / result["with_reduction_ms_per_step"]
     print(json.dumps(result, indent=2))
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2))
