@@ -124,15 +124,16 @@ class GeomPairForceReducer:
         self.ngeom = int(mjm.ngeom)
         dev = contacts.nacon.device
         slot_of, sign_of = slot_tables(self.ngeom, self.slots)
-        self._slot_of_pair = torch.as_tensor(slot_of.reshape(-1), device=dev)
+        # pairs of no interest point at slot 0 with sign 0: they add zero
+        self._slot_of_pair = torch.as_tensor(slot_of.reshape(-1).clip(min=0), device=dev)
         self._sign_of_pair = torch.as_tensor(sign_of.reshape(-1), device=dev)
         self._contact_index = torch.arange(contacts.naconmax, dtype=torch.int32, device=dev)
         self.num_worlds = contacts.num_worlds
         self.num_slots = len(self.slots)
-        self._dump_row = self.num_worlds * self.num_slots
-        # one row per (world, slot) and a last one that takes every contact of no interest
-        self._sums = torch.zeros(self._dump_row + 1, 3, device=dev)
-        self.latest_net_force = self._sums[:-1].view(self.num_worlds, self.num_slots, 3)
+        # one row per (world, slot); contacts of no interest add zero (their sign is 0) to
+        # their world's first slot, which spreads them over the rows instead of one hot row
+        self._sums = torch.zeros(self.num_worlds * self.num_slots, 3, device=dev)
+        self.latest_net_force = self._sums.view(self.num_worlds, self.num_slots, 3)
 
     def slot_index(self, name: str) -> int:
         try:
@@ -151,12 +152,12 @@ class GeomPairForceReducer:
             return self.latest_net_force
         geom = c.contact_geom.clamp(0, self.ngeom - 1)  # in range past nacon too
         pair = geom[:, 0] * self.ngeom + geom[:, 1]
-        slot = self._slot_of_pair[pair]
-        live = (self._contact_index < c.nacon) & (slot >= 0)  # device compare, no sync
-        row = torch.where(live, c.contact_worldid * self.num_slots + slot, self._dump_row)
-        signed = c.contact_force_w[:, :3] * self._sign_of_pair[pair].unsqueeze(1)
+        live = self._contact_index < c.nacon  # device compare, no sync
+        weight = self._sign_of_pair[pair] * live  # +-1 for a live contact of a slot, else 0
+        world = c.contact_worldid.clamp(0, self.num_worlds - 1)
+        row = world * self.num_slots + self._slot_of_pair[pair]
         self._sums.zero_()
-        self._sums.index_add_(0, row, signed)
+        self._sums.index_add_(0, row, c.contact_force_w[:, :3] * weight.unsqueeze(1))
         return self.latest_net_force
 
 
