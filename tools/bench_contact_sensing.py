@@ -28,9 +28,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_env import _timed, device_name
 
+from contactmimic.envs.rl_env import env_contact_slots, env_scene
 from contactmimic.registry import get_task
 from contactmimic.sim.contact_reduction import attach_reducer
-from contactmimic.sim.contact_sensors import contact_pair_slots, contact_sensor_editor
+from contactmimic.sim.contact_sensors import contact_sensor_editor
 from contactmimic.sim.scene import compile_scene
 from contactmimic.sim.simulator import Simulator, resolve_device
 
@@ -47,13 +48,11 @@ def main() -> None:
 
     device = resolve_device(args.device)
     cfg = get_task(args.task).env_cfg()
-    editors = list(cfg.scene.editors)
+    scene = env_scene(cfg)
     pairs = tuple(cfg.contact_pairs)
     if cfg.object is not None:
-        from contactmimic.objects.mjcf import object_editor
         from contactmimic.sim.object_contacts import object_contact_pairs
 
-        editors.append(object_editor(cfg.object))
         pairs += object_contact_pairs(cfg.object)
     result: dict[str, object] = {
         "date": datetime.date.today().isoformat(),
@@ -64,15 +63,11 @@ def main() -> None:
         "contact_sensors": len(pairs),
     }
     for label in ("with_sensors", "with_reduction", "no_sensing"):
-        extra = [contact_sensor_editor(pairs)] if label == "with_sensors" else []
-        scene = dataclasses.replace(cfg.scene, editors=tuple(editors + extra))
-        sim = Simulator(compile_scene(scene), args.num_envs, device, cfg.sim)
+        extra = (contact_sensor_editor(pairs),) if label == "with_sensors" else ()
+        sensed = dataclasses.replace(scene, editors=(*scene.editors, *extra))
+        sim = Simulator(compile_scene(sensed), args.num_envs, device, cfg.sim)
         if label == "with_reduction":
-            slots = contact_pair_slots(sim.mj_model, cfg.contact_pairs)
-            if cfg.object is not None:
-                from contactmimic.sim.object_contacts import object_contact_slots
-
-                slots += object_contact_slots(sim.mj_model, cfg.object)
+            slots = env_contact_slots(sim.mj_model, cfg)
             attach_reducer(sim, slots)
             result["reduction_slots"] = len(slots)
         for _ in range(args.warmup):

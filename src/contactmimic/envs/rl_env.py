@@ -11,6 +11,7 @@ import dataclasses
 from collections.abc import Callable, Hashable
 from typing import Any
 
+import mujoco
 import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
@@ -23,11 +24,32 @@ from contactmimic.managers.event_manager import EventManager
 from contactmimic.managers.observation_manager import ObservationManager
 from contactmimic.managers.reward_manager import RewardManager
 from contactmimic.managers.termination_manager import TerminationManager
-from contactmimic.sim.contact_reduction import attach_reducer
+from contactmimic.sim.contact_reduction import ContactSlot, attach_reducer
 from contactmimic.sim.contact_sensors import ContactSensorView, contact_pair_slots
 from contactmimic.sim.robot import RobotView
-from contactmimic.sim.scene import compile_scene
+from contactmimic.sim.scene import SceneCfg, compile_scene
 from contactmimic.sim.simulator import Simulator, resolve_device
+
+
+def env_scene(cfg: EnvCfg) -> SceneCfg:
+    """The scene an env of ``cfg`` simulates: the task's scene plus its object, if any."""
+    if cfg.object is None:
+        return cfg.scene
+    from contactmimic.objects.mjcf import object_editor
+
+    editors = (*cfg.scene.editors, object_editor(cfg.object))
+    return dataclasses.replace(cfg.scene, editors=editors)
+
+
+def env_contact_slots(mjm: mujoco.MjModel, cfg: EnvCfg) -> list[ContactSlot]:
+    """The contact reduction's slots of an env of ``cfg``: its contact pairs, then one per
+    (contact body, object part) when it has an object."""
+    slots = contact_pair_slots(mjm, cfg.contact_pairs)
+    if cfg.object is not None:
+        from contactmimic.sim.object_contacts import object_contact_slots
+
+        slots += object_contact_slots(mjm, cfg.object)
+    return slots
 
 
 class ManagerBasedRLEnv(VecEnv):
@@ -37,23 +59,12 @@ class ManagerBasedRLEnv(VecEnv):
         self.device = resolve_device(device)
         torch.manual_seed(cfg.seed)
 
-        scene_cfg = cfg.scene
-        editors = list(scene_cfg.editors)
-        if cfg.object is not None:
-            from contactmimic.objects.mjcf import object_editor
-
-            editors.append(object_editor(cfg.object))
-        scene_cfg = dataclasses.replace(scene_cfg, editors=tuple(editors))
-        self.mj_model = compile_scene(scene_cfg)
+        self.mj_model = compile_scene(env_scene(cfg))
         cfg.sim.decimation = max(1, cfg.sim.decimation)
         self.sim = Simulator(self.mj_model, num_envs, self.device, cfg.sim)
         self.robot = RobotView(self.sim, cfg.robot.joint_names, cfg.robot.root_body)
         # One reduction of the contact buffer per step serves the pair and object views.
-        slots = contact_pair_slots(self.mj_model, cfg.contact_pairs)
-        if cfg.object is not None:
-            from contactmimic.sim.object_contacts import object_contact_slots
-
-            slots += object_contact_slots(self.mj_model, cfg.object)
+        slots = env_contact_slots(self.mj_model, cfg)
         self.contact_forces = attach_reducer(self.sim, slots)
         self.contacts = ContactSensorView(self.contact_forces, cfg.contact_pairs)
         self.object_contacts = None
