@@ -144,6 +144,14 @@ class GeomPairForceReducer:
                 "config (EnvCfg.contact_pairs or the object)"
             ) from None
 
+    def slot_indices(self, names: Sequence[str]) -> torch.Tensor:
+        """Device index tensor of the named slots, for gathering from ``latest_net_force``."""
+        return torch.tensor(
+            [self.slot_index(n) for n in names],
+            dtype=torch.long,
+            device=self.latest_net_force.device,
+        )
+
     def net_force(self) -> torch.Tensor:
         """Reduce the contact buffer now: (N, S, 3) net force side A exerts on side B, in
         the world frame. Returns ``latest_net_force`` (overwritten by the next call)."""

@@ -56,10 +56,7 @@ class ContactSensorView:
     def __init__(self, forces: GeomPairForceReducer, pairs: Sequence[ContactPair]) -> None:
         self.forces = forces
         self.names = tuple(p.name for p in pairs)
-        dev = forces.latest_net_force.device
-        self._slots = torch.tensor(
-            [forces.slot_index(n) for n in self.names], dtype=torch.long, device=dev
-        )
+        self._slots = forces.slot_indices(self.names)
 
     def force(self) -> torch.Tensor:
         """(N, pairs, 3) net contact force the body exerts on the other, world frame (zero

@@ -91,9 +91,7 @@ class ObjectContactView:
         self.parts = obj.part_names
         dev = forces.latest_net_force.device
         names = [object_slot_name(obj, b, p) for b in self.bodies for p in self.parts]
-        self._slots = torch.tensor(
-            [forces.slot_index(n) for n in names], dtype=torch.long, device=dev
-        )
+        self._slots = forces.slot_indices(names)
         self.geometry = build_part_geometry(obj, device=dev)
         self.body_ids = torch.tensor([mjm.body(b).id for b in self.bodies], device=dev)
 
