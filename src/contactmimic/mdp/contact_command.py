@@ -157,6 +157,7 @@ class ContactMotionCommand(MotionCommand):
         m = env_mask
         self.time_steps.copy_(torch.where(m, frame, self.time_steps))
         self.clip_index.copy_(torch.where(m, int(far), self.clip_index))
+        self.refresh_frame()
         self.flip.copy_(torch.where(m, flip, self.flip))
         self.removed.copy_(torch.where(m, removed, self.removed))
         saved = self.pose_range, self.velocity_range, self.joint_position_range

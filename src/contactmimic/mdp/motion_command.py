@@ -113,6 +113,9 @@ class MotionCommand(CommandTerm):
 
         n = self.num_envs
         self.time_steps = torch.zeros(n, dtype=torch.long, device=dev)
+        """Per world: the reference time step. Written only by the command's own methods;
+        code that writes it (or ``clip_index``) directly calls ``refresh_frame()`` after."""
+        self._frame = torch.zeros(n, dtype=torch.long, device=dev)
         frames_per_bin = max(1, round(bin_duration_s * clip.fps))
         self.num_bins = max(1, -(-(self.num_frames - 1) // frames_per_bin))
         self.bin_failed_count = torch.zeros(self.num_bins, device=dev)
@@ -172,8 +175,14 @@ class MotionCommand(CommandTerm):
 
     @property
     def frame(self) -> torch.Tensor:
-        """Per world: the row of the stacked reference arrays (clip and time step)."""
-        return torch.add(self.time_steps, self.clip_index, alpha=self.num_frames)
+        """Per world: the row of the stacked reference arrays (clip and time step), kept
+        in a buffer that ``refresh_frame`` updates whenever the time step or clip changes
+        (every reference read uses it: one gather each, no index arithmetic)."""
+        return self._frame
+
+    def refresh_frame(self) -> None:
+        """Recompute ``frame`` from ``time_steps`` and ``clip_index`` (in place)."""
+        torch.add(self.time_steps, self.clip_index, alpha=self.num_frames, out=self._frame)
 
     @property
     def joint_pos(self) -> torch.Tensor:
@@ -257,6 +266,7 @@ class MotionCommand(CommandTerm):
 
     def _update(self) -> None:
         self.time_steps.copy_(torch.clamp(self.time_steps + 1, max=self.num_frames - 1))
+        self.refresh_frame()
         self._refresh_relative()
         self._update_metrics()
 
@@ -302,6 +312,7 @@ class MotionCommand(CommandTerm):
         frame = ((bins.float() + torch.rand(n, device=dev)) * frames_per_bin).long()
         frame = frame.clamp(max=self.num_frames - 2)
         self.time_steps.copy_(torch.where(env_mask, frame, self.time_steps))
+        self.refresh_frame()
         entropy = -(probs * (probs + 1e-12).log()).sum() / math.log(max(self.num_bins, 2))
         self.metrics["sampling_entropy"].copy_(entropy.expand(n))
         self.metrics["sampling_top1_bin"].copy_((probs.argmax().float() / self.num_bins).expand(n))
@@ -332,4 +343,5 @@ class MotionCommand(CommandTerm):
 
     def post_reset(self) -> None:
         """Recompute the robot-relative reference once the reset states are in the sim."""
+        self.refresh_frame()
         self._refresh_relative()
