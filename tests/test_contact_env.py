@@ -99,3 +99,19 @@ def test_variant_probabilities_at_reset() -> None:
     # a removed free box is parked far away, resting on the floor
     pos, _ = cmd.object_pose_w
     assert (pos[cmd.removed, 0] > 50.0).all() and (pos[~cmd.removed, 0] < 5.0).all()
+    # the frame buffer follows time step and clip through a reset, a command update (what
+    # rewards and terminations read mid-step) and a whole step; far worlds read the far
+    # clip's rows of the stacked reference arrays
+    def assert_frame_current() -> None:
+        expected = cmd.time_steps + cmd.clip_index * cmd.num_frames
+        assert torch.equal(cmd.frame, expected)
+        assert torch.equal(cmd.joint_pos, cmd.ref_joint_pos[expected])
+
+    assert (cmd.clip_index == 1).any()
+    assert_frame_current()
+    before = cmd.time_steps.clone()
+    env.command_manager.compute(env.step_dt)
+    assert torch.equal(cmd.time_steps, (before + 1).clamp(max=cmd.num_frames - 1))
+    assert_frame_current()
+    env.step(torch.zeros(env.num_envs, env.num_actions))
+    assert_frame_current()
