@@ -343,5 +343,4 @@ class MotionCommand(CommandTerm):
 
     def post_reset(self) -> None:
         """Recompute the robot-relative reference once the reset states are in the sim."""
-        self.refresh_frame()
         self._refresh_relative()
