@@ -81,6 +81,41 @@ def test_train_writes_checkpoint_events_and_config(trained_run: Path) -> None:
     assert meta["contacts_per_world"] is None  # recorded for play / eval
 
 
+def test_resume_continues_the_run_in_its_folder(trained_run: Path, tmp_path: Path) -> None:
+    """A run copied to another place (as between machines) continues from its compact
+    resume state: same task and settings, iterations 2 and 3 after 0 and 1, new events in
+    the same folder, learning rate and sampling statistics carried over."""
+    import shutil
+
+    import torch
+
+    moved = tmp_path / "moved_run"
+    shutil.copytree(trained_run, moved)
+    resume = moved / "resume.pt"
+    state = torch.load(resume, weights_only=False)
+    assert state["iter"] == 1 and "optimizer_state_dict" not in state
+    assert resume.stat().st_size < 4e6  # small enough to move after every piece
+    events_before = set(moved.glob("events.out.tfevents.*"))
+    proc = run("contactmimic.cli.train", "--resume", str(resume), "--max-iterations", "4",
+               "--device", "cpu")
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    progress = [ln.split("|")[0].split()[1] for ln in proc.stdout.splitlines()
+                if ln.startswith("it ")]
+    assert progress == ["3/4", "4/4"]  # numbering continues
+    assert (moved / "model_3.pt").is_file()
+    assert set(moved.glob("events.out.tfevents.*")) > events_before
+    meta = json.loads((moved / "run.json").read_text())
+    assert meta["task"] == "Track-Stand-Squat" and meta["num_envs"] == 4
+    assert len(meta["pieces"]) == 1
+    new = torch.load(moved / "model_3.pt", weights_only=False)
+    assert new["iter"] == 3 and "learning_rate" in new["infos"]
+    assert new["infos"]["adaptive_sampling"]["motion"].shape == \
+        state["infos"]["adaptive_sampling"]["motion"].shape
+    line = one_error_line(run("contactmimic.cli.train", "--resume", str(resume), "--task",
+                              "Sit-And-Squat", "--device", "cpu"))
+    assert "is a Track-Stand-Squat run but --task is Sit-And-Squat" in line
+
+
 def test_play_and_eval_rebuild_the_trained_contact_buffer() -> None:
     from contactmimic.cli.common import env_cfg_for_run
     from contactmimic.registry import get_task

@@ -1,5 +1,6 @@
 """Contact conditioning with the real simulator on CPU: a commanded contact produces force,
-removal of the object removes it, distances are analytic, augmentations and the command."""
+removal of the object removes it, distances from the collision geometry, augmentations,
+the command and the actor's keypoints."""
 
 from __future__ import annotations
 
@@ -9,7 +10,6 @@ import torch
 
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.mdp import contact_terms
-from contactmimic.objects.distance import part_surface_distance
 from contactmimic.registry import get_task
 
 PELVIS, SEAT = 0, 0  # CONTACT_BODIES[0] is the pelvis; the chair's first part is the seat
@@ -55,22 +55,21 @@ def test_pelvis_pressed_on_seat_makes_contact_and_removal_clears_it(sit_env) -> 
     assert cmd.contact_command[0, PELVIS] == 1.0 and cmd.contact_command[1].sum() == 0.0
 
 
-def test_body_part_distance_is_the_analytic_distance(sit_env) -> None:
+def test_env_distance_is_the_gap_of_the_collision_geometry(sit_env) -> None:
+    """In the env, d(pelvis, seat) is the gap of the pelvis capsule to the seat: under 1 cm
+    on a labelled frame (the body origin is ~0.19 m above the seat there), and large for a
+    parked chair; it follows a state write at once (kinematics hook)."""
     env = sit_env
-    cmd = env.command_manager.get_term("motion")
-    hold_reference_pose(env, 0, removed=[False, False])
-    d = contact_terms.body_part_distance(env, "motion")  # (N, B, P)
-    pos, quat = cmd.object_pose_w
-    pelvis = env.sim.xpos[:, env.object_contacts.body_ids[PELVIS]]
-    ref = part_surface_distance(pelvis, cmd.object, "seat", pos, quat)
-    assert torch.allclose(d[:, PELVIS, SEAT], ref, atol=1e-5)
-    # crafted: put the pelvis origin 0.30 m straight above the seat's top face
-    seat = cmd.object.parts["seat"][0]
-    top = torch.tensor([seat.pos[0], seat.pos[1], seat.pos[2] + seat.size[2]]) + pos[0]
-    env.robot.root_pos_w[0] = top + torch.tensor([0.0, 0.0, 0.30])
-    env.sim.forward_kinematics()
-    d = contact_terms.body_part_distance(env, "motion")
-    assert d[0, PELVIS, SEAT] == pytest.approx(0.30, abs=1e-4)
+    frame = seat_frame(env)
+    hold_reference_pose(env, frame, removed=[False, True])
+    d = contact_terms.body_part_distance(env)  # (N, B, P)
+    assert d.shape == (2, len(env.object_contacts.bodies), len(env.object_contacts.parts))
+    assert 0.0 <= d[0, PELVIS, SEAT] <= 0.01
+    assert d[1, PELVIS, SEAT] > 5.0  # the chair is parked 10 m under the floor
+    origin_gap = env.sim.xpos[0, env.object_contacts.body_ids[PELVIS], 2] - 0.0
+    assert origin_gap > 0.3  # the pelvis origin is far above the floor, d is not from it
+    hold_reference_pose(env, 0, removed=[False, False])  # standing in front of the chair
+    assert contact_terms.body_part_distance(env)[0, PELVIS, SEAT] > 0.05
 
 
 def test_augmentations_and_override(sit_env) -> None:
@@ -115,3 +114,27 @@ def test_variant_probabilities_at_reset() -> None:
     assert_frame_current()
     env.step(torch.zeros(env.num_envs, env.num_actions))
     assert_frame_current()
+
+
+def test_actor_keypoints_show_the_offset_from_the_reference(sit_env) -> None:
+    """A robot standing 10 cm beside its reference sees every keypoint 10 cm away from
+    where its own body is (the relative keypoints, re-expressed around it, do not)."""
+    from contactmimic.mdp import observations
+
+    env = sit_env
+    cmd = env.command_manager.get_term("motion")
+    hold_reference_pose(env, 0, removed=[False, False])
+    shift = torch.tensor([0.10, 0.0, 0.0])
+    world1 = torch.tensor([False, True])
+    root = env.robot.root_pos_w.clone()
+    env.robot.write_root_state(world1, root + shift, env.robot.root_quat_w.clone(),
+                               torch.zeros(2, 3), torch.zeros(2, 3))
+    env.refresh_after_state_write(world1)
+    own = observations.robot_body_pos_b(env, "motion").view(2, -1, 3)
+    seen = observations.motion_keypoints_b(env, "motion").view(2, -1, 3)
+    offset = (seen - own).norm(dim=-1)
+    assert torch.allclose(offset[0], torch.zeros_like(offset[0]), atol=2e-3)  # on the reference
+    assert torch.allclose(offset[1], torch.full_like(offset[1], 0.10), atol=2e-3)
+    rel = observations.motion_keypoints_relative_b(env, "motion").view(2, -1, 3)
+    assert (rel[1] - own[1]).norm(dim=-1).max() < 2e-3
+    assert cmd.frame[1] == 0

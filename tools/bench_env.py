@@ -16,6 +16,7 @@ import datetime
 import json
 import os
 import platform
+import subprocess
 import time
 from pathlib import Path
 
@@ -42,6 +43,15 @@ def _timed(fn, steps: int, device: str) -> float:
     return time.perf_counter() - t0
 
 
+def _commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                             text=True, check=True, cwd=Path(__file__).resolve().parent)
+        return out.stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
 def device_name(device: str) -> str:
     if device.startswith("cuda"):
         return torch.cuda.get_device_name(torch.device(device))
@@ -58,18 +68,21 @@ def main() -> None:
     p.add_argument("--ppo-iterations", type=int, default=0)
     p.add_argument("--append-md", default=None, help="append a result row to this Markdown file")
     p.add_argument("--json", default=None, help="write the result as JSON here")
-    p.add_argument(
-        "--step-graph",
-        action="store_true",
-        help="capture the whole env step as one CUDA graph (experimental)",
-    )
+    p.add_argument("--commit", default=None, help="commit to record (default: git's HEAD)")
+    graph = p.add_mutually_exclusive_group()
+    graph.add_argument("--step-graph", dest="step_graph", action="store_true", default=None,
+                       help="CUDA: replay the whole env step as one CUDA graph (the default)")
+    graph.add_argument("--eager-step", dest="step_graph", action="store_false",
+                       help="CUDA: launch the env step's torch work eagerly (only the physics "
+                       "substeps as a graph)")
     args = p.parse_args()
 
     device = resolve_device(args.device)
     spec = get_task(args.task)
     t_build = time.perf_counter()
     env_cfg = spec.env_cfg()
-    env_cfg.capture_step_graph = args.step_graph
+    if args.step_graph is not None:
+        env_cfg.capture_step_graph = args.step_graph
     env = ManagerBasedRLEnv(env_cfg, num_envs=args.num_envs, device=device)
     actions = torch.zeros(args.num_envs, env.num_actions, device=env.device)
 
@@ -99,6 +112,8 @@ def main() -> None:
         "env_ms_per_step": 1e3 * env_s / args.steps,
         "build_and_warmup_s": build_s,
         "env_step_graph": bool(env._use_step_graph and env._step_graph is not None),
+        "capture_failure": env.capture_failure,
+        "commit": args.commit or _commit(),
     }
     result["env_over_raw"] = result["env_steps_per_s"] / result["raw_physics_steps_per_s"]
 
@@ -120,8 +135,10 @@ def main() -> None:
         Path(args.json).write_text(json.dumps(result, indent=2))
     if args.append_md:
         ppo = f"{result['ppo_iteration_s']:.3f}" if "ppo_iteration_s" in result else "-"
+        mode = "graph" if result["env_step_graph"] else "eager"
         row = (
-            f"| {result['date']} | {result['device']} | {args.task} | {n} | "
+            f"| {result['date']} | {result['commit']} | {result['device']} | {args.task} "
+            f"({mode}) | {n} | "
             f"{result['raw_physics_steps_per_s']:,.0f} ({result['raw_ms_per_step']:.2f} ms) | "
             f"{result['env_steps_per_s']:,.0f} ({result['env_ms_per_step']:.2f} ms) | "
             f"{100 * result['env_over_raw']:.0f}% | {ppo} |\n"

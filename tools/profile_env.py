@@ -81,7 +81,10 @@ def main() -> None:
     acts = [ProfilerActivity.CPU] + ([ProfilerActivity.CUDA] if cuda else [])
     sections = {
         "physics": env.sim.step,
-        "commands": lambda: env.command_manager.compute(env.step_dt),
+        "commands": lambda: (
+            env.command_manager.refresh_state(),
+            env.command_manager.compute(env.step_dt),
+        ),
         "terminations": env.termination_manager.compute,
         "rewards": lambda: env.reward_manager.compute(env.step_dt),
         "reset": lambda: env._reset(env.termination_manager.terminated),

@@ -21,6 +21,8 @@ from contactmimic.errors import CheckpointError
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cm-eval", description=__doc__)
     p.add_argument("--checkpoint", default=None, help="model_N.pt of a contact task run")
+    p.add_argument("--policy", default=None,
+                   help="a shipped policy folder (policies/<Task>) instead of --checkpoint")
     p.add_argument("--compare", nargs="+", default=None, metavar="CKPT",
                    help="evaluate several checkpoints and put them side by side")
     p.add_argument("--all", default=None, metavar="RUNS_DIR",
@@ -36,6 +38,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="cap the steps per episode (default: the whole clip; for quick checks)")
     p.add_argument("--no-terminations", action="store_true",
                    help="run every episode to the end of the clip")
+    p.add_argument("--obs-noise", action="store_true",
+                   help="keep the training observation noise (default: off, so tables "
+                        "move only with the policy and the seed)")
     return p
 
 
@@ -46,12 +51,12 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
     run = read_run(ckpt)
     spec = get_task(run["task"])
     import torch
-    from rsl_rl.runners import OnPolicyRunner
 
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
     from contactmimic.eval.metrics import summarize
     from contactmimic.eval.probe import ProbeRecorder
     from contactmimic.eval.rollout import SETS, run_set
+    from contactmimic.rl.runner import ContactMimicRunner
     from contactmimic.sim.simulator import resolve_device
 
     device = resolve_device(args.device)
@@ -62,20 +67,21 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
     cfg.events = {k: v for k, v in cfg.events.items() if v.mode != "interval"}  # no pushes
     if args.no_terminations:
         cfg.terminations = {k: v for k, v in cfg.terminations.items() if v.time_out}
+    if not getattr(args, "obs_noise", False):
+        for group in cfg.observations.values():
+            group.enable_corruption = False
     env = ManagerBasedRLEnv(cfg, num_envs=args.episodes, device=device)
     cmd = env.command_manager.get_term("motion")
     if not hasattr(cmd, "start_episode"):
         raise CheckpointError(f"cm-eval needs a contact task; {spec.name} has no contact "
                               "command (use a task from `cm-train --list` with an object)")
     with quiet_stdout():
-        runner = OnPolicyRunner(env, spec.runner_cfg().to_rsl_rl(), log_dir=None,
-                                device=device)
+        runner = ContactMimicRunner(env, spec.runner_cfg().to_rsl_rl(), log_dir=None,
+                                    device=device)
     try:
         runner.load(str(ckpt), map_location=device)
-    except (RuntimeError, KeyError) as exc:
-        raise CheckpointError(
-            f"checkpoint {ckpt} does not fit task {spec.name} ({str(exc).splitlines()[0]}); "
-            "its observation or action size differs from the task's") from exc
+    except CheckpointError as exc:
+        raise CheckpointError(f"checkpoint {ckpt} does not fit task {spec.name}: {exc}") from exc
     policy = runner.get_inference_policy(device=device)
     key_joint = spec.info.get("key_joint", "waist_pitch_joint")
     probe = ProbeRecorder(runner.alg.get_policy()) if args.probe else None
@@ -91,6 +97,7 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
                           "device": run.get("device")},
               "seed": args.seed, "key_joint": key_joint, "sets": sets,
               "ref_contact_bodies": ref, "terminations": not args.no_terminations,
+              "obs_noise": bool(getattr(args, "obs_noise", False)),
               "max_steps": args.max_steps}
     if probe is not None:
         result["probe"] = probe.report(seed=args.seed)
@@ -116,8 +123,8 @@ def main() -> int:
 
     if args.all:
         runs = sorted(p.parent for p in Path(args.all).rglob("run.json"))
-        ckpts = [max(r.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
-                 for r in runs if list(r.glob("model_*.pt"))]
+        ckpts = [_latest_checkpoint(r) for r in runs]
+        ckpts = [c for c in ckpts if c is not None]
         if not ckpts:
             raise CheckpointError(f"no run folders with checkpoints under {args.all}")
         results = [evaluate(c, args) for c in ckpts]
@@ -150,9 +157,12 @@ def main() -> int:
         arrow_plots(results, out)
         print(md)
         return 0
-    if not args.checkpoint:
-        raise CheckpointError("pass --checkpoint model_N.pt, --compare A.pt B.pt or --all DIR")
-    ckpt = Path(args.checkpoint)
+    if not args.checkpoint and not args.policy:
+        raise CheckpointError("pass --checkpoint model_N.pt, --policy policies/<Task>, "
+                              "--compare A.pt B.pt or --all DIR")
+    from contactmimic.rl.runner import checkpoint_path
+
+    ckpt = checkpoint_path(args.checkpoint, args.policy)
     result = evaluate(ckpt, args)
     out = Path(args.out) if args.out else ckpt.parent / "eval"
     paths = write_outputs(result, out)
@@ -161,6 +171,14 @@ def main() -> int:
         print("probe:", json.dumps(result["probe"]))
     print("wrote " + ", ".join(str(p) for p in paths))
     return 0
+
+
+def _latest_checkpoint(run: Path) -> Path | None:
+    """A shipped policy's ``policy.pt``, else the run's highest ``model_N.pt``."""
+    if (run / "policy.pt").is_file():
+        return run / "policy.pt"
+    models = list(run.glob("model_*.pt"))
+    return max(models, key=lambda p: int(p.stem.split("_")[1])) if models else None
 
 
 def entry() -> int:

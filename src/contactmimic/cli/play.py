@@ -19,7 +19,9 @@ from contactmimic.errors import CheckpointError
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cm-play", description=__doc__)
-    p.add_argument("--checkpoint", required=True, help="model_N.pt inside a cm-train run folder")
+    p.add_argument("--checkpoint", default=None, help="model_N.pt inside a cm-train run folder")
+    p.add_argument("--policy", default=None,
+                   help="a shipped policy folder (policies/<Task>) instead of --checkpoint")
     p.add_argument("--num-envs", type=int, default=1)
     p.add_argument("--steps", type=int, default=500, help="control steps to run")
     p.add_argument("--device", default=None, help="cuda, cuda:N or cpu (default: cuda if present)")
@@ -44,7 +46,8 @@ def read_run(checkpoint: Path) -> dict:
     run_json = checkpoint.parent / "run.json"
     if not run_json.is_file():
         raise CheckpointError(
-            f"{run_json} missing: --checkpoint must point into a cm-train run folder"
+            f"{run_json} missing: --checkpoint must point into a cm-train run folder "
+            "(or --policy to a shipped policy folder)"
         )
     return json.loads(run_json.read_text())
 
@@ -53,16 +56,18 @@ def main() -> int:
     args = build_parser().parse_args()
     if args.video:  # MuJoCo picks its GL backend when it is first imported
         os.environ.setdefault("MUJOCO_GL", "egl")
-    ckpt = Path(args.checkpoint)
+    from contactmimic.rl.runner import checkpoint_path
+
+    ckpt = checkpoint_path(args.checkpoint, args.policy)
     run = read_run(ckpt)
     from contactmimic.registry import get_task
 
     spec = get_task(run["task"])
     default_warp_cache()
     import torch
-    from rsl_rl.runners import OnPolicyRunner
 
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
+    from contactmimic.rl.runner import ContactMimicRunner
     from contactmimic.sim.simulator import resolve_device
 
     device = resolve_device(args.device)
@@ -74,15 +79,11 @@ def main() -> int:
     env = ManagerBasedRLEnv(env_cfg, num_envs=args.num_envs, device=device)
     runner_cfg = spec.runner_cfg()
     with quiet_stdout():
-        runner = OnPolicyRunner(env, runner_cfg.to_rsl_rl(), log_dir=None, device=device)
+        runner = ContactMimicRunner(env, runner_cfg.to_rsl_rl(), log_dir=None, device=device)
     try:
         runner.load(str(ckpt), map_location=device)
-    except (RuntimeError, KeyError) as exc:
-        first = str(exc).splitlines()[0]
-        raise CheckpointError(
-            f"checkpoint {ckpt} does not fit task {spec.name} ({first}); use a checkpoint "
-            "trained on this task and its current observation layout"
-        ) from exc
+    except CheckpointError as exc:
+        raise CheckpointError(f"checkpoint {ckpt} does not fit task {spec.name}: {exc}") from exc
     policy = runner.get_inference_policy(device=device)
 
     if args.export_onnx:

@@ -20,7 +20,8 @@ from contactmimic.errors import CheckpointError
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cm-train", description=__doc__)
-    p.add_argument("--task", default="Track-Stand-Squat", help="registered task id")
+    p.add_argument("--task", default=None,
+                   help="registered task id (default: Track-Stand-Squat, or the resumed run's)")
     p.add_argument("--list", action="store_true", help="print the registered tasks and exit")
     p.add_argument(
         "--num-envs",
@@ -38,7 +39,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--log-dir", default="logs", help="root folder of the runs")
     p.add_argument("--run-name", default="", help="suffix of the run folder")
-    p.add_argument("--resume", default=None, help="checkpoint (.pt) to continue from")
+    p.add_argument("--resume", default=None,
+                   help="model_N.pt or resume.pt of a run to continue (in its own folder, with "
+                   "its settings; --max-iterations is then the run's total)")
     p.add_argument("--save-interval", type=int, default=None, help="iterations between saves")
     p.add_argument(
         "--contacts-per-world",
@@ -46,11 +49,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="contact buffer slots per world (default: sized from the scene)",
     )
-    p.add_argument(
-        "--step-graph",
-        action="store_true",
-        help="CUDA: capture the whole env step as one CUDA graph (experimental)",
-    )
+    graph = p.add_mutually_exclusive_group()
+    graph.add_argument("--step-graph", dest="step_graph", action="store_true", default=None,
+                       help="CUDA: replay the whole env step as one CUDA graph (the default)")
+    graph.add_argument("--eager-step", dest="step_graph", action="store_false",
+                       help="CUDA: launch the env step's torch work eagerly (only the physics "
+                       "substeps as a graph)")
     p.add_argument("--verbose", action="store_true", help="print rsl-rl's full iteration block")
     return p
 
@@ -63,16 +67,15 @@ def main() -> int:
         for spec in list_tasks():
             print(f"{spec.name:<40} {spec.description}")
         return 0
-    spec = get_task(args.task)  # fail fast on an unknown task, before heavy imports
-    if args.resume and not Path(args.resume).is_file():
-        raise CheckpointError(f"--resume {args.resume}: no such checkpoint file")
+    resumed = _resumed_run(args)
+    spec = get_task(args.task or "Track-Stand-Squat")  # fail fast, before heavy imports
 
     default_warp_cache()
     import torch
-    from rsl_rl.runners import OnPolicyRunner
 
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
     from contactmimic.rl.progress import install_progress_line
+    from contactmimic.rl.runner import ContactMimicRunner
     from contactmimic.sim.simulator import resolve_device
 
     device = resolve_device(args.device)
@@ -80,7 +83,8 @@ def main() -> int:
     num_envs = args.num_envs or (4096 if device.startswith("cuda") else 8)
     env_cfg = spec.env_cfg()
     env_cfg.seed = args.seed
-    env_cfg.capture_step_graph = args.step_graph
+    if args.step_graph is not None:
+        env_cfg.capture_step_graph = args.step_graph
     if args.contacts_per_world:
         env_cfg.sim.contacts_per_world = args.contacts_per_world
     runner_cfg = spec.runner_cfg()
@@ -90,25 +94,31 @@ def main() -> int:
         runner_cfg.save_interval = args.save_interval
     env_cfg.log_interval_steps = runner_cfg.num_steps_per_env
 
-    stamp = datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
-    run_dir = (
-        Path(args.log_dir)
-        / runner_cfg.experiment_name
-        / (stamp + (f"_{args.run_name}" if args.run_name else ""))
-    )
+    if resumed is not None:
+        run_dir = Path(args.resume).parent
+    else:
+        stamp = datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
+        run_dir = (
+            Path(args.log_dir)
+            / runner_cfg.experiment_name
+            / (stamp + (f"_{args.run_name}" if args.run_name else ""))
+        )
     run_dir.mkdir(parents=True, exist_ok=True)
-    write_json(
-        run_dir / "run.json",
-        {
-            "task": spec.name,
-            "num_envs": num_envs,
-            "device": device,
-            "seed": args.seed,
-            "max_iterations": runner_cfg.max_iterations,
-            "resume": args.resume,
-            "contacts_per_world": args.contacts_per_world,
-        },
-    )
+    record = {
+        "task": spec.name,
+        "num_envs": num_envs,
+        "device": device,
+        "seed": args.seed,
+        "max_iterations": runner_cfg.max_iterations,
+        "resume": args.resume,
+        "contacts_per_world": args.contacts_per_world,
+        "step_graph": env_cfg.capture_step_graph,
+    }
+    if resumed is not None:
+        record["pieces"] = [*resumed.get("pieces", []), {"resume": args.resume,
+                                                          "device": device,
+                                                          "num_envs": num_envs}]
+    write_json(run_dir / "run.json", record)
     write_json(run_dir / "env_cfg.json", to_jsonable(env_cfg))
     write_json(run_dir / "agent_cfg.json", to_jsonable(runner_cfg))
 
@@ -118,16 +128,50 @@ def main() -> int:
     train_cfg = runner_cfg.to_rsl_rl(run_name=args.run_name)
     train_cfg["seed"] = args.seed
     with quiet_stdout(not args.verbose):
-        runner = OnPolicyRunner(env, train_cfg, log_dir=str(run_dir), device=device)
+        runner = ContactMimicRunner(env, train_cfg, log_dir=str(run_dir), device=device)
     install_progress_line(runner, verbose=args.verbose)
+    start = 0
     if args.resume:
-        path = Path(args.resume)
-        runner.load(str(path))
-        print(f"resumed from {path} at iteration {runner.current_learning_iteration}")
+        runner.load(str(args.resume), map_location=device)
+        start = runner.current_learning_iteration
+        print(f"resumed from {args.resume}: iterations {start} to {runner_cfg.max_iterations}")
     (run_dir / "rsl_rl_cfg.json").write_text(json.dumps(to_jsonable(train_cfg), indent=2))
-    runner.learn(num_learning_iterations=runner_cfg.max_iterations, init_at_random_ep_len=True)
+    remaining = runner_cfg.max_iterations - start
+    if remaining <= 0:
+        print(f"nothing to do: the run already has {start} of {runner_cfg.max_iterations} "
+              "iterations (raise --max-iterations)")
+        return 0
+    runner.learn(num_learning_iterations=remaining, init_at_random_ep_len=True)
     print(f"done: checkpoints and tensorboard events in {run_dir}")
     return 0
+
+
+def _resumed_run(args: argparse.Namespace) -> dict | None:
+    """With --resume: the run's recorded settings, applied to ``args`` where the command
+    line left them unset; a different --task is refused."""
+    if not args.resume:
+        return None
+    ckpt = Path(args.resume)
+    if not ckpt.is_file():
+        raise CheckpointError(f"--resume {ckpt}: no such checkpoint file")
+    run_json = ckpt.parent / "run.json"
+    if not run_json.is_file():
+        raise CheckpointError(
+            f"--resume {ckpt}: no run.json beside it; resume from a file inside a cm-train "
+            "run folder (model_N.pt or resume.pt)")
+    run = json.loads(run_json.read_text())
+    if args.task is not None and args.task != run["task"]:
+        raise CheckpointError(
+            f"--resume {ckpt} is a {run['task']} run but --task is {args.task}; leave --task "
+            "out to continue it, or start a new run without --resume")
+    args.task = run["task"]
+    if args.num_envs is None:
+        args.num_envs = run.get("num_envs")
+    if args.contacts_per_world is None:
+        args.contacts_per_world = run.get("contacts_per_world")
+    if args.max_iterations is None:
+        args.max_iterations = run.get("max_iterations")
+    return run
 
 
 def entry() -> int:

@@ -1,8 +1,9 @@
 """Manager-based RL environment implementing rsl-rl's ``VecEnv`` on mujoco-warp.
 
-One ``step``: actions -> servos -> ``decimation`` physics substeps -> commands advance ->
-terminations -> rewards -> masked auto-reset -> interval events -> observations. Resets
-work on boolean world masks, so the step never waits on the host.
+One ``step``: actions -> servos -> ``decimation`` physics substeps and a kinematics pass ->
+terminations -> rewards (both against the command the policy was given) -> commands
+advance -> masked auto-reset -> interval events -> observations. Resets work on boolean
+world masks, so the step never waits on the host.
 """
 
 from __future__ import annotations
@@ -71,9 +72,7 @@ class ManagerBasedRLEnv(VecEnv):
         if cfg.object is not None:
             from contactmimic.sim.object_contacts import ObjectContactView
 
-            self.object_contacts = ObjectContactView(
-                self.mj_model, self.contact_forces, cfg.object
-            )
+            self.object_contacts = ObjectContactView(self.sim, self.contact_forces, cfg.object)
         self.step_dt = self.sim.control_dt
         self.max_episode_length_s = cfg.episode_length_s
         self.max_episode_length = round(cfg.episode_length_s / self.step_dt)
@@ -111,6 +110,8 @@ class ManagerBasedRLEnv(VecEnv):
         self._use_step_graph = self.device.startswith("cuda") and cfg.capture_step_graph
         self._step_graph: torch.cuda.CUDAGraph | None = None
         self._eager_steps_before_capture = 3
+        self.capture_failure: str | None = None
+        """Why the step-graph capture failed (the env then steps eagerly), else None."""
         self.obs_buf: TensorDict | None = None
 
         self.event_manager.apply("startup")
@@ -150,12 +151,13 @@ class ManagerBasedRLEnv(VecEnv):
         """All device work of one step, writing into persistent buffers only."""
         self.action_manager.process(self._actions_in)
         self.action_manager.apply()
-        self.sim.physics_step()
+        self.sim.physics_step()  # ends with a kinematics pass: body poses are current
         self.episode_length_buf += 1
-        self.command_manager.compute(self.step_dt)
+        self.command_manager.refresh_state()
         self._dones.copy_(self.termination_manager.compute())
         self._rewards.copy_(self.reward_manager.compute(self.step_dt))
         self._time_outs.copy_(self.termination_manager.time_outs)
+        self.command_manager.compute(self.step_dt)
         self._reset(self._dones)
         self.event_manager.apply("interval", dt=self.step_dt)
         self._write_observations()
@@ -169,31 +171,45 @@ class ManagerBasedRLEnv(VecEnv):
 
     def _graph_step(self) -> None:
         """CUDA: after a few eager steps, capture the whole step (torch terms and the
-        mujoco-warp substeps) in one CUDA graph and replay it."""
+        mujoco-warp substeps) in one CUDA graph and replay it. A capture that fails leaves
+        the env on the eager step, with one warning naming the reason."""
         if self._step_graph is None:
             if self._eager_steps_before_capture > 0:
                 self._eager_steps_before_capture -= 1
                 self._step_core()
                 return
+            rng = torch.cuda.get_rng_state(self.device)
             try:
                 self._step_graph = self._capture_step()
             except Exception as exc:
-                # A failed capture leaves torch's CUDA RNG mid-capture: stepping on in this
-                # process is not safe, so stop with the way out.
-                raise ContactMimicError(
-                    f"CUDA graph capture of the env step failed ({type(exc).__name__}: "
-                    f"{str(exc).splitlines()[0] if str(exc) else ''}); run without "
-                    "--step-graph (EnvCfg.capture_step_graph=False)"
-                ) from exc
+                self._abandon_capture(exc, rng)
+                self._step_core()
+                return
         self._step_graph.replay()
 
-    def _capture_step(self) -> torch.cuda.CUDAGraph:
-        graph = torch.cuda.CUDAGraph()
+    def _abandon_capture(self, exc: Exception, rng: torch.Tensor) -> None:
+        """Back to the eager step after a failed capture (``torch.cuda.graph`` ends the
+        capture on its way out): restore the CUDA RNG state taken before it, drop the warp
+        graphs, and warn once."""
+        import warnings
+
+        if torch.cuda.current_stream(self.device).is_capturing():
+            raise ContactMimicError(
+                f"CUDA graph capture of the env step failed and could not be ended "
+                f"({type(exc).__name__}); run with EnvCfg.capture_step_graph=False "
+                "(cm-train --eager-step)") from exc
         torch.cuda.synchronize(self.device)
-        with torch.cuda.graph(graph), self.sim.external_capture():
-            self._step_core()
-        graph.replay()  # capturing only records: this performs the step
-        return graph
+        torch.cuda.set_rng_state(rng, self.device)
+        self.sim.drop_graphs()
+        self._use_step_graph = False
+        reason = str(exc).splitlines()[0] if str(exc) else ""
+        warnings.warn(
+            f"CUDA graph capture of the env step failed ({type(exc).__name__}: {reason}); "
+            "running the eager step (EnvCfg.capture_step_graph=False silences this)",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+        self.capture_failure = f"{type(exc).__name__}: {reason}"
 
     def reset(self) -> TensorDict:
         """Reset every world (rsl-rl does not need it; tools and tests do)."""

@@ -77,9 +77,15 @@ def beyondmimic_actor_terms() -> dict[str, ObservationTermCfg]:
 
 
 def paper_actor_terms() -> dict[str, ObservationTermCfg]:
-    """The paper's actor observation (appendix A): proprioception and reference keypoints
-    in the robot frame, without base linear velocity (contact tasks append the label)."""
+    """The paper's actor observation (appendix A): proprioception and the reference
+    keypoints at their clip-world positions in the robot frame, without base linear velocity
+    (contact tasks append the label), plus two terms of the authors' released set: the
+    reference joint command and the reference anchor orientation."""
     return {
+        "command": ObservationTermCfg(observations.generated_commands, CMD),
+        "motion_anchor_ori_b": ObservationTermCfg(
+            observations.motion_anchor_ori_b, CMD, noise=_noise(0.05)
+        ),
         "joint_pos": ObservationTermCfg(observations.joint_pos_rel, noise=_noise(0.01)),
         "joint_vel": ObservationTermCfg(observations.joint_vel, noise=_noise(0.5)),
         "base_ang_vel": ObservationTermCfg(observations.base_ang_vel, noise=_noise(0.2)),

@@ -61,11 +61,12 @@ def run_set(env: Any, policy: Callable[[Any], torch.Tensor], name: str, key_join
             actions = policy(obs)
             if on_step is not None:
                 on_step(env, obs, alive)
+            tracked = cmd.frame.clone()  # the frame this step's rewards score
             obs, _, dones, extras = env.step(actions)
             rec["alive"].append(alive.clone())
             rec["force"].append(env.object_contacts.force())
             rec["body"].append(cmd.robot_body_pos_w.clone())
-            rec["ref"].append(cmd.body_pos_relative_w.clone())
+            rec["ref"].append(cmd.reference_around_robot(tracked)[0])
             rec["tau"].append(env.robot.applied_torque[:, jidx].clone())
             rec["obj"].append(cmd.object_pose_w[0].clone())
             failed |= alive & dones & ~extras["time_outs"]

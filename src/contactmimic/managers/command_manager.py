@@ -12,7 +12,13 @@ from contactmimic.managers.term_cfg import CommandTermCfg
 class CommandTerm:
     """Base class: subclasses implement ``command``, ``_resample(env_mask)`` and
     ``_update()``; ``metrics`` holds per-world tensors averaged into the episode log.
-    Resets take a boolean world mask, so nothing waits on the host."""
+    Resets take a boolean world mask, so nothing waits on the host.
+
+    In an env step a term sees: ``refresh_state()`` once the physics has run (the robot
+    moved, the command has not: rewards and terminations then score the command the policy
+    was given), ``compute(dt)`` after the rewards (the command advances), ``reset`` for the
+    worlds that ended, and ``post_reset()`` once every state write is in the simulator
+    (what the next observation reads)."""
 
     def __init__(self, env: Any, **params: Any) -> None:
         self.env = env
@@ -33,6 +39,9 @@ class CommandTerm:
 
     def compute(self, dt: float) -> None:
         self._update()
+
+    def refresh_state(self) -> None:
+        """Called after the physics, before terminations and rewards."""
 
     def post_reset(self) -> None:
         """Called once the reset states are in the simulator and kinematics is fresh."""
@@ -59,6 +68,10 @@ class CommandManager:
     def compute(self, dt: float) -> None:
         for term in self.terms.values():
             term.compute(dt)
+
+    def refresh_state(self) -> None:
+        for term in self.terms.values():
+            term.refresh_state()
 
     def post_reset(self) -> None:
         for term in self.terms.values():

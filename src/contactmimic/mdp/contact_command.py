@@ -73,7 +73,13 @@ class ContactMotionCommand(MotionCommand):
         poses = clip.object_pose
         if poses is None:
             poses = np.tile(np.array([*self.object.pos, *self.object.quat]), (clip.num_frames, 1))
-        self.ref_object_pose = torch.as_tensor(poses, dtype=torch.float32, device=dev)
+        # The far clip routes the robot around the object, so the object never moves there:
+        # it rests where the motion starts. Stacked like the other reference arrays, so a
+        # world's object starts where the trajectory it follows has it.
+        rest = np.tile(poses[:1], (clip.num_frames, 1))
+        stacked = np.concatenate([poses] + [rest] * (len(self.clips) - 1))
+        self.ref_object_pose = torch.as_tensor(stacked, dtype=torch.float32, device=dev)
+        """(C * T, 7) object pose (position, quaternion w, x, y, z) per clip and frame."""
         self.park = torch.tensor([*park_pos(self.object), *self.object.quat], device=dev)
         m = env.mj_model
         self._mocap = object_mocap_id(m, self.object) if self.object.fixed else None
@@ -112,7 +118,9 @@ class ContactMotionCommand(MotionCommand):
         return sim.qpos[:, a : a + 3], sim.qpos[:, a + 3 : a + 7]
 
     def _write_object(self, env_mask: torch.Tensor) -> None:
-        pose = self.ref_object_pose[self.time_steps]
+        """Object state of the worlds in ``env_mask``: the pose the followed trajectory has
+        at the current frame (at rest), or parked when removed."""
+        pose = self.ref_object_pose[self.frame]
         pose = torch.where(self.removed[:, None], self.park.expand_as(pose), pose)
         m = env_mask[:, None]
         sim = self.env.sim

@@ -21,10 +21,9 @@ def actual_contact(env: Any, threshold: float = 1.0) -> torch.Tensor:
     return env.object_contacts.in_contact(threshold)
 
 
-def body_part_distance(env: Any, command_name: str) -> torch.Tensor:
-    """(N, B, P) d(b, p): body origin to part surface (m)."""
-    pos, quat = _cmd(env, command_name).object_pose_w
-    return env.object_contacts.distance(env.sim.xpos, pos, quat)
+def body_part_distance(env: Any) -> torch.Tensor:
+    """(N, B, P) d(b, p): gap between body b's collision geoms and part p (m)."""
+    return env.object_contacts.distance()
 
 
 # observations ------------------------------------------------------------------
@@ -69,7 +68,7 @@ def contact_distance(
     """r_cd = mean over S+ of exp(-d^2 / 2 sigma^2) - fraction of S- closer than delta."""
     target = _cmd(env, command_name).target_labels
     return contact_math.contact_distance(
-        target, body_part_distance(env, command_name), sigma=sigma, delta=delta
+        target, body_part_distance(env), sigma=sigma, delta=delta
     )
 
 

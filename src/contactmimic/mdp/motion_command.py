@@ -247,26 +247,37 @@ class MotionCommand(CommandTerm):
         return self.time_steps >= self.num_frames - 1
 
     # ---------------------------------------------------------------- updates
-    def _refresh_relative(self) -> None:
-        """Reference bodies re-expressed around the robot: xy from the robot anchor, z from
-        the reference anchor, rotated by the heading difference only."""
-        ref_anchor_pos = self.anchor_pos_w[:, None]
-        ref_anchor_quat = self.anchor_quat_w[:, None]
+    def reference_around_robot(self, frame: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The reference bodies of rows ``frame`` (N,) of the stacked arrays re-expressed
+        around the robot as it is now: xy from the robot anchor, z from the reference
+        anchor, rotated by the heading difference only. Returns positions (N, bodies, 3) and
+        orientations (N, bodies, 4)."""
+        ref_anchor_pos = self.ref_anchor_pos_all[frame][:, None]
+        ref_anchor_quat = self.ref_anchor_quat_all[frame][:, None]
         robot_anchor_pos = self.robot_anchor_pos_w[:, None]
         robot_anchor_quat = self.robot_anchor_quat_w[:, None]
-        delta_pos = robot_anchor_pos.clone()
-        delta_pos[..., 2] = ref_anchor_pos[..., 2]
+        delta_pos = torch.cat((robot_anchor_pos[..., :2], ref_anchor_pos[..., 2:]), dim=-1)
         delta_ori = yaw_quat(quat_mul(robot_anchor_quat, quat_conj(ref_anchor_quat)))
         nb = self.ref_body_pos.shape[1]
         delta_ori = delta_ori.expand(-1, nb, -1)
-        self.body_pos_relative_w.copy_(
-            delta_pos + quat_apply(delta_ori, self.body_pos_w - ref_anchor_pos)
-        )
-        self.body_quat_relative_w.copy_(quat_mul(delta_ori, self.body_quat_w))
+        pos = delta_pos + quat_apply(delta_ori, self.ref_body_pos[frame] - ref_anchor_pos)
+        return pos, quat_mul(delta_ori, self.ref_body_quat[frame])
+
+    def _refresh_relative(self) -> None:
+        """``body_pos_relative_w`` / ``body_quat_relative_w`` of the current frame."""
+        pos, quat = self.reference_around_robot(self.frame)
+        self.body_pos_relative_w.copy_(pos)
+        self.body_quat_relative_w.copy_(quat)
 
     def _update(self) -> None:
+        """Advance the reference by one frame; the robot-relative reference follows in
+        ``post_reset`` (the env step runs its masked reset right after)."""
         self.time_steps.copy_(torch.clamp(self.time_steps + 1, max=self.num_frames - 1))
         self.refresh_frame()
+
+    def refresh_state(self) -> None:
+        """After the physics: re-express the reference the policy was given around the
+        robot's new pose (what rewards and terminations compare) and log the errors."""
         self._refresh_relative()
         self._update_metrics()
 

@@ -68,8 +68,20 @@ def motion_anchor_ori_b(env: Any, command_name: str) -> torch.Tensor:
 
 
 def motion_keypoints_b(env: Any, command_name: str) -> torch.Tensor:
-    """Reference keypoints (tracked body positions, re-expressed around the robot) in the
-    robot anchor frame: the paper's keypoint targets, (N, 3 * bodies)."""
+    """Reference keypoints (tracked body positions) where the clip puts them in the world,
+    in the robot anchor frame: the paper's keypoint targets, (N, 3 * bodies). A robot that
+    is 10 cm beside its reference sees every keypoint 10 cm away, so it knows where the
+    chair or table of the clip is relative to itself."""
+    cmd = _motion(env, command_name)
+    rel = cmd.body_pos_w - cmd.robot_anchor_pos_w[:, None]
+    q = cmd.robot_anchor_quat_w[:, None].expand(-1, rel.shape[1], -1)
+    return quat_apply_inverse(q, rel).reshape(env.num_envs, -1)
+
+
+def motion_keypoints_relative_b(env: Any, command_name: str) -> torch.Tensor:
+    """Reference keypoints re-expressed around the robot (xy and heading of the robot
+    anchor, as the tracking rewards compare them) in the robot anchor frame, (N, 3 * bodies).
+    They carry the reference's posture but not the robot's offset from the reference."""
     cmd = _motion(env, command_name)
     rel = cmd.body_pos_relative_w - cmd.robot_anchor_pos_w[:, None]
     q = cmd.robot_anchor_quat_w[:, None].expand(-1, rel.shape[1], -1)

@@ -3,9 +3,9 @@
 Forces come from the env's contact reduction (``contact_reduction.py``): one slot per
 (contact-capable body b, part p), side A the robot geoms of b (``g1.CONTACT_GEOMS[b]``),
 side B the part's geoms, so |F|(b, p) is the magnitude of the net force between b and p
-(MuJoCo's netforce semantic: opposing contacts cancel). Distances d(b, p) from a body's
-origin to a part's surface are analytic (``objects.distance``). Nothing here leaves the
-device.
+(MuJoCo's netforce semantic: opposing contacts cancel). Distances d(b, p) are the gaps
+between b's collision geoms and p's primitives (``sim/body_part_distance.py``), computed
+after every kinematics pass. Nothing here leaves the device.
 """
 
 from __future__ import annotations
@@ -15,13 +15,14 @@ from collections.abc import Mapping, Sequence
 import mujoco
 import torch
 
-from contactmimic.objects.distance import build_part_geometry
 from contactmimic.objects.mjcf import geom_name, part_geom_ids
 from contactmimic.objects.parts import ObjectCfg
 from contactmimic.robots.g1 import constants as g1
+from contactmimic.sim.body_part_distance import BodyPartDistance
 from contactmimic.sim.contact_reduction import ContactSlot, GeomPairForceReducer, geom_ids
 from contactmimic.sim.contact_sensors import ContactPair
 from contactmimic.sim.scene import robot_model
+from contactmimic.sim.simulator import Simulator
 
 
 def object_slot_name(obj: ObjectCfg, body: str, part: str) -> str:
@@ -81,10 +82,11 @@ class ObjectContactView:
 
     def __init__(
         self,
-        mjm: mujoco.MjModel,
+        sim: Simulator,
         forces: GeomPairForceReducer,
         obj: ObjectCfg,
         contact_bodies: Sequence[str] = g1.CONTACT_BODIES,
+        body_geoms: Mapping[str, Sequence[str]] = g1.CONTACT_GEOMS,
     ) -> None:
         self.forces = forces
         self.bodies = tuple(contact_bodies)
@@ -92,8 +94,9 @@ class ObjectContactView:
         dev = forces.latest_net_force.device
         names = [object_slot_name(obj, b, p) for b in self.bodies for p in self.parts]
         self._slots = forces.slot_indices(names)
-        self.geometry = build_part_geometry(obj, device=dev)
-        self.body_ids = torch.tensor([mjm.body(b).id for b in self.bodies], device=dev)
+        self.body_ids = torch.tensor([sim.mj_model.body(b).id for b in self.bodies], device=dev)
+        self._distance = BodyPartDistance(sim, obj, self.bodies, body_geoms)
+        sim.add_kinematics_hook(self._distance.compute)
 
     def force(self) -> torch.Tensor:
         """(N, B, P) magnitude (N) of the net contact force between body b and part p."""
@@ -103,12 +106,10 @@ class ObjectContactView:
     def in_contact(self, threshold: float = 1.0) -> torch.Tensor:
         return self.force() > threshold
 
-    def distance(
-        self, xpos: torch.Tensor, obj_pos: torch.Tensor, obj_quat: torch.Tensor
-    ) -> torch.Tensor:
-        """(N, B, P) distance (m) from each body origin to each part surface (signed)."""
-        pts = xpos[:, self.body_ids]
-        return self.geometry.distance(pts, obj_pos[:, None], obj_quat[:, None])
+    def distance(self) -> torch.Tensor:
+        """(N, B, P) gap (m) between the collision geoms of body b and the primitives of
+        part p, 0 where they overlap; current as of the last kinematics pass."""
+        return self._distance.value
 
     def impulse(self, dt: float) -> torch.Tensor:
         """(N, B, P) contact impulse of one step, |F| dt (N s)."""

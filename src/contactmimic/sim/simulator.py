@@ -143,6 +143,7 @@ class Simulator:
         self._contact_force: wp.array | None = None
         self._contact_force_w: torch.Tensor | None = None
         self._after_physics: list[Callable[[], object]] = []
+        self._kinematics_hooks: list[Callable[[], None]] = []
 
     # ------------------------------------------------------------------ views
     def _bind_views(self) -> None:
@@ -204,6 +205,13 @@ class Simulator:
         ``physics_step``, on torch's current stream (so it is part of a captured env step)."""
         self._after_physics.append(fn)
 
+    def add_kinematics_hook(self, fn: Callable[[], None]) -> None:
+        """Launch ``fn`` (warp kernels reading body poses, e.g. distances) after every
+        kinematics pass: at the end of each physics step and after each reset write. Graphs
+        captured before are dropped (they lack the launch)."""
+        self._kinematics_hooks.append(fn)
+        self._graphs.clear()
+
     def _contact_forces(self) -> None:
         if self._contact_force is None or self._contact_ids is None:
             return
@@ -232,11 +240,17 @@ class Simulator:
         for _ in range(self.cfg.decimation):
             mjw.step(self.wp_model, self.wp_data)
         self._contact_forces()  # once per control step, from the last substep's contacts
+        # mj_step leaves body poses and velocities as they were before its integration; one
+        # kinematics pass makes them those of the new qpos/qvel, which everything after the
+        # physics (terminations, rewards, observations) reads.
+        self._kinematics()
 
     def _kinematics(self) -> None:
         mjw.kinematics(self.wp_model, self.wp_data)
         mjw.com_pos(self.wp_model, self.wp_data)
         mjw.com_vel(self.wp_model, self.wp_data)
+        for fn in self._kinematics_hooks:
+            fn()
 
     def step(self) -> None:
         """Advance every world by one control step (``decimation`` physics steps)."""
@@ -278,8 +292,14 @@ class Simulator:
 
     def forward_kinematics(self) -> None:
         """Recompute body poses and velocities from qpos/qvel (after a reset write); the
-        contacts and forces of the reset worlds are recomputed by the next step."""
+        contacts and forces of the reset worlds are recomputed by the next step. Worlds whose
+        state was not written get the same values again (the step ended with this pass)."""
         self._launch("kinematics", self._kinematics)
+
+    def launch(self, name: str, fn: Callable[[], None]) -> None:
+        """Run warp work ``fn`` on torch's current stream (as a cached warp graph on CUDA;
+        recorded into torch's graph while the env step is being captured)."""
+        self._launch(name, fn)
 
     def _launch(self, name: str, fn: Callable[[], None]) -> None:
         with wp.ScopedDevice(self.wp_device):
@@ -311,6 +331,10 @@ class Simulator:
             fn()
         wp.synchronize_device(self.wp_device)
         return capture.graph
+
+    def drop_graphs(self) -> None:
+        """Forget the captured warp graphs (they are captured again on the next launch)."""
+        self._graphs.clear()
 
     def clear_warmstart(self, env_mask: torch.Tensor) -> None:
         """Forget the solver warm start of reset worlds (their old contacts are gone)."""
