@@ -5,6 +5,9 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
+import os
+import subprocess
+import time
 from pathlib import Path
 
 from contactmimic.cli.common import (
@@ -106,6 +109,8 @@ def main() -> int:
     run_dir.mkdir(parents=True, exist_ok=True)
     record = {
         "task": spec.name,
+        "commit": _commit(),
+        "card": torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu",
         "num_envs": num_envs,
         "device": device,
         "seed": args.seed,
@@ -141,9 +146,24 @@ def main() -> int:
         print(f"nothing to do: the run already has {start} of {runner_cfg.max_iterations} "
               "iterations (raise --max-iterations)")
         return 0
+    t0 = time.monotonic()
     runner.learn(num_learning_iterations=remaining, init_at_random_ep_len=True)
+    record["wall_time_s"] = round(time.monotonic() - t0, 1) + float(
+        (resumed or {}).get("wall_time_s", 0.0))
+    record["iterations"] = runner.current_learning_iteration + 1
+    write_json(run_dir / "run.json", record)
     print(f"done: checkpoints and tensorboard events in {run_dir}")
     return 0
+
+
+def _commit() -> str:
+    """The checkout's commit (``unknown`` outside a git checkout)."""
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                             text=True, check=True, cwd=Path(__file__).resolve().parent)
+        return out.stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return os.environ.get("CONTACTMIMIC_COMMIT", "unknown")
 
 
 def _resumed_run(args: argparse.Namespace) -> dict | None:
