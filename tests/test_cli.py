@@ -204,3 +204,28 @@ def test_play_contact_override(contact_run: Path) -> None:
                               str(contact_run / "model_1.pt"), "--device", "cpu", "--steps",
                               "5", "--contact", "on", "--contact-bodies", "nose"))
     assert "unknown contact bodies ['nose']" in line
+
+
+def test_shipped_policy_plays_and_evaluates(contact_run: Path, tmp_path: Path) -> None:
+    """tools/ship_policy.py turns a run into a policies/<Task> folder (actor only, ONNX,
+    run.json, curve) that cm-play and cm-eval load with --policy."""
+    out = tmp_path / "policies" / "Sit-And-Squat"
+    proc = subprocess.run([sys.executable, str(REPO / "tools" / "ship_policy.py"),
+                           str(contact_run), "--out", str(out)], cwd=REPO, capture_output=True,
+                          text=True, timeout=900)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    import torch
+
+    policy = torch.load(out / "policy.pt", weights_only=False)
+    assert "critic_state_dict" not in policy and "optimizer_state_dict" not in policy
+    assert (out / "policy.pt").stat().st_size < 3e6
+    assert (out / "policy.onnx").stat().st_size > 10_000
+    meta = json.loads((out / "run.json").read_text())
+    assert meta["task"] == "Sit-And-Squat" and meta["iterations"] == 2
+    proc = run("contactmimic.cli.eval", "--policy", str(out), "--episodes", "2",
+               "--max-steps", "10", "--device", "cpu", "--out", str(tmp_path / "eval"))
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    result = json.loads((tmp_path / "eval" / "results.json").read_text())
+    assert result["obs_noise"] is False and result["trained"]["iterations"] == 2
+    line = one_error_line(run("contactmimic.cli.play", "--policy", str(tmp_path / "nowhere")))
+    assert "no policy.pt there" in line
