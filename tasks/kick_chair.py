@@ -4,12 +4,13 @@ Keypoint-Only and Kick-Chair-No-Aug.
 
 from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
 
-register_contact_motion(
-    MotionSettings(
-        name="Kick-Chair",
-        clip=clip_path("kick_chair"),
-        far_clip=clip_path("kick_chair_far"),
-        mode="tp_fp",
-        key_joint="right_knee_joint",
-    )
+KICK_CHAIR = MotionSettings(
+    name="Kick-Chair",
+    clip=clip_path("kick_chair"),
+    far_clip=clip_path("kick_chair_far"),
+    mode="tp_fp",
+    key_joint="right_knee_joint",
 )
+"""The motion's settings, importable: ``dataclasses.replace(KICK_CHAIR, p_flip=0.3)``."""
+
+register_contact_motion(KICK_CHAIR)

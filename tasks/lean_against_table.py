@@ -4,12 +4,13 @@ Against-Table, Lean-Against-Table-Keypoint-Only and Lean-Against-Table-No-Aug.
 
 from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
 
-register_contact_motion(
-    MotionSettings(
-        name="Lean-Against-Table",
-        clip=clip_path("lean_against_table"),
-        far_clip=clip_path("lean_against_table_far"),
-        mode="balanced",
-        key_joint="waist_pitch_joint",
-    )
+LEAN_AGAINST_TABLE = MotionSettings(
+    name="Lean-Against-Table",
+    clip=clip_path("lean_against_table"),
+    far_clip=clip_path("lean_against_table_far"),
+    mode="balanced",
+    key_joint="waist_pitch_joint",
 )
+"""The motion's settings, importable: ``dataclasses.replace(LEAN_AGAINST_TABLE, p_flip=0.3)``."""
+
+register_contact_motion(LEAN_AGAINST_TABLE)

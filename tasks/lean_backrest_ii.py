@@ -4,12 +4,13 @@ Backrest-II-Keypoint-Only and Lean-Backrest-II-No-Aug.
 
 from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
 
-register_contact_motion(
-    MotionSettings(
-        name="Lean-Backrest-II",
-        clip=clip_path("lean_backrest_ii"),
-        far_clip=clip_path("lean_backrest_ii_far"),
-        mode="balanced",
-        key_joint="left_hip_pitch_joint",
-    )
+LEAN_BACKREST_II = MotionSettings(
+    name="Lean-Backrest-II",
+    clip=clip_path("lean_backrest_ii"),
+    far_clip=clip_path("lean_backrest_ii_far"),
+    mode="balanced",
+    key_joint="left_hip_pitch_joint",
 )
+"""The motion's settings, importable: ``dataclasses.replace(LEAN_BACKREST_II, p_flip=0.3)``."""
+
+register_contact_motion(LEAN_BACKREST_II)

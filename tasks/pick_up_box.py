@@ -4,12 +4,13 @@ Box-Keypoint-Only and Pick-Up-Box-No-Aug.
 
 from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
 
-register_contact_motion(
-    MotionSettings(
-        name="Pick-Up-Box",
-        clip=clip_path("pick_up_box"),
-        far_clip=clip_path("pick_up_box_far"),
-        mode="tp_fp",
-        key_joint="left_shoulder_pitch_joint",
-    )
+PICK_UP_BOX = MotionSettings(
+    name="Pick-Up-Box",
+    clip=clip_path("pick_up_box"),
+    far_clip=clip_path("pick_up_box_far"),
+    mode="tp_fp",
+    key_joint="left_shoulder_pitch_joint",
 )
+"""The motion's settings, importable: ``dataclasses.replace(PICK_UP_BOX, p_flip=0.3)``."""
+
+register_contact_motion(PICK_UP_BOX)

@@ -4,12 +4,13 @@ Sit-And-Squat, Sit-And-Squat-Keypoint-Only and Sit-And-Squat-No-Aug.
 
 from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
 
-register_contact_motion(
-    MotionSettings(
-        name="Sit-And-Squat",
-        clip=clip_path("sit_and_squat"),
-        far_clip=None,
-        mode="balanced",
-        key_joint="left_knee_joint",
-    )
+SIT_AND_SQUAT = MotionSettings(
+    name="Sit-And-Squat",
+    clip=clip_path("sit_and_squat"),
+    far_clip=None,
+    mode="balanced",
+    key_joint="left_knee_joint",
 )
+"""The motion's settings, importable: ``dataclasses.replace(SIT_AND_SQUAT, p_flip=0.3)``."""
+
+register_contact_motion(SIT_AND_SQUAT)

@@ -4,12 +4,13 @@ Sit-Front-Table-Keypoint-Only and Sit-Front-Table-No-Aug.
 
 from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
 
-register_contact_motion(
-    MotionSettings(
-        name="Sit-Front-Table",
-        clip=clip_path("sit_front_table"),
-        far_clip=clip_path("sit_front_table_far"),
-        mode="balanced",
-        key_joint="waist_pitch_joint",
-    )
+SIT_FRONT_TABLE = MotionSettings(
+    name="Sit-Front-Table",
+    clip=clip_path("sit_front_table"),
+    far_clip=clip_path("sit_front_table_far"),
+    mode="balanced",
+    key_joint="waist_pitch_joint",
 )
+"""The motion's settings, importable: ``dataclasses.replace(SIT_FRONT_TABLE, p_flip=0.3)``."""
+
+register_contact_motion(SIT_FRONT_TABLE)

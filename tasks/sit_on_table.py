@@ -4,13 +4,14 @@ Table, Sit-On-Table-Keypoint-Only and Sit-On-Table-No-Aug.
 
 from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
 
-register_contact_motion(
-    MotionSettings(
-        name="Sit-On-Table",
-        clip=clip_path("sit_on_table"),
-        far_clip=clip_path("sit_on_table_far"),
-        mode="balanced",
-        key_joint="left_hip_pitch_joint",
-        p_remove=0.0,
-    )
+SIT_ON_TABLE = MotionSettings(
+    name="Sit-On-Table",
+    clip=clip_path("sit_on_table"),
+    far_clip=clip_path("sit_on_table_far"),
+    mode="balanced",
+    key_joint="left_hip_pitch_joint",
+    p_remove=0.0,
 )
+"""The motion's settings, importable: ``dataclasses.replace(SIT_ON_TABLE, p_flip=0.3)``."""
+
+register_contact_motion(SIT_ON_TABLE)

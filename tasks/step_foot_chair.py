@@ -4,12 +4,13 @@ Foot-Chair-Keypoint-Only and Step-Foot-Chair-No-Aug.
 
 from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
 
-register_contact_motion(
-    MotionSettings(
-        name="Step-Foot-Chair",
-        clip=clip_path("step_foot_chair"),
-        far_clip=clip_path("step_foot_chair_far"),
-        mode="balanced",
-        key_joint="right_knee_joint",
-    )
+STEP_FOOT_CHAIR = MotionSettings(
+    name="Step-Foot-Chair",
+    clip=clip_path("step_foot_chair"),
+    far_clip=clip_path("step_foot_chair_far"),
+    mode="balanced",
+    key_joint="right_knee_joint",
 )
+"""The motion's settings, importable: ``dataclasses.replace(STEP_FOOT_CHAIR, p_flip=0.3)``."""
+
+register_contact_motion(STEP_FOOT_CHAIR)

@@ -4,12 +4,13 @@ Whiteboard, Wipe-Whiteboard-Keypoint-Only and Wipe-Whiteboard-No-Aug.
 
 from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
 
-register_contact_motion(
-    MotionSettings(
-        name="Wipe-Whiteboard",
-        clip=clip_path("wipe_whiteboard"),
-        far_clip=clip_path("wipe_whiteboard_far"),
-        mode="tp_fp",
-        key_joint="right_wrist_pitch_joint",
-    )
+WIPE_WHITEBOARD = MotionSettings(
+    name="Wipe-Whiteboard",
+    clip=clip_path("wipe_whiteboard"),
+    far_clip=clip_path("wipe_whiteboard_far"),
+    mode="tp_fp",
+    key_joint="right_wrist_pitch_joint",
 )
+"""The motion's settings, importable: ``dataclasses.replace(WIPE_WHITEBOARD, p_flip=0.3)``."""
+
+register_contact_motion(WIPE_WHITEBOARD)

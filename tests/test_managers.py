@@ -353,7 +353,7 @@ def test_valid_parameters_and_kwargs_terms() -> None:
 
 
 class StatefulTerm:
-    def __init__(self, env: Any, cfg: TermCfg) -> None:
+    def __init__(self, cfg: TermCfg, env: Any) -> None:
         self.count = torch.zeros(env.num_envs)
         self.cfg = cfg
         self.resets: list[torch.Tensor] = []

@@ -24,7 +24,6 @@ os.environ.setdefault("WARP_CACHE_PATH", str(Path.cwd() / ".warp_cache"))
 
 import torch
 
-from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.registry import get_task
 from contactmimic.sim.simulator import resolve_device
 
@@ -83,7 +82,7 @@ def main() -> None:
     env_cfg = spec.env_cfg()
     if args.step_graph is not None:
         env_cfg.capture_step_graph = args.step_graph
-    env = ManagerBasedRLEnv(env_cfg, num_envs=args.num_envs, device=device)
+    env = spec.make_env(env_cfg, num_envs=args.num_envs, device=device)
     actions = torch.zeros(args.num_envs, env.num_actions, device=env.device)
 
     def env_step() -> None:

@@ -70,7 +70,8 @@ def main() -> None:
         "and list the source lines that issue the most",
     )
     args = p.parse_args()
-    env = ManagerBasedRLEnv(get_task(args.task).env_cfg(), args.num_envs, args.device)
+    spec = get_task(args.task)
+    env = spec.make_env(spec.env_cfg(), args.num_envs, args.device)
     act = torch.zeros(args.num_envs, env.num_actions, device=env.device)
     for _ in range(5):
         env.step(act)

@@ -22,6 +22,17 @@ class TaskSpec:
     description: str = ""
     info: dict[str, Any] = field(default_factory=dict)
     """Task facts tools need (e.g. ``key_joint`` for cm-eval)."""
+    env_class: type | None = None
+    """The env class to build (a ``ManagerBasedRLEnv`` subclass); None: the library's."""
+
+    def make_env(self, cfg: EnvCfg, num_envs: int, device: str | None = None) -> Any:
+        """The task's env: ``env_class`` (or ``ManagerBasedRLEnv``) built from ``cfg``."""
+        from contactmimic.envs.rl_env import ManagerBasedRLEnv
+
+        cls = self.env_class or ManagerBasedRLEnv
+        if not issubclass(cls, ManagerBasedRLEnv):
+            raise TypeError(f"task '{self.name}': env_class must subclass ManagerBasedRLEnv")
+        return cls(cfg, num_envs=num_envs, device=device)
 
 
 _TASKS: dict[str, TaskSpec] = {}
@@ -35,16 +46,28 @@ def register_task(spec: TaskSpec) -> TaskSpec:
     return spec
 
 
+ENTRY_POINT_GROUP = "contactmimic.tasks"
+"""Packages outside the checkout register tasks through this entry-point group: each entry
+names a module (or a callable) that calls ``register_task`` when loaded, e.g. in its
+pyproject.toml ``[project.entry-points."contactmimic.tasks"] my_tasks = "my_pkg.tasks"``."""
+
+
 def _load_task_modules() -> None:
     global _loaded
     if _loaded:
         return
+    _loaded = True
     import contactmimic.tasks as pkg
 
     for info in pkgutil.iter_modules(pkg.__path__):
         if not info.name.startswith("_"):
             importlib.import_module(f"{pkg.__name__}.{info.name}")
-    _loaded = True
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        loaded = ep.load()
+        if callable(loaded) and not isinstance(loaded, type(importlib)):
+            loaded()
 
 
 def list_tasks() -> list[TaskSpec]:

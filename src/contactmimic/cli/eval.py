@@ -52,7 +52,6 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
     spec = get_task(run["task"])
     import torch
 
-    from contactmimic.envs.rl_env import ManagerBasedRLEnv
     from contactmimic.eval.metrics import summarize
     from contactmimic.eval.probe import ProbeRecorder
     from contactmimic.eval.rollout import SETS, run_set
@@ -70,7 +69,7 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
     if not getattr(args, "obs_noise", False):
         for group in cfg.observations.values():
             group.enable_corruption = False
-    env = ManagerBasedRLEnv(cfg, num_envs=args.episodes, device=device)
+    env = spec.make_env(cfg, num_envs=args.episodes, device=device)
     cmd = env.command_manager.get_term("motion")
     if not hasattr(cmd, "start_episode"):
         raise CheckpointError(f"cm-eval needs a contact task; {spec.name} has no contact "

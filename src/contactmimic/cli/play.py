@@ -66,7 +66,6 @@ def main() -> int:
     default_warp_cache()
     import torch
 
-    from contactmimic.envs.rl_env import ManagerBasedRLEnv
     from contactmimic.rl.runner import ContactMimicRunner
     from contactmimic.sim.simulator import resolve_device
 
@@ -76,7 +75,7 @@ def main() -> int:
     if args.no_terminations:
         env_cfg.terminations = {k: v for k, v in env_cfg.terminations.items() if v.time_out}
     env_cfg.events = {k: v for k, v in env_cfg.events.items() if v.mode != "interval"}
-    env = ManagerBasedRLEnv(env_cfg, num_envs=args.num_envs, device=device)
+    env = spec.make_env(env_cfg, num_envs=args.num_envs, device=device)
     runner_cfg = spec.runner_cfg()
     with quiet_stdout():
         runner = ContactMimicRunner(env, runner_cfg.to_rsl_rl(), log_dir=None, device=device)

@@ -76,7 +76,6 @@ def main() -> int:
     default_warp_cache()
     import torch
 
-    from contactmimic.envs.rl_env import ManagerBasedRLEnv
     from contactmimic.rl.progress import install_progress_line
     from contactmimic.rl.runner import ContactMimicRunner
     from contactmimic.sim.simulator import resolve_device
@@ -129,7 +128,7 @@ def main() -> int:
 
     torch.manual_seed(args.seed)
     print(f"task {spec.name} | {num_envs} worlds on {device} | run folder {run_dir}", flush=True)
-    env = ManagerBasedRLEnv(env_cfg, num_envs=num_envs, device=device)
+    env = spec.make_env(env_cfg, num_envs=num_envs, device=device)
     train_cfg = runner_cfg.to_rsl_rl(run_name=args.run_name)
     train_cfg["seed"] = args.seed
     with quiet_stdout(not args.verbose):

@@ -28,6 +28,28 @@ class RobotCfg:
 
 
 @dataclass
+class ManagerClassesCfg:
+    """The manager classes an env builds (subclass one to change how its terms combine,
+    e.g. a reward manager that reweights terms by contact phase). Each is called as
+    ``cls(terms_cfg, env)``."""
+
+    actions: type = field(default_factory=lambda: _manager("action_manager", "ActionManager"))
+    commands: type = field(default_factory=lambda: _manager("command_manager", "CommandManager"))
+    terminations: type = field(
+        default_factory=lambda: _manager("termination_manager", "TerminationManager"))
+    rewards: type = field(default_factory=lambda: _manager("reward_manager", "RewardManager"))
+    events: type = field(default_factory=lambda: _manager("event_manager", "EventManager"))
+    observations: type = field(
+        default_factory=lambda: _manager("observation_manager", "ObservationManager"))
+
+
+def _manager(module: str, name: str) -> type:
+    import importlib
+
+    return getattr(importlib.import_module(f"contactmimic.managers.{module}"), name)
+
+
+@dataclass
 class EnvCfg:
     robot: RobotCfg
     scene: SceneCfg = field(default_factory=SceneCfg)
@@ -49,6 +71,8 @@ class EnvCfg:
     """Episode statistics are averaged over this many steps (one PPO rollout) and emitted
     once in ``extras['log']``."""
     seed: int = 0
+    managers: ManagerClassesCfg = field(default_factory=ManagerClassesCfg)
+    """Which manager classes the env builds (defaults: the library's)."""
     capture_step_graph: bool = False
     """On CUDA, replay the whole env step as one CUDA graph (after 3 eager steps).
     Experimental: off by default until verified on a GPU (docs/benchmarks.md)."""

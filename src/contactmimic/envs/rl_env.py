@@ -88,13 +88,7 @@ class ManagerBasedRLEnv(VecEnv):
         f = cfg.robot.soft_joint_limit_factor
         self.soft_joint_limits = torch.stack((mid - f * half, mid + f * half), dim=1)
 
-        self.action_manager = ActionManager(cfg.actions, self)
-        self.num_actions = self.action_manager.total_dim
-        self.command_manager = CommandManager(cfg.commands, self)
-        self.termination_manager = TerminationManager(cfg.terminations, self)
-        self.reward_manager = RewardManager(cfg.rewards, self)
-        self.event_manager = EventManager(cfg.events, self)
-        self.observation_manager = ObservationManager(cfg.observations, self)
+        self.load_managers()
 
         self._log_keys: list[str] = []
         self._log_sums = torch.zeros(0, device=dev)
@@ -118,6 +112,21 @@ class ManagerBasedRLEnv(VecEnv):
         everyone = torch.ones(num_envs, dtype=torch.bool, device=dev)
         self._reset(everyone, log=False)
         self._write_observations()
+
+    def load_managers(self) -> None:
+        """Build the managers from ``cfg.managers`` in dependency order (actions first:
+        their size is the policy's output; commands before the terms that read them).
+        Subclasses override this to add or replace managers."""
+        classes = self.cfg.managers
+        self.action_manager: ActionManager = classes.actions(self.cfg.actions, self)
+        self.num_actions = self.action_manager.total_dim
+        self.command_manager: CommandManager = classes.commands(self.cfg.commands, self)
+        self.termination_manager: TerminationManager = classes.terminations(
+            self.cfg.terminations, self)
+        self.reward_manager: RewardManager = classes.rewards(self.cfg.rewards, self)
+        self.event_manager: EventManager = classes.events(self.cfg.events, self)
+        self.observation_manager: ObservationManager = classes.observations(
+            self.cfg.observations, self)
 
     # ----------------------------------------------------------------- helpers
     def constant(self, key: Hashable, build: Callable[[], Any]) -> Any:

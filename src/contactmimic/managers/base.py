@@ -11,14 +11,33 @@ from contactmimic.errors import ContactMimicError
 from contactmimic.managers.term_cfg import TermCfg
 
 
+class ManagerTermBase:
+    """Base class of a term that keeps state between steps (Isaac Lab's argument order):
+    built once as ``cls(cfg, env)``, then called each step as ``term(env, **cfg.params)``;
+    ``reset(env_mask)`` clears the state of the worlds whose episode ended (a boolean mask,
+    so nothing waits on the host)."""
+
+    def __init__(self, cfg: TermCfg, env: Any) -> None:
+        self.cfg = cfg
+        self.env = env
+        self.num_envs: int = env.num_envs
+        self.device: str = env.device
+
+    def __call__(self, env: Any, **params: Any) -> torch.Tensor:
+        raise NotImplementedError
+
+    def reset(self, env_mask: torch.Tensor) -> None:
+        """Clear per-world state where ``env_mask`` is True (default: no state)."""
+
+
 class ResolvedTerm:
-    """A term ready to call: functions as they are, classes built once with (env, cfg)."""
+    """A term ready to call: functions as they are, classes built once with (cfg, env)."""
 
     def __init__(self, name: str, cfg: TermCfg, env: Any) -> None:
         self.name = name
         self.cfg = cfg
         if inspect.isclass(cfg.func):
-            self.impl = cfg.func(env, cfg)
+            self.impl = cfg.func(cfg, env)
         else:
             self.impl = cfg.func
             _check_params(name, cfg)

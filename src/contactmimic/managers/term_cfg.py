@@ -1,8 +1,8 @@
 """Dataclass configs of manager terms.
 
 A term is a plain function ``f(env, **params) -> Tensor``. A term that needs state may be
-a class: it is built once as ``cls(env, cfg)`` and then called like the function; if it has
-``reset(env_ids)`` the manager calls it when episodes end.
+a class (``managers.base.ManagerTermBase``): it is built once as ``cls(cfg, env)`` and then
+called like the function; its ``reset(env_mask)`` runs when episodes end.
 """
 
 from __future__ import annotations

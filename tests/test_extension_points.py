@@ -1,0 +1,118 @@
+"""docs/extending.md as it stands: its code blocks run here, inside a contact task, and
+what they compute is checked against hand computations; a task from an installed package
+is found through the entry-point group."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from contactmimic.registry import get_task
+from contactmimic.robots.g1 import constants as g1
+
+REPO = Path(__file__).resolve().parents[1]
+ACTION_SCALE = torch.tensor(g1.ACTION_SCALE)
+
+
+def doc_blocks() -> list[str]:
+    text = (REPO / "docs" / "extending.md").read_text()
+    return re.findall(r"```python\n(.*?)```", text, flags=re.S)
+
+
+@pytest.fixture(scope="module")
+def doc_namespace() -> dict:
+    """Every block of the page, run in order; config blocks see a fresh ``cfg``."""
+    ns: dict = {}
+    for block in doc_blocks():
+        if re.search(r"^cfg\.", block, flags=re.M):
+            ns["cfg"] = get_task("Sit-And-Squat").env_cfg()
+        exec(compile(block, "docs/extending.md", "exec"), ns)
+    return ns
+
+
+def test_page_blocks_configure_a_contact_task(doc_namespace: dict) -> None:
+    from contactmimic.managers.reward_manager import RewardManager
+
+    cfg = doc_namespace["cfg"]  # the last config block: the manager line
+    assert cfg.managers.rewards is doc_namespace["ContactPhaseRewardManager"]
+    assert issubclass(cfg.managers.rewards, RewardManager)
+    spec = get_task("My-Sit-And-Squat")
+    assert spec.env_class is doc_namespace["CountingEnv"]
+
+
+def test_custom_manager_term_and_env_run_with_hand_checked_values(doc_namespace: dict) -> None:
+    spec = get_task("My-Sit-And-Squat")
+    cfg = spec.env_cfg()
+    cfg.events = {k: v for k, v in cfg.events.items() if v.mode != "interval"}
+    env = spec.make_env(cfg, num_envs=4, device="cpu")
+    assert isinstance(env, doc_namespace["CountingEnv"])
+    rm = env.reward_manager
+    assert isinstance(rm, doc_namespace["ContactPhaseRewardManager"])
+    cmd = env.command_manager.get_term("motion")
+    assert cmd.p_remove == 0.5 and cmd.p_flip == 0.3  # the replaced settings
+    # worlds 0-1 seated (label on), world 2 seated with the label flipped off, 3 standing
+    seated = torch.nonzero(cmd.orig_labels[:, 0, 0])[:, 0]
+    frame = int(seated[len(seated) // 2])
+    env.reset()
+    for w, (f, flip) in enumerate(((frame, False), (frame, False), (frame, True), (0, False))):
+        cmd.start_episode(torch.arange(4) == w, f, flip=flip)
+    env.refresh_after_state_write(torch.ones(4, dtype=torch.bool))
+    ended_before = float(env.ended_episodes)
+    names = rm.names
+    hold_i = names.index("contact_hold_time")
+    contact_rows = [names.index("contact_label_match"), names.index("contact_distance")]
+    held = torch.zeros(4)
+    ended = 0
+    for _ in range(8):
+        target = cmd.target_labels.clone() > 0.5  # what this step scores
+        hold = (cmd.joint_pos - env.default_joint_pos) / ACTION_SCALE  # track the reference
+        obs, reward, dones, _ = env.step(hold)
+        # the manager: the plain sum plus once more the contact terms where commanded
+        commanded = target.flatten(1).any(-1)
+        plain = rm.step_values.sum(0)
+        extra = rm.step_values[contact_rows].sum(0)
+        expected = plain + torch.where(commanded, extra, torch.zeros(4))
+        assert torch.allclose(reward, expected, atol=1e-6)
+        # the stateful term, counted by hand (it was reset where the episode ended)
+        made = env.object_contacts.force() > 1.0
+        for w in range(4):
+            ok = bool(target[w].any()) and bool((made[w] | ~target[w]).all())
+            held[w] = held[w] + env.step_dt if ok else 0.0
+        value = rm.step_values[hold_i] / (0.1 * env.step_dt)
+        assert torch.allclose(value, held, atol=1e-5)
+        held = torch.where(dones, torch.zeros(4), held)
+        ended += int(dones.sum())
+    assert float(env.ended_episodes) - ended_before == ended
+    assert (held[:2] > 0).all()  # the seated, commanded worlds held their contact
+
+
+def test_task_from_an_installed_package_is_listed(tmp_path: Path) -> None:
+    """A distribution on the path declaring the entry-point group: cm-train --list shows
+    its task (and a second one registered by a function entry)."""
+    (tmp_path / "my_cm_tasks.py").write_text(
+        "from contactmimic.envs.tracking_cfg import make_tracking_env_cfg\n"
+        "from contactmimic.registry import TaskSpec, register_task\n"
+        "from contactmimic.rl.runner_cfg import RunnerCfg\n"
+        "register_task(TaskSpec('Track-From-Package', lambda: make_tracking_env_cfg("
+        "'data/humoto_clips/stand_squat.npz'), lambda: RunnerCfg(experiment_name='pkg'),"
+        " 'a task from an installed package'))\n"
+        "def more():\n"
+        "    register_task(TaskSpec('Track-From-Function', lambda: None, lambda: None, 'x'))\n")
+    dist = tmp_path / "my_cm_tasks-0.1.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: my-cm-tasks\nVersion: 0.1\n")
+    (dist / "entry_points.txt").write_text(
+        "[contactmimic.tasks]\nmine = my_cm_tasks\nmore = my_cm_tasks:more\n")
+    env = dict(os.environ, PYTHONPATH=str(tmp_path))
+    proc = subprocess.run([sys.executable, "-m", "contactmimic.cli.train", "--list"],
+                          cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert "Track-From-Package" in proc.stdout and "a task from an installed package" in proc.stdout
+    assert "Track-From-Function" in proc.stdout
+    assert "Sit-And-Squat" in proc.stdout  # the shipped tasks are still there
