@@ -72,7 +72,7 @@ def test_custom_manager_term_and_env_run_with_hand_checked_values(doc_namespace:
     for _ in range(8):
         target = cmd.target_labels.clone() > 0.5  # what this step scores
         hold = (cmd.joint_pos - env.default_joint_pos) / ACTION_SCALE  # track the reference
-        obs, reward, dones, _ = env.step(hold)
+        _, reward, dones, _ = env.step(hold)
         # the manager: the plain sum plus once more the contact terms where commanded
         commanded = target.flatten(1).any(-1)
         plain = rm.step_values.sum(0)
