@@ -238,3 +238,47 @@ def test_adaptive_kernel_spreads_failures_to_earlier_bins(
         assert torch.allclose(p[[0, 1, 2, 6, 7]], p[0].expand(5))
     finally:
         cmd.kernel, cmd.bin_failed_count = saved_kernel, saved_count
+
+
+def _tensors(obj: object, prefix: str, seen: set[int], out: dict[str, torch.Tensor]) -> None:
+    """Every tensor reachable from ``obj``'s attributes (managers, terms, commands)."""
+    if id(obj) in seen or isinstance(obj, (int, float, str, bool, type)) or obj is None:
+        return
+    seen.add(id(obj))
+    if isinstance(obj, torch.Tensor):
+        out[prefix] = obj
+        return
+    if isinstance(obj, dict):
+        items = obj.items()
+    elif isinstance(obj, (list, tuple)):
+        items = enumerate(obj)
+    elif hasattr(obj, "__dict__") and type(obj).__module__.startswith("contactmimic"):
+        items = vars(obj).items()
+    else:
+        return
+    for k, v in items:
+        _tensors(v, f"{prefix}.{k}", seen, out)
+
+
+def test_step_writes_only_into_persistent_buffers(tracking_env: ManagerBasedRLEnv) -> None:
+    """What a CUDA graph of the step needs, checked on the code it replays: every tensor
+    the env and its managers hold keeps its storage across steps and resets (values are
+    updated in place, nothing is rebound), and the step's outputs come from those buffers."""
+    env = tracking_env
+    env.reset()
+    env.step(torch.zeros(env.num_envs, env.num_actions))  # the eager steps before a capture
+    before: dict[str, torch.Tensor] = {}
+    _tensors(env, "env", set(), before)
+    before.pop("env.obs_buf", None)
+    ptrs = {k: v.data_ptr() for k, v in before.items()}
+    for _ in range(4):
+        env._step_core()  # the graph's body
+    env.reset()
+    after: dict[str, torch.Tensor] = {}
+    _tensors(env, "env", set(), after)
+    rebound = [k for k, p in ptrs.items() if k in after and after[k].data_ptr() != p]
+    assert not rebound, rebound
+    assert len(ptrs) > 50  # the walk reached the managers' buffers
+    obs_ptrs = {k: v.data_ptr() for k, v in env.obs_buf.items()}
+    env._step_core()
+    assert {k: v.data_ptr() for k, v in env.obs_buf.items()} == obs_ptrs
