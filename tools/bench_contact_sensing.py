@@ -19,11 +19,9 @@ import argparse
 import dataclasses
 import datetime
 import json
-import os
 import sys
 from pathlib import Path
 
-os.environ.setdefault("WARP_CACHE_PATH", str(Path.cwd() / ".warp_cache"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_env import _timed, device_name
@@ -45,6 +43,7 @@ def main() -> None:
     p.add_argument("--warmup", type=int, default=10)
     p.add_argument("--json", default=None, help="write the result as JSON here")
     args = p.parse_args()
+    default_warp_cache()  # warp reads it when it initialises, at the first kernel
 
     device = resolve_device(args.device)
     cfg = get_task(args.task).env_cfg()

@@ -14,16 +14,14 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
-import os
 import platform
 import subprocess
 import time
 from pathlib import Path
 
-os.environ.setdefault("WARP_CACHE_PATH", str(Path.cwd() / ".warp_cache"))
-
 import torch
 
+from contactmimic.cli.common import default_warp_cache
 from contactmimic.registry import get_task
 from contactmimic.sim.simulator import resolve_device
 
@@ -75,6 +73,7 @@ def main() -> None:
                        help="CUDA: launch the env step's torch work eagerly (only the physics "
                        "substeps as a graph)")
     args = p.parse_args()
+    default_warp_cache()  # warp reads it when it initialises, at the first kernel
 
     device = resolve_device(args.device)
     spec = get_task(args.task)

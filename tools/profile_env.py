@@ -8,17 +8,14 @@ from __future__ import annotations
 
 import argparse
 import collections
-import os
 import time
 import traceback
-from pathlib import Path
-
-os.environ.setdefault("WARP_CACHE_PATH", str(Path.cwd() / ".warp_cache"))
 
 import torch
 from torch.profiler import ProfilerActivity, profile
 from torch.utils._python_dispatch import TorchDispatchMode
 
+from contactmimic.cli.common import default_warp_cache
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.registry import get_task
 
@@ -70,6 +67,7 @@ def main() -> None:
         "and list the source lines that issue the most",
     )
     args = p.parse_args()
+    default_warp_cache()  # warp reads it when it initialises, at the first kernel
     spec = get_task(args.task)
     env = spec.make_env(spec.env_cfg(), args.num_envs, args.device)
     act = torch.zeros(args.num_envs, env.num_actions, device=env.device)

@@ -26,8 +26,11 @@ def run_cli(main: Callable[[], int | None]) -> int:
 
 
 def default_warp_cache() -> None:
-    """Keep warp's kernel cache inside the workspace unless the user chose one."""
-    os.environ.setdefault("WARP_CACHE_PATH", str(Path.cwd() / ".warp_cache"))
+    """One kernel cache per user, wherever a command is started (a cache per folder would
+    recompile every kernel in each new folder: ~90 s on CPU); ``WARP_CACHE_PATH`` (or
+    ``XDG_CACHE_HOME``) chooses another."""
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    os.environ.setdefault("WARP_CACHE_PATH", str(Path(base) / "contactmimic" / "warp"))
 
 
 def env_cfg_for_run(spec: Any, run: dict[str, Any]) -> Any:
