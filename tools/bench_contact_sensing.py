@@ -26,6 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_env import _timed, device_name
 
+from contactmimic.cli.common import default_warp_cache
 from contactmimic.envs.rl_env import env_contact_slots, env_scene
 from contactmimic.registry import get_task
 from contactmimic.sim.contact_reduction import attach_reducer
