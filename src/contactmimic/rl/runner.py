@@ -44,7 +44,30 @@ def atomic_save(obj: Any, path: str | Path) -> None:
 
 class ContactMimicRunner(OnPolicyRunner):
     """OnPolicyRunner whose checkpoints carry the learning rate and the sampling state,
-    written atomically, plus the compact resume state."""
+    written atomically, plus the compact resume state; in a distributed run it joins the
+    process group that ``rl/distributed.py`` started (NCCL or gloo)."""
+
+    def _configure_multi_gpu(self) -> None:
+        """rsl-rl's multi-GPU settings for an already started process group.
+
+        rsl-rl's own setup starts an NCCL group and requires ``cuda:LOCAL_RANK``; a group
+        started beforehand (``setup_distributed``: NCCL on the rank's card, or gloo on the
+        CPU) is taken as it is, and the rest of rsl-rl's multi-GPU path (parameter
+        broadcast, gradient and normaliser averaging, logging on rank 0) runs unchanged.
+        """
+        dist = torch.distributed
+        if not (dist.is_available() and dist.is_initialized()):
+            super()._configure_multi_gpu()
+            return
+        self.gpu_world_size = dist.get_world_size()
+        self.gpu_global_rank = dist.get_rank()
+        self.gpu_local_rank = int(os.environ.get("LOCAL_RANK", "0"))
+        self.is_distributed = self.gpu_world_size > 1
+        self.cfg["multi_gpu"] = {
+            "global_rank": self.gpu_global_rank,
+            "local_rank": self.gpu_local_rank,
+            "world_size": self.gpu_world_size,
+        } if self.is_distributed else None
 
     def _extra_state(self) -> dict[str, Any]:
         state: dict[str, Any] = {"learning_rate": float(self.alg.learning_rate)}
