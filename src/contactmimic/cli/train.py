@@ -7,6 +7,7 @@ import datetime
 import json
 import os
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -19,6 +20,7 @@ from contactmimic.cli.common import (
     write_json,
 )
 from contactmimic.errors import CheckpointError
+from contactmimic.rl.distributed import check_launch, setup_distributed
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -59,11 +61,20 @@ def build_parser() -> argparse.ArgumentParser:
                        help="CUDA: launch the env step's torch work eagerly (only the physics "
                        "substeps as a graph)")
     p.add_argument("--verbose", action="store_true", help="print rsl-rl's full iteration block")
+    p.add_argument("--distributed", action="store_true",
+                   help="one policy over the processes of a torchrun launch (torchrun "
+                   "--nproc-per-node N -m contactmimic.cli.train --distributed ...): each rank "
+                   "--num-envs worlds on cuda:LOCAL_RANK (or cpu, gloo), seed + rank; rank 0 "
+                   "writes the run folder")
+    p.add_argument("--nproc-per-node", type=int, default=None, metavar="N",
+                   help="start the torchrun launch of N processes itself (implies --distributed)")
     return p
 
 
 def main() -> int:
     args = build_parser().parse_args()
+    args.distributed = args.distributed or args.nproc_per_node is not None
+    check_launch(args.distributed, args.device, args.nproc_per_node, sys.argv[1:])
     from contactmimic.registry import get_task, list_tasks
 
     if args.list:
@@ -79,13 +90,13 @@ def main() -> int:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
     from contactmimic.rl.progress import install_progress_line
     from contactmimic.rl.runner import ContactMimicRunner
-    from contactmimic.sim.simulator import resolve_device
 
-    device = resolve_device(args.device)
+    ranks = setup_distributed(args.distributed, args.device)
+    device = ranks.device
     init_warp(device)
     num_envs = args.num_envs or (4096 if device.startswith("cuda") else 8)
     env_cfg = spec.env_cfg()
-    env_cfg.seed = args.seed
+    env_cfg.seed = args.seed + ranks.rank
     if args.step_graph is not None:
         env_cfg.capture_step_graph = args.step_graph
     if args.contacts_per_world:
@@ -106,7 +117,6 @@ def main() -> int:
             / runner_cfg.experiment_name
             / (stamp + (f"_{args.run_name}" if args.run_name else ""))
         )
-    run_dir.mkdir(parents=True, exist_ok=True)
     record = {
         "task": spec.name,
         "commit": _commit(),
@@ -118,29 +128,37 @@ def main() -> int:
         "resume": args.resume,
         "contacts_per_world": args.contacts_per_world,
         "step_graph": env_cfg.capture_step_graph,
+        **({"distributed": ranks.record()} if args.distributed else {}),
     }
     if resumed is not None:
         record["pieces"] = [*resumed.get("pieces", []), {"resume": args.resume,
                                                           "device": device,
-                                                          "num_envs": num_envs}]
-    write_json(run_dir / "run.json", record)
-    write_json(run_dir / "env_cfg.json", to_jsonable(env_cfg))
-    write_json(run_dir / "agent_cfg.json", to_jsonable(runner_cfg))
+                                                          "num_envs": num_envs,
+                                                          "world_size": ranks.world_size}]
+    if ranks.is_main:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        write_json(run_dir / "run.json", record)
+        write_json(run_dir / "env_cfg.json", to_jsonable(env_cfg))
+        write_json(run_dir / "agent_cfg.json", to_jsonable(runner_cfg))
 
-    torch.manual_seed(args.seed)
-    print(f"task {spec.name} | {num_envs} worlds on {device} | run folder {run_dir}", flush=True)
+    torch.manual_seed(args.seed + ranks.rank)
+    print(f"task {spec.name} | {num_envs} worlds on {device}"
+          + (f" | rank {ranks.rank} of {ranks.world_size}" if args.distributed else "")
+          + (f" | run folder {run_dir}" if ranks.is_main else ""), flush=True)
     env = ManagerBasedRLEnv(env_cfg, num_envs=num_envs, device=device)
     train_cfg = runner_cfg.to_rsl_rl(run_name=args.run_name)
     train_cfg["seed"] = args.seed
     with quiet_stdout(not args.verbose):
-        runner = ContactMimicRunner(env, train_cfg, log_dir=str(run_dir), device=device)
+        runner = ContactMimicRunner(env, train_cfg, device=device,
+                                    log_dir=str(run_dir) if ranks.is_main else None)
     install_progress_line(runner, verbose=args.verbose)
     start = 0
     if args.resume:
         runner.load(str(args.resume), map_location=device)
         start = runner.current_learning_iteration
         print(f"resumed from {args.resume}: iterations {start} to {runner_cfg.max_iterations}")
-    (run_dir / "rsl_rl_cfg.json").write_text(json.dumps(to_jsonable(train_cfg), indent=2))
+    if ranks.is_main:
+        (run_dir / "rsl_rl_cfg.json").write_text(json.dumps(to_jsonable(train_cfg), indent=2))
     remaining = runner_cfg.max_iterations - start
     if remaining <= 0:
         print(f"nothing to do: the run already has {start} of {runner_cfg.max_iterations} "
@@ -151,8 +169,9 @@ def main() -> int:
     record["wall_time_s"] = round(time.monotonic() - t0, 1) + float(
         (resumed or {}).get("wall_time_s", 0.0))
     record["iterations"] = runner.current_learning_iteration + 1
-    write_json(run_dir / "run.json", record)
-    print(f"done: checkpoints and tensorboard events in {run_dir}")
+    if ranks.is_main:
+        write_json(run_dir / "run.json", record)
+        print(f"done: checkpoints and tensorboard events in {run_dir}")
     return 0
 
 

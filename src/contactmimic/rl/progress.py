@@ -13,7 +13,8 @@ from rsl_rl.runners import OnPolicyRunner
 
 def install_progress_line(runner: OnPolicyRunner, verbose: bool = False) -> None:
     """Wrap the runner's logger so each iteration prints
-    ``it N/M | steps/s | mean reward | episode length | ETA`` (tensorboard is untouched)."""
+    ``it N/M | steps/s | mean reward | episode length | ETA`` (tensorboard is untouched).
+    Steps/s count the worlds of all ranks of a distributed run; only rank 0 prints."""
     logger = runner.logger
     original = logger.log
 
@@ -27,7 +28,7 @@ def install_progress_line(runner: OnPolicyRunner, verbose: bool = False) -> None
             return
         it, start_it, total_it = kwargs["it"], kwargs["start_it"], kwargs["total_it"]
         it_time = kwargs["collect_time"] + kwargs["learn_time"]
-        steps = runner.cfg["num_steps_per_env"] * runner.env.num_envs
+        steps = runner.cfg["num_steps_per_env"] * runner.env.num_envs * logger.gpu_world_size
         done = it + 1 - start_it
         eta = logger.tot_time / max(done, 1) * (total_it - start_it - done)
         rew = statistics.mean(logger.rewbuffer) if logger.rewbuffer else float("nan")
