@@ -7,6 +7,15 @@ Raw physics = ``Simulator.step`` (decimation substeps, CUDA graph on GPU) of the
 scene with fixed servo targets; full env = ``env.step`` (actions, physics, commands,
 rewards, terminations, resets, observations). Both are timed after a warm-up that compiles
 every kernel, with the device synchronised around each timed block.
+
+Multi-GPU (one policy over N cards, as ``cm-train --distributed`` trains it): run the same
+tool under torchrun with ``--distributed``; every rank steps ``--num-envs`` worlds on
+``cuda:LOCAL_RANK``, the ranks start each timed block together and the slowest rank's time
+counts; steps/s and PPO samples/s are those of all ranks together. ``--nproc-per-node 1``
+gives the 1-GPU figure in the same form:
+
+    torchrun --standalone --nproc-per-node 2 tools/bench_env.py --distributed \
+        --num-envs 4096 --steps 200 --ppo-iterations 5 --append-md docs/benchmarks.md
 """
 
 from __future__ import annotations
@@ -26,7 +35,7 @@ import torch
 
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.registry import get_task
-from contactmimic.sim.simulator import resolve_device
+from contactmimic.rl.distributed import DistContext, setup_distributed
 
 
 def _sync(device: str) -> None:
@@ -34,13 +43,29 @@ def _sync(device: str) -> None:
         torch.cuda.synchronize()
 
 
-def _timed(fn, steps: int, device: str) -> float:
+def _slowest(seconds: float, ranks: DistContext) -> float:
+    """The longest of the ranks' times (the time itself outside a distributed run)."""
+    if ranks.backend is None:
+        return seconds
+    t = torch.tensor([seconds], dtype=torch.float64, device=ranks.device)
+    torch.distributed.all_reduce(t, op=torch.distributed.ReduceOp.MAX)
+    return float(t.item())
+
+
+def _start_together(ranks: DistContext) -> None:
+    if ranks.backend is not None:
+        torch.distributed.barrier()
+
+
+def _timed(fn, steps: int, device: str, ranks: DistContext | None = None) -> float:
+    ranks = ranks or DistContext(device=device)
     _sync(device)
+    _start_together(ranks)
     t0 = time.perf_counter()
     for _ in range(steps):
         fn()
     _sync(device)
-    return time.perf_counter() - t0
+    return _slowest(time.perf_counter() - t0, ranks)
 
 
 def _commit() -> str:
@@ -69,6 +94,9 @@ def main() -> None:
     p.add_argument("--append-md", default=None, help="append a result row to this Markdown file")
     p.add_argument("--json", default=None, help="write the result as JSON here")
     p.add_argument("--commit", default=None, help="commit to record (default: git's HEAD)")
+    p.add_argument("--distributed", action="store_true",
+                   help="under torchrun: every rank its own worlds on cuda:LOCAL_RANK, PPO "
+                   "with rsl-rl's multi-GPU path (see the module doc)")
     graph = p.add_mutually_exclusive_group()
     graph.add_argument("--step-graph", dest="step_graph", action="store_true", default=None,
                        help="CUDA: replay the whole env step as one CUDA graph (the default)")
@@ -77,10 +105,12 @@ def main() -> None:
                        "substeps as a graph)")
     args = p.parse_args()
 
-    device = resolve_device(args.device)
+    ranks = setup_distributed(args.distributed, args.device)
+    device = ranks.device
     spec = get_task(args.task)
     t_build = time.perf_counter()
     env_cfg = spec.env_cfg()
+    env_cfg.seed += ranks.rank
     if args.step_graph is not None:
         env_cfg.capture_step_graph = args.step_graph
     env = ManagerBasedRLEnv(env_cfg, num_envs=args.num_envs, device=device)
@@ -96,13 +126,16 @@ def main() -> None:
     _sync(device)
     build_s = time.perf_counter() - t_build
 
-    raw_s = _timed(env.sim.step, args.steps, device)
-    env_s = _timed(env_step, args.steps, device)
-    n = args.num_envs
+    raw_s = _timed(env.sim.step, args.steps, device, ranks)
+    env_s = _timed(env_step, args.steps, device, ranks)
+    n = args.num_envs * ranks.world_size  # the worlds of all ranks
+    card = device_name(device)
     result = {
         "date": datetime.date.today().isoformat(),
         "task": args.task,
-        "device": device_name(device),
+        "device": card if ranks.world_size == 1 else f"{ranks.world_size} x {card}",
+        "world_size": ranks.world_size,
+        "num_envs_per_rank": args.num_envs,
         "num_envs": n,
         "decimation": env.cfg.sim.decimation,
         "steps": args.steps,
@@ -118,22 +151,28 @@ def main() -> None:
     result["env_over_raw"] = result["env_steps_per_s"] / result["raw_physics_steps_per_s"]
 
     if args.ppo_iterations > 0:
-        from rsl_rl.runners import OnPolicyRunner
+        from contactmimic.rl.runner import ContactMimicRunner
 
         cfg = spec.runner_cfg()
-        runner = OnPolicyRunner(env, cfg.to_rsl_rl(), log_dir=None, device=device)
+        runner = ContactMimicRunner(env, cfg.to_rsl_rl(), log_dir=None, device=device)
         runner.learn(1)  # warm-up (allocations, autotuning)
         _sync(device)
+        _start_together(ranks)
         t0 = time.perf_counter()
         runner.learn(args.ppo_iterations)
         _sync(device)
-        result["ppo_iteration_s"] = (time.perf_counter() - t0) / args.ppo_iterations
+        result["ppo_iteration_s"] = _slowest(time.perf_counter() - t0, ranks) / args.ppo_iterations
         result["ppo_steps_per_env"] = cfg.num_steps_per_env
+        result["ppo_samples_per_s"] = n * cfg.num_steps_per_env / result["ppo_iteration_s"]
 
+    if not ranks.is_main:
+        return
     print(json.dumps(result, indent=2))
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2))
-    if args.append_md:
+    if args.append_md and args.distributed:
+        _append_multi_gpu_row(args.append_md, result)
+    elif args.append_md:
         ppo = f"{result['ppo_iteration_s']:.3f}" if "ppo_iteration_s" in result else "-"
         mode = "graph" if result["env_step_graph"] else "eager"
         row = (
@@ -145,6 +184,16 @@ def main() -> None:
         )
         with open(args.append_md, "a") as f:
             f.write(row)
+
+
+def _append_multi_gpu_row(path: str, r: dict) -> None:
+    """A row of the Multi-GPU table of docs/benchmarks.md."""
+    ppo_it = f"{r['ppo_iteration_s']:.3f}" if "ppo_iteration_s" in r else "-"
+    ppo_sps = f"{r['ppo_samples_per_s']:,.0f}" if "ppo_samples_per_s" in r else "-"
+    row = (f"| {r['date']} | {r['commit']} | {r['device']} | {r['task']} | "
+           f"{r['num_envs_per_rank']} | {r['env_steps_per_s']:,.0f} | {ppo_it} | {ppo_sps} |\n")
+    with open(path, "a") as f:
+        f.write(row)
 
 
 if __name__ == "__main__":
