@@ -1,4 +1,5 @@
-"""cm-play: replay a trained policy, optionally writing a video and an ONNX export."""
+"""cm-play: replay a trained policy, optionally writing a video and an ONNX export, or
+serving it live in the browser with per-body contact controls (--viewer)."""
 
 from __future__ import annotations
 
@@ -32,6 +33,12 @@ def build_parser() -> argparse.ArgumentParser:
                    "force the task's contact labels on / off (contact tasks)")
     p.add_argument("--contact-bodies", nargs="*", default=None,
                    help="bodies the --contact override applies to (default: the task's bodies)")
+    p.add_argument("--viewer", action="store_true",
+                   help="serve a live web viewer of one world with contact controls instead "
+                   "of a fixed number of steps")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="viewer address (0.0.0.0 to reach it from other machines)")
+    p.add_argument("--port", type=int, default=8080, help="viewer port")
     p.add_argument(
         "--no-terminations",
         action="store_true",
@@ -54,6 +61,10 @@ def read_run(checkpoint: Path) -> dict:
 
 def main() -> int:
     args = build_parser().parse_args()
+    if args.viewer:  # before the minutes of loading: a taken port is reported at once
+        from contactmimic.viewer.server import check_port_free
+
+        check_port_free(args.host, args.port)
     if args.video:  # MuJoCo picks its GL backend when it is first imported
         os.environ.setdefault("MUJOCO_GL", "egl")
     from contactmimic.rl.runner import checkpoint_path
@@ -76,7 +87,13 @@ def main() -> int:
     if args.no_terminations:
         env_cfg.terminations = {k: v for k, v in env_cfg.terminations.items() if v.time_out}
     env_cfg.events = {k: v for k, v in env_cfg.events.items() if v.mode != "interval"}
-    env = ManagerBasedRLEnv(env_cfg, num_envs=args.num_envs, device=device)
+    if args.viewer:
+        # The viewer shows what the policy does with exactly the command the user sets:
+        # no observation noise (it would also make a toggle's effect hard to compare).
+        for group in env_cfg.observations.values():
+            group.enable_corruption = False
+    num_envs = 1 if args.viewer else args.num_envs
+    env = ManagerBasedRLEnv(env_cfg, num_envs=num_envs, device=device)
     runner_cfg = spec.runner_cfg()
     with quiet_stdout():
         runner = ContactMimicRunner(env, runner_cfg.to_rsl_rl(), log_dir=None, device=device)
@@ -91,6 +108,11 @@ def main() -> int:
 
         out = export_onnx(runner.alg.get_policy(), env, spec.name, Path(args.export_onnx))
         print(f"wrote {out}")
+
+    if args.viewer:
+        from contactmimic.viewer.server import serve_policy
+
+        return serve_policy(env, policy, f"cm-play {spec.name}", args.host, args.port)
 
     recorder = None
     if args.video:

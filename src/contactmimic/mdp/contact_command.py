@@ -163,18 +163,25 @@ class ContactMotionCommand(MotionCommand):
         if far and self.num_clips < 2:
             raise ContactMimicError("this task has no far (inflated-geometry) clip")
         m = env_mask
-        self.time_steps.copy_(torch.where(m, frame, self.time_steps))
         self.clip_index.copy_(torch.where(m, int(far), self.clip_index))
-        self.refresh_frame()
         self.flip.copy_(torch.where(m, flip, self.flip))
         self.removed.copy_(torch.where(m, removed, self.removed))
-        saved = self.pose_range, self.velocity_range, self.joint_position_range
-        self.pose_range, self.velocity_range, self.joint_position_range = {}, {}, (0.0, 0.0)
-        try:
-            self._write_reference_state(m)
-        finally:
-            self.pose_range, self.velocity_range, self.joint_position_range = saved
+        self.start_at(m, frame)
         self._write_object(m)
+
+    def switch_trajectory(self, env_mask: torch.Tensor, far: bool, removed: bool) -> None:
+        """Mid-episode (the viewer): follow the near or far keypoints from the same time
+        step, and park or restore the object, without moving the robot. A restored object
+        goes where the followed trajectory has it now. The caller then refreshes
+        kinematics (``env.refresh_after_state_write``)."""
+        if far and self.num_clips < 2:
+            raise ContactMimicError("this task has no far (inflated-geometry) clip")
+        m = env_mask
+        self.clip_index.copy_(torch.where(m, int(far), self.clip_index))
+        self.refresh_frame()
+        moved = m & (self.removed != removed)
+        self.removed.copy_(torch.where(m, removed, self.removed))
+        self._write_object(moved)
 
     @property
     def num_clips(self) -> int:

@@ -352,6 +352,19 @@ class MotionCommand(CommandTerm):
         robot.write_root_state(env_mask, root_pos, root_quat, lin, ang)
         robot.write_joint_state(env_mask, joint_pos, self.ref_joint_vel[ts])
 
+    def start_at(self, env_mask: torch.Tensor, frame: int = 0) -> None:
+        """Put the worlds in ``env_mask`` exactly on the reference at ``frame`` of the
+        trajectory they follow (no reset noise: evaluation and the viewer's restart). The
+        caller then refreshes kinematics (``env.refresh_after_state_write``)."""
+        self.time_steps.copy_(torch.where(env_mask, frame, self.time_steps))
+        self.refresh_frame()
+        saved = self.pose_range, self.velocity_range, self.joint_position_range
+        self.pose_range, self.velocity_range, self.joint_position_range = {}, {}, (0.0, 0.0)
+        try:
+            self._write_reference_state(env_mask)
+        finally:
+            self.pose_range, self.velocity_range, self.joint_position_range = saved
+
     def post_reset(self) -> None:
         """Recompute the robot-relative reference once the reset states are in the sim."""
         self._refresh_relative()

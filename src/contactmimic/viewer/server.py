@@ -1,0 +1,128 @@
+"""Start the web server and run the viewer loops.
+
+The server binds 127.0.0.1 unless told otherwise (``--host 0.0.0.0`` exposes it) and
+takes no file paths or code from the page: every control maps to a fixed action on the
+running session. Clients may come and go; the loop does not depend on any of them.
+"""
+
+from __future__ import annotations
+
+import errno
+import socket
+import time
+from typing import Any
+
+import numpy as np
+
+from contactmimic.errors import ContactMimicError
+
+
+def check_port_free(host: str, port: int) -> None:
+    """One clear error line when another program listens on ``port`` (viser itself would
+    silently move to the next free port, and the printed URL would be wrong)."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as probe:
+        # Same option as the server's own socket, so a port in TIME_WAIT counts as free.
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind((host, port))
+        except OSError as exc:
+            if exc.errno == errno.EADDRINUSE:
+                raise ContactMimicError(
+                    f"port {port} on {host} is already in use (another viewer?); pass "
+                    "--port with a free port") from exc
+            raise ContactMimicError(f"cannot listen on {host}:{port}: {exc.strerror}") from exc
+
+
+def page_url(host: str, port: int) -> str:
+    shown = socket.gethostname() if host in ("0.0.0.0", "::") else host
+    return f"http://{shown}:{port}"
+
+
+def open_server(host: str, port: int, title: str) -> Any:
+    """A running viser server on exactly ``host:port``; prints the page's URL."""
+    check_port_free(host, port)
+    import viser
+
+    from contactmimic.cli.common import quiet_stdout
+
+    with quiet_stdout():  # viser's own banner; the one URL line below is ours
+        server = viser.ViserServer(host=host, port=port, label=title, verbose=False)
+    if server.get_port() != port:  # lost a race for the port after the check
+        stop_server(server)
+        raise ContactMimicError(f"port {port} on {host} is already in use; pass --port "
+                                "with a free port")
+    server.gui.configure_theme(control_width="large", dark_mode=False)
+    print(f"viewer: {page_url(host, port)} (Ctrl-C stops it)", flush=True)
+    return server
+
+
+def serve_policy(env: Any, policy: Any, title: str, host: str, port: int,
+                 max_steps: int | None = None) -> int:
+    """``cm-play --viewer``: play ``policy`` in ``env`` (one world) until interrupted, or
+    for ``max_steps`` steps."""
+    from contactmimic.viewer.controls import PolicyControls
+    from contactmimic.viewer.policy_session import PolicySession
+    from contactmimic.viewer.scene import MujocoScene, part_legend_html
+
+    session = PolicySession(env, policy)
+    server = open_server(host, port, title)
+    scene = MujocoScene(server, env.mj_model, session.contact_bodies)
+    legend = part_legend_html(env.mj_model, env.cfg.object) if env.cfg.object else ""
+    controls = PolicyControls(server, session, legend)
+    rate = StepRate()
+    state = session.state()
+    look_camera_at(server, state.xpos[env.robot.root_body_id])
+    scene.update(state)
+    controls.show(state, 0.0)
+    due = time.perf_counter()
+    try:
+        while max_steps is None or session.steps < max_steps:
+            changed = controls.run_pending()
+            if controls.take_step():
+                session.step()
+                changed = True
+                rate.tick()
+                # Real time times the speed; a slow machine runs as fast as it can instead
+                # of piling up a backlog it would then rush through.
+                due = max(due + env.step_dt / controls.speed.value, time.perf_counter() - 0.1)
+            else:
+                due = time.perf_counter() + 0.02
+            if changed:
+                state = session.state()
+                scene.update(state, show_keypoints=controls.show_keypoints.value)
+                controls.show(state, rate.value)
+            time.sleep(max(0.0, due - time.perf_counter()))
+    finally:
+        stop_server(server)
+    return 0
+
+
+def stop_server(server: Any) -> None:
+    from contactmimic.cli.common import quiet_stdout
+
+    with quiet_stdout():  # viser announces it
+        server.stop()
+
+
+def look_camera_at(server: Any, target: np.ndarray) -> None:
+    """Where a new page's camera starts: the robot and its object, from the front left."""
+    server.initial_camera.look_at = target - np.array([0.0, 0.0, 0.2])
+    server.initial_camera.position = target + np.array([1.8, -2.6, 0.8])
+
+
+class StepRate:
+    """Steps per second over the last second or so."""
+
+    def __init__(self) -> None:
+        self.times: list[float] = []
+
+    def tick(self) -> None:
+        now = time.perf_counter()
+        self.times = [t for t in self.times if now - t < 1.0] + [now]
+
+    @property
+    def value(self) -> float:
+        if len(self.times) < 2:
+            return 0.0
+        return (len(self.times) - 1) / max(self.times[-1] - self.times[0], 1e-6)
