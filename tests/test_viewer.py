@@ -197,3 +197,23 @@ def test_port_in_use_is_one_clear_error(capsys: pytest.CaptureFixture[str]) -> N
     server, port = _server()
     stop_server(server)
     assert capsys.readouterr().out.strip() == f"viewer: http://127.0.0.1:{port} (Ctrl-C stops it)"
+
+
+def test_clip_viewer_serves_a_clip_with_its_far_variant(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    from pathlib import Path
+
+    from contactmimic.motion.clip import load_clip
+    from contactmimic.viewer.clip_viewer import far_variant_path, labels_html, serve_clip
+
+    clips = Path(__file__).resolve().parents[1] / "data" / "humoto_clips"
+    near = clips / "sit_and_squat.npz"
+    assert far_variant_path(near) is None
+    assert far_variant_path(clips / "kick_chair.npz") == clips / "kick_chair_far.npz"
+    clip = load_clip(near)
+    on = int(clip.contact_command[:, 0].argmax())
+    assert 'data-body="pelvis" data-label="on"' in labels_html(clip, on)
+    assert 'data-body="pelvis" data-label="off"' in labels_html(clip, 0)
+    port = _free_port()
+    assert serve_clip(clips / "kick_chair.npz", "127.0.0.1", port, max_seconds=0.5) == 0
+    assert capsys.readouterr().out.startswith(f"viewer: http://127.0.0.1:{port}")

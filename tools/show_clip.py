@@ -1,8 +1,10 @@
 """Look at a clip: kinematic replay with its object (contact bodies highlighted red while
-their label is on) to MP4, and a PNG timeline of the contact labels.
+their label is on) to MP4, a PNG timeline of the contact labels, or a web page to scrub
+it with its labels and far variant.
 
     python tools/show_clip.py data/humoto_clips/sit_and_squat.npz --video out.mp4 \
         --timeline out.png
+    python tools/show_clip.py data/humoto_clips/kick_chair.npz --viewer [--port 8080]
 """
 
 from __future__ import annotations
@@ -20,38 +22,10 @@ import numpy as np
 from contactmimic.cli.video import open_renderer
 from contactmimic.errors import ContactMimicError
 from contactmimic.motion.clip import MotionClip, load_clip
-from contactmimic.motion.fk import clip_frame_qpos
 from contactmimic.robots.g1 import constants as g1
+from contactmimic.viewer.clip_viewer import build_model, serve_clip, set_frame
 
 HIGHLIGHT = np.array([0.9, 0.1, 0.1, 1.0], dtype=np.float32)
-
-
-def clip_object(clip: MotionClip):  # -> ObjectCfg | None
-    from contactmimic.objects.serialize import object_from_dict
-
-    desc = clip.metadata.get("object")
-    return object_from_dict(desc) if desc else None
-
-
-def build_model(clip: MotionClip) -> tuple[mujoco.MjModel, object]:
-    from contactmimic.sim.scene import SceneCfg, compile_scene
-
-    obj = clip_object(clip)
-    editors = ()
-    if obj is not None:
-        from contactmimic.objects.mjcf import object_editor
-
-        editors = (object_editor(obj),)
-    return compile_scene(SceneCfg(editors=editors)), obj
-
-
-def set_frame(m: mujoco.MjModel, d: mujoco.MjData, clip: MotionClip, t: int, obj) -> None:
-    clip_frame_qpos(m, clip, t, d.qpos)
-    if obj is not None and clip.object_pose is not None:
-        from contactmimic.objects.mjcf import set_object_pose
-
-        set_object_pose(m, d, obj, clip.object_pose[t, :3], clip.object_pose[t, 3:])
-    mujoco.mj_forward(m, d)
 
 
 def render_video(clip: MotionClip, out: Path, width: int = 640, height: int = 480) -> Path:
@@ -133,8 +107,13 @@ def main() -> int:
     p.add_argument("clip", type=Path)
     p.add_argument("--video", type=Path, default=None)
     p.add_argument("--timeline", type=Path, default=None)
+    p.add_argument("--viewer", action="store_true", help="serve a web page to scrub the clip")
+    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--port", type=int, default=8080)
     args = p.parse_args()
     try:
+        if args.viewer:
+            return serve_clip(args.clip, args.host, args.port)
         clip = load_clip(args.clip, expected_joint_names=g1.JOINT_NAMES)
         if args.video:
             print(f"wrote {render_video(clip, args.video)}")
@@ -143,6 +122,8 @@ def main() -> int:
     except ContactMimicError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        return 130
     return 0
 
 

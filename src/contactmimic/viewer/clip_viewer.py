@@ -1,0 +1,128 @@
+"""Kinematic clip player (``tools/show_clip.py --viewer``): scrub a clip with its object,
+its keypoints and its contact labels, and switch to its far (inflated-geometry) variant."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from contactmimic.motion.clip import MotionClip, load_clip
+from contactmimic.motion.fk import clip_frame_qpos
+from contactmimic.robots.g1 import constants as g1
+from contactmimic.viewer.controls import short
+from contactmimic.viewer.policy_session import WorldState
+
+
+def clip_object(clip: MotionClip) -> Any:  # ObjectCfg | None
+    from contactmimic.objects.serialize import object_from_dict
+
+    desc = clip.metadata.get("object")
+    return object_from_dict(desc) if desc else None
+
+
+def build_model(clip: MotionClip) -> tuple[mujoco.MjModel, Any]:
+    """The robot and the clip's object (if any) in one MuJoCo model."""
+    from contactmimic.sim.scene import SceneCfg, compile_scene
+
+    obj = clip_object(clip)
+    editors = ()
+    if obj is not None:
+        from contactmimic.objects.mjcf import object_editor
+
+        editors = (object_editor(obj),)
+    return compile_scene(SceneCfg(editors=editors)), obj
+
+
+def set_frame(m: mujoco.MjModel, d: mujoco.MjData, clip: MotionClip, t: int, obj: Any) -> None:
+    """Pose robot and object at frame ``t`` of ``clip`` (kinematics only)."""
+    clip_frame_qpos(m, clip, t, d.qpos)
+    if obj is not None and clip.object_pose is not None:
+        from contactmimic.objects.mjcf import set_object_pose
+
+        set_object_pose(m, d, obj, clip.object_pose[t, :3], clip.object_pose[t, 3:])
+    mujoco.mj_forward(m, d)
+
+
+def far_variant_path(path: Path) -> Path | None:
+    """``<name>_far.npz`` beside ``<name>.npz``, as tools/make_clips.py writes them."""
+    far = path.with_name(f"{path.stem}_far{path.suffix}")
+    return far if far.is_file() and not path.stem.endswith("_far") else None
+
+
+def labels_html(clip: MotionClip, t: int) -> str:
+    """One row per contact body: its label at frame ``t`` and the parts it touches."""
+    rows = []
+    labels = clip.contact_labels
+    for b, body in enumerate(clip.contact_body_names):
+        parts = [] if labels is None else [
+            p for i, p in enumerate(clip.object_part_names) if labels[t, b, i]]
+        mark = ('<b style="color:#c89600">&#9679; on</b>' if parts
+                else '<span style="color:#888">&#9675; off</span>')
+        rows.append(f'<tr data-body="{body}" data-label="{"on" if parts else "off"}">'
+                    f"<td>{short(body)}</td><td>{mark}</td><td>{', '.join(parts)}</td></tr>")
+    return ('<table class="cm-label-table" style="font-size:0.8em;width:100%">'
+            f'<tr><th>body</th><th>label</th><th>parts</th></tr>{"".join(rows)}</table>')
+
+
+def clip_state(m: mujoco.MjModel, d: mujoco.MjData, clip: MotionClip, t: int,
+               obj: Any) -> WorldState:
+    set_frame(m, d, clip, t, obj)
+    command = clip.contact_command[t].astype(np.float32)
+    n = len(command)
+    return WorldState(xpos=d.xpos.copy(), xquat=d.xquat.copy(), keypoints=clip.body_pos_w[t],
+                      time_step=t, num_frames=clip.num_frames, commanded=command,
+                      clip_label=command, force=np.zeros(n), touching=np.zeros(n, dtype=bool))
+
+
+def serve_clip(path: Path, host: str, port: int, max_seconds: float | None = None) -> int:
+    """Serve the clip player until interrupted (or for ``max_seconds``)."""
+    from contactmimic.viewer.scene import MujocoScene, part_legend_html
+    from contactmimic.viewer.server import look_camera_at, open_server, stop_server
+
+    clips = {"near": load_clip(path, expected_joint_names=g1.JOINT_NAMES)}
+    far = far_variant_path(path)
+    clip = clips["near"]
+    if far is not None:
+        far_clip = load_clip(far, expected_joint_names=g1.JOINT_NAMES)
+        if far_clip.object_pose is None and clip.object_pose is not None:
+            # The far motion goes around the object, which rests where the motion starts.
+            rest = np.repeat(clip.object_pose[:1], far_clip.num_frames, axis=0)
+            far_clip = dataclasses.replace(far_clip, object_pose=rest)
+        clips["far"] = far_clip
+    m, obj = build_model(clip)
+    d = mujoco.MjData(m)
+    server = open_server(host, port, f"clip {path.stem}")
+    scene = MujocoScene(server, m, clip.contact_body_names)
+    gui = server.gui
+    frame = gui.add_slider("Frame", min=0, max=clip.num_frames - 1, step=1, initial_value=0)
+    playing = gui.add_checkbox("Play", initial_value=False)
+    variant = gui.add_dropdown("Keypoints", tuple(clips), initial_value="near")
+    status = gui.add_markdown("")
+    if obj is not None:
+        gui.add_html(part_legend_html(m, obj))
+    table = gui.add_html("")
+    look_camera_at(server, clip.root_pos[0])
+    shown: tuple[int, str] | None = None
+    started = time.perf_counter()
+    try:
+        while max_seconds is None or time.perf_counter() - started < max_seconds:
+            if playing.value:  # real time: clips are at the policy rate
+                frame.value = (int(frame.value) + 1) % clip.num_frames
+            now = (int(frame.value), str(variant.value))
+            if now != shown:
+                shown = now
+                current = clips[now[1]]
+                t = min(now[0], current.num_frames - 1)
+                scene.update(clip_state(m, d, current, t, obj))
+                status.content = (f"t = {t / current.fps:.2f} s / {current.duration:.2f} s · "
+                                  f"{current.metadata.get('variant', now[1])}")
+                table.content = labels_html(current, t)
+            time.sleep(1.0 / clip.fps)
+    finally:
+        stop_server(server)
+    return 0
