@@ -116,3 +116,20 @@ def test_task_from_an_installed_package_is_listed(tmp_path: Path) -> None:
     assert "Track-From-Package" in proc.stdout and "a task from an installed package" in proc.stdout
     assert "Track-From-Function" in proc.stdout
     assert "Sit-And-Squat" in proc.stdout  # the shipped tasks are still there
+
+
+def test_a_term_of_the_wrong_shape_is_one_error_at_build() -> None:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
+    from contactmimic.errors import ContactMimicError
+    from contactmimic.managers.term_cfg import RewardTermCfg
+
+    def per_joint(env) -> torch.Tensor:  # (N, 29): forgot to sum over joints
+        return env.robot.joint_pos.abs()
+
+    cfg = get_task("Track-Stand-Squat").env_cfg()
+    cfg.rewards["per_joint"] = RewardTermCfg(per_joint, weight=-0.1)
+    with pytest.raises(ContactMimicError) as err:
+        ManagerBasedRLEnv(cfg, num_envs=2, device="cpu")
+    message = str(err.value)
+    assert "reward term 'per_joint'" in message and "(2, 29)" in message
+    assert "(2,)" in message and "\n" not in message

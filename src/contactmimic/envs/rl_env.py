@@ -20,6 +20,7 @@ from tensordict import TensorDict
 from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.errors import ContactMimicError
 from contactmimic.managers.action_manager import ActionManager
+from contactmimic.managers.base import check_term_shapes
 from contactmimic.managers.command_manager import CommandManager
 from contactmimic.managers.event_manager import EventManager
 from contactmimic.managers.observation_manager import ObservationManager
@@ -108,6 +109,7 @@ class ManagerBasedRLEnv(VecEnv):
         """Why the step-graph capture failed (the env then steps eagerly), else None."""
         self.obs_buf: TensorDict | None = None
 
+        check_term_shapes(self)
         self.event_manager.apply("startup")
         everyone = torch.ones(num_envs, dtype=torch.bool, device=dev)
         self._reset(everyone, log=False)

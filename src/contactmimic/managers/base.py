@@ -69,3 +69,27 @@ def _check_params(name: str, cfg: TermCfg) -> None:
     ]
     if missing:
         raise ContactMimicError(f"term '{name}': missing parameter(s) {missing} in its config")
+
+
+def check_term_shapes(env: Any) -> None:
+    """Evaluate every function term once at build time and check its shape: rewards and
+    terminations give one value per world (N,), observation terms (N, k). A wrong shape is
+    one error naming the term (class terms keep state, so they are checked when used)."""
+    n = env.num_envs
+    checks = [("reward", t, False) for t in env.reward_manager.terms]
+    checks += [("termination", t, False) for t in env.termination_manager.terms]
+    checks += [("observation", t, True) for g in env.observation_manager.terms.values()
+               for t in g]
+    for kind, term, per_world_vector in checks:
+        if inspect.isclass(term.cfg.func):
+            continue
+        value = term(env)
+        shape = tuple(value.shape) if isinstance(value, torch.Tensor) else type(value).__name__
+        ok = isinstance(value, torch.Tensor) and (
+            value.dim() >= 1 and value.shape[0] == n if per_world_vector else shape == (n,))
+        if not ok:
+            want = f"({n}, k)" if per_world_vector else f"({n},)"
+            raise ContactMimicError(
+                f"{kind} term '{term.name}' ({term.cfg.func.__name__}) returns {shape}; it must "
+                f"return a tensor of shape {want}, one {'row' if per_world_vector else 'value'}"
+                " per world")

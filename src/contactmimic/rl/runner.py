@@ -47,6 +47,14 @@ class ContactMimicRunner(OnPolicyRunner):
     written atomically, plus the compact resume state; in a distributed run it joins the
     process group that ``rl/distributed.py`` started (NCCL or gloo)."""
 
+    def __init__(self, env: Any, train_cfg: dict, log_dir: str | None = None,
+                 device: str = "cpu") -> None:
+        super().__init__(env, train_cfg, log_dir=log_dir, device=device)
+        # rsl-rl stores the git diff of the repositories it is told about (its own, which a
+        # pip install does not keep in git: one "Could not find git repository" line per
+        # run). Record this checkout's instead, when it is one.
+        self.logger.git_status_repos = _git_checkouts()
+
     def _configure_multi_gpu(self) -> None:
         """rsl-rl's multi-GPU settings for an already started process group.
 
@@ -132,6 +140,14 @@ class ContactMimicRunner(OnPolicyRunner):
             if current is not None and current.shape == counts.shape:
                 current.copy_(counts.to(current.device))
         return infos
+
+
+def _git_checkouts() -> list[str]:
+    """This package's file, if it lives in a git checkout (nothing otherwise)."""
+    import contactmimic
+
+    here = Path(contactmimic.__file__).resolve()
+    return [str(here)] if any((p / ".git").exists() for p in here.parents) else []
 
 
 def checkpoint_path(checkpoint: str | None, policy: str | None) -> Path:
