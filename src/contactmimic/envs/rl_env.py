@@ -9,6 +9,7 @@ world masks, so the step never waits on the host.
 from __future__ import annotations
 
 import dataclasses
+import sys
 from collections.abc import Callable, Hashable
 from typing import Any
 
@@ -24,6 +25,7 @@ from contactmimic.managers.command_manager import CommandManager
 from contactmimic.managers.event_manager import EventManager
 from contactmimic.managers.observation_manager import ObservationManager
 from contactmimic.managers.reward_manager import RewardManager
+from contactmimic.managers.term_cfg import TerminationTermCfg
 from contactmimic.managers.termination_manager import TerminationManager
 from contactmimic.sim.contact_reduction import ContactSlot, attach_reducer
 from contactmimic.sim.contact_sensors import ContactSensorView, contact_pair_slots
@@ -91,7 +93,7 @@ class ManagerBasedRLEnv(VecEnv):
         self.action_manager = ActionManager(cfg.actions, self)
         self.num_actions = self.action_manager.total_dim
         self.command_manager = CommandManager(cfg.commands, self)
-        self.termination_manager = TerminationManager(cfg.terminations, self)
+        self.termination_manager = TerminationManager(self._termination_terms(), self)
         self.reward_manager = RewardManager(cfg.rewards, self)
         self.event_manager = EventManager(cfg.events, self)
         self.observation_manager = ObservationManager(cfg.observations, self)
@@ -101,6 +103,7 @@ class ManagerBasedRLEnv(VecEnv):
         self._log_last = torch.zeros(0, device=dev)
         self._log_count = torch.zeros((), device=dev)
         self._steps_in_log_window = 0
+        self._diverged_in_window = torch.zeros((), device=dev)
 
         self._constants: dict[Hashable, Any] = {}
         self._actions_in = torch.zeros(num_envs, self.num_actions, device=dev)
@@ -127,6 +130,17 @@ class ManagerBasedRLEnv(VecEnv):
         if value is None:
             value = self._constants[key] = build()
         return value
+
+    def _termination_terms(self) -> dict[str, TerminationTermCfg]:
+        """The task's terminations plus ``diverged`` while the divergence guard is on: a
+        world the guard caught must restart even where a tool dropped the failure terms
+        (``cm-play --no-terminations``)."""
+        terms = dict(self.cfg.terminations)
+        if self.sim.divergence_guard is not None and "diverged" not in terms:
+            from contactmimic.mdp.terminations import diverged
+
+            terms["diverged"] = TerminationTermCfg(func=diverged)
+        return terms
 
     # ----------------------------------------------------------------- VecEnv
     def get_observations(self) -> TensorDict:
@@ -155,7 +169,9 @@ class ManagerBasedRLEnv(VecEnv):
         self.episode_length_buf += 1
         self.command_manager.refresh_state()
         self._dones.copy_(self.termination_manager.compute())
-        self._rewards.copy_(self.reward_manager.compute(self.step_dt))
+        diverged = self.sim.diverged
+        self._rewards.copy_(self.reward_manager.compute(self.step_dt, void=diverged))
+        self._diverged_in_window += diverged.sum()
         self._time_outs.copy_(self.termination_manager.time_outs)
         self.command_manager.compute(self.step_dt)
         self._reset(self._dones)
@@ -258,8 +274,26 @@ class ManagerBasedRLEnv(VecEnv):
         self._log_last = torch.where(self._log_count > 0, mean, self._log_last)
         self._log_sums.zero_()
         self._log_count.zero_()
+        logs = {k: self._log_last[i] for i, k in enumerate(self._log_keys)}
+        logs["Faults/diverged"] = self._diverged_in_window.clone()
+        self._warn_if_diverging(self._steps_in_log_window)
+        self._diverged_in_window.zero_()
         self._steps_in_log_window = 0
-        return {k: self._log_last[i] for i, k in enumerate(self._log_keys)}
+        return logs
+
+    def _warn_if_diverging(self, steps: int) -> None:
+        """One line when the window's share of diverged world-steps passes the configured
+        rate (one host read per rollout, like the overflow check)."""
+        guard = self.sim.divergence_guard
+        if guard is None or steps == 0:
+            return
+        count = int(self._diverged_in_window.item())
+        rate = count / (steps * self.num_envs)
+        if rate > guard.cfg.warn_rate:
+            print(f"warning: {count} of {steps * self.num_envs} world-steps diverged in the "
+                  f"last {steps} steps ({rate:.2%} > SimCfg.divergence.warn_rate "
+                  f"{guard.cfg.warn_rate:.2%}); those worlds were reset, but check the "
+                  "randomisation ranges and the actuator gains", file=sys.stderr, flush=True)
 
     def close(self) -> None:
         pass

@@ -23,12 +23,17 @@ class RewardManager:
     def names(self) -> list[str]:
         return [t.name for t in self.terms]
 
-    def compute(self, dt: float) -> torch.Tensor:
-        self.reward_buf.zero_()
+    def compute(self, dt: float, void: torch.Tensor | None = None) -> torch.Tensor:
+        """The step's reward; worlds in the bool mask ``void`` (diverged) get zero, in the
+        episode sums too."""
         for i, term in enumerate(self.terms):
-            value = term(self.env) * (term.cfg.weight * dt)  # type: ignore[attr-defined]
-            self.step_values[i] = value
-            self.reward_buf += value
+            weight = term.cfg.weight  # type: ignore[attr-defined]
+            self.step_values[i] = term(self.env) * (weight * dt)
+        if void is not None:
+            self.step_values.masked_fill_(void[None, :], 0.0)
+        self.reward_buf.zero_()
+        for i in range(len(self.terms)):
+            self.reward_buf += self.step_values[i]
         self.episode_sums += self.step_values
         return self.reward_buf
 

@@ -19,6 +19,12 @@ def time_out(env: Any) -> torch.Tensor:
     return env.episode_length_buf >= env.max_episode_length
 
 
+def diverged(env: Any) -> torch.Tensor:
+    """The world's physics blew up in the last step (non-finite or out-of-bound state, see
+    ``sim/divergence.py``); the guard already put it at rest, the reset restarts it."""
+    return env.sim.diverged
+
+
 def motion_ended(env: Any, command_name: str) -> torch.Tensor:
     """The reference clip reached its last frame (a time-out, not a failure)."""
     return _motion(env, command_name).at_end

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import mujoco
@@ -25,16 +25,19 @@ import torch
 import warp as wp
 
 from contactmimic.errors import ContactMimicError, DeviceError, SimulationBufferOverflowError
+from contactmimic.sim.divergence import DivergenceCfg, DivergenceGuard
 
 # Overflow bits that mean contacts or constraints were dropped (solver iteration limits are
-# not losses and are left out on purpose).
+# not losses and are left out on purpose), each with the buffer setting that holds them.
+_CONTACTS = "SimCfg.contacts_per_world (cm-train --contacts-per-world N)"
+_CONSTRAINTS = "SimCfg.constraints_per_world (cm-train --constraints-per-world N)"
 _LOSSY_OVERFLOWS = {
-    int(mjw.OverflowType.NEFC): "constraint rows (njmax)",
-    int(mjw.OverflowType.NJMAX_NNZ): "constraint Jacobian non-zeros (njmax_nnz)",
-    int(mjw.OverflowType.BROADPHASE): "broadphase contact candidates (naconmax)",
-    int(mjw.OverflowType.NARROWPHASE): "contacts (naconmax)",
-    int(mjw.OverflowType.CCD): "CCD contacts (naccdmax)",
-    int(mjw.OverflowType.CONTACT_MATCH): "contact sensor matches",
+    int(mjw.OverflowType.NEFC): ("constraint rows (njmax)", _CONSTRAINTS),
+    int(mjw.OverflowType.NJMAX_NNZ): ("constraint Jacobian non-zeros (njmax_nnz)", _CONSTRAINTS),
+    int(mjw.OverflowType.BROADPHASE): ("broadphase contact candidates (naconmax)", _CONTACTS),
+    int(mjw.OverflowType.NARROWPHASE): ("contacts (naconmax)", _CONTACTS),
+    int(mjw.OverflowType.CCD): ("CCD contacts (naccdmax)", _CONTACTS),
+    int(mjw.OverflowType.CONTACT_MATCH): ("contact sensor matches", _CONTACTS),
 }
 
 
@@ -54,6 +57,8 @@ class SimCfg:
     overflow_check_interval: int = 24
     """Control steps between (host-synchronising) overflow checks; 0 disables the cadence
     (``check_overflow`` can still be called)."""
+    divergence: DivergenceCfg = field(default_factory=DivergenceCfg)
+    """Which worlds count as diverged after a physics step (``sim/divergence.py``)."""
 
 
 def resolve_device(device: str | None) -> str:
@@ -116,8 +121,7 @@ class Simulator:
                 f"mujoco-warp buffer overflow: the initial state has {self.mj_data.ncon} "
                 f"contacts and {self.mj_data.nefc} constraint rows but the buffers hold "
                 f"{self.contacts_per_world} contacts and {self.constraints_per_world} "
-                "constraint rows per world; raise SimCfg.contacts_per_world / "
-                "constraints_per_world (cm-train --contacts-per-world N) and rerun"
+                f"constraint rows per world; raise {_CONTACTS} / {_CONSTRAINTS} and rerun"
             )
 
         with wp.ScopedDevice(self.wp_device):
@@ -144,6 +148,16 @@ class Simulator:
         self._contact_force_w: torch.Tensor | None = None
         self._after_physics: list[Callable[[], object]] = []
         self._kinematics_hooks: list[Callable[[], None]] = []
+        self.divergence_guard: DivergenceGuard | None = None
+        if cfg.divergence.enabled:
+            # the initial (keyframe) configuration is where a diverged world waits for reset
+            self.divergence_guard = DivergenceGuard(
+                cfg.divergence, self.mj_data.qpos, self.wp_data, num_worlds, self.wp_device)
+        self.diverged = (
+            self.divergence_guard.diverged if self.divergence_guard is not None
+            else torch.zeros(num_worlds, dtype=torch.bool, device=self.device))
+        """(N,) bool: the world diverged in the last physics step and was put at rest in the
+        initial configuration (always False with the guard off)."""
 
     # ------------------------------------------------------------------ views
     def _bind_views(self) -> None:
@@ -239,7 +253,12 @@ class Simulator:
     def _substeps(self) -> None:
         for _ in range(self.cfg.decimation):
             mjw.step(self.wp_model, self.wp_data)
+        guard = self.divergence_guard
+        if guard is not None:  # before anything reads the state of a world that blew up
+            guard.check()
         self._contact_forces()  # once per control step, from the last substep's contacts
+        if guard is not None and self._contact_force is not None:
+            guard.zero_contact_forces(self._contact_force)
         # mj_step leaves body poses and velocities as they were before its integration; one
         # kinematics pass makes them those of the new qpos/qvel, which everything after the
         # physics (terminations, rewards, observations) reads.
@@ -345,13 +364,14 @@ class Simulator:
         """Raise if any world dropped contacts or constraints since the last check."""
         self._steps_since_check = 0
         flags = _or_reduce(self.overflow)
-        lossy = [what for bit, what in _LOSSY_OVERFLOWS.items() if flags & bit]
-        if lossy:
+        lost = [entry for bit, entry in _LOSSY_OVERFLOWS.items() if flags & bit]
+        if lost:
+            what = ", ".join(w for w, _ in lost)
+            settings = " and ".join(dict.fromkeys(setting for _, setting in lost))
             raise SimulationBufferOverflowError(
-                f"mujoco-warp buffer overflow: {', '.join(lossy)} exceeded with "
+                f"mujoco-warp buffer overflow: {what} exceeded with "
                 f"{self.contacts_per_world} contacts and {self.constraints_per_world} "
-                "constraint rows per world; raise SimCfg.contacts_per_world / "
-                "constraints_per_world (cm-train --contacts-per-world N) and rerun"
+                f"constraint rows per world; raise {settings} and rerun"
             )
         self.overflow.zero_()
 
