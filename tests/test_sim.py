@@ -106,22 +106,41 @@ def box_grid(z: float) -> list[tuple[float, float, float]]:
     return [(0.3 * i, 0.3 * j, z) for i in range(4) for j in range(2)]  # 8 boxes
 
 
-def test_buffer_overflow_raises_one_line_error() -> None:
+def shrink_until_overflow(field: str, sizes: tuple[int, ...], **fixed: int) -> tuple[int, str]:
+    """Halve one buffer (``SimCfg.<field>``) of the 8-box scene until a second of physics
+    overflows it; returns the size that overflowed and the error's message."""
     # 5 mm above the floor: no contact at start, 8 boxes x 4 points once they land
     mjm = mujoco.MjModel.from_xml_string(boxes_xml(box_grid(HALF + 0.005)))
-    cfg = SimCfg(
-        decimation=4, contacts_per_world=2, constraints_per_world=8, overflow_check_interval=1
-    )
-    sim = Simulator(mjm, num_worlds=2, device="cpu", cfg=cfg)
-    with pytest.raises(SimulationBufferOverflowError) as info:
-        run(sim, 10)  # lands within ~0.03 s; checked after every control step
-    msg = str(info.value)
-    assert isinstance(info.value, ContactMimicError)
-    assert "\n" not in msg
-    assert "overflow" in msg
-    assert "exceeded" in msg and ("(naconmax)" in msg or "(njmax)" in msg)  # what overflowed
-    assert "2 contacts and 8 constraint rows per world" in msg
-    assert "SimCfg.contacts_per_world" in msg and "constraints_per_world" in msg
+    for size in sizes:
+        cfg = SimCfg(decimation=4, overflow_check_interval=1, **{field: size}, **fixed)
+        sim = Simulator(mjm, num_worlds=2, device="cpu", cfg=cfg)
+        try:
+            run(sim, 10)  # lands within ~0.03 s; checked after every control step
+        except SimulationBufferOverflowError as exc:
+            assert isinstance(exc, ContactMimicError)
+            return size, str(exc)
+    raise AssertionError(f"{field} never overflowed at {sizes}")
+
+
+def test_contact_buffer_overflow_names_the_contact_setting() -> None:
+    size, msg = shrink_until_overflow("contacts_per_world", (32, 16, 8),
+                                      constraints_per_world=512)
+    assert size == 16  # 32 contacts once landed: 32 holds them, 16 does not
+    assert "\n" not in msg and msg.startswith("mujoco-warp buffer overflow: ")
+    assert "(naconmax) exceeded with 16 contacts and 512 constraint rows per world" in msg
+    assert "raise SimCfg.contacts_per_world (cm-train --contacts-per-world N) and" in msg
+    assert "constraints_per_world" not in msg
+
+
+def test_constraint_buffer_overflow_names_the_constraint_setting() -> None:
+    size, msg = shrink_until_overflow("constraints_per_world", (128, 64),
+                                      contacts_per_world=64)
+    assert size == 64  # 32 contacts x 4 pyramid rows = 128 rows
+    assert "\n" not in msg and msg.startswith("mujoco-warp buffer overflow: ")
+    assert "constraint rows (njmax)" in msg and "(naconmax)" not in msg
+    assert "with 64 contacts and 64 constraint rows per world" in msg
+    assert "raise SimCfg.constraints_per_world (cm-train --constraints-per-world N)" in msg
+    assert "contacts_per_world" not in msg
 
 
 def test_overflow_in_initial_state_raises_one_line_error() -> None:

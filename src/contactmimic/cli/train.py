@@ -52,6 +52,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="contact buffer slots per world (default: sized from the scene)",
     )
+    p.add_argument(
+        "--constraints-per-world",
+        type=int,
+        default=None,
+        help="constraint rows per world (default: sized from the contacts and joint limits)",
+    )
     graph = p.add_mutually_exclusive_group()
     graph.add_argument("--step-graph", dest="step_graph", action="store_true", default=None,
                        help="CUDA: replay the whole env step as one CUDA graph (the default)")
@@ -90,6 +96,8 @@ def main() -> int:
         env_cfg.capture_step_graph = args.step_graph
     if args.contacts_per_world:
         env_cfg.sim.contacts_per_world = args.contacts_per_world
+    if args.constraints_per_world:
+        env_cfg.sim.constraints_per_world = args.constraints_per_world
     runner_cfg = spec.runner_cfg()
     if args.max_iterations is not None:
         runner_cfg.max_iterations = args.max_iterations
@@ -117,6 +125,7 @@ def main() -> int:
         "max_iterations": runner_cfg.max_iterations,
         "resume": args.resume,
         "contacts_per_world": args.contacts_per_world,
+        "constraints_per_world": args.constraints_per_world,
         "step_graph": env_cfg.capture_step_graph,
     }
     if resumed is not None:
@@ -189,6 +198,8 @@ def _resumed_run(args: argparse.Namespace) -> dict | None:
         args.num_envs = run.get("num_envs")
     if args.contacts_per_world is None:
         args.contacts_per_world = run.get("contacts_per_world")
+    if args.constraints_per_world is None:
+        args.constraints_per_world = run.get("constraints_per_world")
     if args.max_iterations is None:
         args.max_iterations = run.get("max_iterations")
     return run
