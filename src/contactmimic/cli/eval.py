@@ -78,6 +78,7 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
     with quiet_stdout():
         runner = ContactMimicRunner(env, spec.runner_cfg().to_rsl_rl(), log_dir=None,
                                     device=device)
+    runner.task_name = spec.name
     try:
         runner.load(str(ckpt), map_location=device)
     except CheckpointError as exc:

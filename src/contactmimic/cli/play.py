@@ -49,7 +49,11 @@ def read_run(checkpoint: Path) -> dict:
             f"{run_json} missing: --checkpoint must point into a cm-train run folder "
             "(or --policy to a shipped policy folder)"
         )
-    return json.loads(run_json.read_text())
+    run = json.loads(run_json.read_text())
+    from contactmimic.rl.runner import check_checkpoint_task
+
+    check_checkpoint_task(checkpoint, run["task"])  # truncated or foreign: before the env
+    return run
 
 
 def main() -> int:
@@ -80,6 +84,7 @@ def main() -> int:
     runner_cfg = spec.runner_cfg()
     with quiet_stdout():
         runner = ContactMimicRunner(env, runner_cfg.to_rsl_rl(), log_dir=None, device=device)
+    runner.task_name = spec.name
     try:
         runner.load(str(ckpt), map_location=device)
     except CheckpointError as exc:

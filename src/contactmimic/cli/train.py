@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime
 import json
 import os
+import signal
 import subprocess
+import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 from contactmimic.cli.common import (
     default_warp_cache,
@@ -84,7 +89,7 @@ def main() -> int:
 
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
     from contactmimic.rl.progress import install_progress_line
-    from contactmimic.rl.runner import ContactMimicRunner
+    from contactmimic.rl.runner import RESUME_FILE, ContactMimicRunner
     from contactmimic.sim.simulator import resolve_device
 
     device = resolve_device(args.device)
@@ -143,6 +148,7 @@ def main() -> int:
     train_cfg["seed"] = args.seed
     with quiet_stdout(not args.verbose):
         runner = ContactMimicRunner(env, train_cfg, log_dir=str(run_dir), device=device)
+    runner.task_name = spec.name
     install_progress_line(runner, verbose=args.verbose)
     start = 0
     if args.resume:
@@ -156,13 +162,47 @@ def main() -> int:
               "iterations (raise --max-iterations)")
         return 0
     t0 = time.monotonic()
-    runner.learn(num_learning_iterations=remaining, init_at_random_ep_len=True)
+    with stop_on_signals(runner):
+        runner.learn(num_learning_iterations=remaining, init_at_random_ep_len=True)
     record["wall_time_s"] = round(time.monotonic() - t0, 1) + float(
         (resumed or {}).get("wall_time_s", 0.0))
-    record["iterations"] = runner.current_learning_iteration + 1
-    write_json(run_dir / "run.json", record)
-    print(f"done: checkpoints and tensorboard events in {run_dir}")
-    return 0
+    if runner.stop_reason is None:
+        record["iterations"] = runner.current_learning_iteration + 1
+        write_json(run_dir / "run.json", record)
+        print(f"done: checkpoints and tensorboard events in {run_dir}")
+        return 0
+    record["interrupted"] = runner.stop_reason
+    if runner.stopped_checkpoint is None:  # no iteration finished in this run
+        write_json(run_dir / "run.json", record)
+        print(f"{runner.stop_reason}: stopped before the first iteration finished; nothing new "
+              f"to save in {run_dir}", flush=True)
+    else:
+        record["iterations"] = runner.current_learning_iteration + 1
+        write_json(run_dir / "run.json", record)
+        print(f"{runner.stop_reason}: saved {runner.stopped_checkpoint} (continue with "
+              f"cm-train --resume {run_dir / RESUME_FILE})", flush=True)
+    return 128 + int(getattr(signal, runner.stop_reason, 0))
+
+
+@contextlib.contextmanager
+def stop_on_signals(runner: Any) -> Iterator[None]:
+    """While training: the first SIGINT (Ctrl-C) or SIGTERM asks the runner to stop at its
+    next safe point and save; a second one aborts at once."""
+
+    def handler(signum: int, frame: Any) -> None:
+        name = signal.Signals(signum).name
+        if runner.stop_reason is not None:
+            raise KeyboardInterrupt
+        runner.request_stop(name)
+        print(f"{name}: stopping and saving a checkpoint ({name} again aborts without saving)",
+              file=sys.stderr, flush=True)
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
 
 
 def _commit() -> str:
@@ -193,6 +233,9 @@ def _resumed_run(args: argparse.Namespace) -> dict | None:
         raise CheckpointError(
             f"--resume {ckpt} is a {run['task']} run but --task is {args.task}; leave --task "
             "out to continue it, or start a new run without --resume")
+    from contactmimic.rl.runner import check_checkpoint_task
+
+    check_checkpoint_task(ckpt, run["task"])  # truncated or foreign: before the env
     args.task = run["task"]
     if args.num_envs is None:
         args.num_envs = run.get("num_envs")

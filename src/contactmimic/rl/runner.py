@@ -42,13 +42,69 @@ def atomic_save(obj: Any, path: str | Path) -> None:
         raise
 
 
+class _StopRequested(BaseException):  # not an Exception: no `except Exception` swallows it
+    """Raised inside rsl-rl's loop at the first safe point after ``request_stop``."""
+
+
 class ContactMimicRunner(OnPolicyRunner):
     """OnPolicyRunner whose checkpoints carry the learning rate and the sampling state,
-    written atomically, plus the compact resume state."""
+    written atomically, plus the compact resume state; ``learn`` can be stopped cleanly
+    (``request_stop``, e.g. from a signal handler), saving the last finished iteration."""
+
+    stop_reason: str | None = None
+    """Why ``learn`` was asked to stop (a signal name), else None."""
+    stopped_checkpoint: Path | None = None
+    """The checkpoint ``learn`` saved when it stopped early (None if none was due)."""
+
+    def request_stop(self, reason: str) -> None:
+        """Stop ``learn`` at the next env step or iteration end (safe to call from a signal
+        handler: it only sets a flag). The networks are those of the last finished
+        iteration, which is saved; a rollout under way is dropped."""
+        self.stop_reason = reason
+
+    def learn(self, num_learning_iterations: int, init_at_random_ep_len: bool = False) -> None:
+        """rsl-rl's loop, checking for a stop request after each env step and iteration."""
+        logger = self.logger
+        log, process_env_step = logger.log, logger.process_env_step
+        finished: list[int] = []
+
+        def check() -> None:
+            if self.stop_reason is not None:
+                raise _StopRequested
+
+        def log_and_check(*args: Any, **kwargs: Any) -> None:
+            log(*args, **kwargs)
+            finished.append(int(kwargs["it"]))
+            check()
+
+        def process_and_check(*args: Any, **kwargs: Any) -> None:
+            process_env_step(*args, **kwargs)
+            check()
+
+        logger.log, logger.process_env_step = log_and_check, process_and_check
+        try:
+            check()
+            super().learn(num_learning_iterations, init_at_random_ep_len)
+        except _StopRequested:
+            if finished and logger.log_dir is not None:
+                path = Path(logger.log_dir) / f"model_{finished[-1]}.pt"
+                self.current_learning_iteration = finished[-1]
+                self.save(str(path))
+                self.stopped_checkpoint = path
+        finally:
+            logger.log, logger.process_env_step = log, process_env_step
+
+    task_name: str | None = None
+    """The registered task trained (set by the CLIs): saved, and checked on load."""
 
     def _extra_state(self) -> dict[str, Any]:
         state: dict[str, Any] = {"learning_rate": float(self.alg.learning_rate)}
         env = self.env
+        if self.task_name is not None:
+            state["task"] = self.task_name
+        if hasattr(env, "observation_manager"):
+            layout = env.observation_manager.describe()
+            state["observation_layout"] = {g: [list(t) for t in ts] for g, ts in layout.items()}
         if hasattr(env, "command_manager"):
             sampling = {}
             for name, term in env.command_manager.terms.items():
@@ -77,25 +133,20 @@ class ContactMimicRunner(OnPolicyRunner):
              map_location: str | None = None) -> dict:
         """Load a checkpoint or a resume state; restore the learning rate and sampling
         state; the next iteration is the one after the saved one."""
-        try:
-            loaded = torch.load(path, weights_only=False, map_location=map_location)
-        except Exception as exc:  # truncated or not a torch file
-            raise CheckpointError(
-                f"{path} is not a readable checkpoint ({type(exc).__name__}); pass a "
-                "model_N.pt or resume.pt written by cm-train") from exc
-        if not isinstance(loaded, dict) or "actor_state_dict" not in loaded:
-            raise CheckpointError(f"{path} holds no policy; pass a model_N.pt or resume.pt")
-        if "iter" not in loaded:
-            raise CheckpointError(f"{path} has no iteration count; it is not a cm-train file")
+        loaded = read_checkpoint(path, map_location)
+        infos = loaded.get("infos") or {}
+        _check_task(path, infos.get("task"), self.task_name)
+        if hasattr(self.env, "observation_manager"):
+            _check_layout(path, infos.get("observation_layout"),
+                          self.env.observation_manager.describe())
         cfg = load_cfg or {"actor": True, "critic": "critic_state_dict" in loaded,
                            "optimizer": "optimizer_state_dict" in loaded, "iteration": True}
         try:
             self.alg.load(loaded, cfg, strict)
         except (RuntimeError, KeyError) as exc:
             raise CheckpointError(
-                f"{path} does not fit this task's networks ({str(exc).splitlines()[0]}); "
+                f"{path} does not fit this task's networks ({_first_mismatch(exc)}); "
                 "its observation or action layout differs") from exc
-        infos = loaded.get("infos") or {}
         if cfg.get("iteration"):
             self.current_learning_iteration = int(loaded["iter"]) + 1
         lr = infos.get("learning_rate")
@@ -109,6 +160,73 @@ class ContactMimicRunner(OnPolicyRunner):
             if current is not None and current.shape == counts.shape:
                 current.copy_(counts.to(current.device))
         return infos
+
+
+def read_checkpoint(path: str | Path, map_location: str | None = "cpu") -> dict[str, Any]:
+    """A cm-train checkpoint (``model_N.pt``, ``resume.pt`` or a shipped ``policy.pt``),
+    checked for being one; the CLIs call it before building anything."""
+    if not Path(path).is_file():
+        raise CheckpointError(f"checkpoint {path} not found; pass a model_N.pt or resume.pt "
+                              "written by cm-train")
+    try:
+        loaded = torch.load(path, weights_only=False, map_location=map_location)
+    except Exception as exc:  # truncated or not a torch file
+        raise CheckpointError(
+            f"{path} is not a readable checkpoint ({type(exc).__name__}: "
+            f"{_one_line(exc)}); it is truncated or not a torch file, pass a model_N.pt or "
+            "resume.pt written by cm-train") from exc
+    if not isinstance(loaded, dict) or "actor_state_dict" not in loaded:
+        raise CheckpointError(f"{path} holds no policy; pass a model_N.pt or resume.pt")
+    if "iter" not in loaded:
+        raise CheckpointError(f"{path} has no iteration count; it is not a cm-train file")
+    return loaded
+
+
+def check_checkpoint_task(path: str | Path, task: str) -> dict[str, Any]:
+    """``read_checkpoint``, refusing a checkpoint saved by another task than ``task``."""
+    loaded = read_checkpoint(path)
+    _check_task(path, (loaded.get("infos") or {}).get("task"), task)
+    return loaded
+
+
+def _check_task(path: str | Path, saved: str | None, task: str | None) -> None:
+    if saved is not None and task is not None and saved != task:
+        raise CheckpointError(f"{path} was trained on task {saved}, not {task}; pass a "
+                              f"checkpoint of a {task} run (or run {saved})")
+
+
+def _check_layout(path: str | Path, saved: dict[str, list] | None,
+                  current: dict[str, list[tuple[str, int]]]) -> None:
+    """Name the first observation term that differs between the checkpoint and the env
+    (checkpoints from before the layout was saved are checked by the networks' shapes)."""
+    if saved is None:
+        return
+    for group, terms in current.items():
+        have = [tuple(t) for t in saved.get(group, [])]
+        want = [tuple(t) for t in terms]
+        if have == want:
+            continue
+        for i in range(max(len(have), len(want))):
+            a = have[i] if i < len(have) else ("nothing", 0)
+            b = want[i] if i < len(want) else ("nothing", 0)
+            if a != b:
+                raise CheckpointError(
+                    f"{path} has another observation layout: {group} term {i} is "
+                    f"{a[0]} ({a[1]}) in the checkpoint but {b[0]} ({b[1]}) in this task")
+
+
+def _first_mismatch(exc: BaseException) -> str:
+    """The line of a state-dict error that names the mismatching tensor, else its first."""
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    for ln in lines:
+        if ln.startswith(("size mismatch", "Missing key", "Unexpected key")):
+            return ln.rstrip(".")
+    return lines[0] if lines else type(exc).__name__
+
+
+def _one_line(exc: BaseException) -> str:
+    lines = str(exc).strip().splitlines()
+    return lines[0][:120] if lines else ""
 
 
 def checkpoint_path(checkpoint: str | None, policy: str | None) -> Path:
