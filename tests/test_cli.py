@@ -182,6 +182,8 @@ def test_eval_mismatched_checkpoint_is_one_clear_line(contact_run: Path, tmp_pat
                                                       ) -> None:
     import shutil
 
+    import torch
+
     bad = tmp_path / "bad_run"
     shutil.copytree(contact_run, bad)
     meta = json.loads((bad / "run.json").read_text())
@@ -189,7 +191,14 @@ def test_eval_mismatched_checkpoint_is_one_clear_line(contact_run: Path, tmp_pat
     (bad / "run.json").write_text(json.dumps(meta))
     line = one_error_line(run("contactmimic.cli.eval", "--checkpoint", str(bad / "model_1.pt"),
                               "--episodes", "2", "--device", "cpu"))
+    assert "was trained on task Sit-And-Squat, not Sit-And-Squat-Keypoint-Only" in line
+    state = torch.load(bad / "model_1.pt", weights_only=False)
+    del state["infos"]["task"]  # a file from before checkpoints recorded their task
+    torch.save(state, bad / "model_1.pt")
+    line = one_error_line(run("contactmimic.cli.eval", "--checkpoint", str(bad / "model_1.pt"),
+                              "--episodes", "2", "--device", "cpu"))
     assert "does not fit task Sit-And-Squat-Keypoint-Only" in line
+    assert "another observation layout: actor term" in line  # names the first difference
     meta["task"] = "No-Such-Task"
     (bad / "run.json").write_text(json.dumps(meta))
     line = one_error_line(run("contactmimic.cli.eval", "--checkpoint", str(bad / "model_1.pt")))
@@ -204,3 +213,38 @@ def test_play_contact_override(contact_run: Path) -> None:
                               str(contact_run / "model_1.pt"), "--device", "cpu", "--steps",
                               "5", "--contact", "on", "--contact-bodies", "nose"))
     assert "unknown contact bodies ['nose']" in line
+
+
+def test_sigterm_saves_a_checkpoint_and_says_where(tmp_path: Path) -> None:
+    """A real SIGTERM (a scheduler's preemption) once the first iteration is logged: the
+    run stops at the next env step, saves that iteration and names the file and the way
+    on, without a traceback; what was written before stays."""
+    import signal
+
+    import torch
+
+    env = dict(os.environ)
+    env.setdefault("WARP_CACHE_PATH", str(REPO / ".warp_cache"))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "contactmimic.cli.train", "--num-envs", "2", "--max-iterations",
+         "50", "--device", "cpu", "--log-dir", str(tmp_path)],
+        cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            if line.startswith("it "):
+                proc.send_signal(signal.SIGTERM)
+                break
+        out, err = proc.communicate(timeout=300)
+    finally:
+        proc.kill()
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert "Traceback" not in err and "SIGTERM: stopping and saving" in err
+    (run_dir,) = (tmp_path / "track_stand_squat").iterdir()
+    last = out.strip().splitlines()[-1]
+    assert last == (f"SIGTERM: saved {run_dir / 'model_0.pt'} (continue with cm-train "
+                    f"--resume {run_dir / 'resume.pt'})")
+    assert torch.load(run_dir / "model_0.pt", weights_only=False)["iter"] == 0
+    meta = json.loads((run_dir / "run.json").read_text())
+    assert meta["interrupted"] == "SIGTERM" and meta["iterations"] == 1
+    assert (run_dir / "env_cfg.json").is_file() and list(run_dir.glob("events.out.tfevents.*"))

@@ -50,8 +50,10 @@ def read_run(checkpoint: Path) -> dict:
             "(or --policy to a shipped policy folder)"
         )
     run = json.loads(run_json.read_text())
+    from contactmimic.registry import get_task
     from contactmimic.rl.runner import check_checkpoint_task
 
+    get_task(run["task"])  # an unknown task first: it is what the user has to fix
     check_checkpoint_task(checkpoint, run["task"])  # truncated or foreign: before the env
     return run
 
