@@ -56,7 +56,13 @@ def read_run(checkpoint: Path) -> dict:
             f"{run_json} missing: --checkpoint must point into a cm-train run folder "
             "(or --policy to a shipped policy folder)"
         )
-    return json.loads(run_json.read_text())
+    run = json.loads(run_json.read_text())
+    from contactmimic.registry import get_task
+    from contactmimic.rl.runner import check_checkpoint_task
+
+    get_task(run["task"])  # an unknown task first: it is what the user has to fix
+    check_checkpoint_task(checkpoint, run["task"])  # truncated or foreign: before the env
+    return run
 
 
 def main() -> int:
@@ -96,6 +102,7 @@ def main() -> int:
     runner_cfg = spec.runner_cfg()
     with quiet_stdout():
         runner = ContactMimicRunner(env, runner_cfg.to_rsl_rl(), log_dir=None, device=device)
+    runner.task_name = spec.name
     try:
         runner.load(str(ckpt), map_location=device)
     except CheckpointError as exc:

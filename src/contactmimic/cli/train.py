@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 from contactmimic.cli.common import (
     default_warp_cache,
@@ -54,6 +58,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="contact buffer slots per world (default: sized from the scene)",
     )
+    p.add_argument(
+        "--constraints-per-world",
+        type=int,
+        default=None,
+        help="constraint rows per world (default: sized from the contacts and joint limits)",
+    )
     graph = p.add_mutually_exclusive_group()
     graph.add_argument("--step-graph", dest="step_graph", action="store_true", default=None,
                        help="CUDA: replay the whole env step as one CUDA graph (the default)")
@@ -88,7 +98,7 @@ def main() -> int:
     import torch
 
     from contactmimic.rl.progress import install_progress_line
-    from contactmimic.rl.runner import ContactMimicRunner
+    from contactmimic.rl.runner import RESUME_FILE, ContactMimicRunner
 
     ranks = setup_distributed(args.distributed, args.device)
     device = ranks.device
@@ -100,6 +110,8 @@ def main() -> int:
         env_cfg.capture_step_graph = args.step_graph
     if args.contacts_per_world:
         env_cfg.sim.contacts_per_world = args.contacts_per_world
+    if args.constraints_per_world:
+        env_cfg.sim.constraints_per_world = args.constraints_per_world
     runner_cfg = spec.runner_cfg()
     if args.max_iterations is not None:
         runner_cfg.max_iterations = args.max_iterations
@@ -126,6 +138,7 @@ def main() -> int:
         "max_iterations": runner_cfg.max_iterations,
         "resume": args.resume,
         "contacts_per_world": args.contacts_per_world,
+        "constraints_per_world": args.constraints_per_world,
         "step_graph": env_cfg.capture_step_graph,
         **({"distributed": ranks.record()} if args.distributed else {}),
     }
@@ -150,6 +163,7 @@ def main() -> int:
     with quiet_stdout(not args.verbose):
         runner = ContactMimicRunner(env, train_cfg, device=device,
                                     log_dir=str(run_dir) if ranks.is_main else None)
+    runner.task_name = spec.name
     install_progress_line(runner, verbose=args.verbose)
     start = 0
     if args.resume:
@@ -164,14 +178,48 @@ def main() -> int:
               "iterations (raise --max-iterations)")
         return 0
     t0 = time.monotonic()
-    runner.learn(num_learning_iterations=remaining, init_at_random_ep_len=True)
+    with stop_on_signals(runner):
+        runner.learn(num_learning_iterations=remaining, init_at_random_ep_len=True)
     record["wall_time_s"] = round(time.monotonic() - t0, 1) + float(
         (resumed or {}).get("wall_time_s", 0.0))
-    record["iterations"] = runner.current_learning_iteration + 1
-    if ranks.is_main:
+    if runner.stop_reason is None:
+        record["iterations"] = runner.current_learning_iteration + 1
+        if ranks.is_main:
+            write_json(run_dir / "run.json", record)
+            print(f"done: checkpoints and tensorboard events in {run_dir}")
+        return 0
+    record["interrupted"] = runner.stop_reason
+    if ranks.is_main and runner.stopped_checkpoint is None:  # no iteration finished
         write_json(run_dir / "run.json", record)
-        print(f"done: checkpoints and tensorboard events in {run_dir}")
-    return 0
+        print(f"{runner.stop_reason}: stopped before the first iteration finished; nothing new "
+              f"to save in {run_dir}", flush=True)
+    elif ranks.is_main:
+        record["iterations"] = runner.current_learning_iteration + 1
+        write_json(run_dir / "run.json", record)
+        print(f"{runner.stop_reason}: saved {runner.stopped_checkpoint} (continue with "
+              f"cm-train --resume {run_dir / RESUME_FILE})", flush=True)
+    return 128 + int(getattr(signal, runner.stop_reason, 0))
+
+
+@contextlib.contextmanager
+def stop_on_signals(runner: Any) -> Iterator[None]:
+    """While training: the first SIGINT (Ctrl-C) or SIGTERM asks the runner to stop at its
+    next safe point and save; a second one aborts at once."""
+
+    def handler(signum: int, frame: Any) -> None:
+        name = signal.Signals(signum).name
+        if runner.stop_reason is not None:
+            raise KeyboardInterrupt
+        runner.request_stop(name)
+        print(f"{name}: stopping and saving a checkpoint ({name} again aborts without saving)",
+              file=sys.stderr, flush=True)
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
 
 
 def _commit() -> str:
@@ -202,11 +250,16 @@ def _resumed_run(args: argparse.Namespace) -> dict | None:
         raise CheckpointError(
             f"--resume {ckpt} is a {run['task']} run but --task is {args.task}; leave --task "
             "out to continue it, or start a new run without --resume")
+    from contactmimic.rl.runner import check_checkpoint_task
+
+    check_checkpoint_task(ckpt, run["task"])  # truncated or foreign: before the env
     args.task = run["task"]
     if args.num_envs is None:
         args.num_envs = run.get("num_envs")
     if args.contacts_per_world is None:
         args.contacts_per_world = run.get("contacts_per_world")
+    if args.constraints_per_world is None:
+        args.constraints_per_world = run.get("constraints_per_world")
     if args.max_iterations is None:
         args.max_iterations = run.get("max_iterations")
     return run
