@@ -271,9 +271,12 @@ class ManagerBasedRLEnv(VecEnv):
         """Add the ended episodes' values (per world, weighted by the reset mask) to the
         window sums: one stacked matrix-vector product, on device."""
         if list(logs) != self._log_keys:
-            self._log_keys = list(logs)
-            self._log_sums = torch.zeros(len(logs), device=self.device)
-            self._log_last = torch.zeros(len(logs), device=self.device)
+            # Normal tensors even when the first reset happens under torch.inference_mode
+            # (rsl-rl's rollouts): a later step outside it must be able to add to them.
+            with torch.inference_mode(False):
+                self._log_keys = list(logs)
+                self._log_sums = torch.zeros(len(logs), device=self.device)
+                self._log_last = torch.zeros(len(logs), device=self.device)
         values = torch.stack([v.float().expand(self.num_envs) for v in logs.values()])
         self._log_sums.add_(values @ w)
         self._log_count.add_(w.sum())
