@@ -1,4 +1,8 @@
-"""ONNX export of the actor (observation normaliser included) with deployment metadata."""
+"""ONNX export of the actor (observation normaliser included) with deployment metadata.
+
+The graph is rsl-rl's own export module (``MLPModel.as_onnx``: normaliser, MLP and the
+distribution's deterministic output; input ``obs``, output ``actions``), so it follows
+rsl-rl's models as they change; this module only adds what a robot needs beside it."""
 
 from __future__ import annotations
 
@@ -9,38 +13,26 @@ from typing import Any
 import torch
 
 
-class _Deterministic(torch.nn.Module):
-    def __init__(self, actor: Any) -> None:
-        super().__init__()
-        self.normalizer = actor.obs_normalizer
-        self.mlp = actor.mlp
-        self.head = (
-            actor.distribution.as_deterministic_output_module()
-            if actor.distribution is not None
-            else torch.nn.Identity()
-        )
-
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.head(self.mlp(self.normalizer(obs)))
-
-
 def export_onnx(actor: Any, env: Any, task: str, path: Path) -> Path:
-    """Write ``path`` (input 'obs' (1, n), output 'actions' (1, 29)) and its metadata."""
+    """Write ``path`` (input 'obs' (1, n), output 'actions' (1, 29)) and its metadata:
+    joint names, PD gains, effort limits, action scale, default joint positions, the actor
+    observation layout and the control period."""
     import onnx
 
     from contactmimic.robots.g1 import constants as g1
 
-    module = _Deterministic(actor).to("cpu").eval()
-    obs_dim = int(env.get_observations()["actor"].shape[-1])
+    module = actor.as_onnx().to("cpu").eval()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     torch.onnx.export(
         module,
-        (torch.zeros(1, obs_dim),),
+        module.get_dummy_inputs(),
         str(path),
-        input_names=["obs"],
-        output_names=["actions"],
+        input_names=module.input_names,
+        output_names=module.output_names,
         opset_version=18,
+        # The TorchScript exporter: the default (dynamo) one needs onnxscript, which is no
+        # dependency of this package.
         dynamo=False,
     )
     model = onnx.load(str(path))

@@ -1,0 +1,52 @@
+"""The exported ONNX policy acts as the torch policy does (onnx's reference evaluator)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from contactmimic.envs.rl_env import ManagerBasedRLEnv
+from contactmimic.registry import get_task
+from contactmimic.rl.export import export_onnx
+from contactmimic.rl.runner import ContactMimicRunner
+
+TASK = "Track-Stand-Squat"
+
+
+# ELU's numpy form evaluates expm1 on both branches: overflow on the unused one is harmless.
+@pytest.mark.filterwarnings("ignore:overflow encountered in expm1:RuntimeWarning")
+def test_onnx_actions_match_the_torch_policy(tracking_env: ManagerBasedRLEnv,
+                                             tmp_path: Path) -> None:
+    import onnx
+    from onnx.reference import ReferenceEvaluator
+
+    torch.manual_seed(1)
+    runner = ContactMimicRunner(tracking_env, get_task(TASK).runner_cfg().to_rsl_rl(),
+                                log_dir=None, device="cpu")
+    actor = runner.alg.get_policy()
+    obs = tracking_env.get_observations()
+    # Non-trivial normaliser statistics and weights, so a graph that drops the
+    # normaliser or a layer gives other actions.
+    actor.train()
+    for _ in range(3):
+        actor.update_normalization(obs.apply(lambda t: t * 3.0 + 1.0))
+    with torch.no_grad():
+        for p in actor.mlp.parameters():
+            p.add_(torch.randn_like(p) * 0.1)
+    actor.eval()
+    path = export_onnx(actor, tracking_env, TASK, tmp_path / "policy.onnx")
+
+    with torch.no_grad():
+        expected = actor(obs).numpy()
+    evaluator = ReferenceEvaluator(str(path))
+    flat = obs["actor"].numpy().astype(np.float32)
+    got = np.concatenate([evaluator.run(None, {"obs": row[None]})[0] for row in flat])
+    assert got.shape == expected.shape == (tracking_env.num_envs, 29)
+    assert np.abs(expected).max() > 1e-3
+    np.testing.assert_allclose(got, expected, rtol=1e-4, atol=1e-5)
+    meta = {p.key: p.value for p in onnx.load(str(path)).metadata_props}
+    assert len(json.loads(meta["action_scale"])) == 29 and meta["task"] == TASK
