@@ -97,7 +97,6 @@ def main() -> int:
     default_warp_cache()
     import torch
 
-    from contactmimic.rl.progress import install_progress_line
     from contactmimic.rl.runner import RESUME_FILE, ContactMimicRunner
 
     ranks = setup_distributed(args.distributed, args.device)
@@ -161,10 +160,9 @@ def main() -> int:
     train_cfg = runner_cfg.to_rsl_rl(run_name=args.run_name)
     train_cfg["seed"] = args.seed
     with quiet_stdout(not args.verbose):
-        runner = ContactMimicRunner(env, train_cfg, device=device,
+        runner = ContactMimicRunner(env, train_cfg, device=device, verbose=args.verbose,
                                     log_dir=str(run_dir) if ranks.is_main else None)
     runner.task_name = spec.name
-    install_progress_line(runner, verbose=args.verbose)
     start = 0
     if args.resume:
         runner.load(str(args.resume), map_location=device)

@@ -6,38 +6,58 @@ import contextlib
 import datetime
 import io
 import statistics
-from typing import Any
 
-from rsl_rl.runners import OnPolicyRunner
+import torch
+from rsl_rl.utils.logger import Logger
 
 
-def install_progress_line(runner: OnPolicyRunner, verbose: bool = False) -> None:
-    """Wrap the runner's logger so each iteration prints
-    ``it N/M | steps/s | mean reward | episode length | ETA`` (tensorboard is untouched).
-    Steps/s count the worlds of all ranks of a distributed run; only rank 0 prints."""
-    logger = runner.logger
-    original = logger.log
+class ProgressLogger(Logger):
+    """rsl-rl's logger (tensorboard, checkpoints, git state unchanged) printing each
+    iteration as ``it N/M | steps/s | mean reward | episode length | iter | ETA``.
 
-    def log(*args: Any, **kwargs: Any) -> None:
-        if verbose:
-            original(*args, **kwargs)
+    Steps/s count the worlds of all ranks of a distributed run (rsl-rl's own total does
+    too); only rank 0 has a writer, so only it prints. ``verbose`` prints rsl-rl's block
+    instead."""
+
+    verbose: bool = False
+
+    def log(
+        self,
+        it: int,
+        start_it: int,
+        total_it: int,
+        collect_time: float,
+        learn_time: float,
+        loss_dict: dict,
+        learning_rate: float,
+        action_std: torch.Tensor,
+        rnd_weight: float | None,
+        print_minimal: bool = False,
+        width: int = 80,
+        pad: int = 40,
+    ) -> None:
+        args = (it, start_it, total_it, collect_time, learn_time, loss_dict, learning_rate,
+                action_std, rnd_weight, print_minimal, width, pad)
+        if self.verbose:
+            super().log(*args)
             return
+        # rsl-rl writes the scalars and prints in one method: keep the first, drop the print.
         with contextlib.redirect_stdout(io.StringIO()):
-            original(*args, **kwargs)
-        if logger.writer is None:
+            super().log(*args)
+        if self.writer is None:
             return
-        it, start_it, total_it = kwargs["it"], kwargs["start_it"], kwargs["total_it"]
-        it_time = kwargs["collect_time"] + kwargs["learn_time"]
-        steps = runner.cfg["num_steps_per_env"] * runner.env.num_envs * logger.gpu_world_size
+        print(self.progress_line(it, start_it, total_it, collect_time + learn_time),
+              flush=True)
+
+    def progress_line(self, it: int, start_it: int, total_it: int, it_time: float) -> str:
+        """The line for iteration ``it`` (``tot_time`` already includes it)."""
+        steps = self.cfg["num_steps_per_env"] * self.num_envs * self.gpu_world_size
         done = it + 1 - start_it
-        eta = logger.tot_time / max(done, 1) * (total_it - start_it - done)
-        rew = statistics.mean(logger.rewbuffer) if logger.rewbuffer else float("nan")
-        length = statistics.mean(logger.lenbuffer) if logger.lenbuffer else float("nan")
-        print(
+        eta = self.tot_time / max(done, 1) * (total_it - start_it - done)
+        rew = statistics.mean(self.rewbuffer) if self.rewbuffer else float("nan")
+        length = statistics.mean(self.lenbuffer) if self.lenbuffer else float("nan")
+        return (
             f"it {it + 1:>6}/{total_it} | {steps / max(it_time, 1e-9):>9.0f} steps/s | "
             f"mean reward {rew:8.3f} | episode length {length:7.1f} | "
-            f"iter {it_time:6.2f}s | ETA {datetime.timedelta(seconds=int(eta))}",
-            flush=True,
+            f"iter {it_time:6.2f}s | ETA {datetime.timedelta(seconds=int(eta))}"
         )
-
-    logger.log = log  # type: ignore[method-assign]

@@ -20,6 +20,7 @@ import torch
 from rsl_rl.runners import OnPolicyRunner
 
 from contactmimic.errors import CheckpointError
+from contactmimic.rl.progress import ProgressLogger
 
 RESUME_FILE = "resume.pt"
 POLICY_FILE = "policy.pt"
@@ -51,11 +52,19 @@ class ContactMimicRunner(OnPolicyRunner):
     written atomically, plus the compact resume state; in a distributed run it joins the
     process group that ``rl/distributed.py`` started (NCCL or gloo); ``learn`` can be stopped
     cleanly (``request_stop``, e.g. from a signal handler), saving the last finished
-    iteration."""
+    iteration. It prints one progress line per iteration (``rl/progress.py``); ``verbose``
+    prints rsl-rl's block instead."""
 
     def __init__(self, env: Any, train_cfg: dict, log_dir: str | None = None,
-                 device: str = "cpu") -> None:
+                 device: str = "cpu", *, verbose: bool = False) -> None:
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
+        # rsl-rl builds its Logger in __init__ and first uses it in learn(): replace it,
+        # with the same arguments, before anything is logged.
+        self.logger = ProgressLogger(
+            log_dir=log_dir, cfg=self.cfg, env_cfg=self.env.cfg, num_envs=self.env.num_envs,
+            is_distributed=self.is_distributed, gpu_world_size=self.gpu_world_size,
+            gpu_global_rank=self.gpu_global_rank, device=self.device)
+        self.logger.verbose = verbose
         # rsl-rl stores the git diff of the repositories it is told about (its own, which a
         # pip install does not keep in git: one "Could not find git repository" line per
         # run). Record this checkout's instead, when it is one.
