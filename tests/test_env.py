@@ -282,3 +282,26 @@ def test_step_writes_only_into_persistent_buffers(tracking_env: ManagerBasedRLEn
     obs_ptrs = {k: v.data_ptr() for k, v in env.obs_buf.items()}
     env._step_core()
     assert {k: v.data_ptr() for k, v in env.obs_buf.items()} == obs_ptrs
+
+
+def test_public_reset_worlds_and_refresh_observations(tracking_env: ManagerBasedRLEnv) -> None:
+    """What evaluation, the viewer and tools use between steps: reset some worlds, then
+    recompute the observations the next action sees."""
+    env = tracking_env
+    env.reset()
+    for _ in range(3):
+        env.step(zeros(env))
+    world = 2
+    mask = torch.zeros(env.num_envs, dtype=torch.bool)
+    mask[world] = True
+    before = env.get_observations()["actor"].clone()
+    lengths = env.episode_length_buf.clone()
+    env.reset_worlds(mask, log=False)
+    assert env.episode_length_buf[world] == 0
+    assert torch.equal(env.episode_length_buf[~mask], lengths[~mask])
+    assert torch.equal(env.get_observations()["actor"], before)  # not recomputed yet
+    obs = env.refresh_observations()
+    assert obs is env.get_observations()
+    assert not torch.allclose(obs["actor"][world], before[world])
+    assert not env.step_graph_active  # CPU: always the eager step
+    env.reset()

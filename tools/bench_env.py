@@ -142,7 +142,7 @@ def main() -> None:
         "raw_ms_per_step": 1e3 * raw_s / args.steps,
         "env_ms_per_step": 1e3 * env_s / args.steps,
         "build_and_warmup_s": build_s,
-        "env_step_graph": bool(env._use_step_graph and env._step_graph is not None),
+        "env_step_graph": env.step_graph_active,
         "capture_failure": env.capture_failure,
         "commit": args.commit or _commit(),
     }

@@ -86,7 +86,7 @@ def main() -> None:
         ),
         "terminations": env.termination_manager.compute,
         "rewards": lambda: env.reward_manager.compute(env.step_dt),
-        "reset": lambda: env._reset(env.termination_manager.terminated),
+        "reset": lambda: env.reset_worlds(env.termination_manager.terminated),
         "observations": env.observation_manager.compute,
     }
     for name, fn in sections.items():

@@ -244,6 +244,27 @@ class ManagerBasedRLEnv(VecEnv):
         self._write_observations()
         return self.obs_buf.clone()
 
+    # ------------------------------------------------------- public state access
+    # For evaluation, the viewer and tools, which set worlds up by hand between steps.
+    def refresh_observations(self) -> TensorDict:
+        """Recompute the observations from the current state (after writing state or
+        commands by hand, so the next action sees it) and return them: the env's
+        observation buffer, as ``get_observations`` does."""
+        self._write_observations()
+        return self.obs_buf
+
+    def reset_worlds(self, env_mask: torch.Tensor, log: bool = True) -> None:
+        """Reset the worlds in ``env_mask`` (bool, one per world) as a step does when they
+        terminate; ``log`` adds their episodes to the logged statistics. The observations
+        are not recomputed: call ``refresh_observations`` before the next action."""
+        self._reset(env_mask, log=log)
+
+    @property
+    def step_graph_active(self) -> bool:
+        """Whether steps replay a captured CUDA graph (False while eager or after a failed
+        capture, see ``capture_failure``)."""
+        return self._use_step_graph and self._step_graph is not None
+
     # ----------------------------------------------------------------- resets
     def _reset(self, env_mask: torch.Tensor, log: bool = True) -> None:
         logs: dict[str, torch.Tensor] = {}

@@ -38,7 +38,7 @@ def start_set(env: Any, name: str) -> None:
     env.refresh_after_state_write(everyone)
     env.episode_length_buf.zero_()
     env.action_manager.reset(everyone)
-    env._write_observations()
+    env.refresh_observations()  # the first action sees the set-up state
 
 
 def run_set(env: Any, policy: Callable[[Any], torch.Tensor], name: str, key_joint: str,

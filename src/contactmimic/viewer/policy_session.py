@@ -130,8 +130,7 @@ class PolicySession:
         env.refresh_after_state_write(m)
         env.episode_length_buf.zero_()
         env.action_manager.reset(m)
-        env._write_observations()  # the first action sees the restarted state
-        self.obs = env.get_observations()
+        self.obs = env.refresh_observations()  # the first action sees the restarted state
 
     def step(self) -> bool:
         """One policy step; True when the episode ended (and was restarted)."""
