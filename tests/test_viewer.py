@@ -1,10 +1,18 @@
 """The live viewer without a browser: the contact toggle reaches the policy's observation
 for exactly the toggled body from the next step on; near/far and object switches; the
-tracking-only case; the port check; the page's widgets build on a real server."""
+tracking-only case; the port check; the page's widgets build on a real server; serving
+safely (this machine only by default, page values clamped, a client dropping mid-stream)."""
 
 from __future__ import annotations
 
+import base64
+import os
 import socket
+import struct
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -217,3 +225,168 @@ def test_clip_viewer_serves_a_clip_with_its_far_variant(
     port = _free_port()
     assert serve_clip(clips / "kick_chair.npz", "127.0.0.1", port, max_seconds=0.5) == 0
     assert capsys.readouterr().out.startswith(f"viewer: http://127.0.0.1:{port}")
+
+
+def _listening_addresses(port: int) -> list[str]:
+    """The local addresses of this machine's sockets listening on TCP ``port``, as
+    ``/proc/net/tcp{,6}`` lists them (hex, as the kernel writes them)."""
+    found = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        if not os.path.exists(table):
+            continue
+        for line in Path(table).read_text().splitlines()[1:]:
+            local, state = line.split()[1], line.split()[3]
+            address, hex_port = local.rsplit(":", 1)
+            if state == "0A" and int(hex_port, 16) == port:  # 0A: LISTEN
+                found.append(address)
+    return found
+
+
+def test_viewers_listen_on_this_machine_only_by_default(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    import inspect
+
+    from contactmimic.cli.play import build_parser
+    from contactmimic.viewer.clip_viewer import serve_clip
+    from contactmimic.viewer.server import DEFAULT_HOST, open_server, serve_policy
+
+    assert DEFAULT_HOST == "127.0.0.1"
+    assert build_parser().parse_args(["--viewer"]).host == "127.0.0.1"
+    for serve in (serve_policy, serve_clip, open_server):
+        assert inspect.signature(serve).parameters["host"].default == "127.0.0.1"
+    port = _free_port()
+    server = open_server(port=port)  # every default but the port
+    try:
+        assert server.get_host() == "127.0.0.1"
+        if os.path.exists("/proc/net/tcp"):
+            # The socket itself: bound to loopback (7F000001, little-endian), not to every
+            # interface (00000000, or :: in tcp6).
+            assert _listening_addresses(port) == ["0100007F"], _listening_addresses(port)
+    finally:
+        stop_server(server)
+    assert capsys.readouterr().out.strip() == f"viewer: http://127.0.0.1:{port} (Ctrl-C stops it)"
+
+
+def test_values_a_page_sends_are_kept_to_the_controls_range() -> None:
+    """A page can send any value for a widget (viser checks no range nor choice)."""
+    from contactmimic.viewer.clip_viewer import page_choice
+    from contactmimic.viewer.controls import SPEED_RANGE
+    from contactmimic.viewer.server import speed_factor
+
+    assert speed_factor(0.5) == 0.5
+    assert speed_factor(0.0) == SPEED_RANGE[0] and speed_factor(-3) == SPEED_RANGE[0]
+    assert speed_factor(1e9) == SPEED_RANGE[1]
+    assert speed_factor(float("nan")) == 1.0 and speed_factor("fast") == 1.0
+    clips: dict[str, Any] = {"near": None, "far": None}
+    assert page_choice(3, "far", 10, clips) == (3, "far")
+    assert page_choice(-5, "../../etc/passwd", 10, clips) == (0, "near")
+    assert page_choice(10**12, None, 10, clips) == (9, "near")
+    assert page_choice(float("inf"), "far", 10, clips) == (0, "far")
+
+
+CAMERA = {"type": "ViewerCameraMessage", "wxyz": (1.0, 0.0, 0.0, 0.0),
+          "position": (2.0, -2.0, 1.0), "fov": 1.0, "near": 0.01, "far": 100.0,
+          "image_height": 480, "image_width": 640, "look_at": (0.0, 0.0, 0.8),
+          "up_direction": (0.0, 0.0, 1.0)}
+"""What a page sends first (viser counts a client as connected from its first camera)."""
+
+
+def _masked_frame(payload: bytes) -> bytes:
+    """One binary websocket frame as a client sends it (RFC 6455: masked)."""
+    mask = os.urandom(4)
+    n = len(payload)
+    length = bytes([0x80 | n]) if n < 126 else bytes([0x80 | 126]) + struct.pack("!H", n)
+    return b"\x82" + length + mask + bytes(b ^ mask[i % 4] for i, b in enumerate(payload))
+
+
+def _drop_mid_stream(port: int, protocol: str) -> socket.socket:
+    """A page's websocket, opened by hand: the handshake, its camera, and the start of what
+    the server streams to it. The caller then drops it without a close frame."""
+    import msgspec
+
+    raw = socket.create_connection(("127.0.0.1", port), timeout=10)
+    key = base64.b64encode(os.urandom(16)).decode()
+    raw.sendall((f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
+                 f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
+                 f"Sec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: {protocol}\r\n"
+                 "\r\n").encode())
+    received = b""
+    while b"\r\n\r\n" not in received:
+        received += raw.recv(4096)
+    assert received.startswith(b"HTTP/1.1 101"), received[:200]
+    raw.sendall(_masked_frame(msgspec.msgpack.encode(CAMERA)))
+    body = received.split(b"\r\n\r\n", 1)[1]
+    while len(body) < 64:  # into the first message (the scene), not at a frame boundary
+        body += raw.recv(64)
+    return raw
+
+
+def _reset(raw: socket.socket) -> None:
+    """Close with an RST and no close frame: a killed browser, a closed laptop lid."""
+    raw.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+    raw.close()
+
+
+def _wait_for(condition: Callable[[], bool], what: str, timeout: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.05)
+
+
+def test_a_client_dropping_mid_stream_does_not_stop_the_server(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import viser
+    from websockets.sync.client import connect
+    from websockets.typing import Subprotocol
+
+    steps: list[int] = []
+    step = PolicySession.step
+
+    def counted(self: PolicySession) -> bool:
+        done = step(self)
+        steps.append(self.steps)
+        return done
+
+    monkeypatch.setattr(PolicySession, "step", counted)
+    import contactmimic.viewer.server as server_module
+
+    servers: list[Any] = []
+    open_server = server_module.open_server
+
+    def kept(*args: Any, **kwargs: Any) -> Any:
+        servers.append(open_server(*args, **kwargs))
+        return servers[-1]
+
+    monkeypatch.setattr(server_module, "open_server", kept)
+    env = one_world_env("Track-Stand-Squat")
+    port = _free_port()
+    stop = threading.Event()
+    result: list[int] = []
+    loop = threading.Thread(target=lambda: result.append(
+        server_module.serve_policy(env, zero_policy(env), "test", port=port, stop=stop)),
+        daemon=True)
+    loop.start()
+    protocol = Subprotocol(f"viser-v{viser.__version__}")
+    try:
+        _wait_for(lambda: len(steps) >= 2, "the first steps")
+        page = _drop_mid_stream(port, protocol)
+        _wait_for(lambda: len(servers[0].get_clients()) == 1, "the page to connect", 10.0)
+        _reset(page)
+        _wait_for(lambda: not servers[0].get_clients(), "the server to see it gone", 10.0)
+        dropped_at = len(steps)
+        _wait_for(lambda: len(steps) >= dropped_at + 10, "steps after the drop", 30.0)
+        assert loop.is_alive()
+        with connect(f"ws://127.0.0.1:{port}", subprotocols=[protocol],
+                     open_timeout=10) as client:
+            import msgspec
+
+            client.send(msgspec.msgpack.encode(CAMERA))
+            assert len(client.recv(timeout=10)) > 0  # the scene, streamed to the new page
+            _wait_for(lambda: len(servers[0].get_clients()) == 1, "the second page", 10.0)
+            connected_at = len(steps)
+            _wait_for(lambda: len(steps) >= connected_at + 10, "steps with a second page", 30.0)
+    finally:
+        stop.set()
+        loop.join(timeout=30)
+    assert not loop.is_alive() and result == [0]

@@ -24,6 +24,7 @@ from contactmimic.errors import ContactMimicError
 from contactmimic.motion.clip import MotionClip, load_clip
 from contactmimic.robots.g1 import constants as g1
 from contactmimic.viewer.clip_viewer import build_model, serve_clip, set_frame
+from contactmimic.viewer.server import DEFAULT_HOST, DEFAULT_PORT
 
 HIGHLIGHT = np.array([0.9, 0.1, 0.1, 1.0], dtype=np.float32)
 
@@ -108,8 +109,9 @@ def main() -> int:
     p.add_argument("--video", type=Path, default=None)
     p.add_argument("--timeline", type=Path, default=None)
     p.add_argument("--viewer", action="store_true", help="serve a web page to scrub the clip")
-    p.add_argument("--host", default="127.0.0.1")
-    p.add_argument("--port", type=int, default=8080)
+    p.add_argument("--host", default=DEFAULT_HOST,
+                   help="viewer address (default: this machine only; 0.0.0.0 exposes it)")
+    p.add_argument("--port", type=int, default=DEFAULT_PORT)
     args = p.parse_args()
     try:
         if args.viewer:

@@ -16,6 +16,7 @@ from contactmimic.cli.common import (
     run_cli,
 )
 from contactmimic.errors import CheckpointError
+from contactmimic.viewer.server import DEFAULT_HOST, DEFAULT_PORT
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -36,9 +37,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--viewer", action="store_true",
                    help="serve a live web viewer of one world with contact controls instead "
                    "of a fixed number of steps")
-    p.add_argument("--host", default="127.0.0.1",
-                   help="viewer address (0.0.0.0 to reach it from other machines)")
-    p.add_argument("--port", type=int, default=8080, help="viewer port")
+    p.add_argument("--host", default=DEFAULT_HOST,
+                   help="viewer address (default: this machine only; 0.0.0.0 to reach it "
+                   "from other machines)")
+    p.add_argument("--port", type=int, default=DEFAULT_PORT, help="viewer port")
     p.add_argument(
         "--no-terminations",
         action="store_true",

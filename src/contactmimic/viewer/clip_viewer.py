@@ -16,6 +16,7 @@ from contactmimic.motion.fk import clip_frame_qpos
 from contactmimic.robots.g1 import constants as g1
 from contactmimic.viewer.controls import short
 from contactmimic.viewer.policy_session import WorldState
+from contactmimic.viewer.server import DEFAULT_HOST, DEFAULT_PORT
 
 
 def clip_object(clip: MotionClip) -> Any:  # ObjectCfg | None
@@ -79,7 +80,20 @@ def clip_state(m: mujoco.MjModel, d: mujoco.MjData, clip: MotionClip, t: int,
                       clip_label=command, force=np.zeros(n), touching=np.zeros(n, dtype=bool))
 
 
-def serve_clip(path: Path, host: str, port: int, max_seconds: float | None = None) -> int:
+def page_choice(frame: Any, variant: Any, num_frames: int,
+                clips: dict[str, MotionClip]) -> tuple[int, str]:
+    """The frame and keypoint variant as the page set them, kept to the slider's range and
+    the dropdown's choices (a page can send any value for either)."""
+    try:
+        t = int(frame)
+    except (TypeError, ValueError, OverflowError):
+        t = 0
+    name = variant if isinstance(variant, str) and variant in clips else "near"
+    return min(max(t, 0), num_frames - 1), name
+
+
+def serve_clip(path: Path, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
+               max_seconds: float | None = None) -> int:
     """Serve the clip player until interrupted (or for ``max_seconds``)."""
     from contactmimic.viewer.scene import MujocoScene, part_legend_html
     from contactmimic.viewer.server import look_camera_at, open_server, stop_server
@@ -112,8 +126,9 @@ def serve_clip(path: Path, host: str, port: int, max_seconds: float | None = Non
     try:
         while max_seconds is None or time.perf_counter() - started < max_seconds:
             if playing.value:  # real time: clips are at the policy rate
-                frame.value = (int(frame.value) + 1) % clip.num_frames
-            now = (int(frame.value), str(variant.value))
+                frame.value = (page_choice(frame.value, "near", clip.num_frames, clips)[0]
+                               + 1) % clip.num_frames
+            now = page_choice(frame.value, variant.value, clip.num_frames, clips)
             if now != shown:
                 shown = now
                 current = clips[now[1]]

@@ -18,6 +18,8 @@ from contactmimic.viewer.policy_session import PolicySession, WorldState
 
 PLOT_SECONDS = 4.0
 PALETTE = ("#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2")
+SPEED_RANGE = (0.1, 2.0)
+"""Playback speed, times real time (the server clamps what a page sends to this)."""
 MODE_TEXT = {"clip": "follows clip", "on": "forced on", "off": "forced off"}
 
 
@@ -62,7 +64,8 @@ class PolicyControls:
             step.on_click(lambda _: self._request_step())
             restart = gui.add_button("Restart")
             restart.on_click(lambda _: self.pending.put(session.restart))
-            self.speed = gui.add_slider("Speed", min=0.1, max=2.0, step=0.1, initial_value=1.0)
+            self.speed = gui.add_slider("Speed", min=SPEED_RANGE[0], max=SPEED_RANGE[1], step=0.1,
+                                        initial_value=1.0)
             self.status = gui.add_markdown("")
         with gui.add_folder("Keypoints and object"):
             self.show_keypoints = gui.add_checkbox("Show keypoints", initial_value=True)

@@ -1,20 +1,29 @@
 """Start the web server and run the viewer loops.
 
-The server binds 127.0.0.1 unless told otherwise (``--host 0.0.0.0`` exposes it) and
-takes no file paths or code from the page: every control maps to a fixed action on the
-running session. Clients may come and go; the loop does not depend on any of them.
+The server binds 127.0.0.1 unless told otherwise (``--host 0.0.0.0`` exposes it; viser's
+own default would be every interface) and takes no file paths or code from the page: every
+control maps to a fixed action on the running session, and the values a page sends are
+clamped to the control's range before use. Clients may come and go, or drop mid-message;
+the loop does not depend on any of them.
 """
 
 from __future__ import annotations
 
 import errno
+import math
 import socket
+import threading
 import time
 from typing import Any
 
 import numpy as np
 
 from contactmimic.errors import ContactMimicError
+
+DEFAULT_HOST = "127.0.0.1"
+"""Where the viewers listen unless ``--host`` says otherwise: this machine only."""
+
+DEFAULT_PORT = 8080
 
 
 def check_port_free(host: str, port: int) -> None:
@@ -39,7 +48,7 @@ def page_url(host: str, port: int) -> str:
     return f"http://{shown}:{port}"
 
 
-def open_server(host: str, port: int, title: str) -> Any:
+def open_server(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, title: str = "viewer") -> Any:
     """A running viser server on exactly ``host:port``; prints the page's URL."""
     check_port_free(host, port)
     import viser
@@ -57,10 +66,11 @@ def open_server(host: str, port: int, title: str) -> Any:
     return server
 
 
-def serve_policy(env: Any, policy: Any, title: str, host: str, port: int,
-                 max_steps: int | None = None) -> int:
-    """``cm-play --viewer``: play ``policy`` in ``env`` (one world) until interrupted, or
-    for ``max_steps`` steps."""
+def serve_policy(env: Any, policy: Any, title: str, host: str = DEFAULT_HOST,
+                 port: int = DEFAULT_PORT, max_steps: int | None = None,
+                 stop: threading.Event | None = None) -> int:
+    """``cm-play --viewer``: play ``policy`` in ``env`` (one world) until interrupted, for
+    ``max_steps`` steps, or until ``stop`` is set."""
     from contactmimic.viewer.controls import PolicyControls
     from contactmimic.viewer.policy_session import PolicySession
     from contactmimic.viewer.scene import MujocoScene, part_legend_html
@@ -77,7 +87,8 @@ def serve_policy(env: Any, policy: Any, title: str, host: str, port: int,
     controls.show(state, 0.0)
     due = time.perf_counter()
     try:
-        while max_steps is None or session.steps < max_steps:
+        while ((max_steps is None or session.steps < max_steps)
+               and not (stop is not None and stop.is_set())):
             changed = controls.run_pending()
             if controls.take_step():
                 session.step()
@@ -85,7 +96,8 @@ def serve_policy(env: Any, policy: Any, title: str, host: str, port: int,
                 rate.tick()
                 # Real time times the speed; a slow machine runs as fast as it can instead
                 # of piling up a backlog it would then rush through.
-                due = max(due + env.step_dt / controls.speed.value, time.perf_counter() - 0.1)
+                speed = speed_factor(controls.speed.value)
+                due = max(due + env.step_dt / speed, time.perf_counter() - 0.1)
             else:
                 due = time.perf_counter() + 0.02
             if changed:
@@ -96,6 +108,19 @@ def serve_policy(env: Any, policy: Any, title: str, host: str, port: int,
     finally:
         stop_server(server)
     return 0
+
+
+def speed_factor(value: Any) -> float:
+    """The speed slider's value as the page sent it, within the slider's range (a page can
+    send any number, and change the slider's own bounds: 0 would divide by zero and stop
+    the loop)."""
+    from contactmimic.viewer.controls import SPEED_RANGE
+
+    try:
+        speed = float(value)
+    except (TypeError, ValueError):
+        return 1.0
+    return min(max(speed, SPEED_RANGE[0]), SPEED_RANGE[1]) if math.isfinite(speed) else 1.0
 
 
 def stop_server(server: Any) -> None:
