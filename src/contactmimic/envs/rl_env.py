@@ -92,6 +92,7 @@ class ManagerBasedRLEnv(VecEnv):
         self.soft_joint_limits = torch.stack((mid - f * half, mid + f * half), dim=1)
 
         self.load_managers()
+        self.reward_manager.void = self.sim.diverged  # diverged worlds earn nothing
 
         self._log_keys: list[str] = []
         self._log_sums = torch.zeros(0, device=dev)
@@ -181,7 +182,8 @@ class ManagerBasedRLEnv(VecEnv):
         self.command_manager.refresh_state()
         self._dones.copy_(self.termination_manager.compute())
         diverged = self.sim.diverged
-        self._rewards.copy_(self.reward_manager.compute(self.step_dt, void=diverged))
+        self._rewards.copy_(self.reward_manager.compute(self.step_dt))
+        self._rewards.masked_fill_(diverged, 0.0)  # also what a subclass added on top
         self._diverged_in_window += diverged.sum()
         self._time_outs.copy_(self.termination_manager.time_outs)
         self.command_manager.compute(self.step_dt)

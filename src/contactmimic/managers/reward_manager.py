@@ -18,19 +18,22 @@ class RewardManager:
         self.reward_buf = torch.zeros(n, device=env.device)
         self.episode_sums = torch.zeros(len(self.terms), n, device=env.device)
         self.step_values = torch.zeros(len(self.terms), n, device=env.device)
+        self.void: torch.Tensor | None = None
+        """(N,) bool, worlds whose reward this step is void (the env points it at the
+        simulator's diverged mask); subclasses overriding ``compute`` keep the signature."""
 
     @property
     def names(self) -> list[str]:
         return [t.name for t in self.terms]
 
-    def compute(self, dt: float, void: torch.Tensor | None = None) -> torch.Tensor:
-        """The step's reward; worlds in the bool mask ``void`` (diverged) get zero, in the
-        episode sums too."""
+    def compute(self, dt: float) -> torch.Tensor:
+        """The step's reward; worlds in the bool mask ``void`` (diverged, set by the env)
+        get zero, in the episode sums too."""
         for i, term in enumerate(self.terms):
             weight = term.cfg.weight  # type: ignore[attr-defined]
             self.step_values[i] = term(self.env) * (weight * dt)
-        if void is not None:
-            self.step_values.masked_fill_(void[None, :], 0.0)
+        if self.void is not None:
+            self.step_values.masked_fill_(self.void[None, :], 0.0)
         self.reward_buf.zero_()
         for i in range(len(self.terms)):
             self.reward_buf += self.step_values[i]
