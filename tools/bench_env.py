@@ -24,13 +24,12 @@ import argparse
 import datetime
 import json
 import platform
-import subprocess
 import time
 from pathlib import Path
 
 import torch
 
-from contactmimic.cli.common import default_warp_cache
+from contactmimic.cli.common import checkout_commit, default_warp_cache
 from contactmimic.registry import get_task
 from contactmimic.rl.distributed import DistContext, setup_distributed
 
@@ -63,15 +62,6 @@ def _timed(fn, steps: int, device: str, ranks: DistContext | None = None) -> flo
         fn()
     _sync(device)
     return _slowest(time.perf_counter() - t0, ranks)
-
-
-def _commit() -> str:
-    try:
-        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                             text=True, check=True, cwd=Path(__file__).resolve().parent)
-        return out.stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
 
 
 def device_name(device: str) -> str:
@@ -144,7 +134,7 @@ def main() -> None:
         "build_and_warmup_s": build_s,
         "env_step_graph": env.step_graph_active,
         "capture_failure": env.capture_failure,
-        "commit": args.commit or _commit(),
+        "commit": args.commit or checkout_commit(),
     }
     result["env_over_raw"] = result["env_steps_per_s"] / result["raw_physics_steps_per_s"]
 

@@ -25,6 +25,19 @@ def run_cli(main: Callable[[], int | None]) -> int:
         return 130
 
 
+def checkout_commit() -> str:
+    """The short commit of this checkout; outside a git checkout ``CONTACTMIMIC_COMMIT``
+    (set where the tree was copied without its history), else ``unknown``."""
+    import subprocess
+
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                             text=True, check=True, cwd=Path(__file__).resolve().parent)
+        return out.stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return os.environ.get("CONTACTMIMIC_COMMIT", "unknown")
+
+
 def default_warp_cache() -> None:
     """One kernel cache per user, wherever a command is started (a cache per folder would
     recompile every kernel in each new folder: ~90 s on CPU); ``WARP_CACHE_PATH`` (or

@@ -6,9 +6,7 @@ import argparse
 import contextlib
 import datetime
 import json
-import os
 import signal
-import subprocess
 import sys
 import time
 from collections.abc import Iterator
@@ -16,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from contactmimic.cli.common import (
+    checkout_commit,
     default_warp_cache,
     init_warp,
     quiet_stdout,
@@ -129,7 +128,7 @@ def main() -> int:
         )
     record = {
         "task": spec.name,
-        "commit": _commit(),
+        "commit": checkout_commit(),
         "card": torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu",
         "num_envs": num_envs,
         "device": device,
@@ -218,16 +217,6 @@ def stop_on_signals(runner: Any) -> Iterator[None]:
     finally:
         for sig, old in previous.items():
             signal.signal(sig, old)
-
-
-def _commit() -> str:
-    """The checkout's commit (``unknown`` outside a git checkout)."""
-    try:
-        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                             text=True, check=True, cwd=Path(__file__).resolve().parent)
-        return out.stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return os.environ.get("CONTACTMIMIC_COMMIT", "unknown")
 
 
 def _resumed_run(args: argparse.Namespace) -> dict | None:
