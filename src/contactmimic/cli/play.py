@@ -41,6 +41,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="viewer address (default: this machine only; 0.0.0.0 to reach it "
                    "from other machines)")
     p.add_argument("--port", type=int, default=DEFAULT_PORT, help="viewer port")
+    p.add_argument("--physics", choices=("mujoco-warp", "mujoco"), default=None,
+                   help="who runs the physics: mujoco-warp, or MuJoCo's C library for one "
+                   "world on the CPU (default: mujoco for --viewer on the CPU, so it runs in "
+                   "real time; mujoco-warp otherwise)")
     p.add_argument(
         "--no-terminations",
         action="store_true",
@@ -100,6 +104,8 @@ def main() -> int:
         for group in env_cfg.observations.values():
             group.enable_corruption = False
     num_envs = 1 if args.viewer else args.num_envs
+    env_cfg.sim.physics = args.physics or (
+        "mujoco" if args.viewer and device == "cpu" else "mujoco-warp")
     env = spec.make_env(env_cfg, num_envs=num_envs, device=device)
     runner_cfg = spec.runner_cfg()
     with quiet_stdout():

@@ -187,7 +187,12 @@ class ManagerBasedRLEnv(VecEnv):
         self._diverged_in_window += diverged.sum()
         self._time_outs.copy_(self.termination_manager.time_outs)
         self.command_manager.compute(self.step_dt)
-        self._reset(self._dones)
+        if self.sim.host_physics is not None and not bool(self._dones.any()):
+            # one world on the host (a live viewer): no world ended, so the masked reset
+            # would change nothing; the commands still re-express the advanced reference
+            self.command_manager.post_reset()
+        else:
+            self._reset(self._dones)
         self.event_manager.apply("interval", dt=self.step_dt)
         self._write_observations()
 

@@ -26,6 +26,7 @@ import warp as wp
 
 from contactmimic.errors import ContactMimicError, DeviceError, SimulationBufferOverflowError
 from contactmimic.sim.divergence import DivergenceCfg, DivergenceGuard
+from contactmimic.sim.mujoco_physics import PHYSICS_ENGINES, MujocoPhysics
 
 # Overflow bits that mean contacts or constraints were dropped (solver iteration limits are
 # not losses and are left out on purpose), each with the buffer setting that holds them.
@@ -59,6 +60,9 @@ class SimCfg:
     (``check_overflow`` can still be called)."""
     divergence: DivergenceCfg = field(default_factory=DivergenceCfg)
     """Which worlds count as diverged after a physics step (``sim/divergence.py``)."""
+    physics: str = "mujoco-warp"
+    """Who runs the substeps: "mujoco-warp" (any device, N worlds) or "mujoco" (MuJoCo's C
+    library, one world on the CPU, for watching a policy live; ``sim/mujoco_physics.py``)."""
 
 
 def resolve_device(device: str | None) -> str:
@@ -124,8 +128,12 @@ class Simulator:
                 f"constraint rows per world; raise {_CONTACTS} / {_CONSTRAINTS} and rerun"
             )
 
+        if cfg.physics not in PHYSICS_ENGINES:
+            raise ContactMimicError(
+                f"unknown physics {cfg.physics!r}; choose from {', '.join(PHYSICS_ENGINES)}")
         with wp.ScopedDevice(self.wp_device):
             batch = {name: num_worlds for name in cfg.per_world_fields}
+            self.per_world_fields = tuple(batch)
             self.wp_model = mjw.put_model(mjm, batch_sizes=batch or None)
             # Solver iteration limits are not losses: don't print them from every kernel.
             quiet = int(mjw.OverflowType.ITERATIONS) | int(mjw.OverflowType.LS_ITERATIONS)
@@ -153,6 +161,7 @@ class Simulator:
             # the initial (keyframe) configuration is where a diverged world waits for reset
             self.divergence_guard = DivergenceGuard(
                 cfg.divergence, self.mj_data.qpos, self.wp_data, num_worlds, self.wp_device)
+        self.host_physics = MujocoPhysics(self) if cfg.physics == "mujoco" else None
         self.diverged = (
             self.divergence_guard.diverged if self.divergence_guard is not None
             else torch.zeros(num_worlds, dtype=torch.bool, device=self.device))
@@ -166,6 +175,8 @@ class Simulator:
         self.qvel = wp.to_torch(d.qvel)
         self.qacc = wp.to_torch(d.qacc)
         self.qacc_warmstart = wp.to_torch(d.qacc_warmstart)
+        self.act = wp.to_torch(d.act)
+        self.time = wp.to_torch(d.time)
         self.ctrl = wp.to_torch(d.ctrl)
         self.xpos = wp.to_torch(d.xpos)
         self.xquat = wp.to_torch(d.xquat)
@@ -202,6 +213,10 @@ class Simulator:
             self._contact_force = wp.zeros(self.naconmax, dtype=wp.spatial_vector)
         self._contact_force_w = wp.to_torch(self._contact_force)
         self._graphs.clear()
+
+    @property
+    def has_contact_forces(self) -> bool:
+        return self._contact_force_w is not None
 
     @property
     def contact_force_w(self) -> torch.Tensor:
@@ -251,18 +266,26 @@ class Simulator:
 
     # ------------------------------------------------------------------ stepping
     def _substeps(self) -> None:
-        for _ in range(self.cfg.decimation):
-            mjw.step(self.wp_model, self.wp_data)
+        if self.host_physics is not None:
+            self.host_physics.step(self.cfg.decimation)  # contacts and forces included
+        else:
+            for _ in range(self.cfg.decimation):
+                mjw.step(self.wp_model, self.wp_data)
         guard = self.divergence_guard
         if guard is not None:  # before anything reads the state of a world that blew up
             guard.check()
-        self._contact_forces()  # once per control step, from the last substep's contacts
+        if self.host_physics is None:
+            self._contact_forces()  # once per control step, from the last substep's contacts
         if guard is not None and self._contact_force is not None:
             guard.zero_contact_forces(self._contact_force)
         # mj_step leaves body poses and velocities as they were before its integration; one
         # kinematics pass makes them those of the new qpos/qvel, which everything after the
         # physics (terminations, rewards, observations) reads.
-        self._kinematics()
+        if self.host_physics is not None and not bool(self.diverged.any()):
+            for fn in self._kinematics_hooks:  # it ran the pass; the hooks read its result
+                fn()
+        else:
+            self._kinematics()
 
     def _kinematics(self) -> None:
         mjw.kinematics(self.wp_model, self.wp_data)

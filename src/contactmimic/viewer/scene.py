@@ -72,6 +72,10 @@ class MujocoScene:
         scene = server.scene
         scene.add_grid("/floor", width=8.0, height=8.0, cell_size=0.5, plane="xy")
         self.body_frames: dict[int, Any] = {}
+        # Bodies welded to the world (the floor, a fixed object) are placed once, by the
+        # first update; only the others are moved at every step.
+        self.moving = {int(b) for b in range(model.nbody) if int(model.body_weldid[b]) != 0}
+        self._placed = False
         for body, geoms in drawn_geoms(model).items():
             name = model.body(body).name or "world"
             frame = scene.add_frame(f"/bodies/{name}", show_axes=False)
@@ -108,18 +112,28 @@ class MujocoScene:
         """Move the bodies and markers to ``state`` (a ``WorldState``), in one batch."""
         with self.server.atomic():
             for body, frame in self.body_frames.items():
-                frame.position = state.xpos[body]
-                frame.wxyz = state.xquat[body]
+                if body in self.moving or not self._placed:
+                    frame.position = state.xpos[body]
+                    frame.wxyz = state.xquat[body]
+            self._placed = True
             self.keypoints.points = state.keypoints.astype(np.float32)
-            self.keypoints.visible = show_keypoints
+            if self.keypoints.visible != show_keypoints:
+                self.keypoints.visible = show_keypoints
             if state.commanded is None:
                 return
+            # A marker is moved only while it shows (each property is one message).
             for i, body in enumerate(self.contact_body_ids):
                 pos = state.xpos[body]
-                self.commanded[i].position = pos + np.array([0.0, 0.0, 0.14])
-                self.commanded[i].visible = bool(state.commanded[i] > 0.5)
-                self.touching[i].position = pos
-                self.touching[i].visible = bool(state.touching[i])
+                _show(self.commanded[i], bool(state.commanded[i] > 0.5),
+                      pos + np.array([0.0, 0.0, 0.14]))
+                _show(self.touching[i], bool(state.touching[i]), pos)
+
+
+def _show(marker: Any, visible: bool, position: np.ndarray) -> None:
+    if visible:
+        marker.position = position
+    if marker.visible != visible:
+        marker.visible = visible
 
 
 def part_legend_html(model: mujoco.MjModel, obj: ObjectCfg) -> str:
