@@ -117,7 +117,7 @@ def test_resume_continues_the_run_in_its_folder(trained_run: Path, tmp_path: Pat
 
 
 def test_play_and_eval_rebuild_the_trained_contact_buffer() -> None:
-    from contactmimic.cli.common import env_cfg_for_run
+    from contactmimic.rl.policy_loader import env_cfg_for_run
     from contactmimic.registry import get_task
 
     spec = get_task("Sit-And-Squat")
@@ -199,6 +199,7 @@ def test_eval_mismatched_checkpoint_is_one_clear_line(contact_run: Path, tmp_pat
                               "--episodes", "2", "--device", "cpu"))
     assert "does not fit task Sit-And-Squat-Keypoint-Only" in line
     assert "another observation layout: actor term" in line  # names the first difference
+    assert "must be retrained (cm-train --task Sit-And-Squat-Keypoint-Only)" in line
     meta["task"] = "No-Such-Task"
     (bad / "run.json").write_text(json.dumps(meta))
     line = one_error_line(run("contactmimic.cli.eval", "--checkpoint", str(bad / "model_1.pt")))

@@ -21,16 +21,17 @@ import torch
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.errors import ContactMimicError
 from contactmimic.registry import get_task
-from contactmimic.viewer.policy_session import PolicySession
+from contactmimic.rl.policy_loader import env_cfg_for_run
+from contactmimic.viewer.policy_session import VIEWER_SETTINGS, PolicySession
 from contactmimic.viewer.server import check_port_free, stop_server
 
 
 def one_world_env(task: str) -> ManagerBasedRLEnv:
-    cfg = get_task(task).env_cfg()
-    for group in cfg.observations.values():  # as cm-play --viewer builds it
-        group.enable_corruption = False
-    cfg.events = {k: v for k, v in cfg.events.items() if v.mode != "interval"}
-    return ManagerBasedRLEnv(cfg, num_envs=1, device="cpu")
+    """The env cm-play --viewer builds for a run of ``task`` with no recorded overrides."""
+    cfg = env_cfg_for_run(get_task(task), {"task": task}, VIEWER_SETTINGS)
+    assert not any(g.enable_corruption for g in cfg.observations.values())
+    assert all(e.mode != "interval" for e in cfg.events.values())
+    return ManagerBasedRLEnv(cfg, num_envs=VIEWER_SETTINGS.num_envs, device="cpu")
 
 
 def zero_policy(env: ManagerBasedRLEnv) -> Any:
@@ -364,7 +365,8 @@ def test_a_client_dropping_mid_stream_does_not_stop_the_server(
     stop = threading.Event()
     result: list[int] = []
     loop = threading.Thread(target=lambda: result.append(
-        server_module.serve_policy(env, zero_policy(env), "test", port=port, stop=stop)),
+        server_module.serve_policy(PolicySession(env, zero_policy(env)), "test", port=port,
+                                   stop=stop)),
         daemon=True)
     loop.start()
     protocol = Subprotocol(f"viser-v{viser.__version__}")

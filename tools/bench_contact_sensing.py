@@ -19,13 +19,9 @@ import argparse
 import dataclasses
 import datetime
 import json
-import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from bench_env import _timed, device_name
-
+from contactmimic.bench.timing import device_name, timed
 from contactmimic.cli.common import default_warp_cache
 from contactmimic.envs.rl_env import env_contact_slots, env_scene
 from contactmimic.registry import get_task
@@ -72,7 +68,7 @@ def main() -> None:
             result["reduction_slots"] = len(slots)
         for _ in range(args.warmup):
             sim.step()
-        seconds = _timed(sim.step, args.steps, device)
+        seconds = timed(sim.step, args.steps, device)
         result[f"{label}_ms_per_step"] = 1e3 * seconds / args.steps
         result[f"{label}_steps_per_s"] = args.num_envs * args.steps / seconds
         del sim

@@ -23,51 +23,15 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
-import platform
 import time
 from pathlib import Path
 
 import torch
 
+from contactmimic.bench.timing import device_name, slowest, start_together, sync, timed
 from contactmimic.cli.common import checkout_commit, default_warp_cache
 from contactmimic.registry import get_task
-from contactmimic.rl.distributed import DistContext, setup_distributed
-
-
-def _sync(device: str) -> None:
-    if device.startswith("cuda"):
-        torch.cuda.synchronize()
-
-
-def _slowest(seconds: float, ranks: DistContext) -> float:
-    """The longest of the ranks' times (the time itself outside a distributed run)."""
-    if ranks.backend is None:
-        return seconds
-    t = torch.tensor([seconds], dtype=torch.float64, device=ranks.device)
-    torch.distributed.all_reduce(t, op=torch.distributed.ReduceOp.MAX)
-    return float(t.item())
-
-
-def _start_together(ranks: DistContext) -> None:
-    if ranks.backend is not None:
-        torch.distributed.barrier()
-
-
-def _timed(fn, steps: int, device: str, ranks: DistContext | None = None) -> float:
-    ranks = ranks or DistContext(device=device)
-    _sync(device)
-    _start_together(ranks)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        fn()
-    _sync(device)
-    return _slowest(time.perf_counter() - t0, ranks)
-
-
-def device_name(device: str) -> str:
-    if device.startswith("cuda"):
-        return torch.cuda.get_device_name(torch.device(device))
-    return f"CPU ({platform.processor() or platform.machine()}, {torch.get_num_threads()} threads)"
+from contactmimic.rl.distributed import setup_distributed
 
 
 def main() -> None:
@@ -111,11 +75,11 @@ def main() -> None:
     for _ in range(args.warmup):
         env.sim.step()
         env_step()
-    _sync(device)
+    sync(device)
     build_s = time.perf_counter() - t_build
 
-    raw_s = _timed(env.sim.step, args.steps, device, ranks)
-    env_s = _timed(env_step, args.steps, device, ranks)
+    raw_s = timed(env.sim.step, args.steps, device, ranks)
+    env_s = timed(env_step, args.steps, device, ranks)
     n = args.num_envs * ranks.world_size  # the worlds of all ranks
     card = device_name(device)
     result = {
@@ -144,12 +108,12 @@ def main() -> None:
         cfg = spec.runner_cfg()
         runner = ContactMimicRunner(env, cfg.to_rsl_rl(), log_dir=None, device=device)
         runner.learn(1)  # warm-up (allocations, autotuning)
-        _sync(device)
-        _start_together(ranks)
+        sync(device)
+        start_together(ranks)
         t0 = time.perf_counter()
         runner.learn(args.ppo_iterations)
-        _sync(device)
-        result["ppo_iteration_s"] = _slowest(time.perf_counter() - t0, ranks) / args.ppo_iterations
+        sync(device)
+        result["ppo_iteration_s"] = slowest(time.perf_counter() - t0, ranks) / args.ppo_iterations
         result["ppo_steps_per_env"] = cfg.num_steps_per_env
         result["ppo_samples_per_s"] = n * cfg.num_steps_per_env / result["ppo_iteration_s"]
 

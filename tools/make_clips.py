@@ -13,12 +13,11 @@ import re
 import sys
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "tools"))
+from contactmimic.motion.clip import save_clip
+from contactmimic.retarget.motions import MOTIONS
+from contactmimic.retarget.pipeline import author
 
-from contactmimic.motion.clip import save_clip  # noqa: E402
-from contactmimic.retarget.motions import MOTIONS  # noqa: E402
-from contactmimic.retarget.pipeline import author  # noqa: E402
+REPO = Path(__file__).resolve().parents[1]
 
 OUT = REPO / "data" / "humoto_clips"
 
@@ -72,7 +71,7 @@ def main() -> int:
         if clips.far is not None:
             save_clip(clips.far, OUT / f"{base}_far.npz")
         if not args.no_timelines:
-            from show_clip import plot_timeline
+            from contactmimic.viewer.clip_media import plot_timeline
 
             plot_timeline(clips.original, OUT / "timelines" / f"{base}.png")
             if clips.far is not None:

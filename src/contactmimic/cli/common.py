@@ -46,18 +46,6 @@ def default_warp_cache() -> None:
     os.environ.setdefault("WARP_CACHE_PATH", str(Path(base) / "contactmimic" / "warp"))
 
 
-def env_cfg_for_run(spec: Any, run: dict[str, Any]) -> Any:
-    """The task's env config with the overrides ``cm-train`` recorded in the run's
-    ``run.json`` (so play and eval build the scene the policy was trained in: the same
-    contact and constraint buffers)."""
-    cfg = spec.env_cfg()
-    if run.get("contacts_per_world"):
-        cfg.sim.contacts_per_world = int(run["contacts_per_world"])
-    if run.get("constraints_per_world"):
-        cfg.sim.constraints_per_world = int(run["constraints_per_world"])
-    return cfg
-
-
 def to_jsonable(obj: Any) -> Any:
     """Dataclass configs (with functions and classes inside) as JSON-friendly data."""
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):

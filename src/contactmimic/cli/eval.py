@@ -8,13 +8,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from contactmimic.cli.common import (
-    default_warp_cache,
-    env_cfg_for_run,
-    init_warp,
-    quiet_stdout,
-    run_cli,
-)
+from contactmimic.cli.common import default_warp_cache, init_warp, run_cli
 from contactmimic.errors import CheckpointError
 
 
@@ -45,63 +39,52 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
-    from contactmimic.cli.play import read_run
-    from contactmimic.registry import get_task
+    from contactmimic.rl.policy_loader import PlaySettings, load_policy, read_run
 
-    run = read_run(ckpt)
-    spec = get_task(run["task"])
+    task = read_run(ckpt)["task"]  # a wrong file is reported before warp and the env
     import torch
 
     from contactmimic.eval.metrics import summarize
     from contactmimic.eval.probe import ProbeRecorder
     from contactmimic.eval.rollout import SETS, run_set
-    from contactmimic.rl.runner import ContactMimicRunner
     from contactmimic.sim.simulator import resolve_device
 
     device = resolve_device(args.device)
     init_warp(device)
     torch.manual_seed(args.seed)
-    cfg = env_cfg_for_run(spec, run)
-    cfg.seed = args.seed
-    cfg.events = {k: v for k, v in cfg.events.items() if v.mode != "interval"}  # no pushes
-    if args.no_terminations:
-        cfg.terminations = {k: v for k, v in cfg.terminations.items() if v.time_out}
-    if not getattr(args, "obs_noise", False):
-        for group in cfg.observations.values():
-            group.enable_corruption = False
-    env = spec.make_env(cfg, num_envs=args.episodes, device=device)
+    # No pushes, and by default no observation noise: tables move only with the policy and
+    # the seed.
+    settings = PlaySettings(num_envs=args.episodes, terminations=not args.no_terminations,
+                            obs_noise=bool(getattr(args, "obs_noise", False)), seed=args.seed)
+    loaded = load_policy(ckpt, device, settings,
+                         configure=lambda cfg: _require_contact_task(cfg, task))
+    spec, env, run = loaded.spec, loaded.env, loaded.run
     cmd = env.command_manager.get_term("motion")
-    if not hasattr(cmd, "start_episode"):
-        raise CheckpointError(f"cm-eval needs a contact task; {spec.name} has no contact "
-                              "command (use a task from `cm-train --list` with an object)")
-    with quiet_stdout():
-        runner = ContactMimicRunner(env, spec.runner_cfg().to_rsl_rl(), log_dir=None,
-                                    device=device)
-    runner.task_name = spec.name
-    try:
-        runner.load(str(ckpt), map_location=device)
-    except CheckpointError as exc:
-        raise CheckpointError(f"checkpoint {ckpt} does not fit task {spec.name}: {exc}") from exc
-    policy = runner.get_inference_policy(device=device)
     key_joint = spec.info.get("key_joint", "waist_pitch_joint")
-    probe = ProbeRecorder(runner.alg.get_policy()) if args.probe else None
+    probe = ProbeRecorder(loaded.actor) if args.probe else None
     sets, ref = {}, {}
     for name in SETS:
-        rollout = run_set(env, policy, name, key_joint, max_steps=args.max_steps,
+        rollout = run_set(env, loaded.policy, name, key_joint, max_steps=args.max_steps,
                           on_step=probe.after_policy if probe else None)
         sets[name] = summarize(rollout)
         ref[name] = _reference_count(cmd, name)
-    trained = int(torch.load(str(ckpt), map_location="cpu", weights_only=False).get("iter", -1))
     result = {"task": spec.name, "checkpoint": str(ckpt), "episodes": args.episodes,
-              "trained": {"iterations": trained + 1, "num_envs": run.get("num_envs"),
+              "trained": {"iterations": loaded.iterations, "num_envs": run.get("num_envs"),
                           "device": run.get("device")},
               "seed": args.seed, "key_joint": key_joint, "sets": sets,
               "ref_contact_bodies": ref, "terminations": not args.no_terminations,
-              "obs_noise": bool(getattr(args, "obs_noise", False)),
-              "max_steps": args.max_steps}
+              "obs_noise": settings.obs_noise, "max_steps": args.max_steps}
     if probe is not None:
         result["probe"] = probe.report(seed=args.seed)
     return result
+
+
+def _require_contact_task(cfg: Any, task: str) -> None:
+    """The trajectory sets need the clip's object and contact labels: refused before the
+    env is built."""
+    if cfg.object is None:
+        raise CheckpointError(f"cm-eval needs a contact task; {task} has no object (use a "
+                              "task from `cm-train --list` with an object)")
 
 
 def _reference_count(cmd: Any, set_name: str) -> float:
@@ -120,10 +103,11 @@ def main() -> int:
     args = build_parser().parse_args()
     default_warp_cache()
     from contactmimic.eval.report import comparison_table, controllability_table, write_outputs
+    from contactmimic.rl.policy_loader import latest_checkpoint, policy_file
 
     if args.all:
         runs = sorted(p.parent for p in Path(args.all).rglob("run.json"))
-        ckpts = [_latest_checkpoint(r) for r in runs]
+        ckpts = [latest_checkpoint(r) for r in runs]
         ckpts = [c for c in ckpts if c is not None]
         if not ckpts:
             raise CheckpointError(f"no run folders with checkpoints under {args.all}")
@@ -160,9 +144,7 @@ def main() -> int:
     if not args.checkpoint and not args.policy:
         raise CheckpointError("pass --checkpoint model_N.pt, --policy policies/<Task>, "
                               "--compare A.pt B.pt or --all DIR")
-    from contactmimic.rl.runner import checkpoint_path
-
-    ckpt = checkpoint_path(args.checkpoint, args.policy)
+    ckpt = policy_file(args.checkpoint, args.policy)
     result = evaluate(ckpt, args)
     out = Path(args.out) if args.out else ckpt.parent / "eval"
     paths = write_outputs(result, out)
@@ -171,14 +153,6 @@ def main() -> int:
         print("probe:", json.dumps(result["probe"]))
     print("wrote " + ", ".join(str(p) for p in paths))
     return 0
-
-
-def _latest_checkpoint(run: Path) -> Path | None:
-    """A shipped policy's ``policy.pt``, else the run's highest ``model_N.pt``."""
-    if (run / "policy.pt").is_file():
-        return run / "policy.pt"
-    models = list(run.glob("model_*.pt"))
-    return max(models, key=lambda p: int(p.stem.split("_")[1])) if models else None
 
 
 def entry() -> int:

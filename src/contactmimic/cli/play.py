@@ -4,17 +4,11 @@ serving it live in the browser with per-body contact controls (--viewer)."""
 from __future__ import annotations
 
 import argparse
-import json
+import dataclasses
 import os
 from pathlib import Path
 
-from contactmimic.cli.common import (
-    default_warp_cache,
-    env_cfg_for_run,
-    init_warp,
-    quiet_stdout,
-    run_cli,
-)
+from contactmimic.cli.common import default_warp_cache, init_warp, run_cli
 from contactmimic.errors import CheckpointError
 from contactmimic.viewer.server import DEFAULT_HOST, DEFAULT_PORT
 
@@ -49,24 +43,6 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def read_run(checkpoint: Path) -> dict:
-    if not checkpoint.is_file():
-        raise CheckpointError(f"checkpoint {checkpoint} not found; pass a model_N.pt file")
-    run_json = checkpoint.parent / "run.json"
-    if not run_json.is_file():
-        raise CheckpointError(
-            f"{run_json} missing: --checkpoint must point into a cm-train run folder "
-            "(or --policy to a shipped policy folder)"
-        )
-    run = json.loads(run_json.read_text())
-    from contactmimic.registry import get_task
-    from contactmimic.rl.runner import check_checkpoint_task
-
-    get_task(run["task"])  # an unknown task first: it is what the user has to fix
-    check_checkpoint_task(checkpoint, run["task"])  # truncated or foreign: before the env
-    return run
-
-
 def main() -> int:
     args = build_parser().parse_args()
     if args.viewer:  # before the minutes of loading: a taken port is reported at once
@@ -75,52 +51,35 @@ def main() -> int:
         check_port_free(args.host, args.port)
     if args.video:  # MuJoCo picks its GL backend when it is first imported
         os.environ.setdefault("MUJOCO_GL", "egl")
-    from contactmimic.rl.runner import checkpoint_path
+    from contactmimic.rl.policy_loader import PlaySettings, load_policy, policy_file, read_run
+    from contactmimic.viewer.policy_session import VIEWER_SETTINGS
 
-    ckpt = checkpoint_path(args.checkpoint, args.policy)
-    run = read_run(ckpt)
-    from contactmimic.registry import get_task
-
-    spec = get_task(run["task"])
+    ckpt = policy_file(args.checkpoint, args.policy)
+    read_run(ckpt)  # a wrong file is reported before warp and the env are set up
     default_warp_cache()
     import torch
 
-    from contactmimic.rl.runner import ContactMimicRunner
     from contactmimic.sim.simulator import resolve_device
 
     device = resolve_device(args.device)
     init_warp(device)
-    env_cfg = env_cfg_for_run(spec, run)
-    if args.no_terminations:
-        env_cfg.terminations = {k: v for k, v in env_cfg.terminations.items() if v.time_out}
-    env_cfg.events = {k: v for k, v in env_cfg.events.items() if v.mode != "interval"}
-    if args.viewer:
-        # The viewer shows what the policy does with exactly the command the user sets:
-        # no observation noise (it would also make a toggle's effect hard to compare).
-        for group in env_cfg.observations.values():
-            group.enable_corruption = False
-    num_envs = 1 if args.viewer else args.num_envs
-    env = spec.make_env(env_cfg, num_envs=num_envs, device=device)
-    runner_cfg = spec.runner_cfg()
-    with quiet_stdout():
-        runner = ContactMimicRunner(env, runner_cfg.to_rsl_rl(), log_dir=None, device=device)
-    runner.task_name = spec.name
-    try:
-        runner.load(str(ckpt), map_location=device)
-    except CheckpointError as exc:
-        raise CheckpointError(f"checkpoint {ckpt} does not fit task {spec.name}: {exc}") from exc
-    policy = runner.get_inference_policy(device=device)
+    base = VIEWER_SETTINGS if args.viewer else PlaySettings(num_envs=args.num_envs)
+    settings = dataclasses.replace(base, terminations=not args.no_terminations)
+    loaded = load_policy(ckpt, device, settings)
+    spec, env, policy = loaded.spec, loaded.env, loaded.policy
 
     if args.export_onnx:
         from contactmimic.rl.export import export_onnx
 
-        out = export_onnx(runner.alg.get_policy(), env, spec.name, Path(args.export_onnx))
+        out = export_onnx(loaded.actor, env, spec.name, Path(args.export_onnx))
         print(f"wrote {out}")
 
     if args.viewer:
+        from contactmimic.viewer.policy_session import PolicySession
         from contactmimic.viewer.server import serve_policy
 
-        return serve_policy(env, policy, f"cm-play {spec.name}", args.host, args.port)
+        return serve_policy(PolicySession(env, policy), f"cm-play {spec.name}", args.host,
+                            args.port)
 
     recorder = None
     if args.video:

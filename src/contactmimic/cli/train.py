@@ -224,22 +224,14 @@ def _resumed_run(args: argparse.Namespace) -> dict | None:
     line left them unset; a different --task is refused."""
     if not args.resume:
         return None
+    from contactmimic.rl.policy_loader import read_run
+
     ckpt = Path(args.resume)
-    if not ckpt.is_file():
-        raise CheckpointError(f"--resume {ckpt}: no such checkpoint file")
-    run_json = ckpt.parent / "run.json"
-    if not run_json.is_file():
-        raise CheckpointError(
-            f"--resume {ckpt}: no run.json beside it; resume from a file inside a cm-train "
-            "run folder (model_N.pt or resume.pt)")
-    run = json.loads(run_json.read_text())
+    run = read_run(ckpt, flag="--resume")
     if args.task is not None and args.task != run["task"]:
         raise CheckpointError(
             f"--resume {ckpt} is a {run['task']} run but --task is {args.task}; leave --task "
             "out to continue it, or start a new run without --resume")
-    from contactmimic.rl.runner import check_checkpoint_task
-
-    check_checkpoint_task(ckpt, run["task"])  # truncated or foreign: before the env
     args.task = run["task"]
     if args.num_envs is None:
         args.num_envs = run.get("num_envs")

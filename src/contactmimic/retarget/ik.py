@@ -26,8 +26,8 @@ from contactmimic.motion.fk import (
     body_poses,
     clip_from_poses,
     joint_qpos_adr,
-    robot_body_ids,
 )
+from contactmimic.motion.torch_fk import RobotFK
 from contactmimic.retarget.ik_config import (
     DEFAULT_FEET,
     DEFAULT_KEYPOINT_FRAMES,
@@ -148,14 +148,16 @@ def qpos_to_clip(
 ) -> MotionClip:
     """A v1 MotionClip from solved configurations (T, nq) of ``mjm`` (robot + objects).
 
-    Body poses are C MuJoCo forward kinematics of the robot's bodies (its kinematic tree
-    only, depth-first as in robots/g1/g1.xml); velocities are finite differences
-    (``contactmimic.motion.fk``). ``object_pose`` (T, 7) is stored as given; with
-    ``object_body`` (a free body of ``mjm``) and no ``object_pose`` it is read from FK.
+    Body poses are the batched forward kinematics of the robot's bodies (its kinematic tree
+    only, depth-first as in robots/g1/g1.xml; ``contactmimic.motion.torch_fk``, equal to C
+    MuJoCo's to round-off); velocities are finite differences (``contactmimic.motion.fk``).
+    ``object_pose`` (T, 7) is stored as given; with ``object_body`` (a free body of ``mjm``)
+    and no ``object_pose`` it is read from FK.
     ``metadata`` overrides ``default_metadata()`` fields."""
     qpos = np.asarray(qpos, dtype=np.float64)
-    ids = robot_body_ids(mjm, root_body)
-    body_pos, body_quat = body_poses(mjm, qpos, ids)
+    fk = RobotFK(mjm, root_body)
+    ids = fk.body_ids
+    body_pos, body_quat = fk.body_poses_from_qpos(qpos)
     if object_pose is None and object_body is not None:
         bid = mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_BODY, object_body)
         if bid < 0:

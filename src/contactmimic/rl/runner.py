@@ -23,8 +23,6 @@ from contactmimic.errors import CheckpointError
 from contactmimic.rl.progress import ProgressLogger
 
 RESUME_FILE = "resume.pt"
-POLICY_FILE = "policy.pt"
-"""A shipped policy (``policies/<Task>/policy.pt``): the actor and its normaliser only."""
 FORMAT = "contactmimic-resume-1"
 
 
@@ -277,18 +275,3 @@ def _first_mismatch(exc: BaseException) -> str:
 def _one_line(exc: BaseException) -> str:
     lines = str(exc).strip().splitlines()
     return lines[0][:120] if lines else ""
-
-
-def checkpoint_path(checkpoint: str | None, policy: str | None) -> Path:
-    """The file ``cm-play``/``cm-eval`` load: ``--checkpoint`` as given, or ``policy.pt`` in
-    the ``--policy`` folder (a shipped policy, with its ``run.json``)."""
-    if policy:
-        folder = Path(policy)
-        path = folder / POLICY_FILE if folder.is_dir() else folder
-        if not path.is_file():
-            raise CheckpointError(
-                f"--policy {policy}: no {POLICY_FILE} there; pass a policies/<Task> folder")
-        return path
-    if not checkpoint:
-        raise CheckpointError("pass --checkpoint RUN/model_N.pt or --policy policies/<Task>")
-    return Path(checkpoint)

@@ -15,12 +15,17 @@ import numpy as np
 import torch
 
 from contactmimic.errors import ContactMimicError
+from contactmimic.rl.policy_loader import PlaySettings, load_policy
 
 CONTACT_MODES = ("clip", "on", "off")
 """Per-body contact command: follow the clip's labels, force on, force off."""
 
 CONTACT_THRESHOLD_N = 1.0
 """A body is in contact when its net force on a part is above this (the env's c(b, p))."""
+
+VIEWER_SETTINGS = PlaySettings(num_envs=1, obs_noise=False)
+"""The env a viewer plays a policy in: one world and no observation noise, so the policy
+sees exactly the command the user sets (noise would also blur a toggle's effect)."""
 
 
 @dataclass
@@ -57,6 +62,14 @@ class PolicySession:
         self.steps = 0
         self.modes: dict[str, str] = {b: "clip" for b in self.contact_bodies}
         self.restart()
+
+    @classmethod
+    def from_checkpoint(cls, checkpoint: Any, device: str,
+                        settings: PlaySettings = VIEWER_SETTINGS) -> PolicySession:
+        """A session of a trained policy (a run's checkpoint or a shipped ``policy.pt``)
+        in the env it was trained for (``rl/policy_loader.py``)."""
+        loaded = load_policy(checkpoint, device, settings)
+        return cls(loaded.env, loaded.policy)
 
     # ------------------------------------------------------------------ contact bodies
     @property

@@ -66,16 +66,16 @@ def open_server(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, title: str =
     return server
 
 
-def serve_policy(env: Any, policy: Any, title: str, host: str = DEFAULT_HOST,
+def serve_policy(session: Any, title: str, host: str = DEFAULT_HOST,
                  port: int = DEFAULT_PORT, max_steps: int | None = None,
                  stop: threading.Event | None = None) -> int:
-    """``cm-play --viewer``: play ``policy`` in ``env`` (one world) until interrupted, for
-    ``max_steps`` steps, or until ``stop`` is set."""
+    """``cm-play --viewer``: play a ``PolicySession`` (``viewer/policy_session.py``, e.g.
+    ``PolicySession.from_checkpoint``) until interrupted, for ``max_steps`` steps, or until
+    ``stop`` is set."""
     from contactmimic.viewer.controls import PolicyControls
-    from contactmimic.viewer.policy_session import PolicySession
     from contactmimic.viewer.scene import MujocoScene, part_legend_html
 
-    session = PolicySession(env, policy)
+    env = session.env
     server = open_server(host, port, title)
     scene = MujocoScene(server, env.mj_model, session.contact_bodies)
     legend = part_legend_html(env.mj_model, env.cfg.object) if env.cfg.object else ""

@@ -1,0 +1,1 @@
+"""Benchmark helpers shared by the scripts in ``tools/`` (timing, device names)."""

@@ -1,0 +1,87 @@
+"""Key numbers of a training run's curve from its tensorboard events, as Markdown
+(``tools/summarize_run.py``, and the ``curve.md`` of a shipped policy).
+
+With ``per_step``, each ``Episode_Reward/<term>`` (an episode sum per second of the maximum
+episode time) is turned into the term's mean unweighted value per control step of the
+episodes that ended: x * T_max / (length_s * weight) with the run's env_cfg.json (a ratio
+of the window's means). That separates "the term got better" from "episodes got longer". Rows
+from before the first full episode time (cm-train starts rsl-rl with random initial episode
+lengths) overstate the length and so understate the value.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+from contactmimic.errors import ContactMimicError
+
+DEFAULT_TAGS = (
+    "Train/mean_reward",
+    "Train/mean_episode_length",
+    "Episode_Reward/motion_body_pos",
+    "Episode_Reward/motion_global_anchor_pos",
+    "Metrics/motion/error_body_pos",
+    "Perf/total_fps",
+)
+
+Scalars = dict[str, list[tuple[int, float]]]
+
+
+def load_scalars(run_dir: Path) -> Scalars:
+    """Every scalar series of the run's tensorboard events: tag -> [(iteration, value)]."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(run_dir), size_guidance={"scalars": 0})
+    acc.Reload()
+    return {t: [(e.step, e.value) for e in acc.Scalars(t)] for t in acc.Tags()["scalars"]}
+
+
+def per_step_values(scalars: Scalars, env_cfg: dict) -> Scalars:
+    """Episode_Reward/<term> -> mean unweighted value per step (see the module doc)."""
+    t_max = float(env_cfg["episode_length_s"])
+    length = dict(scalars.get("Episode/length_s", []))
+    out = dict(scalars)
+    for tag, series in scalars.items():
+        name = tag.removeprefix("Episode_Reward/")
+        if name == tag or name not in env_cfg["rewards"]:
+            continue
+        w = float(env_cfg["rewards"][name]["weight"])
+        out[tag] = [(s, v * t_max / (length[s] * w)) for s, v in series
+                    if length.get(s, 0.0) > 0.0]
+    return out
+
+
+def select_tags(scalars: Scalars, wanted: Sequence[str]) -> list[str]:
+    """The tags asked for, in order; a tag ending in "/" selects every scalar under it."""
+    return [t for want in wanted for t in sorted(scalars)
+            if t == want or (want.endswith("/") and t.startswith(want))]
+
+
+def curve_table(scalars: Scalars, tags: Sequence[str], every: int) -> str:
+    """A Markdown table of ``tags`` every ``every`` iterations (and the last one)."""
+    steps = sorted({s for t in tags for s, _ in scalars[t]})
+    if not steps:
+        raise ContactMimicError("no scalars of these tags in the run's events; check the run "
+                                "folder and --tags")
+    picked = [s for s in steps if s % every == 0] + ([steps[-1]] if steps[-1] % every else [])
+    lines = ["| iteration | " + " | ".join(tags) + " |", "|---" * (len(tags) + 1) + "|"]
+    series = {t: dict(scalars[t]) for t in tags}
+    for s in picked:
+        vals = [f"{series[t][s]:.3f}" if s in series[t] else "-" for t in tags]
+        lines.append(f"| {s} | " + " | ".join(vals) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def run_curve(run_dir: Path, every: int = 50, tags: Sequence[str] = DEFAULT_TAGS,
+              per_step: bool = False) -> tuple[str, Scalars]:
+    """The Markdown curve of a run folder and the series it shows."""
+    scalars = load_scalars(run_dir)
+    if not scalars:
+        raise ContactMimicError(f"no scalars found in {run_dir}; pass a cm-train run folder")
+    if per_step:
+        env_cfg = json.loads((run_dir / "env_cfg.json").read_text())
+        scalars = per_step_values(scalars, env_cfg)
+    chosen = select_tags(scalars, tags)
+    return curve_table(scalars, chosen, every), {t: scalars[t] for t in chosen}

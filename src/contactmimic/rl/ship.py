@@ -1,0 +1,79 @@
+"""Ship a trained run as ``policies/<Task>/``: what ``cm-play --policy`` and ``cm-eval
+--policy`` load on a CPU with no training (``tools/ship_policy.py``).
+
+The folder holds ``policy.pt`` (the actor with its observation normaliser, the iteration
+and the training infos; no critic, no optimizer), ``policy.onnx`` (rsl-rl's export with the
+task's metadata, ``rl/export.py``), ``run.json`` (the run's, plus iterations and the
+checkpoint's name), the run's ``env_cfg.json`` / ``agent_cfg.json``, ``curve.md`` (the
+curve's key numbers) and, when asked, the run's ``resume.pt`` (to continue training later:
+``cm-train --resume policies/<Task>/resume.pt``).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import torch
+
+from contactmimic.errors import CheckpointError, ContactMimicError
+from contactmimic.rl.policy_loader import (
+    POLICY_FILE,
+    RUN_FILE,
+    PlaySettings,
+    latest_checkpoint,
+    load_policy,
+    read_run,
+)
+from contactmimic.rl.runner import RESUME_FILE, read_checkpoint
+
+POLICY_FORMAT = "contactmimic-policy-1"
+
+
+def ship_run(run_dir: Path, checkpoint: Path | None = None, out: Path | None = None,
+             keep_resume: bool = False) -> tuple[Path, dict]:
+    """Write the shipped folder of ``run_dir`` (default checkpoint: the latest
+    ``model_N.pt``; default folder: ``policies/<Task>``); returns it and its run record."""
+    ckpt = checkpoint or latest_checkpoint(run_dir)
+    if ckpt is None or ckpt.name == POLICY_FILE:
+        raise CheckpointError(f"no model_N.pt in {run_dir}; pass a cm-train run folder")
+    run = read_run(ckpt)
+    state = read_checkpoint(ckpt)
+    out = out or Path("policies") / run["task"]
+    out.mkdir(parents=True, exist_ok=True)
+    policy = {"format": POLICY_FORMAT, "actor_state_dict": state["actor_state_dict"],
+              "iter": state["iter"], "infos": state.get("infos") or {}}
+    torch.save(policy, out / POLICY_FILE)
+    run = {**run, "iterations": int(state["iter"]) + 1, "checkpoint": ckpt.name}
+    (out / RUN_FILE).write_text(json.dumps(run, indent=2))
+    for name in ("env_cfg.json", "agent_cfg.json"):
+        if (run_dir / name).is_file():
+            shutil.copy(run_dir / name, out / name)
+    if keep_resume and (run_dir / RESUME_FILE).is_file():
+        shutil.copy(run_dir / RESUME_FILE, out / RESUME_FILE)
+    write_curve(run_dir, out / "curve.md")
+    export_shipped_onnx(out)
+    return out, run
+
+
+def write_curve(run_dir: Path, path: Path) -> None:
+    """The run's curve every 100 iterations; a run without events gets none."""
+    from contactmimic.eval.training_curve import run_curve
+
+    try:
+        table, _ = run_curve(run_dir, every=100)
+    except ContactMimicError:
+        return
+    path.write_text(table)
+
+
+def export_shipped_onnx(out: Path) -> Path:
+    """``policy.onnx`` of the shipped ``policy.pt``, loaded as cm-play loads it (CPU)."""
+    from contactmimic.cli.common import default_warp_cache, init_warp
+    from contactmimic.rl.export import export_onnx
+
+    default_warp_cache()
+    init_warp("cpu")
+    loaded = load_policy(out / POLICY_FILE, "cpu", PlaySettings(num_envs=1))
+    return export_onnx(loaded.actor, loaded.env, loaded.spec.name, out / "policy.onnx")
