@@ -117,8 +117,8 @@ def test_resume_continues_the_run_in_its_folder(trained_run: Path, tmp_path: Pat
 
 
 def test_play_and_eval_rebuild_the_trained_contact_buffer() -> None:
-    from contactmimic.rl.policy_loader import env_cfg_for_run
     from contactmimic.registry import get_task
+    from contactmimic.rl.policy_loader import env_cfg_for_run
 
     spec = get_task("Sit-And-Squat")
     default = spec.env_cfg().sim.contacts_per_world

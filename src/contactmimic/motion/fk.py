@@ -13,24 +13,11 @@ from typing import Any
 
 import mujoco
 import numpy as np
+import torch
 
 from contactmimic.errors import ContactMimicError
 from contactmimic.motion.clip import MotionClip
-
-
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of wxyz quaternions, broadcasting over leading dims."""
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack(
-        (
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ),
-        axis=-1,
-    )
+from contactmimic.utils.math import quat_mul
 
 
 def finite_diff(x: np.ndarray, dt: float) -> np.ndarray:
@@ -46,7 +33,7 @@ def angular_velocity(q: np.ndarray, dt: float) -> np.ndarray:
     span = np.full(q.shape[0], 2.0 * dt)
     span[0] = span[-1] = dt
     conj = prv * np.array([1.0, -1.0, -1.0, -1.0])
-    dq = quat_mul(nxt, conj)  # world-frame rotation from prv to nxt
+    dq = quat_mul(torch.from_numpy(nxt), torch.from_numpy(conj)).numpy()  # prv -> nxt, world
     dq *= np.where(dq[..., :1] < 0.0, -1.0, 1.0)
     vec = dq[..., 1:]
     norm = np.linalg.norm(vec, axis=-1, keepdims=True)

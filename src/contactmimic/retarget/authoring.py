@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
+from mink import SO3
 
 from contactmimic.errors import ContactMimicError
 from contactmimic.objects.parts import ObjectCfg
@@ -99,14 +100,6 @@ def _joint_index(name: str) -> list[int]:
     return sided
 
 
-def _yaw_pitch_quat(yaw: float, pitch: float) -> np.ndarray:
-    qy = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
-    qp = np.array([np.cos(pitch / 2), 0.0, np.sin(pitch / 2), 0.0])
-    out = np.zeros(4)
-    mujoco.mju_mulQuat(out, qy, qp)
-    return out
-
-
 class SketchModel:
     """The robot-only G1 used to turn sketches into configurations and keypoints."""
 
@@ -129,7 +122,7 @@ class SketchModel:
         m, d = self.model, self.data
         d.qpos[:] = m.qpos0
         d.qpos[self.qadr] = joints
-        d.qpos[3:7] = _yaw_pitch_quat(root_yaw, root_pitch)
+        d.qpos[3:7] = (SO3.from_z_radians(root_yaw) @ SO3.from_y_radians(root_pitch)).wxyz
         d.qpos[0:2] = root_xy
         d.qpos[2] = 0.0 if root_height is None else root_height
         if root_height is None:

@@ -26,10 +26,6 @@ from contactmimic.retarget.ik_terms import FloorLimit, ObstacleLimit, PositionTa
 from contactmimic.robots.g1 import constants as g1
 
 
-def _yaw_quat(yaw: float) -> np.ndarray:
-    return np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
-
-
 def _initial_qpos(
     model: mujoco.MjModel,
     track: KeypointTrack,
@@ -53,11 +49,11 @@ def _initial_qpos(
     if pelvis is not None:
         root = pelvis.copy()
     if "pelvis" in track.orientations:
-        w, x, y, z = track.orientations["pelvis"][0]
-        quat = _yaw_quat(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+        heading = mink.SO3(np.asarray(track.orientations["pelvis"][0], dtype=np.float64))
+        quat = mink.SO3.from_z_radians(heading.compute_yaw_radians()).wxyz
     elif kp("left_hip") is not None and kp("right_hip") is not None:
         left = kp("left_hip") - kp("right_hip")  # the robot's +y axis
-        quat = _yaw_quat(np.arctan2(left[1], left[0]) - np.pi / 2)
+        quat = mink.SO3.from_z_radians(np.arctan2(left[1], left[0]) - np.pi / 2).wxyz
     q[root_qadr : root_qadr + 3] = root
     q[root_qadr + 3 : root_qadr + 7] = quat
     return q

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import math
 
+from mink import SO3
+
 from contactmimic.objects.library import make_chair
 from contactmimic.objects.parts import ObjectCfg
 from contactmimic.retarget.authoring import Keyframe, Pose
@@ -15,8 +17,9 @@ FEET = {"left_foot": (0.04, 0.118, 0.0), "right_foot": (0.04, -0.118, 0.0)}
 
 
 def yaw_quat(deg: float) -> tuple[float, float, float, float]:
-    a = math.radians(deg) / 2.0
-    return (math.cos(a), 0.0, 0.0, math.sin(a))
+    """An object's heading: ``deg`` degrees about z, as a wxyz tuple for its config."""
+    w, x, y, z = SO3.from_z_radians(math.radians(deg)).wxyz
+    return (float(w), float(x), float(y), float(z))
 
 
 def combine(name: str, *objects: ObjectCfg) -> ObjectCfg:
