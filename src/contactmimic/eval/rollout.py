@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from contactmimic.envs.episode_start import start_episodes
 from contactmimic.eval.metrics import Rollout
 
 SETS: dict[str, tuple[bool, bool]] = {
@@ -27,18 +28,18 @@ def set_spec(cmd: Any, name: str) -> dict[str, bool]:
     return {"far": far, "flip": flip, "removed": False, "force_on": False}
 
 
-def start_set(env: Any, name: str) -> None:
+def start_set(env: Any, name: str) -> Any:
+    """Every world at frame 0 of the set's trajectory; returns the first observations."""
     cmd = env.command_manager.get_term("motion")
     spec = set_spec(cmd, name)
-    everyone = torch.ones(env.num_envs, dtype=torch.bool, device=env.device)
-    env.reset()
-    cmd.start_episode(everyone, 0, far=spec["far"], flip=spec["flip"], removed=spec["removed"])
-    cmd.set_contact_override(1.0 if spec["force_on"] else None,
-                             list(cmd.clip.metadata["target_bodies"]))
-    env.refresh_after_state_write(everyone)
-    env.episode_length_buf.zero_()
-    env.action_manager.reset(everyone)
-    env.refresh_observations()  # the first action sees the set-up state
+
+    def place(worlds: torch.Tensor) -> None:
+        cmd.start_episode(worlds, 0, far=spec["far"], flip=spec["flip"],
+                          removed=spec["removed"])
+        cmd.set_contact_override(1.0 if spec["force_on"] else None,
+                                 list(cmd.clip.metadata["target_bodies"]))
+
+    return start_episodes(env, place)
 
 
 def run_set(env: Any, policy: Callable[[Any], torch.Tensor], name: str, key_joint: str,
@@ -46,7 +47,7 @@ def run_set(env: Any, policy: Callable[[Any], torch.Tensor], name: str, key_join
             on_step: Callable[[Any, Any, torch.Tensor], None] | None = None) -> Rollout:
     """One episode per world over the whole clip (frame 0 to the end)."""
     cmd = env.command_manager.get_term("motion")
-    start_set(env, name)
+    obs = start_set(env, name)
     steps = cmd.num_frames - 1 if max_steps is None else min(max_steps, cmd.num_frames - 1)
     jidx = env.robot.joint_names.index(key_joint)
     pelvis = list(cmd.clip_body_names).index(env.cfg.robot.root_body)
@@ -55,7 +56,6 @@ def run_set(env: Any, policy: Callable[[Any], torch.Tensor], name: str, key_join
     failed = torch.zeros_like(alive)
     rec: dict[str, list[torch.Tensor]] = {k: [] for k in
                                           ("alive", "force", "body", "ref", "tau", "obj")}
-    obs = env.get_observations()
     with torch.inference_mode():
         for _ in range(steps):
             actions = policy(obs)

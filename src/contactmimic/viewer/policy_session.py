@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from contactmimic.envs.episode_start import start_episodes
 from contactmimic.errors import ContactMimicError
 from contactmimic.rl.policy_loader import PlaySettings, load_policy
 
@@ -134,16 +135,15 @@ class PolicySession:
     def restart(self) -> None:
         """Frame 0, exactly on the reference, with the current keypoints, object and
         contact commands."""
-        env, cmd, m = self.env, self.command, self.everyone
-        env.reset()
-        if self.has_contacts:
-            cmd.start_episode(m, 0, far=self.far, flip=False, removed=self.removed)
-        else:
-            cmd.start_at(m, 0)
-        env.refresh_after_state_write(m)
-        env.episode_length_buf.zero_()
-        env.action_manager.reset(m)
-        self.obs = env.refresh_observations()  # the first action sees the restarted state
+        cmd = self.command
+
+        def place(worlds: torch.Tensor) -> None:
+            if self.has_contacts:
+                cmd.start_episode(worlds, 0, far=self.far, flip=False, removed=self.removed)
+            else:
+                cmd.start_at(worlds, 0)
+
+        self.obs = start_episodes(self.env, place)  # the first action sees this state
 
     def step(self) -> bool:
         """One policy step; True when the episode ended (and was restarted)."""

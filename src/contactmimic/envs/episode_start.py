@@ -1,0 +1,29 @@
+"""Start every world's episode at a chosen reference frame, between env steps.
+
+Evaluation (``eval/rollout.py``) and the viewer (``viewer/policy_session.py``) set episodes
+up by hand rather than by the env's random resets. Both do it through the env's and the
+command's public calls only, in this order: a full reset, the command writing the chosen
+reference state (``place``), the kinematics and views refreshed after that state write,
+episode counters and the action history cleared, and the observations recomputed so the
+first action sees the state that was set up.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import torch
+
+
+def start_episodes(env: Any, place: Callable[[torch.Tensor], None]) -> Any:
+    """Reset all worlds and start their episodes where ``place(mask)`` puts them (a
+    command call such as ``start_episode(mask, 0, ...)`` or ``start_at(mask, 0)``);
+    returns the observations of that state."""
+    everyone = torch.ones(env.num_envs, dtype=torch.bool, device=env.device)
+    env.reset()
+    place(everyone)
+    env.refresh_after_state_write(everyone)
+    env.episode_length_buf.zero_()
+    env.action_manager.reset(everyone)
+    return env.refresh_observations()
