@@ -12,6 +12,8 @@ cause (a missing file, a checkpoint of another task, another observation layout)
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -146,7 +148,6 @@ def load_policy(checkpoint: str | Path, device: str,
     """``checkpoint`` (a run's ``model_N.pt`` / ``resume.pt`` or a shipped ``policy.pt``)
     with its env, built on ``device`` (warp already initialised) from the run's
     ``run.json`` and ``settings``; ``configure`` may edit the env config last."""
-    from contactmimic.cli.common import quiet_stdout
     from contactmimic.registry import get_task
     from contactmimic.rl.runner import ContactMimicRunner
 
@@ -157,7 +158,7 @@ def load_policy(checkpoint: str | Path, device: str,
     if configure is not None:
         configure(cfg)
     env = spec.make_env(cfg, num_envs=settings.num_envs, device=device)
-    with quiet_stdout():
+    with contextlib.redirect_stdout(io.StringIO()):  # rsl-rl prints its model summaries
         runner = ContactMimicRunner(env, spec.runner_cfg().to_rsl_rl(), log_dir=None,
                                     device=device)
     runner.task_name = spec.name
