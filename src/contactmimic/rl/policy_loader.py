@@ -18,9 +18,17 @@ import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from contactmimic.errors import CheckpointError
+
+if TYPE_CHECKING:
+    from tensordict import TensorDict
+    from torch import Tensor
+
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
+    from contactmimic.registry import TaskSpec
+    from contactmimic.rl.runner import ContactMimicRunner
 
 RUN_FILE = "run.json"
 POLICY_FILE = "policy.pt"
@@ -95,8 +103,8 @@ class PlaySettings:
     """The env's seed (None: the task's)."""
 
 
-def env_cfg_for_run(spec: Any, run: dict[str, Any], settings: PlaySettings | None = None
-                    ) -> Any:
+def env_cfg_for_run(spec: TaskSpec, run: dict[str, Any],
+                    settings: PlaySettings | None = None) -> Any:
     """The task's env config with the overrides ``cm-train`` recorded in the run's
     ``run.json`` (so the env is the scene the policy was trained in: the same contact and
     constraint buffers), changed as ``settings`` say (none: the training env)."""
@@ -125,10 +133,10 @@ class LoadedPolicy:
 
     checkpoint: Path
     run: dict[str, Any]
-    spec: Any  # registry.TaskSpec
-    env: Any  # envs.rl_env.ManagerBasedRLEnv
-    runner: Any  # rl.runner.ContactMimicRunner
-    policy: Callable[[Any], Any]
+    spec: TaskSpec
+    env: ManagerBasedRLEnv
+    runner: ContactMimicRunner
+    policy: Callable[[TensorDict], Tensor]
     """The deterministic inference function: observations -> actions."""
 
     @property
