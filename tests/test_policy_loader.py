@@ -38,7 +38,8 @@ def test_read_run_returns_the_record_of_a_checkpoint_of_its_task(tmp_path: Path)
 
 
 def test_missing_files_are_one_clear_error(tmp_path: Path) -> None:
-    with pytest.raises(CheckpointError, match=r"--resume .*model_7\.pt: no such checkpoint file"):
+    with pytest.raises(CheckpointError,
+                       match=r"--resume .*model_7\.pt not found: no such checkpoint file"):
         read_run(tmp_path / "model_7.pt", flag="--resume")
     torch.save({"actor_state_dict": {}, "iter": 0}, tmp_path / "model_0.pt")
     with pytest.raises(CheckpointError, match=r"no run\.json beside it"):

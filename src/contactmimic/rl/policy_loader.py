@@ -68,7 +68,7 @@ def read_run(checkpoint: str | Path, flag: str = "--checkpoint") -> dict[str, An
 
     ckpt = Path(checkpoint)
     if not ckpt.is_file():
-        raise CheckpointError(f"{flag} {ckpt}: no such checkpoint file (not found); pass a "
+        raise CheckpointError(f"{flag} {ckpt} not found: no such checkpoint file; pass a "
                               "model_N.pt or resume.pt of a cm-train run folder, or a "
                               "policies/<Task> folder")
     run_json = ckpt.parent / RUN_FILE
