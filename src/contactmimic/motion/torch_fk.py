@@ -3,11 +3,12 @@
 The reference body poses of a clip are the robot's forward kinematics at each frame's root
 pose and joint positions. ``RobotFK`` computes them for all frames at once: the kinematic
 tree below the root body is a pytorch-kinematics chain (one batched pass over the frames,
-float64, on any torch device), and the root pose, MuJoCo's free joint, places it in the
-world. The chain is built from the compiled ``MjModel`` rather than by pytorch-kinematics'
-MJCF reader: that reader looks joint types up by MuJoCo enum, which MuJoCo 4's integer joint
-types do not match (``KeyError`` on the G1), and it would include the free joint it cannot
-represent. Poses match C MuJoCo's ``mj_kinematics`` to float64 round-off (``tests/test_fk.py``).
+float64, on the torch device it is given; the tests run it on the CPU), and the root pose,
+MuJoCo's free joint, places it in the world. The chain is built from the compiled
+``MjModel`` rather than by pytorch-kinematics' MJCF reader: that reader looks joint types
+up by MuJoCo enum, which MuJoCo 4's integer joint types do not match (``KeyError`` on the
+G1), and it would include the free joint it cannot represent. Poses match C MuJoCo's
+``mj_kinematics`` to float64 round-off (``tests/test_fk.py``).
 """
 
 from __future__ import annotations
