@@ -14,13 +14,19 @@ from typing import Any
 import numpy as np
 import torch
 
+from contactmimic.envs.episode_start import start_episodes
 from contactmimic.errors import ContactMimicError
+from contactmimic.rl.policy_loader import PlaySettings, load_policy
 
 CONTACT_MODES = ("clip", "on", "off")
 """Per-body contact command: follow the clip's labels, force on, force off."""
 
 CONTACT_THRESHOLD_N = 1.0
 """A body is in contact when its net force on a part is above this (the env's c(b, p))."""
+
+VIEWER_SETTINGS = PlaySettings(num_envs=1, obs_noise=False, physics=None)
+"""The env a viewer plays a policy in: one world and no observation noise, so the policy
+sees exactly the command the user sets (noise would also blur a toggle's effect)."""
 
 
 @dataclass
@@ -57,6 +63,14 @@ class PolicySession:
         self.steps = 0
         self.modes: dict[str, str] = {b: "clip" for b in self.contact_bodies}
         self.restart()
+
+    @classmethod
+    def from_checkpoint(cls, checkpoint: Any, device: str,
+                        settings: PlaySettings = VIEWER_SETTINGS) -> PolicySession:
+        """A session of a trained policy (a run's checkpoint or a shipped ``policy.pt``)
+        in the env it was trained for (``rl/policy_loader.py``)."""
+        loaded = load_policy(checkpoint, device, settings)
+        return cls(loaded.env, loaded.policy)
 
     # ------------------------------------------------------------------ contact bodies
     @property
@@ -121,16 +135,15 @@ class PolicySession:
     def restart(self) -> None:
         """Frame 0, exactly on the reference, with the current keypoints, object and
         contact commands."""
-        env, cmd, m = self.env, self.command, self.everyone
-        env.reset()
-        if self.has_contacts:
-            cmd.start_episode(m, 0, far=self.far, flip=False, removed=self.removed)
-        else:
-            cmd.start_at(m, 0)
-        env.refresh_after_state_write(m)
-        env.episode_length_buf.zero_()
-        env.action_manager.reset(m)
-        self.obs = env.refresh_observations()  # the first action sees the restarted state
+        cmd = self.command
+
+        def place(worlds: torch.Tensor) -> None:
+            if self.has_contacts:
+                cmd.start_episode(worlds, 0, far=self.far, flip=False, removed=self.removed)
+            else:
+                cmd.start_at(worlds, 0)
+
+        self.obs = start_episodes(self.env, place)  # the first action sees this state
 
     def step(self) -> bool:
         """One policy step; True when the episode ended (and was restarted)."""
