@@ -46,11 +46,11 @@ def test_pelvis_pressed_on_seat_makes_contact_and_removal_clears_it(sit_env) -> 
     env.robot.set_joint_targets(cmd.joint_pos)
     for _ in range(5):  # 0.1 s: the pelvis settles onto the seat
         env.sim.step()
-    force = env.object_contacts.force()[:, PELVIS, SEAT]
+    force = env.object.force()[:, PELVIS, SEAT]
     assert force[0] > 1.0, force  # a commanded contact produces force > 1 N
-    assert env.object_contacts.in_contact()[0, PELVIS, SEAT]
-    assert env.object_contacts.impulse(env.step_dt)[0, PELVIS, SEAT] > 0.0
-    assert force[1] == 0.0 and not env.object_contacts.in_contact()[1].any()
+    assert env.object.in_contact()[0, PELVIS, SEAT]
+    assert env.object.impulse(env.step_dt)[0, PELVIS, SEAT] > 0.0
+    assert force[1] == 0.0 and not env.object.in_contact()[1].any()
     # the command: label on where the object is, off where it was removed
     assert cmd.contact_command[0, PELVIS] == 1.0 and cmd.contact_command[1].sum() == 0.0
 
@@ -63,10 +63,10 @@ def test_env_distance_is_the_gap_of_the_collision_geometry(sit_env) -> None:
     frame = seat_frame(env)
     hold_reference_pose(env, frame, removed=[False, True])
     d = contact_terms.body_part_distance(env)  # (N, B, P)
-    assert d.shape == (2, len(env.object_contacts.bodies), len(env.object_contacts.parts))
+    assert d.shape == (2, len(env.object.contact_bodies), len(env.object.part_names))
     assert 0.0 <= d[0, PELVIS, SEAT] <= 0.01
     assert d[1, PELVIS, SEAT] > 5.0  # the chair is parked 10 m under the floor
-    origin_gap = env.sim.xpos[0, env.object_contacts.body_ids[PELVIS], 2] - 0.0
+    origin_gap = env.sim.xpos[0, env.object.contact_body_ids[PELVIS], 2] - 0.0
     assert origin_gap > 0.3  # the pelvis origin is far above the floor, d is not from it
     hold_reference_pose(env, 0, removed=[False, False])  # standing in front of the chair
     assert contact_terms.body_part_distance(env)[0, PELVIS, SEAT] > 0.05

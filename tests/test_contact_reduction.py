@@ -59,7 +59,7 @@ def press_pelvis_on_seat(env: ManagerBasedRLEnv) -> None:
 def test_fresh_env_reads_zero_force(sensed_env) -> None:
     # runs first in this module: nothing has stepped the env yet
     assert torch.all(sensed_env.contact_forces.latest_net_force == 0.0)
-    assert torch.all(sensed_env.object_contacts.force() == 0.0)
+    assert torch.all(sensed_env.object.force() == 0.0)
 
 
 def test_reduction_matches_the_contact_sensors(sensed_env) -> None:
@@ -76,20 +76,20 @@ def test_reduction_matches_the_contact_sensors(sensed_env) -> None:
     assert torch.all(env.contacts.force_magnitude()[:, others] == 0.0)
 
     # object slots: the vector sum of each slot's sensors (one per geom owner and part geom)
-    obj, view = env.cfg.object, env.object_contacts
+    obj, view = env.cfg.object, env.object
     sensor_pairs = object_contact_pairs(obj)
     per_pair = contact_sensor_force(env.mj_model, env.sim.sensordata, sensor_pairs)
-    expected = torch.zeros(env.num_envs, len(view.bodies), len(view.parts), 3)
-    single = torch.zeros(len(view.bodies), len(view.parts), dtype=torch.long)
+    expected = torch.zeros(env.num_envs, len(view.contact_bodies), len(view.part_names), 3)
+    single = torch.zeros(len(view.contact_bodies), len(view.part_names), dtype=torch.long)
     for k, p in enumerate(sensor_pairs):
         _, body, _, part, _ = p.name.split("/")
-        b, q = view.bodies.index(body), view.parts.index(part)
+        b, q = view.contact_bodies.index(body), view.part_names.index(part)
         expected[:, b, q] += per_pair[:, k]
         single[b, q] += 1
     slots = [
         env.contact_forces.slot_index(object_slot_name(obj, b, q))
-        for b in view.bodies
-        for q in view.parts
+        for b in view.contact_bodies
+        for q in view.part_names
     ]
     vectors = env.contact_forces.latest_net_force[:, slots].view(expected.shape)
     assert torch.allclose(vectors, expected, atol=ATOL), (vectors - expected).abs().max()

@@ -16,7 +16,7 @@ def gentle_contact(env, command_name: str, max_force: float = 200.0,
     """Fraction of the commanded (body, part) contacts that are made (|F| > threshold)
     and gentle (|F| < max_force); 1 where nothing is commanded (empty sets count as 1)."""
     target = env.command_manager.get_term(command_name).target_labels  # (N, B, P)
-    force = env.object_contacts.force()  # (N, B, P) newtons
+    force = env.object.force()  # (N, B, P) newtons
     gentle = ((force > threshold) & (force < max_force)).float() * target
     commanded = target.sum((1, 2))
     return torch.where(commanded > 0, gentle.sum((1, 2)) / commanded.clamp(min=1.0), 1.0)
@@ -60,7 +60,7 @@ def test_new_contact_term_with_one_config_line() -> None:
         env.robot.set_joint_targets(cmd.joint_pos)
         env.step(torch.zeros(3, env.num_actions))
         value = env.reward_manager.step_values[i] / (0.5 * env.step_dt)
-        expected = hand_count(target, env.object_contacts.force(), 200.0)
+        expected = hand_count(target, env.object.force(), 200.0)
         assert torch.allclose(value, torch.tensor(expected), atol=1e-6), (value, expected)
         seen.update(round(v, 3) for v in expected)
     assert 1.0 in seen  # nothing commanded (worlds 1, 2) counts as 1

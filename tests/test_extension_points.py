@@ -80,7 +80,7 @@ def test_custom_manager_term_and_env_run_with_hand_checked_values(doc_namespace:
         expected = plain + torch.where(commanded, extra, torch.zeros(4))
         assert torch.allclose(reward, expected, atol=1e-6)
         # the stateful term, counted by hand (it was reset where the episode ended)
-        made = env.object_contacts.force() > 1.0
+        made = env.object.force() > 1.0
         for w in range(4):
             ok = bool(target[w].any()) and bool((made[w] | ~target[w]).all())
             held[w] = held[w] + env.step_dt if ok else 0.0

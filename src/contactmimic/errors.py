@@ -29,3 +29,7 @@ class DeviceError(ContactMimicError):
 
 class CheckpointError(ContactMimicError):
     """A checkpoint that cannot be loaded or does not match its task."""
+
+
+class UndeclaredModelFieldError(ContactMimicError):
+    """An event term writes a model field it does not declare (it would not be per world)."""

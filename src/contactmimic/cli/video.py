@@ -105,11 +105,11 @@ def contact_markers(env: Any, command_name: str = "motion") -> list[tuple[np.nda
     """World 0 of a contact task: a yellow sphere above each body whose contact is commanded,
     a red one on each body actually touching the object (|F| > 1 N)."""
     term = env.command_manager.terms.get(command_name)
-    if env.object_contacts is None or term is None or not hasattr(term, "contact_command"):
+    if env.object is None or term is None or not hasattr(term, "contact_command"):
         return []
-    pos = env.sim.xpos[0, env.object_contacts.body_ids].detach().cpu().numpy()
+    pos = env.robot.body_pos_w(env.object.contact_body_ids)[0].detach().cpu().numpy()
     commanded = term.contact_command[0].detach().cpu().numpy() > 0.5
-    actual = env.object_contacts.in_contact()[0].any(-1).detach().cpu().numpy()
+    actual = env.object.in_contact()[0].any(-1).detach().cpu().numpy()
     out = [(p + np.array([0.0, 0.0, 0.12]), (1.0, 0.85, 0.1, 0.9))
            for p, c in zip(pos, commanded, strict=True) if c]
     out += [(p, (0.95, 0.1, 0.1, 0.9)) for p, a in zip(pos, actual, strict=True) if a]

@@ -15,6 +15,7 @@ from contactmimic.envs.tracking_cfg import (
     make_tracking_env_cfg,
     paper_actor_terms,
 )
+from contactmimic.errors import ClipFormatError
 from contactmimic.managers.term_cfg import (
     CommandTermCfg,
     EventTermCfg,
@@ -25,7 +26,7 @@ from contactmimic.managers.term_cfg import (
 from contactmimic.mdp import contact_terms, events
 from contactmimic.mdp.contact_command import ContactMotionCommand
 from contactmimic.mdp.motion_command import resolve_clip_path
-from contactmimic.motion.clip import load_clip
+from contactmimic.motion.clip import load_clip_metadata
 from contactmimic.objects.serialize import object_from_dict
 
 Variant = Literal["full", "keypoint_only", "no_aug"]
@@ -50,8 +51,13 @@ class MotionSettings:
 def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg:
     """``full``: ContactMimic; ``keypoint_only``: the BeyondMimic baseline (no contact obs
     or rewards, contact clip only); ``no_aug``: contact obs and rewards, no augmentation."""
-    clip = load_clip(resolve_clip_path(m.clip))
-    obj = object_from_dict(clip.metadata["object"])
+    # Only the object description: the env loads the clip itself, once (the command).
+    meta = load_clip_metadata(resolve_clip_path(m.clip))
+    if "object" not in meta:
+        raise ClipFormatError(
+            f"clip {m.clip} describes no object; contact tasks need a clip from "
+            "tools/make_clips.py")
+    obj = object_from_dict(meta["object"])
     cfg = make_tracking_env_cfg(
         m.clip,
         episode_length_s=15.0,
@@ -71,7 +77,6 @@ def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg
             "p_far": m.p_far if aug else 0.0,
         },
     )
-    cfg.sim.per_world_fields = (*cfg.sim.per_world_fields, "body_mass", "dof_frictionloss")
     cfg.events["link_masses"] = EventTermCfg(
         events.randomize_body_mass, {"body_names": None, "scale_range": (0.9, 1.1)}, mode="startup"
     )

@@ -60,7 +60,7 @@ class EnvCfg:
     each step, readable as ``env.contacts``."""
     object: ObjectCfg | None = None
     """The task's object: added to the scene, with (body, part) contact forces readable as
-    ``env.object_contacts``."""
+    ``env.object``."""
     observations: dict[str, ObservationGroupCfg] = field(default_factory=dict)
     actions: dict[str, ActionTermCfg] = field(default_factory=dict)
     commands: dict[str, CommandTermCfg] = field(default_factory=dict)

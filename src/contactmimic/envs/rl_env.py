@@ -23,16 +23,17 @@ from contactmimic.errors import ContactMimicError
 from contactmimic.managers.action_manager import ActionManager
 from contactmimic.managers.base import check_term_shapes
 from contactmimic.managers.command_manager import CommandManager
-from contactmimic.managers.event_manager import EventManager
+from contactmimic.managers.event_manager import EventManager, event_model_fields
 from contactmimic.managers.observation_manager import ObservationManager
 from contactmimic.managers.reward_manager import RewardManager
 from contactmimic.managers.term_cfg import TerminationTermCfg
 from contactmimic.managers.termination_manager import TerminationManager
 from contactmimic.sim.contact_reduction import ContactSlot, attach_reducer
 from contactmimic.sim.contact_sensors import ContactSensorView, contact_pair_slots
+from contactmimic.sim.object_view import ObjectView
 from contactmimic.sim.robot import RobotView
 from contactmimic.sim.scene import SceneCfg, compile_scene
-from contactmimic.sim.simulator import Simulator, resolve_device
+from contactmimic.sim.simulator import SimCfg, Simulator, resolve_device
 
 
 def env_scene(cfg: EnvCfg) -> SceneCfg:
@@ -65,17 +66,16 @@ class ManagerBasedRLEnv(VecEnv):
 
         self.mj_model = compile_scene(env_scene(cfg))
         cfg.sim.decimation = max(1, cfg.sim.decimation)
-        self.sim = Simulator(self.mj_model, num_envs, self.device, cfg.sim)
+        self.sim = Simulator(self.mj_model, num_envs, self.device, self._sim_cfg())
         self.robot = RobotView(self.sim, cfg.robot.joint_names, cfg.robot.root_body)
         # One reduction of the contact buffer per step serves the pair and object views.
         slots = env_contact_slots(self.mj_model, cfg)
         self.contact_forces = attach_reducer(self.sim, slots)
         self.contacts = ContactSensorView(self.contact_forces, cfg.contact_pairs)
-        self.object_contacts = None
+        self.object: ObjectView | None = None
+        """The task's object entity (pose, parking, contacts with the robot), if any."""
         if cfg.object is not None:
-            from contactmimic.sim.object_contacts import ObjectContactView
-
-            self.object_contacts = ObjectContactView(self.sim, self.contact_forces, cfg.object)
+            self.object = ObjectView(self.sim, self.contact_forces, cfg.object)
         self.step_dt = self.sim.control_dt
         self.max_episode_length_s = cfg.episode_length_s
         self.max_episode_length = round(cfg.episode_length_s / self.step_dt)
@@ -135,6 +135,13 @@ class ManagerBasedRLEnv(VecEnv):
             self.cfg.observations, self)
 
     # ----------------------------------------------------------------- helpers
+    def _sim_cfg(self) -> SimCfg:
+        """``cfg.sim`` with the model fields the events declare kept per world."""
+        declared = event_model_fields(self.cfg.events, self.mj_model)
+        fields = (*self.cfg.sim.per_world_fields,
+                  *(f for f in declared if f not in self.cfg.sim.per_world_fields))
+        return dataclasses.replace(self.cfg.sim, per_world_fields=fields)
+
     def constant(self, key: Hashable, build: Callable[[], Any]) -> Any:
         """A device constant built once (terms use it for index tensors, so the step does
         no host-to-device copies and can be captured in a CUDA graph)."""

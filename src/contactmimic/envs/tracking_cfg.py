@@ -117,7 +117,7 @@ def make_tracking_env_cfg(
             default_joint_pos=g1.DEFAULT_JOINT_POS,
             default_root_height=g1.DEFAULT_ROOT_HEIGHT,
         ),
-        sim=SimCfg(decimation=4, per_world_fields=("geom_friction", "body_ipos")),
+        sim=SimCfg(decimation=4),
         episode_length_s=episode_length_s,
         contact_pairs=floor_pairs,
         observations={

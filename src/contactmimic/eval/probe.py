@@ -63,7 +63,7 @@ class ProbeRecorder:
         cmd = env.command_manager.get_term("motion")
         keep = alive.cpu().numpy()
         mask = cmd.task_mask.bool()
-        touching = env.object_contacts.in_contact()[:, mask].any(-1)
+        touching = env.object.in_contact()[:, mask].any(-1)
         label = (cmd.target_labels[:, mask] > 0.5).any(-1)
         self.rows["x"].append(obs["actor"].detach().cpu().numpy()[keep])
         self.rows["h"].append(self._last.cpu().numpy()[keep])

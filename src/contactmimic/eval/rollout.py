@@ -64,7 +64,7 @@ def run_set(env: Any, policy: Callable[[Any], torch.Tensor], name: str, key_join
             tracked = cmd.frame.clone()  # the frame this step's rewards score
             obs, _, dones, extras = env.step(actions)
             rec["alive"].append(alive.clone())
-            rec["force"].append(env.object_contacts.force())
+            rec["force"].append(env.object.force())
             rec["body"].append(cmd.robot_body_pos_w.clone())
             rec["ref"].append(cmd.reference_around_robot(tracked)[0])
             rec["tau"].append(env.robot.applied_torque[:, jidx].clone())

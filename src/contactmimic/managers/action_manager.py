@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING
 
 import torch
 
 from contactmimic.errors import ContactMimicError
 from contactmimic.managers.term_cfg import ActionTermCfg
+
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 
 class JointPositionAction:
@@ -16,7 +19,7 @@ class JointPositionAction:
 
     def __init__(
         self,
-        env: Any,
+        env: ManagerBasedRLEnv,
         joint_names: Sequence[str],
         scale: Sequence[float] | float,
         offset: Sequence[float] | None = None,
@@ -53,7 +56,7 @@ class JointPositionAction:
 
 
 class ActionManager:
-    def __init__(self, terms: dict[str, ActionTermCfg], env: Any) -> None:
+    def __init__(self, terms: dict[str, ActionTermCfg], env: ManagerBasedRLEnv) -> None:
         self.terms = {n: cfg.class_type(env, **cfg.params) for n, cfg in terms.items()}
         self.total_dim = sum(t.dim for t in self.terms.values())
         self.action = torch.zeros(env.num_envs, self.total_dim, device=env.device)

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import inspect
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 
 from contactmimic.errors import ContactMimicError
 from contactmimic.managers.term_cfg import TermCfg
+
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 
 class ManagerTermBase:
@@ -17,13 +20,13 @@ class ManagerTermBase:
     ``reset(env_mask)`` clears the state of the worlds whose episode ended (a boolean mask,
     so nothing waits on the host)."""
 
-    def __init__(self, cfg: TermCfg, env: Any) -> None:
+    def __init__(self, cfg: TermCfg, env: ManagerBasedRLEnv) -> None:
         self.cfg = cfg
         self.env = env
         self.num_envs: int = env.num_envs
         self.device: str = env.device
 
-    def __call__(self, env: Any, **params: Any) -> torch.Tensor:
+    def __call__(self, env: ManagerBasedRLEnv, **params: Any) -> torch.Tensor:
         raise NotImplementedError
 
     def reset(self, env_mask: torch.Tensor) -> None:
@@ -33,7 +36,7 @@ class ManagerTermBase:
 class ResolvedTerm:
     """A term ready to call: functions as they are, classes built once with (cfg, env)."""
 
-    def __init__(self, name: str, cfg: TermCfg, env: Any) -> None:
+    def __init__(self, name: str, cfg: TermCfg, env: ManagerBasedRLEnv) -> None:
         self.name = name
         self.cfg = cfg
         if inspect.isclass(cfg.func):
@@ -42,7 +45,7 @@ class ResolvedTerm:
             self.impl = cfg.func
             _check_params(name, cfg)
 
-    def __call__(self, env: Any) -> torch.Tensor:
+    def __call__(self, env: ManagerBasedRLEnv) -> torch.Tensor:
         return self.impl(env, **self.cfg.params)
 
     def reset(self, env_mask: torch.Tensor) -> None:
@@ -71,7 +74,7 @@ def _check_params(name: str, cfg: TermCfg) -> None:
         raise ContactMimicError(f"term '{name}': missing parameter(s) {missing} in its config")
 
 
-def check_term_shapes(env: Any) -> None:
+def check_term_shapes(env: ManagerBasedRLEnv) -> None:
     """Evaluate every function term once at build time and check its shape: rewards and
     terminations give one value per world (N,), observation terms (N, k). A wrong shape is
     one error naming the term (class terms keep state, so they are checked when used)."""

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 
 from contactmimic.managers.term_cfg import CommandTermCfg
+
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 
 class CommandTerm:
@@ -20,7 +23,7 @@ class CommandTerm:
     worlds that ended, and ``post_reset()`` once every state write is in the simulator
     (what the next observation reads)."""
 
-    def __init__(self, env: Any, **params: Any) -> None:
+    def __init__(self, env: ManagerBasedRLEnv, **params: Any) -> None:
         self.env = env
         self.num_envs = env.num_envs
         self.device = env.device
@@ -54,7 +57,7 @@ class CommandTerm:
 
 
 class CommandManager:
-    def __init__(self, terms: dict[str, CommandTermCfg], env: Any) -> None:
+    def __init__(self, terms: dict[str, CommandTermCfg], env: ManagerBasedRLEnv) -> None:
         self.terms: dict[str, CommandTerm] = {
             name: cfg.class_type(env, **cfg.params) for name, cfg in terms.items()
         }

@@ -1,20 +1,68 @@
 """Events: at start-up (model randomisation), at reset (state init), or at intervals
 (pushes). Event functions are ``f(env, env_mask, **params)`` where ``env_mask`` is a
 boolean (num_envs,) tensor of the worlds to act on; they write with masks, so no event
-needs the host to know how many worlds fired."""
+needs the host to know how many worlds fired.
+
+An event that writes model fields (masses, frictions, ...) declares them, with
+``@model_fields(...)`` on its function or ``EventTermCfg.model_fields``; the env gives
+exactly those fields one copy per world (``event_model_fields``), and a term that takes an
+undeclared field through ``Simulator.model_field`` raises one error naming it (start-up and
+reset events run while the env is built, so there)."""
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, TypeVar
 
+import mujoco
+import numpy as np
 import torch
 
+from contactmimic.errors import ContactMimicError
 from contactmimic.managers.term_cfg import EventTermCfg
+
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def model_fields(*names: str) -> Callable[[F], F]:
+    """Declare the model fields an event function writes (decorator)."""
+
+    def declare(func: F) -> F:
+        func.model_fields = tuple(names)  # type: ignore[attr-defined]
+        return func
+
+    return declare
+
+
+def declared_model_fields(cfg: EventTermCfg) -> tuple[str, ...]:
+    """The model fields an event term writes: its config's, else its function's."""
+    if cfg.model_fields is not None:
+        return tuple(cfg.model_fields)
+    return tuple(getattr(cfg.func, "model_fields", ()))
+
+
+def event_model_fields(terms: dict[str, EventTermCfg], mjm: mujoco.MjModel) -> tuple[str, ...]:
+    """Every model field the events declare, in order of first declaration (the fields the
+    simulator keeps per world); a name that is no ``MjModel`` field is one error."""
+    out: list[str] = []
+    for name, cfg in terms.items():
+        for f in declared_model_fields(cfg):
+            if not isinstance(getattr(mjm, f, None), np.ndarray):
+                raise ContactMimicError(
+                    f"event '{name}' declares model field '{f}', which the MuJoCo model does "
+                    "not have; use an MjModel array name such as 'body_mass' or 'geom_friction'")
+            if f not in out:
+                out.append(f)
+    return tuple(out)
 
 
 class EventManager:
-    def __init__(self, terms: dict[str, EventTermCfg], env: Any) -> None:
+    def __init__(self, terms: dict[str, EventTermCfg], env: ManagerBasedRLEnv) -> None:
         self.env = env
+        self._writes = {name: declared_model_fields(cfg) for name, cfg in terms.items()}
         self.by_mode: dict[str, list[tuple[str, EventTermCfg]]] = {
             "startup": [],
             "reset": [],
@@ -42,7 +90,7 @@ class EventManager:
             for name, cfg in self.by_mode["interval"]:
                 self.time_left[name] -= dt
                 fire = self.time_left[name] <= 0.0
-                cfg.func(self.env, fire, **cfg.params)
+                self._call(name, cfg, fire)
                 self._draw_interval(name, cfg, fire)
             return
         mask = (
@@ -50,8 +98,12 @@ class EventManager:
             if env_mask is not None
             else torch.ones(self.env.num_envs, dtype=torch.bool, device=self.env.device)
         )
-        for _, cfg in self.by_mode[mode]:
-            cfg.func(self.env, mask, **cfg.params)
+        for name, cfg in self.by_mode[mode]:
+            self._call(name, cfg, mask)
+
+    def _call(self, name: str, cfg: EventTermCfg, env_mask: torch.Tensor) -> None:
+        with self.env.sim.declared_model_writes(f"event '{name}'", self._writes[name]):
+            cfg.func(self.env, env_mask, **cfg.params)
 
     def reset(self, env_mask: torch.Tensor) -> None:
         for name, cfg in self.by_mode["interval"]:

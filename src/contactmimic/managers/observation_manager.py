@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import inspect
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 from tensordict import TensorDict
@@ -12,9 +12,12 @@ from tensordict import TensorDict
 from contactmimic.managers.base import ResolvedTerm
 from contactmimic.managers.term_cfg import ObservationGroupCfg
 
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
+
 
 class ObservationManager:
-    def __init__(self, groups: dict[str, ObservationGroupCfg], env: Any) -> None:
+    def __init__(self, groups: dict[str, ObservationGroupCfg], env: ManagerBasedRLEnv) -> None:
         self.env = env
         self.groups = groups
         self.terms: dict[str, list[ResolvedTerm]] = {

@@ -2,16 +2,19 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 import torch
 
 from contactmimic.managers.base import ResolvedTerm
 from contactmimic.managers.term_cfg import RewardTermCfg
 
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
+
 
 class RewardManager:
-    def __init__(self, terms: dict[str, RewardTermCfg], env: Any) -> None:
+    def __init__(self, terms: dict[str, RewardTermCfg], env: ManagerBasedRLEnv) -> None:
         self.env = env
         self.terms = [ResolvedTerm(n, t, env) for n, t in terms.items() if t.weight != 0.0]
         n = env.num_envs

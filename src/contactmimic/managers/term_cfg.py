@@ -56,6 +56,9 @@ class EventTermCfg(TermCfg):
     mode: Literal["startup", "reset", "interval"] = "reset"
     interval_range_s: tuple[float, float] | None = None
     """For mode 'interval': seconds between firings, drawn per world after each firing."""
+    model_fields: tuple[str, ...] | None = None
+    """The model fields (``MjModel`` names, e.g. ``'body_mass'``) the term writes; None:
+    those its function declares (``@model_fields``). The env gives each one copy per world."""
 
 
 @dataclass

@@ -2,16 +2,19 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 import torch
 
 from contactmimic.managers.base import ResolvedTerm
 from contactmimic.managers.term_cfg import TerminationTermCfg
 
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
+
 
 class TerminationManager:
-    def __init__(self, terms: dict[str, TerminationTermCfg], env: Any) -> None:
+    def __init__(self, terms: dict[str, TerminationTermCfg], env: ManagerBasedRLEnv) -> None:
         self.env = env
         self.terms = [ResolvedTerm(n, t, env) for n, t in terms.items()]
         n = env.num_envs

@@ -13,15 +13,16 @@ off for far ones, and the flip swaps that: near + flip = label off, far + flip =
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 
 from contactmimic.errors import ClipFormatError, ContactMimicError
 from contactmimic.mdp.motion_command import MotionCommand
-from contactmimic.objects.mjcf import object_mocap_id, object_qpos_adr, park_pos
-from contactmimic.objects.serialize import object_from_dict
+
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 VARIANTS = ("near_on", "near_off", "far_off", "far_on", "removed")
 
@@ -29,7 +30,7 @@ VARIANTS = ("near_on", "near_off", "far_off", "far_on", "removed")
 class ContactMotionCommand(MotionCommand):
     def __init__(
         self,
-        env: Any,
+        env: ManagerBasedRLEnv,
         clip_path: str,
         far_clip_path: str | None = None,
         p_remove: float = 0.0,
@@ -40,19 +41,17 @@ class ContactMotionCommand(MotionCommand):
         extra = (far_clip_path,) if far_clip_path else ()
         super().__init__(env, clip_path, extra_clip_paths=extra, **motion)
         clip = self.clip
-        if clip.contact_labels is None or "object" not in clip.metadata:
+        if clip.contact_labels is None or env.object is None:
             raise ClipFormatError(
-                f"clip {clip_path} has no contact labels or object; contact tasks need a clip "
-                "from tools/make_clips.py"
+                f"clip {clip_path} has no contact labels or the task no object "
+                "(EnvCfg.object); contact tasks need a clip from tools/make_clips.py"
             )
-        self.object = object_from_dict(clip.metadata["object"])
+        self.object = env.object
+        """The object entity (``sim/object_view.py``): pose, parking, contacts."""
         dev = self.device
+        for c, path in zip(self.clips, (clip_path, *extra), strict=True):
+            self.object.check_label_axes(c.contact_body_names, c.object_part_names, f"clip {path}")
         parts = list(clip.object_part_names)
-        if parts != list(self.object.part_names):
-            raise ClipFormatError(
-                f"clip {clip_path}: object parts {parts} do not match its "
-                f"object description {list(self.object.part_names)}"
-            )
         self.part_names = tuple(parts)
         self.body_names = tuple(clip.contact_body_names)
         labels = np.concatenate([c.contact_labels for c in self.clips])  # (C*T, B, P)
@@ -72,7 +71,7 @@ class ContactMotionCommand(MotionCommand):
         """Test-time per-body command override: -1 follow the clip, 0 off, 1 on."""
         poses = clip.object_pose
         if poses is None:
-            poses = np.tile(np.array([*self.object.pos, *self.object.quat]), (clip.num_frames, 1))
+            poses = np.tile(self.object.default_pose.cpu().numpy(), (clip.num_frames, 1))
         # The far clip routes the robot around the object, so the object never moves there:
         # it rests where the motion starts. Stacked like the other reference arrays, so a
         # world's object starts where the trajectory it follows has it.
@@ -80,13 +79,6 @@ class ContactMotionCommand(MotionCommand):
         stacked = np.concatenate([poses] + [rest] * (len(self.clips) - 1))
         self.ref_object_pose = torch.as_tensor(stacked, dtype=torch.float32, device=dev)
         """(C * T, 7) object pose (position, quaternion w, x, y, z) per clip and frame."""
-        self.park = torch.tensor([*park_pos(self.object), *self.object.quat], device=dev)
-        m = env.mj_model
-        self._mocap = object_mocap_id(m, self.object) if self.object.fixed else None
-        self._qadr = None if self.object.fixed else object_qpos_adr(m, self.object)
-        self._dadr = (
-            None if self.object.fixed else int(m.jnt_dofadr[m.joint(f"{self.object.name}/free").id])
-        )
         for v in VARIANTS:
             self.metrics[f"variant_{v}"] = torch.zeros(n, device=dev)
 
@@ -111,27 +103,12 @@ class ContactMotionCommand(MotionCommand):
     # ------------------------------------------------------------------ object
     @property
     def object_pose_w(self) -> tuple[torch.Tensor, torch.Tensor]:
-        sim = self.env.sim
-        if self._mocap is not None:
-            return sim.mocap_pos[:, self._mocap], sim.mocap_quat[:, self._mocap]
-        a = self._qadr
-        return sim.qpos[:, a : a + 3], sim.qpos[:, a + 3 : a + 7]
+        return self.object.pose_w
 
     def _write_object(self, env_mask: torch.Tensor) -> None:
         """Object state of the worlds in ``env_mask``: the pose the followed trajectory has
         at the current frame (at rest), or parked when removed."""
-        pose = self.ref_object_pose[self.frame]
-        pose = torch.where(self.removed[:, None], self.park.expand_as(pose), pose)
-        m = env_mask[:, None]
-        sim = self.env.sim
-        if self._mocap is not None:
-            k = self._mocap
-            sim.mocap_pos[:, k] = torch.where(m, pose[:, :3], sim.mocap_pos[:, k])
-            sim.mocap_quat[:, k] = torch.where(m, pose[:, 3:], sim.mocap_quat[:, k])
-        else:
-            a, d = self._qadr, self._dadr
-            sim.qpos[:, a : a + 7] = torch.where(m, pose, sim.qpos[:, a : a + 7])
-            sim.qvel[:, d : d + 6] = torch.where(m, 0.0, sim.qvel[:, d : d + 6])
+        self.object.write_pose_or_park(env_mask, self.ref_object_pose[self.frame], self.removed)
 
     # ------------------------------------------------------------------ resets
     def _resample(self, env_mask: torch.Tensor) -> None:

@@ -3,7 +3,7 @@ commanded labels c̄[b, p] and the env's object contact view (|F|(b, p), d(b, p)
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, cast
 
 import torch
 
@@ -11,33 +11,36 @@ from contactmimic.mdp import contact_math
 from contactmimic.mdp.contact_command import ContactMotionCommand
 from contactmimic.utils.math import matrix_first_two_columns, subtract_frame
 
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
-def _cmd(env: Any, command_name: str) -> ContactMotionCommand:
-    return env.command_manager.get_term(command_name)
+
+def _cmd(env: ManagerBasedRLEnv, command_name: str) -> ContactMotionCommand:
+    return cast(ContactMotionCommand, env.command_manager.get_term(command_name))
 
 
-def actual_contact(env: Any, threshold: float = 1.0) -> torch.Tensor:
+def actual_contact(env: ManagerBasedRLEnv, threshold: float = 1.0) -> torch.Tensor:
     """(N, B, P) c[b, p] = |F| > threshold newtons."""
-    return env.object_contacts.in_contact(threshold)
+    return env.object.in_contact(threshold)
 
 
-def body_part_distance(env: Any) -> torch.Tensor:
+def body_part_distance(env: ManagerBasedRLEnv) -> torch.Tensor:
     """(N, B, P) d(b, p): gap between body b's collision geoms and part p (m)."""
-    return env.object_contacts.distance()
+    return env.object.distance()
 
 
 # observations ------------------------------------------------------------------
-def contact_command(env: Any, command_name: str) -> torch.Tensor:
+def contact_command(env: ManagerBasedRLEnv, command_name: str) -> torch.Tensor:
     """(N, B) the reference contact label c̄[t, b] the policy is conditioned on."""
     return _cmd(env, command_name).contact_command
 
 
-def actual_contact_state(env: Any, threshold: float = 1.0) -> torch.Tensor:
+def actual_contact_state(env: ManagerBasedRLEnv, threshold: float = 1.0) -> torch.Tensor:
     """(N, B * P) the simulated contact state (privileged, critic)."""
     return actual_contact(env, threshold).flatten(1).float()
 
 
-def object_pose_b(env: Any, command_name: str) -> torch.Tensor:
+def object_pose_b(env: ManagerBasedRLEnv, command_name: str) -> torch.Tensor:
     """(N, 9) the object's position and orientation (2 matrix columns) in the robot anchor
     frame (privileged: a free object's state)."""
     cmd = _cmd(env, command_name)
@@ -48,7 +51,7 @@ def object_pose_b(env: Any, command_name: str) -> torch.Tensor:
 
 # rewards -----------------------------------------------------------------------
 def contact_label_match(
-    env: Any,
+    env: ManagerBasedRLEnv,
     command_name: str,
     mode: str = "balanced",
     fp_weight: float = 1.0,
@@ -63,7 +66,7 @@ def contact_label_match(
 
 
 def contact_distance(
-    env: Any, command_name: str, sigma: float = 0.2, delta: float = 0.05
+    env: ManagerBasedRLEnv, command_name: str, sigma: float = 0.2, delta: float = 0.05
 ) -> torch.Tensor:
     """r_cd = mean over S+ of exp(-d^2 / 2 sigma^2) - fraction of S- closer than delta."""
     target = _cmd(env, command_name).target_labels
@@ -73,7 +76,7 @@ def contact_distance(
 
 
 def undesired_contacts_unless_commanded(
-    env: Any,
+    env: ManagerBasedRLEnv,
     command_name: str,
     pair_names: list[str],
     pair_bodies: list[str],

@@ -1,10 +1,16 @@
-"""Event terms ``f(env, env_mask, **params)``; writes are masked (no host sync)."""
+"""Event terms ``f(env, env_mask, **params)``; writes are masked (no host sync). Terms that
+randomise model fields declare them (``@model_fields``): the env makes those per world."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
+
+from contactmimic.managers.event_manager import model_fields
+
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 
 def _uniform(shape: tuple[int, ...], lo: float, hi: float, device: Any) -> torch.Tensor:
@@ -12,7 +18,7 @@ def _uniform(shape: tuple[int, ...], lo: float, hi: float, device: Any) -> torch
 
 
 def push_by_setting_velocity(
-    env: Any, env_mask: torch.Tensor, velocity_range: dict[str, tuple[float, float]]
+    env: ManagerBasedRLEnv, env_mask: torch.Tensor, velocity_range: dict[str, tuple[float, float]]
 ) -> None:
     """Add a random root velocity (world linear, body angular) to the worlds in the mask."""
     keys = ("x", "y", "z", "roll", "pitch", "yaw")
@@ -24,17 +30,17 @@ def push_by_setting_velocity(
         ),
     )
     dv = torch.rand(env.num_envs, 6, device=env.device) * (hi - lo) + lo
-    d = env.robot.root_dof_adr
-    env.sim.qvel[:, d : d + 6] += dv * env_mask[:, None].float()
+    env.robot.add_root_velocity(env_mask, dv)
 
 
+@model_fields("geom_friction")
 def randomize_geom_friction(
-    env: Any,
+    env: ManagerBasedRLEnv,
     env_mask: torch.Tensor,
     geom_names: list[str] | None,
     static_range: tuple[float, float],
 ) -> None:
-    """Sliding friction per world (needs 'geom_friction' in SimCfg.per_world_fields).
+    """Sliding friction per world .
     MuJoCo has one sliding coefficient; the static range of the paper is used for it."""
     import mujoco
 
@@ -52,10 +58,14 @@ def randomize_geom_friction(
     field[:, ids, 0] = torch.where(mask, new, field[:, ids, 0])
 
 
+@model_fields("body_ipos")
 def randomize_body_com(
-    env: Any, env_mask: torch.Tensor, body_name: str, ranges: dict[str, tuple[float, float]]
+    env: ManagerBasedRLEnv,
+    env_mask: torch.Tensor,
+    body_name: str,
+    ranges: dict[str, tuple[float, float]],
 ) -> None:
-    """Shift a body's centre of mass per world (needs 'body_ipos' per world)."""
+    """Shift a body's centre of mass per world."""
     bid = int(env.robot.body_ids([body_name])[0])
     field = env.sim.model_field("body_ipos")
     base = torch.as_tensor(env.mj_model.body_ipos[bid], device=env.device, dtype=field.dtype)
@@ -70,7 +80,7 @@ def randomize_body_com(
 
 
 def randomize_default_joint_pos(
-    env: Any, env_mask: torch.Tensor, offset_range: tuple[float, float]
+    env: ManagerBasedRLEnv, env_mask: torch.Tensor, offset_range: tuple[float, float]
 ) -> None:
     """Perturb the action offset (calibration error) per world."""
     base = torch.tensor(env.cfg.robot.default_joint_pos, device=env.device)
@@ -78,9 +88,14 @@ def randomize_default_joint_pos(
     env.default_joint_pos[:] = torch.where(env_mask[:, None], new, env.default_joint_pos)
 
 
-def randomize_body_mass(env: Any, env_mask: torch.Tensor, body_names: list[str] | None,
-                        scale_range: tuple[float, float]) -> None:
-    """Scale body masses per world (needs 'body_mass' per world); None = the robot's links."""
+@model_fields("body_mass")
+def randomize_body_mass(
+    env: ManagerBasedRLEnv,
+    env_mask: torch.Tensor,
+    body_names: list[str] | None,
+    scale_range: tuple[float, float],
+) -> None:
+    """Scale body masses per world; None = the robot's links."""
     m = env.mj_model
     field = env.sim.model_field("body_mass")
     if body_names is None:
@@ -94,9 +109,11 @@ def randomize_body_mass(env: Any, env_mask: torch.Tensor, body_names: list[str] 
     field[:, idx] = torch.where(env_mask[: field.shape[0], None], base * scale, field[:, idx])
 
 
-def randomize_joint_friction(env: Any, env_mask: torch.Tensor, range: tuple[float, float]
-                             ) -> None:
-    """Joint (dof) friction loss of the robot's hinges per world (needs 'dof_frictionloss')."""
+@model_fields("dof_frictionloss")
+def randomize_joint_friction(
+    env: ManagerBasedRLEnv, env_mask: torch.Tensor, range: tuple[float, float]
+) -> None:
+    """Joint (dof) friction loss of the robot's hinges per world."""
     field = env.sim.model_field("dof_frictionloss")
     idx = env.robot.joint_dof_idx
     new = _uniform((field.shape[0], idx.numel()), *range, env.device)

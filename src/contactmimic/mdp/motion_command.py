@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -22,6 +22,9 @@ from contactmimic.utils.math import (
     quat_mul,
     yaw_quat,
 )
+
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 
 def resolve_clip_path(path: str | Path) -> Path:
@@ -49,7 +52,7 @@ class MotionCommand(CommandTerm):
 
     def __init__(
         self,
-        env: Any,
+        env: ManagerBasedRLEnv,
         clip_path: str,
         anchor_body: str,
         body_names: Sequence[str],
@@ -139,7 +142,7 @@ class MotionCommand(CommandTerm):
             self.metrics[key] = torch.zeros(n, device=dev)
 
     @staticmethod
-    def _load(path: str, env: Any) -> Any:
+    def _load(path: str, env: ManagerBasedRLEnv) -> Any:
         clip = load_clip(resolve_clip_path(path), expected_joint_names=env.robot.joint_names)
         if abs(clip.fps * env.step_dt - 1.0) > 1e-6:
             raise ClipFormatError(
@@ -219,27 +222,27 @@ class MotionCommand(CommandTerm):
     # ---------------------------------------------------------------- robot side
     @property
     def robot_anchor_pos_w(self) -> torch.Tensor:
-        return self.env.sim.xpos[:, self.anchor_id]
+        return self.env.robot.body_pos_w(self.anchor_id)
 
     @property
     def robot_anchor_quat_w(self) -> torch.Tensor:
-        return self.env.sim.xquat[:, self.anchor_id]
+        return self.env.robot.body_quat_w(self.anchor_id)
 
     @property
     def robot_body_pos_w(self) -> torch.Tensor:
-        return self.env.sim.xpos[:, self.body_ids]
+        return self.env.robot.body_pos_w(self.body_ids)
 
     @property
     def robot_body_quat_w(self) -> torch.Tensor:
-        return self.env.sim.xquat[:, self.body_ids]
+        return self.env.robot.body_quat_w(self.body_ids)
 
     @property
     def robot_body_lin_vel_w(self) -> torch.Tensor:
-        return self.env.sim.body_lin_vel_w()[:, self.body_ids]
+        return self.env.robot.body_lin_vel_w(self.body_ids)
 
     @property
     def robot_body_ang_vel_w(self) -> torch.Tensor:
-        return self.env.sim.body_ang_vel_w()[:, self.body_ids]
+        return self.env.robot.body_ang_vel_w(self.body_ids)
 
     @property
     def at_end(self) -> torch.Tensor:

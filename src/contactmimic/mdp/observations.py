@@ -2,54 +2,57 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, cast
 
 import torch
 
 from contactmimic.mdp.motion_command import MotionCommand
 from contactmimic.utils.math import matrix_first_two_columns, quat_apply_inverse, subtract_frame
 
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
-def _motion(env: Any, command_name: str) -> MotionCommand:
-    return env.command_manager.get_term(command_name)
+
+def _motion(env: ManagerBasedRLEnv, command_name: str) -> MotionCommand:
+    return cast(MotionCommand, env.command_manager.get_term(command_name))
 
 
 # proprioception ---------------------------------------------------------------
-def base_lin_vel(env: Any) -> torch.Tensor:
+def base_lin_vel(env: ManagerBasedRLEnv) -> torch.Tensor:
     return env.robot.root_lin_vel_b
 
 
-def base_ang_vel(env: Any) -> torch.Tensor:
+def base_ang_vel(env: ManagerBasedRLEnv) -> torch.Tensor:
     return env.robot.root_ang_vel_b
 
 
-def projected_gravity(env: Any) -> torch.Tensor:
+def projected_gravity(env: ManagerBasedRLEnv) -> torch.Tensor:
     return env.robot.projected_gravity_b
 
 
-def joint_pos_rel(env: Any) -> torch.Tensor:
+def joint_pos_rel(env: ManagerBasedRLEnv) -> torch.Tensor:
     return env.robot.joint_pos - env.default_joint_pos
 
 
-def joint_pos(env: Any) -> torch.Tensor:
+def joint_pos(env: ManagerBasedRLEnv) -> torch.Tensor:
     return env.robot.joint_pos
 
 
-def joint_vel(env: Any) -> torch.Tensor:
+def joint_vel(env: ManagerBasedRLEnv) -> torch.Tensor:
     return env.robot.joint_vel
 
 
-def last_action(env: Any) -> torch.Tensor:
+def last_action(env: ManagerBasedRLEnv) -> torch.Tensor:
     return env.action_manager.action
 
 
 # reference --------------------------------------------------------------------
-def generated_commands(env: Any, command_name: str) -> torch.Tensor:
+def generated_commands(env: ManagerBasedRLEnv, command_name: str) -> torch.Tensor:
     """The command term's vector (motion: reference joint positions and velocities)."""
     return env.command_manager.get_command(command_name)
 
 
-def motion_anchor_pos_b(env: Any, command_name: str) -> torch.Tensor:
+def motion_anchor_pos_b(env: ManagerBasedRLEnv, command_name: str) -> torch.Tensor:
     """Reference anchor position in the robot anchor frame."""
     cmd = _motion(env, command_name)
     pos, _ = subtract_frame(
@@ -58,7 +61,7 @@ def motion_anchor_pos_b(env: Any, command_name: str) -> torch.Tensor:
     return pos
 
 
-def motion_anchor_ori_b(env: Any, command_name: str) -> torch.Tensor:
+def motion_anchor_ori_b(env: ManagerBasedRLEnv, command_name: str) -> torch.Tensor:
     """Reference anchor orientation in the robot anchor frame (2 rotation-matrix columns)."""
     cmd = _motion(env, command_name)
     _, quat = subtract_frame(
@@ -67,7 +70,7 @@ def motion_anchor_ori_b(env: Any, command_name: str) -> torch.Tensor:
     return matrix_first_two_columns(quat)
 
 
-def motion_keypoints_b(env: Any, command_name: str) -> torch.Tensor:
+def motion_keypoints_b(env: ManagerBasedRLEnv, command_name: str) -> torch.Tensor:
     """Reference keypoints (tracked body positions) where the clip puts them in the world,
     in the robot anchor frame: the paper's keypoint targets, (N, 3 * bodies). A robot that
     is 10 cm beside its reference sees every keypoint 10 cm away, so it knows where the
@@ -78,7 +81,7 @@ def motion_keypoints_b(env: Any, command_name: str) -> torch.Tensor:
     return quat_apply_inverse(q, rel).reshape(env.num_envs, -1)
 
 
-def motion_keypoints_relative_b(env: Any, command_name: str) -> torch.Tensor:
+def motion_keypoints_relative_b(env: ManagerBasedRLEnv, command_name: str) -> torch.Tensor:
     """Reference keypoints re-expressed around the robot (xy and heading of the robot
     anchor, as the tracking rewards compare them) in the robot anchor frame, (N, 3 * bodies).
     They carry the reference's posture but not the robot's offset from the reference."""
@@ -89,7 +92,7 @@ def motion_keypoints_relative_b(env: Any, command_name: str) -> torch.Tensor:
 
 
 # privileged -------------------------------------------------------------------
-def robot_body_pos_b(env: Any, command_name: str) -> torch.Tensor:
+def robot_body_pos_b(env: ManagerBasedRLEnv, command_name: str) -> torch.Tensor:
     """Tracked robot body positions in the robot anchor frame, (N, 3 * bodies)."""
     cmd = _motion(env, command_name)
     nb = cmd.body_ids.numel()
@@ -102,7 +105,7 @@ def robot_body_pos_b(env: Any, command_name: str) -> torch.Tensor:
     return pos.reshape(env.num_envs, -1)
 
 
-def robot_body_ori_b(env: Any, command_name: str) -> torch.Tensor:
+def robot_body_ori_b(env: ManagerBasedRLEnv, command_name: str) -> torch.Tensor:
     """Tracked robot body orientations in the anchor frame, 2 matrix columns each."""
     cmd = _motion(env, command_name)
     nb = cmd.body_ids.numel()

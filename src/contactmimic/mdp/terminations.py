@@ -3,39 +3,44 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, cast
 
 import torch
 
 from contactmimic.mdp.motion_command import MotionCommand
 from contactmimic.utils.math import quat_apply_inverse
 
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
-def _motion(env: Any, command_name: str) -> MotionCommand:
-    return env.command_manager.get_term(command_name)
+
+def _motion(env: ManagerBasedRLEnv, command_name: str) -> MotionCommand:
+    return cast(MotionCommand, env.command_manager.get_term(command_name))
 
 
-def time_out(env: Any) -> torch.Tensor:
+def time_out(env: ManagerBasedRLEnv) -> torch.Tensor:
     return env.episode_length_buf >= env.max_episode_length
 
 
-def diverged(env: Any) -> torch.Tensor:
+def diverged(env: ManagerBasedRLEnv) -> torch.Tensor:
     """The world's physics blew up in the last step (non-finite or out-of-bound state, see
     ``sim/divergence.py``); the guard already put it at rest, the reset restarts it."""
     return env.sim.diverged
 
 
-def motion_ended(env: Any, command_name: str) -> torch.Tensor:
+def motion_ended(env: ManagerBasedRLEnv, command_name: str) -> torch.Tensor:
     """The reference clip reached its last frame (a time-out, not a failure)."""
     return _motion(env, command_name).at_end
 
 
-def bad_anchor_height(env: Any, command_name: str, threshold: float) -> torch.Tensor:
+def bad_anchor_height(env: ManagerBasedRLEnv, command_name: str, threshold: float) -> torch.Tensor:
     cmd = _motion(env, command_name)
     return (cmd.anchor_pos_w[:, 2] - cmd.robot_anchor_pos_w[:, 2]).abs() > threshold
 
 
-def bad_anchor_orientation(env: Any, command_name: str, threshold: float) -> torch.Tensor:
+def bad_anchor_orientation(
+    env: ManagerBasedRLEnv, command_name: str, threshold: float,
+) -> torch.Tensor:
     """Difference of the z component of gravity projected into reference and robot anchor."""
     cmd = _motion(env, command_name)
     g = env.robot.gravity_w
@@ -45,7 +50,7 @@ def bad_anchor_orientation(env: Any, command_name: str, threshold: float) -> tor
 
 
 def bad_body_height(
-    env: Any, command_name: str, body_names: Sequence[str], threshold: float
+    env: ManagerBasedRLEnv, command_name: str, body_names: Sequence[str], threshold: float
 ) -> torch.Tensor:
     """Any listed tracked body (end effectors) off its reference height by > threshold."""
     cmd = _motion(env, command_name)

@@ -119,8 +119,25 @@ def save_clip(clip: MotionClip, path: str | Path) -> Path:
 
 def load_clip(path: str | Path, expected_joint_names: Sequence[str] | None = None) -> MotionClip:
     """Read and validate a v1 clip; every problem raises a one-line ClipFormatError."""
-    path = Path(path)
     where = f"clip {path}"
+    arrays = _read_npz(Path(path), where, keys=None)
+    return _from_arrays(arrays, where, expected_joint_names)
+
+
+def load_clip_metadata(path: str | Path) -> dict[str, Any]:
+    """The validated ``metadata`` of a clip without reading its arrays (task configs need
+    the object description before the env loads the clip itself)."""
+    where = f"clip {path}"
+    arrays = _read_npz(Path(path), where, keys=("metadata",))
+    if "metadata" not in arrays:
+        raise _fail(where, "missing key 'metadata'")
+    return _metadata(arrays, where)
+
+
+def _read_npz(
+    path: Path, where: str, keys: Sequence[str] | None
+) -> dict[str, np.ndarray]:
+    """The arrays ``keys`` (None: all) of an npz file, one ClipFormatError line if unreadable."""
     if not path.is_file():
         raise ClipFormatError(
             f"{where}: file not found; pass the path of an existing .npz clip or {REGENERATE}"
@@ -132,11 +149,11 @@ def load_clip(path: str | Path, expected_joint_names: Sequence[str] | None = Non
         )
     try:
         with np.load(path, allow_pickle=False) as npz:
-            arrays = {key: npz[key] for key in npz.files}
+            wanted = npz.files if keys is None else [k for k in keys if k in npz.files]
+            return {key: npz[key] for key in wanted}
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise ClipFormatError(f"{where}: unreadable npz ({msg}); {REGENERATE}") from exc
-    return _from_arrays(arrays, where, expected_joint_names)
 
 
 def _to_arrays(clip: MotionClip) -> dict[str, np.ndarray]:

@@ -60,6 +60,25 @@ class RobotView:
             ids.append(bid)
         return torch.tensor(ids, device=self.sim.device, dtype=torch.long)
 
+    # bodies ----------------------------------------------------------------
+    # ``ids`` are model body ids (``body_ids``): a (K,) tensor gives (N, K, .), an int (N, .).
+    # Poses are those of the last kinematics pass (the physics step ends with one).
+    def body_pos_w(self, ids: torch.Tensor | int) -> torch.Tensor:
+        """World position of the bodies' origins."""
+        return self.sim.xpos[:, ids]
+
+    def body_quat_w(self, ids: torch.Tensor | int) -> torch.Tensor:
+        """World orientation (w, x, y, z) of the bodies."""
+        return self.sim.xquat[:, ids]
+
+    def body_lin_vel_w(self, ids: torch.Tensor | int) -> torch.Tensor:
+        """World linear velocity of the bodies' origins (from ``cvel``)."""
+        return self.sim.body_lin_vel_w()[:, ids]
+
+    def body_ang_vel_w(self, ids: torch.Tensor | int) -> torch.Tensor:
+        """World angular velocity of the bodies."""
+        return self.sim.body_ang_vel_w()[:, ids]
+
     # root ------------------------------------------------------------------
     @property
     def root_pos_w(self) -> torch.Tensor:
@@ -117,6 +136,12 @@ class RobotView:
         qvel[:, d : d + 3] = torch.where(m, lin_vel_w, qvel[:, d : d + 3])
         ang_b = quat_apply_inverse(quat, ang_vel_w)
         qvel[:, d + 3 : d + 6] = torch.where(m, ang_b, qvel[:, d + 3 : d + 6])
+
+    def add_root_velocity(self, env_mask: torch.Tensor, delta: torch.Tensor) -> None:
+        """Add ``delta`` (N, 6) to the root velocity of the worlds in ``env_mask``, in the
+        free joint's convention (world linear, body angular): a push."""
+        d = self.root_dof_adr
+        self.sim.qvel[:, d : d + 6] += delta * env_mask[:, None].float()
 
     def write_joint_state(
         self, env_mask: torch.Tensor, pos: torch.Tensor, vel: torch.Tensor

@@ -49,7 +49,7 @@ class PolicySession:
         self.policy = policy
         self.command = env.command_manager.get_term("motion")
         self.has_contacts = (
-            hasattr(self.command, "set_contact_override") and env.object_contacts is not None
+            hasattr(self.command, "set_contact_override") and env.object is not None
         )
         self.everyone = torch.ones(1, dtype=torch.bool, device=env.device)
         self.far = False
@@ -161,8 +161,8 @@ class PolicySession:
         )
         if self.has_contacts:
             idx = [cmd.body_names.index(b) for b in self.contact_bodies]
-            view = [env.object_contacts.bodies.index(b) for b in self.contact_bodies]
-            force = env.object_contacts.force()[0, view].detach().cpu().numpy()
+            view = [env.object.contact_bodies.index(b) for b in self.contact_bodies]
+            force = env.object.force()[0, view].detach().cpu().numpy()
             out.commanded = self.contact_command
             out.clip_label = self._clip_labels()[idx]
             out.force = force.sum(-1)

@@ -1,0 +1,156 @@
+"""The task's object as a scene entity, like ``RobotView`` for the robot: its pose (read,
+and masked per-world writes), parking for removal, and its contacts with the robot
+(|F|(b, p) from the contact reduction, c(b, p), d(b, p)), batched on device.
+
+The env builds one from ``EnvCfg.object`` once the scene is compiled; commands and terms
+read and move the object only through it, never through simulator addresses. Writes are
+``torch.where`` over a boolean world mask into the simulator's persistent arrays, so they
+need no host sync and can be captured in a CUDA graph.
+
+Contact axes: rows are the robot's contact bodies (``g1.CONTACT_BODIES`` by default), columns
+the object's parts in definition order. A clip's labels must use the same axes;
+``check_label_axes`` says which one differs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import torch
+
+from contactmimic.errors import ClipFormatError
+from contactmimic.objects.mjcf import (
+    free_joint_name,
+    object_body_id,
+    object_mocap_id,
+    object_qpos_adr,
+    park_pos,
+)
+from contactmimic.objects.parts import ObjectCfg
+from contactmimic.robots.g1 import constants as g1
+from contactmimic.sim.body_part_distance import BodyPartDistance
+from contactmimic.sim.contact_reduction import GeomPairForceReducer
+from contactmimic.sim.object_contacts import object_slot_name
+from contactmimic.sim.simulator import Simulator
+
+
+class ObjectView:
+    """One object of the scene across worlds: fixed objects are mocap bodies (pose in
+    ``mocap_pos``/``mocap_quat``), free ones have a free joint (pose in ``qpos``, velocity
+    in ``qvel``)."""
+
+    def __init__(
+        self,
+        sim: Simulator,
+        forces: GeomPairForceReducer,
+        obj: ObjectCfg,
+        contact_bodies: Sequence[str] = g1.CONTACT_BODIES,
+        body_geoms: Mapping[str, Sequence[str]] = g1.CONTACT_GEOMS,
+    ) -> None:
+        m = sim.mj_model
+        self.sim = sim
+        self.cfg = obj
+        self.name = obj.name
+        self.fixed = obj.fixed
+        self.part_names = tuple(obj.part_names)
+        self.contact_bodies = tuple(contact_bodies)
+        self.body_id = object_body_id(m, obj)
+        self._mocap = object_mocap_id(m, obj) if obj.fixed else -1
+        self._qadr = -1 if obj.fixed else object_qpos_adr(m, obj)
+        self._dadr = -1 if obj.fixed else int(m.jnt_dofadr[m.joint(free_joint_name(obj)).id])
+        dev = sim.device
+        self.default_pose = torch.tensor([*obj.pos, *obj.quat], device=dev)
+        """(7,) the pose the object is compiled at (position, quaternion w, x, y, z)."""
+        self.park_pose = torch.tensor([*park_pos(obj), *obj.quat], device=dev)
+        """(7,) where a removed object goes: out of reach (``objects.mjcf.park_pos``)."""
+
+        self.forces = forces
+        names = [object_slot_name(obj, b, p) for b in self.contact_bodies for p in self.part_names]
+        self._slots = forces.slot_indices(names)
+        self.contact_body_ids = torch.tensor(
+            [m.body(b).id for b in self.contact_bodies], device=dev)
+        """(B,) model body ids of the contact bodies (rows of the contact arrays)."""
+        self._distance = BodyPartDistance(sim, obj, self.contact_bodies, body_geoms)
+        sim.add_kinematics_hook(self._distance.compute)
+
+    # ------------------------------------------------------------------ pose
+    @property
+    def pos_w(self) -> torch.Tensor:
+        """(N, 3) world position of the object's body (a view of the simulator state)."""
+        if self.fixed:
+            return self.sim.mocap_pos[:, self._mocap]
+        return self.sim.qpos[:, self._qadr : self._qadr + 3]
+
+    @property
+    def quat_w(self) -> torch.Tensor:
+        """(N, 4) world orientation (w, x, y, z) of the object's body."""
+        if self.fixed:
+            return self.sim.mocap_quat[:, self._mocap]
+        return self.sim.qpos[:, self._qadr + 3 : self._qadr + 7]
+
+    @property
+    def pose_w(self) -> tuple[torch.Tensor, torch.Tensor]:
+        return self.pos_w, self.quat_w
+
+    def write_pose(self, env_mask: torch.Tensor, pose: torch.Tensor) -> None:
+        """Put the object of the worlds in ``env_mask`` (bool, (N,)) at ``pose`` ((N, 7) or
+        (7,): position, quaternion w, x, y, z), at rest; the other worlds keep theirs.
+        Kinematics are stale until the next kinematics pass (the env's
+        ``refresh_after_state_write``)."""
+        pose = pose.expand(self.sim.num_worlds, 7)
+        m = env_mask[:, None]
+        sim = self.sim
+        if self.fixed:
+            k = self._mocap
+            sim.mocap_pos[:, k] = torch.where(m, pose[:, :3], sim.mocap_pos[:, k])
+            sim.mocap_quat[:, k] = torch.where(m, pose[:, 3:], sim.mocap_quat[:, k])
+        else:
+            a, d = self._qadr, self._dadr
+            sim.qpos[:, a : a + 7] = torch.where(m, pose, sim.qpos[:, a : a + 7])
+            sim.qvel[:, d : d + 6] = torch.where(m, 0.0, sim.qvel[:, d : d + 6])
+
+    def write_pose_or_park(
+        self, env_mask: torch.Tensor, pose: torch.Tensor, parked: torch.Tensor
+    ) -> None:
+        """``write_pose`` with ``pose`` where ``parked`` (bool, (N,)) is false and the park
+        pose where it is true (the removal augmentation: no model rebuild)."""
+        pose = torch.where(parked[:, None], self.park_pose.expand_as(pose), pose)
+        self.write_pose(env_mask, pose)
+
+    def park(self, env_mask: torch.Tensor) -> None:
+        """Move the object of the worlds in ``env_mask`` out of reach."""
+        self.write_pose(env_mask, self.park_pose)
+
+    # ------------------------------------------------------------------ contacts
+    def force(self) -> torch.Tensor:
+        """(N, B, P) magnitude (N) of the net contact force between body b and part p."""
+        f = self.forces.latest_net_force[:, self._slots].norm(dim=-1)
+        return f.view(-1, len(self.contact_bodies), len(self.part_names))
+
+    def in_contact(self, threshold: float = 1.0) -> torch.Tensor:
+        """(N, B, P) c(b, p) = |F|(b, p) > threshold newtons."""
+        return self.force() > threshold
+
+    def impulse(self, dt: float) -> torch.Tensor:
+        """(N, B, P) contact impulse of one step, |F| dt (N s)."""
+        return self.force() * dt
+
+    def distance(self) -> torch.Tensor:
+        """(N, B, P) gap (m) between the collision geoms of body b and the primitives of
+        part p, 0 where they overlap; current as of the last kinematics pass."""
+        return self._distance.value
+
+    def check_label_axes(
+        self, body_names: Sequence[str], part_names: Sequence[str], source: str
+    ) -> None:
+        """Raise one ``ClipFormatError`` line when labels of ``source`` (a clip) do not
+        share this object's axes: its contact bodies (rows) and its parts (columns)."""
+        for axis, theirs, ours, owner in (
+            ("contact bodies", tuple(body_names), self.contact_bodies, "the robot (robots/g1)"),
+            ("object parts", tuple(part_names), self.part_names, f"object '{self.name}'"),
+        ):
+            if theirs != ours:
+                raise ClipFormatError(
+                    f"{source}: label {axis} {list(theirs)} do not match those of {owner} "
+                    f"{list(ours)}; regenerate the clip (tools/make_clips.py) for this robot "
+                    "and object")
