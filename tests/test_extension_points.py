@@ -56,6 +56,10 @@ def test_custom_manager_term_and_env_run_with_hand_checked_values(doc_namespace:
     assert isinstance(rm, doc_namespace["ContactPhaseRewardManager"])
     cmd = env.command_manager.get_term("motion")
     assert cmd.p_remove == 0.5 and cmd.p_flip == 0.3  # the replaced settings
+    # the page's event declared dof_damping: one copy per world, each drawn in its range
+    damping = env.sim.model_field("dof_damping")[:, env.robot.joint_dof_idx]
+    assert damping.shape == (4, len(env.robot.joint_names))
+    assert damping.min() >= 0.0 and damping.max() <= 0.1 and damping[:, 0].unique().numel() == 4
     # worlds 0-1 seated (label on), world 2 seated with the label flipped off, 3 standing
     seated = torch.nonzero(cmd.orig_labels[:, 0, 0])[:, 0]
     frame = int(seated[len(seated) // 2])
@@ -133,3 +137,51 @@ def test_a_term_of_the_wrong_shape_is_one_error_at_build() -> None:
     message = str(err.value)
     assert "reward term 'per_joint'" in message and "(2, 29)" in message
     assert "(2,)" in message and "\n" not in message
+
+
+def test_an_event_writing_an_undeclared_model_field_is_one_error_at_build() -> None:
+    """Undeclared, the field would keep one copy for all worlds (world 0's value)."""
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
+    from contactmimic.errors import UndeclaredModelFieldError
+    from contactmimic.managers.term_cfg import EventTermCfg
+
+    def heavier_links(env, env_mask: torch.Tensor) -> None:  # no @model_fields("body_mass")
+        mass = env.sim.model_field("body_mass")
+        mass.mul_(1.1)
+
+    cfg = get_task("Track-Stand-Squat").env_cfg()
+    cfg.events["heavier_links"] = EventTermCfg(heavier_links, mode="startup")
+    with pytest.raises(UndeclaredModelFieldError) as err:
+        ManagerBasedRLEnv(cfg, num_envs=2, device="cpu")
+    message = str(err.value)
+    assert "event 'heavier_links'" in message and "'body_mass'" in message
+    assert "@model_fields" in message and "\n" not in message
+
+
+def test_declared_model_fields_are_collected_and_checked(tracking_env) -> None:
+    from contactmimic.errors import ContactMimicError
+    from contactmimic.managers.event_manager import (
+        declared_model_fields,
+        event_model_fields,
+        model_fields,
+    )
+    from contactmimic.managers.term_cfg import EventTermCfg
+
+    @model_fields("body_mass", "geom_friction")
+    def declared(env, env_mask: torch.Tensor) -> None:
+        pass
+
+    terms = {
+        "a": EventTermCfg(declared, mode="startup"),
+        "b": EventTermCfg(declared, mode="reset", model_fields=("body_ipos",)),  # cfg wins
+    }
+    assert declared_model_fields(terms["a"]) == ("body_mass", "geom_friction")
+    assert declared_model_fields(terms["b"]) == ("body_ipos",)
+    mjm = tracking_env.mj_model
+    assert event_model_fields(terms, mjm) == ("body_mass", "geom_friction", "body_ipos")
+    with pytest.raises(ContactMimicError, match="'body_weight'.*MuJoCo model does not have"):
+        event_model_fields({"c": EventTermCfg(declared, model_fields=("body_weight",))}, mjm)
+    # the tracking recipe declares friction and CoM: exactly those are per world
+    assert tracking_env.sim.cfg.per_world_fields == ("geom_friction", "body_ipos")
+    assert tracking_env.sim.model_field("body_ipos").shape[0] == tracking_env.num_envs
+    assert tracking_env.sim.model_field("body_mass").shape[0] == 1

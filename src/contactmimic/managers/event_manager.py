@@ -102,7 +102,11 @@ class EventManager:
             self._call(name, cfg, mask)
 
     def _call(self, name: str, cfg: EventTermCfg, env_mask: torch.Tensor) -> None:
-        with self.env.sim.declared_model_writes(f"event '{name}'", self._writes[name]):
+        sim = getattr(self.env, "sim", None)
+        if sim is None:  # an env without a simulator (manager tests) has no model fields
+            cfg.func(self.env, env_mask, **cfg.params)
+            return
+        with sim.declared_model_writes(f"event '{name}'", self._writes[name]):
             cfg.func(self.env, env_mask, **cfg.params)
 
     def reset(self, env_mask: torch.Tensor) -> None:
