@@ -179,7 +179,7 @@ def test_declared_model_fields_are_collected_and_checked(tracking_env) -> None:
     assert declared_model_fields(terms["b"]) == ("body_ipos",)
     mjm = tracking_env.mj_model
     assert event_model_fields(terms, mjm) == ("body_mass", "geom_friction", "body_ipos")
-    with pytest.raises(ContactMimicError, match="'body_weight'.*MuJoCo model does not have"):
+    with pytest.raises(ContactMimicError, match=r"'body_weight'.*MuJoCo model does not have"):
         event_model_fields({"c": EventTermCfg(declared, model_fields=("body_weight",))}, mjm)
     # the tracking recipe declares friction and CoM: exactly those are per world
     assert tracking_env.sim.cfg.per_world_fields == ("geom_friction", "body_ipos")
