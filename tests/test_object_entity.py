@@ -114,11 +114,10 @@ def _clip_with(path: Path, axis: str) -> Path:
     return save_clip(clip, path / f"chair_{axis}.npz")
 
 
+@pytest.mark.parametrize("env", ["Sit-And-Squat"], indirect=True)
 @pytest.mark.parametrize("axis, names", [("bodies", "contact bodies"), ("parts", "object parts")])
 def test_clip_label_axes_must_match_the_entity(env, tmp_path: Path, axis: str, names: str
                                                ) -> None:
-    if not env.object.fixed:
-        pytest.skip("the chair clip is enough: the check compares names")
     params = dict(env.cfg.commands["motion"].params)
     params.update(clip_path=str(_clip_with(tmp_path, axis)), far_clip_path=None)
     with pytest.raises(ClipFormatError) as err:

@@ -106,7 +106,7 @@ class EventManager:
         if sim is None:  # an env without a simulator (manager tests) has no model fields
             cfg.func(self.env, env_mask, **cfg.params)
             return
-        with sim.declared_model_writes(f"event '{name}'", self._writes[name]):
+        with sim.model_writes.declared(f"event '{name}'", self._writes[name]):
             cfg.func(self.env, env_mask, **cfg.params)
 
     def reset(self, env_mask: torch.Tensor) -> None:

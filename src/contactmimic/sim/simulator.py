@@ -24,13 +24,9 @@ import numpy as np
 import torch
 import warp as wp
 
-from contactmimic.errors import (
-    ContactMimicError,
-    DeviceError,
-    SimulationBufferOverflowError,
-    UndeclaredModelFieldError,
-)
+from contactmimic.errors import ContactMimicError, DeviceError, SimulationBufferOverflowError
 from contactmimic.sim.divergence import DivergenceCfg, DivergenceGuard
+from contactmimic.sim.model_fields import ModelFieldGuard
 
 # Overflow bits that mean contacts or constraints were dropped (solver iteration limits are
 # not losses and are left out on purpose), each with the buffer setting that holds them.
@@ -154,7 +150,8 @@ class Simulator:
         self._contact_force_w: torch.Tensor | None = None
         self._after_physics: list[Callable[[], object]] = []
         self._kinematics_hooks: list[Callable[[], None]] = []
-        self._model_writer: tuple[str, tuple[str, ...]] | None = None
+        self.model_writes = ModelFieldGuard(cfg.per_world_fields)
+        """Which model fields the running event term declared (``sim/model_fields.py``)."""
         self.divergence_guard: DivergenceGuard | None = None
         if cfg.divergence.enabled:
             # the initial (keyframe) configuration is where a diverged world waits for reset
@@ -242,32 +239,10 @@ class Simulator:
 
     def model_field(self, name: str) -> torch.Tensor:
         """Zero-copy torch view of a device model field (per world if listed in
-        ``SimCfg.per_world_fields``, else one shared copy with leading size 1). Inside
-        ``declared_model_writes`` only the declared fields may be taken."""
-        writer = self._model_writer
-        if writer is not None and name not in writer[1]:
-            who, declared = writer
-            raise UndeclaredModelFieldError(
-                f"{who} writes model field '{name}' but declares only {list(declared)}, so all "
-                f"worlds would share one copy of it; declare it with @model_fields('{name}') "
-                f"on the event function or EventTermCfg(model_fields=(..., '{name}'))")
+        ``SimCfg.per_world_fields``, else one shared copy with leading size 1). While an
+        event term runs (``model_writes.declared``) only the fields it declared."""
+        self.model_writes.check(name)
         return wp.to_torch(getattr(self.wp_model, name))
-
-    @contextlib.contextmanager
-    def declared_model_writes(self, who: str, fields: tuple[str, ...]) -> Iterator[None]:
-        """While inside, ``model_field`` gives only ``fields`` (those ``who`` declared it
-        writes, which the env made per world); any other raises one error naming it."""
-        missing = [f for f in fields if f not in self.cfg.per_world_fields]
-        if missing:
-            raise UndeclaredModelFieldError(
-                f"{who} declares model fields {missing} that this simulator keeps once for "
-                "all worlds; build the simulator with them in SimCfg.per_world_fields (the "
-                "env does it for its events)")
-        previous, self._model_writer = self._model_writer, (who, fields)
-        try:
-            yield
-        finally:
-            self._model_writer = previous
 
     def body_lin_vel_w(self) -> torch.Tensor:
         """World linear velocity of every body origin, (N, nbody, 3)."""
