@@ -12,7 +12,13 @@ import numpy as np
 import pytest
 
 from contactmimic.errors import ClipFormatError
-from contactmimic.motion.clip import MotionClip, default_metadata, load_clip, save_clip
+from contactmimic.motion.clip import (
+    MotionClip,
+    default_metadata,
+    load_clip,
+    load_clip_metadata,
+    save_clip,
+)
 from contactmimic.robots.g1 import constants as g1
 
 REPO = Path(__file__).resolve().parents[1]
@@ -113,6 +119,8 @@ def test_round_trip_with_object_and_labels(clip: MotionClip, tmp_path: Path) -> 
     assert back.contact_command.dtype == np.uint8
     np.testing.assert_array_equal(back.contact_command, labels.max(axis=2))
     assert back.metadata["inflation_m"] == 0.05
+    # the metadata alone (task configs read the object description this way)
+    assert load_clip_metadata(tmp_path / "obj.npz") == back.metadata
 
 
 def test_bodies_match_forward_kinematics(clip: MotionClip, model: mujoco.MjModel) -> None:
@@ -280,9 +288,10 @@ def test_wrong_file_type(tmp_path: Path) -> None:
 
 def test_missing_file(tmp_path: Path) -> None:
     path = tmp_path / "nope.npz"
-    with pytest.raises(ClipFormatError) as exc:
-        load_clip(path)
-    _assert_one_line(exc, path, "file not found")
+    for read in (load_clip, load_clip_metadata):
+        with pytest.raises(ClipFormatError) as exc:
+            read(path)
+        _assert_one_line(exc, path, "file not found")
 
 
 def test_save_refuses_invalid_clip(clip: MotionClip, tmp_path: Path) -> None:

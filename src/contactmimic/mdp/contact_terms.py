@@ -1,5 +1,5 @@
 """Contact-aware observation and reward terms (paper section 3.1). They read the command's
-commanded labels c̄[b, p] and the env's object contact view (|F|(b, p), d(b, p))."""
+commanded labels c̄[b, p] and the env's object entity (|F|(b, p), d(b, p))."""
 
 from __future__ import annotations
 
@@ -7,26 +7,35 @@ from typing import TYPE_CHECKING, cast
 
 import torch
 
+from contactmimic.errors import ContactMimicError
 from contactmimic.mdp import contact_math
 from contactmimic.mdp.contact_command import ContactMotionCommand
 from contactmimic.utils.math import matrix_first_two_columns, subtract_frame
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
+    from contactmimic.sim.object_view import ObjectView
 
 
 def _cmd(env: ManagerBasedRLEnv, command_name: str) -> ContactMotionCommand:
     return cast(ContactMotionCommand, env.command_manager.get_term(command_name))
 
 
+def _object(env: ManagerBasedRLEnv) -> ObjectView:
+    if env.object is None:
+        raise ContactMimicError(
+            "contact terms need a task with an object; set EnvCfg.object (make_contact_env_cfg)")
+    return env.object
+
+
 def actual_contact(env: ManagerBasedRLEnv, threshold: float = 1.0) -> torch.Tensor:
     """(N, B, P) c[b, p] = |F| > threshold newtons."""
-    return env.object.in_contact(threshold)
+    return _object(env).in_contact(threshold)
 
 
 def body_part_distance(env: ManagerBasedRLEnv) -> torch.Tensor:
     """(N, B, P) d(b, p): gap between body b's collision geoms and part p (m)."""
-    return env.object.distance()
+    return _object(env).distance()
 
 
 # observations ------------------------------------------------------------------
