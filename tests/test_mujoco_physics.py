@@ -59,8 +59,8 @@ def engines() -> Iterator[dict[str, ManagerBasedRLEnv]]:
 
 def pelvis_force(env: ManagerBasedRLEnv) -> torch.Tensor:
     """(parts,) net force of the pelvis on the chair's parts (N)."""
-    oc = env.object_contacts
-    return oc.force()[0, oc.bodies.index("pelvis")]
+    obj = env.object
+    return obj.force()[0, obj.contact_bodies.index("pelvis")]
 
 
 def pair_forces(env: ManagerBasedRLEnv) -> dict[tuple[int, int], torch.Tensor]:

@@ -26,6 +26,7 @@ import warp as wp
 
 from contactmimic.errors import ContactMimicError, DeviceError, SimulationBufferOverflowError
 from contactmimic.sim.divergence import DivergenceCfg, DivergenceGuard
+from contactmimic.sim.model_fields import ModelFieldGuard
 from contactmimic.sim.mujoco_physics import PHYSICS_ENGINES, MujocoPhysics
 
 # Overflow bits that mean contacts or constraints were dropped (solver iteration limits are
@@ -54,7 +55,8 @@ class SimCfg:
     """Constraint rows per world; None sizes it from the contacts and the joint limits."""
     use_cuda_graph: bool = True
     per_world_fields: tuple[str, ...] = ()
-    """Model fields given one copy per world, so events can randomise them per world."""
+    """Model fields given one copy per world, besides those the env's events declare (the
+    env adds those: ``managers/event_manager.py::model_fields``)."""
     overflow_check_interval: int = 24
     """Control steps between (host-synchronising) overflow checks; 0 disables the cadence
     (``check_overflow`` can still be called)."""
@@ -156,6 +158,8 @@ class Simulator:
         self._contact_force_w: torch.Tensor | None = None
         self._after_physics: list[Callable[[], object]] = []
         self._kinematics_hooks: list[Callable[[], None]] = []
+        self.model_writes = ModelFieldGuard(cfg.per_world_fields)
+        """Which model fields the running event term declared (``sim/model_fields.py``)."""
         self.divergence_guard: DivergenceGuard | None = None
         if cfg.divergence.enabled:
             # the initial (keyframe) configuration is where a diverged world waits for reset
@@ -250,7 +254,9 @@ class Simulator:
 
     def model_field(self, name: str) -> torch.Tensor:
         """Zero-copy torch view of a device model field (per world if listed in
-        ``SimCfg.per_world_fields``, else one shared copy with leading size 1)."""
+        ``SimCfg.per_world_fields``, else one shared copy with leading size 1). While an
+        event term runs (``model_writes.declared``) only the fields it declared."""
+        self.model_writes.check(name)
         return wp.to_torch(getattr(self.wp_model, name))
 
     def body_lin_vel_w(self) -> torch.Tensor:
