@@ -135,3 +135,76 @@ class GlbBuilder:
         body = struct.pack("<II", len(js), 0x4E4F534A) + js
         body += struct.pack("<II", len(blob), 0x004E4942) + blob
         return struct.pack("<4sII", b"glTF", 2, 12 + len(body)) + body
+
+
+# ----------------------------------------------------------------------------- a reach sequence
+def _quat_z_xyzw(angle: float) -> np.ndarray:
+    return np.array([0.0, 0.0, np.sin(angle / 2), np.cos(angle / 2)])
+
+
+def _box(half: Sequence[float], centre: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    faces = np.array(
+        [[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+         [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]]
+    )  # fmt: skip
+    return corners * np.asarray(half, float) + np.asarray(centre, float), faces
+
+
+# Mixamo T-pose (cm, glTF axes: the character faces +Z, its left is +X, Y up).
+T_POSE: dict[str, tuple[str | None, tuple[float, float, float]]] = {
+    "Hips": (None, (0.0, 95.0, 0.0)),
+    "Spine": ("Hips", (0.0, 10.0, 0.0)),
+    "Spine1": ("Spine", (0.0, 10.0, 0.0)),
+    "Spine2": ("Spine1", (0.0, 10.0, 0.0)),
+    "Neck": ("Spine2", (0.0, 15.0, 0.0)),
+    "Head": ("Neck", (0.0, 10.0, 0.0)),
+}
+for _side, _sx in (("Left", 1.0), ("Right", -1.0)):
+    for _joint, _parent, (_x, _y, _z) in (
+        ("Shoulder", "Spine2", (8.0, 12.0, 0.0)),
+        ("Arm", "Shoulder", (10.0, 0.0, 0.0)),
+        ("ForeArm", "Arm", (25.0, 0.0, 0.0)),
+        ("Hand", "ForeArm", (25.0, 0.0, 0.0)),
+        ("UpLeg", "Hips", (9.0, -5.0, 0.0)),
+        ("Leg", "UpLeg", (0.0, -42.0, 0.0)),
+        ("Foot", "Leg", (0.0, -40.0, 0.0)),
+        ("ToeBase", "Foot", (0.0, -8.0, 12.0)),
+    ):
+        _p = _parent if _parent in ("Spine2", "Hips") else f"{_side}{_parent}"
+        T_POSE[f"{_side}{_joint}"] = (_p, (_sx * _x, _y, _z))
+
+REACH_DURATION_S = 1.2
+REACH_ANGLE = np.radians(45.0)
+"""The right arm turns down by this about the forward axis over the first half, then holds:
+the right hand (50 cm from the arm joint) ends 3.4 cm inside the stand's top."""
+STAND_AT = (-53.0, 0.0, 0.0)
+STAND_TOP = ((12.0, 2.0, 12.0), (0.0, 103.0, 0.0))  # half-sizes, centre: top face at 105 cm
+STAND_POST = ((4.0, 50.0, 4.0), (0.0, 50.0, 0.0))  # 0 to 100 cm, 1 cm below the top
+
+
+def reach_sequence(with_object: bool = True, object_name: str = "Stand") -> bytes:
+    """A human stands and lowers the right hand onto the top of a stand beside it: the stand
+    is an animated mesh node (constant keys, so it is fixed) with two primitives, the top
+    (primitive 0) and the post (primitive 1); with ``with_object=False`` it is left out."""
+    b = GlbBuilder()
+    ids: dict[str, int] = {}
+    for joint, (parent, offset) in T_POSE.items():
+        ids[joint] = b.node(
+            "mixamorig:" + joint, parent=None if parent is None else ids[parent], translation=offset
+        )
+    skin = b.skin([ids[j] for j in T_POSE])
+    b.node("Body", mesh=b.mesh("BodyMesh", [_box((20.0, 80.0, 10.0), (0, 90, 0))]), skin=skin)
+    n = 37
+    times = np.linspace(0.0, REACH_DURATION_S, n)
+    angle = REACH_ANGLE * np.clip(times / (REACH_DURATION_S / 2), 0.0, 1.0)
+    channels = [
+        (ids["RightArm"], "rotation", times, np.stack([_quat_z_xyzw(a) for a in angle]), "LINEAR"),
+        (ids["Hips"], "translation", times[[0, -1]], np.tile(T_POSE["Hips"][1], (2, 1)), "LINEAR"),
+    ]
+    if with_object:
+        stand = b.mesh(f"{object_name}Mesh", [_box(*STAND_TOP), _box(*STAND_POST)])
+        node = b.node(object_name, translation=STAND_AT, mesh=stand)
+        channels.append((node, "translation", times[[0, -1]], np.tile(STAND_AT, (2, 1)), "LINEAR"))
+    b.animation(channels)
+    return b.to_bytes()

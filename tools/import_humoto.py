@@ -1,17 +1,23 @@
-"""Import one HUMOTO sequence (.glb) as a G1 motion clip (format v1) or as a keypoint track.
+"""Import one HUMOTO sequence (.glb) with its object as a G1 contact clip (format v1), its far
+variants, the label timeline and a report; or as a keypoint track.
 
-    python tools/import_humoto.py SEQ.glb --out data/humoto_clips/NAME.npz \
-        [--part-map map.json] [--unit cm] [--fps-out 50] [--object NODE]
-        [--scale-to-robot LEG_M | --no-scale] [--max-frames N]
+    python tools/import_humoto.py SEQ.glb --part-map map.json --out data/my/NAME.npz \
+        [--target body:part,...] [--density KG_M3] [--fixed | --free] [--far-cm 5,7.5,10]
+        [--unit cm] [--fps-out 50] [--object NODE] [--scale-to-robot LEG_M | --no-scale]
+        [--max-frames N] [--body-only]
     python tools/import_humoto.py SEQ.glb --keypoints-only OUT.npz
 
 Reads the GLB (contactmimic.retarget.humoto), samples the animation at its keyframe rate
 (30 fps for HUMOTO), converts the Mixamo joints to keypoints and the animated objects to
 poses in the robot world frame (Z-up, metres, x forward), resamples to --fps-out (positions
-linearly, quaternions by slerp), retargets the keypoints to the G1
-(contactmimic.retarget.ik) and writes the clip with metadata source "HUMOTO:<file>",
-variant "original". With --keypoints-only it writes the keypoint track instead and does not
-retarget. docs/humoto.md describes the conventions and the keypoints file.
+linearly, quaternions by slerp), fits the object's parts with boxes
+(contactmimic.retarget.humoto_fit), retargets the keypoints to the G1 around the object
+(contactmimic.retarget.humoto_clip: the IK's non-penetration limits), labels the contacts,
+re-retargets around the inflated target parts for each far variant and writes NAME.npz,
+NAME_far.npz (5 cm), NAME_far_7.5.npz, NAME_far_10.npz, NAME_timeline.png and
+NAME_report.md/.json. The clip trains with `cm-train --task Contact-Clip --clip NAME.npz`.
+--body-only retargets the bare body (no object, no labels); --keypoints-only writes the
+keypoint track and does not retarget. docs/humoto.md describes the conventions.
 """
 
 from __future__ import annotations
@@ -26,6 +32,8 @@ import numpy as np
 
 from contactmimic.errors import ContactMimicError
 from contactmimic.retarget import humoto
+
+REPO = Path(__file__).resolve().parents[1]
 
 KEYPOINTS_FORMAT = "contactmimic-keypoints/1"
 
@@ -82,13 +90,30 @@ def import_sequence(args: argparse.Namespace) -> dict[str, Any]:
         for pose in tracks.values():
             pose[:, :3] = humoto.scale_about(pose[:, :3], kp.scale, kp.scale_centre)
     name = choose_object(tracks, kp, args.object, where)
+    needs_object = args.out is not None and not args.body_only
+    if name is None and needs_object:
+        raise ContactMimicError(
+            f"{where} has no animated object (a mesh node outside the skin whose node or "
+            "parent is animated); a contact clip needs the object: export the sequence with "
+            "it, or pass --body-only (bare body, no labels) or --keypoints-only OUT.npz"
+        )
     part_names: tuple[str, ...] = ()
+    faces: dict[str, np.ndarray] = {}
+    mesh = None
     if name is not None:
         parts = None
         if args.part_map is not None:
-            parts = humoto.load_part_map(args.part_map).get(name)
+            part_map = humoto.load_part_map(args.part_map)
+            if name not in part_map:
+                raise ContactMimicError(
+                    f"part map {args.part_map} names no faces of object {name!r} (it lists "
+                    f"{sorted(part_map)}); add \"{name}\": {{part: [primitive or [start, stop)]}}"
+                    " or leave --part-map out for one part"
+                )
+            parts = part_map[name]
         mesh = humoto.object_mesh(gltf, name, unit=kp.unit, reference=globals_[name][0])
-        part_names = tuple(humoto.part_faces(mesh, parts, f"part map {args.part_map}"))
+        faces = humoto.part_faces(mesh, parts, f"part map {args.part_map}")
+        part_names = tuple(faces)
     kp_out = kp.resampled(args.fps_out)
     tracks_out = {n: humoto.resample_poses(p, fps_in, args.fps_out) for n, p in tracks.items()}
     info = {
@@ -103,7 +128,8 @@ def import_sequence(args: argparse.Namespace) -> dict[str, Any]:
         "objects": sorted(tracks),
         "keypoint_joints": dict(zip(kp.names, kp.joints, strict=True)),
     }
-    return {"kp": kp_out, "tracks": tracks_out, "object": name, "parts": part_names, "info": info}
+    return {"kp": kp_out, "tracks": tracks_out, "object": name, "parts": part_names,
+            "faces": faces, "mesh": mesh, "info": info}
 
 
 def write_keypoints(path: Path, data: dict[str, Any]) -> Path:
@@ -146,34 +172,98 @@ def write_clip(path: Path, data: dict[str, Any], max_frames: int | None = None) 
     from contactmimic.robots.g1 import constants as g1
 
     ik = _load_retargeter()
-    kp: humoto.HumanKeypoints = data["kp"]
-    cfg = ik.RetargetCfg()
-    names = [n for n in kp.names if n in cfg.keypoint_frames]  # e.g. the toes have no frame
-    T = kp.positions.shape[0] if max_frames is None else min(max_frames, kp.positions.shape[0])
-    track = kp.to_track(names=names, frames=T)
+    track = _track(data, max_frames)
     model = mujoco.MjModel.from_xml_path(str(g1.MJCF_PATH))
-    result = ik.retarget(track, model, cfg)
+    result = ik.retarget(track, model, ik.RetargetCfg())
     name = data["object"]
-    summary = {k: (v if np.isfinite(v) else None) for k, v in result.summary().items()}
-    info = {**data["info"], "retarget": summary}  # None: not applicable (e.g. no obstacles)
-    meta = {
-        "source": f"HUMOTO:{data['info']['file']}",
-        "variant": "original",
-        "inflation_m": 0.0,
-        "description": f"HUMOTO sequence {data['info']['file']} retargeted to the G1"
-        + (f", object {name}" if name else ""),
-        "humoto": info,
-    }
     clip = ik.qpos_to_clip(
         result.model,
         result.qpos,
         result.fps,
-        meta,
+        _metadata(data, result, "retargeted to the bare G1 (no object limits, no labels)"),
         object_name=name or "",
         object_part_names=data["parts"] if name else (),
-        object_pose=data["tracks"][name][:T] if name else None,
+        object_pose=data["tracks"][name][: track.num_frames] if name else None,
     )
     save_clip(clip, path)
+    return load_clip(path, expected_joint_names=g1.JOINT_NAMES)
+
+
+def _track(data: dict[str, Any], max_frames: int | None) -> Any:
+    ik = _load_retargeter()
+    kp: humoto.HumanKeypoints = data["kp"]
+    names = [n for n in kp.names if n in ik.RetargetCfg().keypoint_frames]  # no toe frames
+    T = kp.positions.shape[0] if max_frames is None else min(max_frames, kp.positions.shape[0])
+    return kp.to_track(names=names, frames=T)
+
+
+def _metadata(data: dict[str, Any], result: Any, how: str) -> dict[str, Any]:
+    summary = {k: (v if np.isfinite(v) else None) for k, v in result.summary().items()}
+    name = data["object"]
+    return {
+        "source": f"HUMOTO:{data['info']['file']}",
+        "variant": "original",
+        "inflation_m": 0.0,
+        "description": f"HUMOTO sequence {data['info']['file']} {how}"
+        + (f", object {name}" if name else ""),
+        "humoto": {**data["info"], "retarget": summary},  # None: not applicable
+    }
+
+
+def write_contact_clips(path: Path, data: dict[str, Any], args: argparse.Namespace) -> Any:
+    """Fit the object, retarget around it, label, make the far variants; write the clips,
+    the label timeline and the report. Returns the loaded original clip."""
+    from contactmimic.motion.clip import load_clip, save_clip
+    from contactmimic.motion.targets import parse_target_pairs
+    from contactmimic.retarget import humoto_clip
+    from contactmimic.retarget.humoto_fit import FitCfg, object_from_mesh
+    from contactmimic.robots.g1 import constants as g1
+
+    track = _track(data, args.max_frames)
+    T = track.num_frames
+    name = data["object"]
+    poses = data["tracks"][name][:T]
+    fit = FitCfg(density=args.density, max_boxes=args.max_boxes, fixed=args.fixed)
+    obj = object_from_mesh(
+        data["mesh"],
+        data["faces"],
+        poses,
+        name=name,
+        scale=data["info"]["scale_to_robot"],
+        cfg=fit,
+        where=f"object {name!r} of {data['info']['file']}",
+    )
+    target = None
+    if args.target is not None:
+        target = parse_target_pairs(args.target, g1.CONTACT_BODIES, obj.part_names)
+    info = {**data["info"], "object_fit": {"primitives": "oriented boxes, one per connected "
+            "piece of each part", "density_kg_m3": fit.density, "max_boxes": fit.max_boxes}}
+    meta = {
+        "source": f"HUMOTO:{data['info']['file']}",
+        "description": f"HUMOTO sequence {data['info']['file']} retargeted to the G1 around "
+        f"object {obj.name}",
+        "humoto": info,
+    }
+    clips = humoto_clip.build_clips(
+        track,
+        obj,
+        None if obj.fixed else poses,
+        meta,
+        stem=path.stem,
+        target=target,
+        inflations=args.far_cm,
+    )
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_clip(clips.original, path)
+    for delta, far in clips.far.items():
+        save_clip(far, path.with_name(humoto_clip.far_clip_name(path.stem, delta)))
+    sys.path.insert(0, str(REPO / "tools"))
+    from show_clip import plot_timeline
+
+    plot_timeline(clips.original, path.with_name(f"{path.stem}_timeline.png"))
+    report = humoto_clip.write_report(clips.report, path)
+    print(humoto_clip.report_markdown(clips.report, path.name))
+    print(f"wrote {report} and {report.with_suffix('.json').name}")
     return load_clip(path, expected_joint_names=g1.JOINT_NAMES)
 
 
@@ -219,6 +309,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--no-scale", action="store_true", help="keep the human's size (no --scale-to-robot)"
     )
+    p.add_argument("--target", default=None, metavar="BODY:PART,...",
+                   help="target contact pairs (default: every pair labelled in >= 5%% of the "
+                   "frames), e.g. right_wrist_yaw:top; the far variants inflate these parts")
+    p.add_argument("--density", type=float, default=500.0,
+                   help="density of the object's fitted boxes in kg/m^3 (default 500: wood)")
+    p.add_argument("--max-boxes", type=int, default=8,
+                   help="boxes per part at most (default 8; one per connected piece)")
+    fixed = p.add_mutually_exclusive_group()
+    fixed.add_argument("--fixed", dest="fixed", action="store_const", const=True, default=None,
+                       help="the object is fixed (a mocap body); default: fixed when it does "
+                       "not move in the sequence")
+    fixed.add_argument("--free", dest="fixed", action="store_const", const=False,
+                       help="the object is free (a free joint, mass from --density)")
+    p.add_argument("--far-cm", type=_cm_list, default=(0.05, 0.075, 0.10), metavar="CM,...",
+                   help="inflations of the far variants in cm (default 5,7.5,10); '' for none")
+    p.add_argument("--body-only", action="store_true",
+                   help="retarget the bare body: no object limits, labels or far variants")
     p.add_argument(
         "--max-frames",
         type=int,
@@ -226,6 +333,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="retarget only the first N output frames (quick checks)",
     )
     return p
+
+
+def _cm_list(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) / 100.0 for v in text.split(",") if v.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a list of cm like 5,7.5,10") from None
+    if any(v <= 0 for v in values):
+        raise argparse.ArgumentTypeError(f"{text!r}: inflations must be > 0 cm")
+    return values
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -253,7 +370,10 @@ def main(argv: list[str] | None = None) -> int:
             path = write_keypoints(args.keypoints_only, data)
             print(f"wrote {path}: {summary}")
         if args.out is not None:
-            clip = write_clip(args.out, data, args.max_frames)
+            if args.body_only:
+                clip = write_clip(args.out, data, args.max_frames)
+            else:
+                clip = write_contact_clips(args.out, data, args)
             err = clip.metadata["humoto"]["retarget"]
             mean, worst = (err.get(f"{k}_keypoint_error_m") or np.nan for k in ("mean", "max"))
             print(

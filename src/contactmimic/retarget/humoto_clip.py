@@ -1,0 +1,200 @@
+"""An imported sequence with its object -> contact clips: the whole-body IK around the object
+(the authored clips' non-penetration limits and 4 mm gap), the contact labels, the far
+variants (the same keypoint track re-retargeted around the target parts inflated by each
+distance) and the report of the clip table (data/humoto_clips/README.md)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from contactmimic.errors import ContactMimicError
+from contactmimic.motion.clip import MotionClip
+from contactmimic.motion.targets import default_target_pairs, format_target_pairs
+from contactmimic.objects.mjcf import object_editor
+from contactmimic.objects.parts import ObjectCfg
+from contactmimic.objects.serialize import object_to_dict
+from contactmimic.retarget.ik import RetargetCfg, RetargetResult, qpos_to_clip, retarget
+from contactmimic.retarget.labels import contact_distances, extract_contact_labels
+from contactmimic.retarget.pipeline import CONTACT_GAP, support_check
+from contactmimic.robots.g1 import constants as g1
+from contactmimic.sim.scene import SceneCfg, compile_scene
+
+FAR_INFLATIONS_M: tuple[float, ...] = (0.05, 0.075, 0.10)
+"""The paper's 5-10 cm range of the inflated-geometry augmentation."""
+
+
+def far_clip_name(stem: str, inflation_m: float) -> str:
+    """File name of a far variant: ``<stem>_far.npz`` for 5 cm (the name single-far-clip
+    code reads), ``<stem>_far_<cm>.npz`` for the others (``_far_7.5``, ``_far_10``)."""
+    cm = round(inflation_m * 100.0, 3)
+    if abs(cm - 5.0) < 1e-6:
+        return f"{stem}_far.npz"
+    return f"{stem}_far_{cm:g}.npz"
+
+
+@dataclass
+class ImportedClips:
+    original: MotionClip
+    far: dict[float, MotionClip] = field(default_factory=dict)
+    """Inflation (m) -> far clip."""
+    report: dict[str, Any] = field(default_factory=dict)
+
+
+def _solve(track: Any, obj: ObjectCfg, poses: np.ndarray | None) -> tuple[mujoco.MjModel,
+                                                                           RetargetResult]:
+    m = compile_scene(SceneCfg(editors=(object_editor(obj),)))
+    res = retarget(
+        track,
+        m,
+        RetargetCfg(collision_min_distance=CONTACT_GAP),
+        objects=(obj,),
+        object_poses={obj.name: poses} if poses is not None else None,
+    )
+    return m, res
+
+
+def _penetration(res: RetargetResult) -> float:
+    return float(max(0.0, -float(np.min(res.min_obstacle_distance))))
+
+
+def build_clips(
+    track: Any,
+    obj: ObjectCfg,
+    poses: np.ndarray | None,
+    metadata: Mapping[str, Any],
+    *,
+    stem: str,
+    target: tuple[list[str], list[str]] | None = None,
+    inflations: Sequence[float] = FAR_INFLATIONS_M,
+) -> ImportedClips:
+    """Retarget ``track`` around ``obj`` (``poses`` (T, 7) for a free object, None for a fixed
+    one), label it, and make one far clip per inflation. ``target`` (bodies, parts) defaults to
+    every pair labelled in >= 5% of the frames; the far clips inflate its parts."""
+    parts = obj.part_names
+    m, res = _solve(track, obj, poses)
+    labels = extract_contact_labels(m, res.qpos, obj, object_pose=poses)
+    if target is None:
+        target = default_target_pairs(labels, g1.CONTACT_BODIES, parts)
+        if not target[0]:
+            raise ContactMimicError(
+                f"no robot body comes within 1 cm of object {obj.name!r} in >= 5% of the "
+                "retargeted frames, so there is no contact to condition on; name the contact "
+                "with --target body:part (e.g. right_wrist_yaw:" + parts[0] + ") or check "
+                "--object and the part map"
+            )
+    bodies, tparts = target
+    body_idx = [g1.CONTACT_BODIES.index(b) for b in bodies]
+    part_idx = [parts.index(p) for p in tparts]
+    far_names = {f"{d:g}": far_clip_name(stem, d) for d in inflations}
+    summary = {k: (v if np.isfinite(v) else None) for k, v in res.summary().items()}
+    meta = {
+        **dict(metadata),
+        "humoto": {**dict(metadata.get("humoto", {})), "retarget": summary},
+        "name": stem,
+        "variant": "original",
+        "inflation_m": 0.0,
+        "object": object_to_dict(obj),
+        "target_parts": list(tparts),
+        "target_bodies": list(bodies),
+        "mode": "balanced",
+        "far_variants": far_names,
+    }
+    clip_args = {"object_name": obj.name, "object_part_names": parts, "object_pose": poses}
+    original = qpos_to_clip(m, res.qpos, track.fps, meta, contact_labels=labels, **clip_args)
+    task = labels[:, body_idx][:, :, part_idx]
+    report: dict[str, Any] = {
+        "name": stem,
+        "object": obj.name,
+        "fixed": obj.fixed,
+        "mass_kg": obj.mass,
+        "frames": int(track.num_frames),
+        "duration_s": (track.num_frames - 1) / track.fps,
+        "target": format_target_pairs(bodies, tparts),
+        "target_parts": list(tparts),
+        "target_bodies": list(bodies),
+        "ref_target_bodies": float(task.any(-1).sum(-1).mean()),
+        "ref_per_pair": {
+            f"{b.removesuffix('_link')}:{p}": float(labels[:, bi, pj].mean())
+            for b, bi in zip(bodies, body_idx, strict=True)
+            for p, pj in zip(tparts, part_idx, strict=True)
+        },
+        "max_penetration_m": _penetration(res),
+        "max_keypoint_error_m": float(np.nanmax(res.max_keypoint_error)),
+        **support_check(m, res.qpos, labels),
+        "far": {},
+    }
+    fars: dict[float, MotionClip] = {}
+    d0 = contact_distances(m, res.qpos, obj, object_pose=poses, distmax=1.0)
+    for delta in inflations:
+        _, res_far = _solve(track, obj.inflated(list(tparts), delta), poses)
+        lab = extract_contact_labels(m, res_far.qpos, obj, object_pose=poses)
+        lab[np.ix_(range(lab.shape[0]), body_idx, part_idx)] = 0
+        d1 = contact_distances(m, res_far.qpos, obj, object_pose=poses, distmax=1.0)
+        clear = d1[:, body_idx][:, :, part_idx]
+        fars[delta] = qpos_to_clip(
+            m,
+            res_far.qpos,
+            track.fps,
+            {**meta, "variant": "inflated", "inflation_m": float(delta)},
+            contact_labels=lab,
+            **clip_args,
+        )
+        mask = task.astype(bool)
+        gain = (clear - d0[:, body_idx][:, :, part_idx])[mask]
+        report["far"][far_names[f"{delta:g}"]] = {
+            "inflation_m": float(delta),
+            "min_clearance_to_target_m": float(clear.min()),
+            "clearance_gain_mean_m": float(gain.mean()) if gain.size else float("nan"),
+            "max_penetration_m": _penetration(res_far),
+        }
+    return ImportedClips(original, fars, report)
+
+
+TABLE_HEADER = (
+    "| motion | file (+ far) | duration s | frames | object | target contact | Ref (mean "
+    "target bodies in contact) | inflation m | far min clearance m | max penetration m | "
+    "CoM supported |\n" + "|---" * 11 + "|"
+)
+
+
+def report_markdown(report: Mapping[str, Any], clip_file: str) -> str:
+    """The clip's row of the clip table (data/humoto_clips/README.md), then Ref per target
+    pair and the far variants."""
+    far = report["far"]
+    files = f"`{clip_file}`" + "".join(f" + `{n}`" for n in far)
+    pair = (
+        f"{', '.join(b.removesuffix('_link') for b in report['target_bodies'])} / "
+        f"{', '.join(report['target_parts'])}"
+    )
+    infl = ", ".join(f"{v['inflation_m']:.3f}" for v in far.values()) or "-"
+    clear = ", ".join(f"{v['min_clearance_to_target_m']:.3f}" for v in far.values()) or "-"
+    pen = max([report["max_penetration_m"], *(v["max_penetration_m"] for v in far.values())])
+    row = (
+        f"| {report['name']} | {files} | {report['duration_s']:.1f} | {report['frames']} | "
+        f"{report['object']} ({'fixed' if report['fixed'] else 'free'}) | {pair} | "
+        f"{report['ref_target_bodies']:.2f} | {infl} | {clear} | {pen:.3f} | "
+        f"{100 * report['supported_fraction']:.0f}% |"
+    )
+    pairs = "\n".join(f"| {k} | {v:.2f} |" for k, v in report["ref_per_pair"].items())
+    return (
+        f"# {report['name']}\n\n{TABLE_HEADER}\n{row}\n\n"
+        f"Ref per target pair (fraction of frames labelled):\n\n| pair | Ref |\n|---|---|\n"
+        f"{pairs}\n\nCoM outside the support at most {report['max_com_outside_m']:.3f} m; "
+        f"keypoint error at most {report['max_keypoint_error_m']:.3f} m; object mass "
+        f"{report['mass_kg']:.2f} kg.\n"
+    )
+
+
+def write_report(report: Mapping[str, Any], clip_path: Path) -> Path:
+    import json
+
+    out = clip_path.with_name(f"{clip_path.stem}_report.md")
+    out.write_text(report_markdown(report, clip_path.name))
+    out.with_suffix(".json").write_text(json.dumps(report, indent=2, default=float))
+    return out
