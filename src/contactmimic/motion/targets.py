@@ -37,8 +37,9 @@ def parse_target_pairs(
     for item in items:
         body, sep, part = item.partition(":")
         if not sep or not body or not part:
+            example = parts[0] if parts else "seat"
             raise ContactMimicError(
-                f"{where}: {item!r} is not body:part (e.g. right_wrist_yaw:{parts[0] if parts else 'seat'})"
+                f"{where}: {item!r} is not body:part (e.g. right_wrist_yaw:{example})"
             )
         b = _body(body.strip(), bodies, where)
         p = part.strip()
