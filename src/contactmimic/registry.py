@@ -17,13 +17,26 @@ from contactmimic.rl.runner_cfg import RunnerCfg
 @dataclass(frozen=True)
 class TaskSpec:
     name: str
-    env_cfg: Callable[[], EnvCfg]
+    env_cfg: Callable[..., EnvCfg]
+    """The env config; a task with ``options`` takes them as keywords."""
     runner_cfg: Callable[[], RunnerCfg]
     description: str = ""
     info: dict[str, Any] = field(default_factory=dict)
     """Task facts tools need (e.g. ``key_joint`` for cm-eval)."""
     env_class: type | None = None
     """The env class to build (a ``ManagerBasedRLEnv`` subclass); None: the library's."""
+    options: tuple[str, ...] = ()
+    """The ``cm-train`` options ``env_cfg`` takes (e.g. ``clip``, ``target``, ``mode``); the
+    run records them (``run.json`` ``task_options``) so play and eval rebuild the env."""
+
+    def check_options(self, options: dict[str, Any]) -> None:
+        """One error line for an option this task does not take."""
+        extra = [k for k in options if k not in self.options]
+        if extra:
+            flags = ", ".join("--" + k.replace("_", "-") for k in extra)
+            takers = [t.name for t in list_tasks() if set(extra) <= set(t.options)]
+            hint = f" (tasks that take it: {', '.join(takers)})" if takers else ""
+            raise UnknownTaskError(f"task '{self.name}' takes no {flags}{hint}")
 
     def make_env(self, cfg: EnvCfg, num_envs: int, device: str | None = None) -> Any:
         """The task's env: ``env_class`` (or ``ManagerBasedRLEnv``) built from ``cfg``."""

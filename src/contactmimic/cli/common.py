@@ -49,8 +49,8 @@ def default_warp_cache() -> None:
 def env_cfg_for_run(spec: Any, run: dict[str, Any]) -> Any:
     """The task's env config with the overrides ``cm-train`` recorded in the run's
     ``run.json`` (so play and eval build the scene the policy was trained in: the same
-    contact and constraint buffers)."""
-    cfg = spec.env_cfg()
+    contact and constraint buffers) and the task's options (``--clip`` ...)."""
+    cfg = spec.env_cfg(**dict(run.get("task_options") or {}))
     if run.get("contacts_per_world"):
         cfg.sim.contacts_per_world = int(run["contacts_per_world"])
     if run.get("constraints_per_world"):

@@ -83,7 +83,10 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
     except CheckpointError as exc:
         raise CheckpointError(f"checkpoint {ckpt} does not fit task {spec.name}: {exc}") from exc
     policy = runner.get_inference_policy(device=device)
-    key_joint = spec.info.get("key_joint", "waist_pitch_joint")
+    from contactmimic.envs.contact_clip import key_joint_for
+
+    key_joint = spec.info.get("key_joint") or key_joint_for(
+        list(cmd.clip.metadata.get("target_bodies", [])))
     probe = ProbeRecorder(runner.alg.get_policy()) if args.probe else None
     sets, ref = {}, {}
     for name in SETS:

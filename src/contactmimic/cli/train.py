@@ -31,6 +31,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--task", default=None,
                    help="registered task id (default: Track-Stand-Squat, or the resumed run's)")
     p.add_argument("--list", action="store_true", help="print the registered tasks and exit")
+    p.add_argument("--clip", default=None, metavar="CLIP.npz",
+                   help="Contact-Clip tasks: the labelled clip with its object (e.g. from "
+                   "tools/import_humoto.py)")
+    p.add_argument("--target", default=None, metavar="BODY:PART,...",
+                   help="Contact-Clip tasks: target contact pairs (default: the clip's)")
+    p.add_argument("--mode", default=None, choices=("balanced", "tp_fp"),
+                   help="Contact-Clip tasks: contact label reward mode (default: the clip's)")
     p.add_argument(
         "--num-envs",
         type=int,
@@ -92,6 +99,10 @@ def main() -> int:
         return 0
     resumed = _resumed_run(args)
     spec = get_task(args.task or "Track-Stand-Squat")  # fail fast, before heavy imports
+    options = task_options(args, resumed)
+    spec.check_options(options)
+    if spec.options:
+        spec.env_cfg(**options)  # a bad clip is one error line before torch and warp start
 
     default_warp_cache()
     import torch
@@ -102,7 +113,7 @@ def main() -> int:
     device = ranks.device
     init_warp(device)
     num_envs = args.num_envs or (4096 if device.startswith("cuda") else 8)
-    env_cfg = spec.env_cfg()
+    env_cfg = spec.env_cfg(**options)
     env_cfg.seed = args.seed + ranks.rank
     if args.step_graph is not None:
         env_cfg.capture_step_graph = args.step_graph
@@ -138,6 +149,7 @@ def main() -> int:
         "contacts_per_world": args.contacts_per_world,
         "constraints_per_world": args.constraints_per_world,
         "step_graph": env_cfg.capture_step_graph,
+        **({"task_options": options} if options else {}),
         **({"distributed": ranks.record()} if args.distributed else {}),
     }
     if resumed is not None:
@@ -217,6 +229,23 @@ def stop_on_signals(runner: Any) -> Iterator[None]:
     finally:
         for sig, old in previous.items():
             signal.signal(sig, old)
+
+
+def task_options(args: argparse.Namespace, resumed: dict | None) -> dict[str, Any]:
+    """The task's options from the command line (a resumed run's where left out); the clip
+    path is made absolute, so play and eval find it from any folder."""
+    options = dict((resumed or {}).get("task_options") or {})
+    for key in ("clip", "target", "mode"):
+        value = getattr(args, key)
+        if value is not None:
+            options[key] = value
+    if options.get("clip"):
+        from contactmimic.mdp.motion_command import resolve_clip_path
+
+        path = resolve_clip_path(options["clip"])
+        if path.exists():
+            options["clip"] = str(path.resolve())
+    return options
 
 
 def _resumed_run(args: argparse.Namespace) -> dict | None:

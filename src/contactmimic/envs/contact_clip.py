@@ -1,0 +1,171 @@
+"""The generic contact task: ContactMimic on any labelled clip with its object (e.g. one made
+by ``tools/import_humoto.py``), with the settings read from the clip's metadata and the
+command line (``cm-train --task Contact-Clip --clip my.npz [--target ...] [--mode ...]``).
+
+A clip is checked before anything is built: every missing piece is one error line naming it
+and the command that makes a complete clip."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal
+
+import torch
+
+from contactmimic.envs.contact_cfg import MotionSettings, Variant, make_contact_env_cfg
+from contactmimic.envs.env_cfg import EnvCfg
+from contactmimic.errors import ClipFormatError, ContactMimicError
+from contactmimic.managers.term_cfg import CommandTermCfg
+from contactmimic.mdp.contact_command import ContactMotionCommand
+from contactmimic.mdp.motion_command import resolve_clip_path
+from contactmimic.motion.clip import MotionClip, load_clip
+from contactmimic.motion.targets import parse_target_pairs
+from contactmimic.objects.serialize import object_from_dict
+from contactmimic.robots.g1 import constants as g1
+
+MODES = ("balanced", "tp_fp")
+MAKE_CLIP = "python tools/import_humoto.py SEQ.glb --part-map map.json --out {clip}"
+
+KEY_JOINTS: dict[str, str] = {
+    "pelvis": "left_hip_pitch_joint",
+    "torso_link": "waist_pitch_joint",
+    **{
+        f"{s}_{body}": f"{s}_{joint}"
+        for s in ("left", "right")
+        for body, joint in (
+            ("hip_roll_link", "hip_pitch_joint"),
+            ("knee_link", "knee_joint"),
+            ("ankle_roll_link", "knee_joint"),
+            ("shoulder_roll_link", "shoulder_pitch_joint"),
+            ("wrist_yaw_link", "shoulder_pitch_joint"),
+        )
+    },
+}
+"""The joint cm-eval reports the torque of, by the first target body (as the ten tasks)."""
+
+
+def _incomplete(path: Path, what: str) -> ClipFormatError:
+    return ClipFormatError(
+        f"clip {path} {what}; Contact-Clip needs a labelled clip with its object, make one "
+        f"with `{MAKE_CLIP.format(clip=path)}`"
+    )
+
+
+def check_contact_clip(path: str | Path) -> MotionClip:
+    """Load ``path`` and check that it holds what a contact task needs: contact labels, the
+    object description matching the part names, the target pairs."""
+    p = resolve_clip_path(path)
+    if not p.is_file():
+        raise ClipFormatError(
+            f"--clip {path}: no such file; make the clip with `{MAKE_CLIP.format(clip=path)}`"
+        )
+    clip = load_clip(p, expected_joint_names=g1.JOINT_NAMES)
+    if clip.contact_labels is None:
+        raise _incomplete(p, "has no contact_labels")
+    if not clip.object_name or "object" not in clip.metadata:
+        raise _incomplete(p, "has no object (metadata 'object', the object's geometry)")
+    try:
+        obj = object_from_dict(clip.metadata["object"])
+    except ContactMimicError as exc:
+        raise _incomplete(p, f"has a malformed object description ({exc})") from exc
+    if list(clip.object_part_names) != list(obj.part_names):
+        raise _incomplete(
+            p, f"names parts {list(clip.object_part_names)} but its object has "
+            f"{list(obj.part_names)}"
+        )
+    missing = [k for k in ("target_bodies", "target_parts") if k not in clip.metadata]
+    if missing:
+        raise _incomplete(p, f"has no {' / '.join(missing)} in its metadata")
+    return clip
+
+
+def far_clip_for(clip: MotionClip, path: Path) -> str | None:
+    """The far clip the env tracks: the smallest inflation of ``metadata["far_variants"]``
+    (5 cm for an import), else ``<stem>_far.npz`` beside the clip, else None (no far
+    augmentation). A listed variant that is missing, or one of another length, is an error."""
+    variants: dict[str, str] = dict(clip.metadata.get("far_variants") or {})
+    if variants:
+        name = variants[min(variants, key=float)]
+        far = path.parent / name
+        if not far.is_file():
+            raise ClipFormatError(
+                f"clip {path} lists the far variant {name} but {far} does not exist; write it "
+                f"again with `{MAKE_CLIP.format(clip=path)}`"
+            )
+    else:
+        far = path.with_name(f"{path.stem}_far.npz")
+        if not far.is_file():
+            return None
+    other = load_clip(far, expected_joint_names=g1.JOINT_NAMES)
+    if other.num_frames != clip.num_frames or other.contact_labels is None:
+        raise ClipFormatError(
+            f"far clip {far} has {other.num_frames} frames"
+            + ("" if other.contact_labels is not None else " and no labels")
+            + f", {path} has {clip.num_frames}; write both with `{MAKE_CLIP.format(clip=path)}`"
+        )
+    return str(far)
+
+
+class ClipContactCommand(ContactMotionCommand):
+    """The contact command with the target pairs of the command line: the clip's metadata
+    (which evaluation and the viewer read) and the task mask are replaced by them."""
+
+    def __init__(
+        self,
+        env: Any,
+        target_bodies: list[str] | None = None,
+        target_parts: list[str] | None = None,
+        **params: Any,
+    ) -> None:
+        super().__init__(env, **params)
+        if target_bodies is None or target_parts is None:
+            return
+        self.clip.metadata["target_bodies"] = list(target_bodies)
+        self.clip.metadata["target_parts"] = list(target_parts)
+        mask = torch.zeros_like(self.task_mask)
+        for b in target_bodies:
+            for p in target_parts:
+                mask[self.body_names.index(b), self.part_names.index(p)] = 1.0
+        self.task_mask = mask
+
+
+def make_contact_clip_env_cfg(
+    clip: str | None = None,
+    target: str | None = None,
+    mode: Literal["balanced", "tp_fp"] | None = None,
+    variant: Variant = "full",
+) -> EnvCfg:
+    """The env config of ``Contact-Clip`` (``variant`` as the ten tasks' three ids)."""
+    if not clip:
+        raise ContactMimicError(
+            "Contact-Clip needs --clip CLIP.npz (a labelled clip with its object; make one with "
+            f"`{MAKE_CLIP.format(clip='data/my/NAME.npz')}`)"
+        )
+    data = check_contact_clip(clip)
+    path = resolve_clip_path(clip)
+    mode = mode or data.metadata.get("mode", "balanced")
+    if mode not in MODES:
+        raise ContactMimicError(f"--mode {mode!r}: use one of {', '.join(MODES)}")
+    bodies, parts = list(data.metadata["target_bodies"]), list(data.metadata["target_parts"])
+    if target is not None:
+        bodies, parts = parse_target_pairs(target, data.contact_body_names, data.object_part_names)
+    settings = MotionSettings(
+        name=str(data.metadata.get("name") or path.stem),
+        clip=str(path),
+        far_clip=far_clip_for(data, path),
+        mode=mode,  # type: ignore[arg-type]
+        key_joint=key_joint_for(bodies),
+    )
+    cfg = make_contact_env_cfg(settings, variant)
+    motion = cfg.commands["motion"]
+    cfg.commands["motion"] = CommandTermCfg(
+        ClipContactCommand,
+        {**motion.params, "target_bodies": bodies, "target_parts": parts},
+    )
+    return cfg
+
+
+def key_joint_for(target_bodies: list[str]) -> str:
+    """The key joint (cm-eval) of a target: by its first body, as the ten tasks choose."""
+    return KEY_JOINTS.get(target_bodies[0], "waist_pitch_joint") if target_bodies else (
+        "waist_pitch_joint")

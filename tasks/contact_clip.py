@@ -1,0 +1,24 @@
+"""Contact-Clip: ContactMimic on any labelled clip with its object (``cm-train --task
+Contact-Clip --clip my.npz [--target body:part,...] [--mode balanced|tp_fp]``). Registers
+Contact-Clip, Contact-Clip-Keypoint-Only and Contact-Clip-No-Aug; settings come from the
+clip's metadata (docs/tasks.md), the options are recorded in the run for cm-play / cm-eval.
+"""
+
+from contactmimic.envs.contact_cfg import VARIANTS
+from contactmimic.envs.contact_clip import make_contact_clip_env_cfg
+from contactmimic.registry import TaskSpec, register_task
+from contactmimic.rl.runner_cfg import RunnerCfg
+
+for _suffix, (_variant, _what) in VARIANTS.items():
+    register_task(
+        TaskSpec(
+            name=f"Contact-Clip{_suffix}",
+            env_cfg=lambda v=_variant, **options: make_contact_clip_env_cfg(**options, variant=v),
+            runner_cfg=lambda s=_suffix: RunnerCfg(
+                experiment_name=f"contact_clip{s}".lower().replace("-", "_")
+            ),
+            description=f"any labelled clip (--clip): {_what}",
+            info={"variant": _variant},
+            options=("clip", "target", "mode"),
+        )
+    )
