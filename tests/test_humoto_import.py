@@ -591,7 +591,8 @@ def test_tool_retargets_to_a_valid_clip(tmp_path: Path, glb_path: Path) -> None:
     parts = tmp_path / "parts.json"
     parts.write_text(json.dumps({"Box": {"shell": [0], "core": [1]}}))
     out = tmp_path / "clip.npz"
-    argv = [str(glb_path), "--out", str(out), "--part-map", str(parts), "--max-frames", "4"]
+    argv = [str(glb_path), "--out", str(out), "--part-map", str(parts), "--max-frames", "4",
+            "--body-only"]
     assert tool.main(argv) == 0
     clip = load_clip(out, expected_joint_names=g1.JOINT_NAMES)
     assert clip.num_frames == 4 and clip.fps == 50.0

@@ -1,0 +1,225 @@
+"""From a glTF sequence with its object to a trained Contact-Clip policy (CPU, the real
+simulator): tools/import_humoto.py writes the clip, its far variants, the timeline and the
+report; the clip keeps the robot out of the object, labels the synthetic hand's contact,
+trains with ``cm-train --task Contact-Clip`` and evaluates with ``cm-eval``."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+from glb_builder import STAND_POST, STAND_TOP, reach_sequence
+from test_cli import one_error_line, run
+
+from contactmimic.motion.clip import MotionClip, load_clip
+from contactmimic.objects.mjcf import object_editor
+from contactmimic.objects.serialize import object_from_dict
+from contactmimic.retarget.humoto import G1_LEG_LENGTH_M
+from contactmimic.retarget.labels import contact_distances
+from contactmimic.robots.g1 import constants as g1
+from contactmimic.sim.scene import SceneCfg, compile_scene
+
+REPO = Path(__file__).resolve().parents[1]
+TOOL = REPO / "tools" / "import_humoto.py"
+PART_MAP = {"Stand": {"top": [0], "post": [1]}}
+SCALE = G1_LEG_LENGTH_M / 0.82  # the synthetic human's leg is 42 + 40 cm
+
+
+def import_tool(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [__import__("sys").executable, str(TOOL), *args],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+
+
+@pytest.fixture(scope="module")
+def imported(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    root = tmp_path_factory.mktemp("contact_clip")
+    (root / "reach.glb").write_bytes(reach_sequence())
+    (root / "map.json").write_text(json.dumps(PART_MAP))
+    out = root / "my" / "reach.npz"
+    proc = import_tool(str(root / "reach.glb"), "--part-map", str(root / "map.json"),
+                       "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert "| reach |" in proc.stdout and "right_wrist_yaw:top" in proc.stdout
+    return out
+
+
+def _qpos(clip: MotionClip, m: mujoco.MjModel) -> np.ndarray:
+    """(T, nq) of the robot from the clip (the object, fixed, is a mocap body)."""
+    from contactmimic.motion.fk import joint_qpos_adr
+
+    q = np.tile(m.qpos0, (clip.num_frames, 1))
+    adr = int(m.jnt_qposadr[m.body("pelvis").jntadr[0]])
+    q[:, adr : adr + 3] = clip.root_pos
+    q[:, adr + 3 : adr + 7] = clip.root_quat
+    q[:, joint_qpos_adr(m, g1.JOINT_NAMES)] = clip.joint_pos
+    return q
+
+
+def _robot_object_distance(clip: MotionClip, obj_dict: dict) -> np.ndarray:
+    """(T,) smallest signed distance between any robot collision geom and any object geom."""
+    obj = object_from_dict(obj_dict)
+    m = compile_scene(SceneCfg(editors=(object_editor(obj),)))
+    d = mujoco.MjData(m)
+    robot = {m.body(b).id for b in clip.body_names}
+    rgeoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] in robot and m.geom_contype[g]]
+    ogeoms = [g for g in range(m.ngeom) if (m.geom(g).name or "").startswith(f"{obj.name}/")]
+    out = np.empty(clip.num_frames)
+    for t, q in enumerate(_qpos(clip, m)):
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        out[t] = min(mujoco.mj_geomDistance(m, d, a, b, 0.05, None)
+                     for a in rgeoms for b in ogeoms)
+    return out
+
+
+def test_import_writes_clip_far_variants_timeline_and_report(imported: Path) -> None:
+    for name in ("reach.npz", "reach_far.npz", "reach_far_7.5.npz", "reach_far_10.npz",
+                 "reach_timeline.png", "reach_report.md", "reach_report.json"):
+        assert (imported.parent / name).is_file(), name
+    clip = load_clip(imported, expected_joint_names=g1.JOINT_NAMES)
+    meta = clip.metadata
+    assert meta["far_variants"] == {"0.05": "reach_far.npz", "0.075": "reach_far_7.5.npz",
+                                    "0.1": "reach_far_10.npz"}
+    assert meta["target_bodies"] == ["right_wrist_yaw_link"] and meta["target_parts"] == ["top"]
+    report = json.loads((imported.parent / "reach_report.json").read_text())
+    assert report["max_penetration_m"] <= 0.005
+    assert set(report["far"]) == set(meta["far_variants"].values())
+
+
+def test_object_is_fitted_boxes_per_part(imported: Path) -> None:
+    """The stand's two primitives become two parts, one box each, at the scaled size (glTF
+    (x, y, z) half-sizes -> robot (z, x, y)), fixed (it does not move), mass = density x V."""
+    clip = load_clip(imported)
+    obj = object_from_dict(clip.metadata["object"])
+    assert obj.part_names == ("top", "post") == clip.object_part_names
+    assert obj.fixed and clip.object_pose is None
+    for part, (half, _) in (("top", STAND_TOP), ("post", STAND_POST)):
+        (box,) = obj.parts[part]
+        expected = 0.01 * SCALE * np.array([half[2], half[0], half[1]])
+        np.testing.assert_allclose(sorted(box.size), sorted(expected), rtol=1e-4)
+    assert obj.mass == pytest.approx(500.0 * obj.volume)
+
+
+def test_robot_stays_out_of_the_object(imported: Path) -> None:
+    clip = load_clip(imported)
+    for name in ("reach.npz", "reach_far.npz", "reach_far_10.npz"):
+        far = load_clip(imported.parent / name)
+        assert _robot_object_distance(far, clip.metadata["object"]).min() > -0.005, name
+
+
+def test_labels_where_the_hand_touches_the_top(imported: Path) -> None:
+    """The hand starts 32 cm (unscaled) above the top and rests on it from about 0.5 s: the
+    label is on exactly where the hand's geometry is within 1 cm of the top."""
+    clip = load_clip(imported)
+    obj = object_from_dict(clip.metadata["object"])
+    m = compile_scene(SceneCfg(editors=(object_editor(obj),)))
+    dist = contact_distances(m, _qpos(clip, m), obj, distmax=1.0)
+    hand = g1.CONTACT_BODIES.index("right_wrist_yaw_link")
+    top = obj.part_names.index("top")
+    labels = clip.contact_labels
+    assert labels[0].sum() == 0 and dist[0, hand, top] > 0.1
+    hold = slice(int(0.8 * clip.fps), None)
+    assert labels[hold, hand, top].all()
+    assert (dist[hold, hand, top] < 0.01).all()
+    np.testing.assert_array_equal(labels[:, hand, top], dist[:, hand, top] < 0.01)
+    assert labels[:, :, obj.part_names.index("post")].sum() == 0
+
+
+@pytest.mark.parametrize(("name", "inflation"),
+                         [("reach_far.npz", 0.05), ("reach_far_7.5.npz", 0.075),
+                          ("reach_far_10.npz", 0.10)])
+def test_far_variants_keep_their_inflation(imported: Path, name: str, inflation: float) -> None:
+    far = load_clip(imported.parent / name)
+    assert far.metadata["variant"] == "inflated"
+    assert far.metadata["inflation_m"] == pytest.approx(inflation)
+    obj = object_from_dict(far.metadata["object"])  # the original geometry
+    m = compile_scene(SceneCfg(editors=(object_editor(obj),)))
+    dist = contact_distances(m, _qpos(far, m), obj, distmax=1.0)
+    hand = g1.CONTACT_BODIES.index("right_wrist_yaw_link")
+    assert dist[:, hand, obj.part_names.index("top")].min() >= inflation
+    assert far.contact_labels[:, hand, obj.part_names.index("top")].sum() == 0
+
+
+def test_clip_trains_and_evaluates(imported: Path, tmp_path: Path) -> None:
+    proc = run("contactmimic.cli.train", "--task", "Contact-Clip", "--clip", str(imported),
+               "--num-envs", "2", "--max-iterations", "2", "--device", "cpu",
+               "--log-dir", str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    (run_dir,) = (tmp_path / "contact_clip").iterdir()
+    record = json.loads((run_dir / "run.json").read_text())
+    assert record["task_options"] == {"clip": str(imported.resolve())}
+    assert record["iterations"] == 2
+    out = tmp_path / "eval"
+    proc = run("contactmimic.cli.eval", "--checkpoint", str(run_dir / "model_1.pt"),
+               "--episodes", "2", "--max-steps", "10", "--device", "cpu", "--out", str(out),
+               cwd=tmp_path)  # another folder: the run's absolute clip path rebuilds the env
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads((out / "results.json").read_text())
+    assert result["task"] == "Contact-Clip"
+    assert result["key_joint"] == "right_shoulder_pitch_joint"
+    assert result["ref_contact_bodies"]["near_on"] > 0.5
+
+
+# ----------------------------------------------------------------------------- bad inputs
+def _tool_error(proc: subprocess.CompletedProcess) -> str:
+    assert proc.returncode == 1, proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
+    return lines[0]
+
+
+def test_glb_without_object_is_one_line(tmp_path: Path) -> None:
+    (tmp_path / "bare.glb").write_bytes(reach_sequence(with_object=False))
+    line = _tool_error(import_tool(str(tmp_path / "bare.glb"), "--out", str(tmp_path / "c.npz")))
+    assert "has no animated object" in line and "--body-only" in line
+
+
+def test_part_map_naming_no_faces_is_one_line(tmp_path: Path) -> None:
+    (tmp_path / "reach.glb").write_bytes(reach_sequence())
+    (tmp_path / "map.json").write_text(json.dumps({"Chair": {"seat": [0]}}))
+    line = _tool_error(import_tool(str(tmp_path / "reach.glb"), "--part-map",
+                                   str(tmp_path / "map.json"), "--out", str(tmp_path / "c.npz")))
+    assert "names no faces of object 'Stand'" in line and "['Chair']" in line
+
+
+def test_clip_without_labels_is_one_line(tmp_path: Path) -> None:
+    (tmp_path / "reach.glb").write_bytes(reach_sequence())
+    bare = tmp_path / "bare.npz"
+    proc = import_tool(str(tmp_path / "reach.glb"), "--out", str(bare), "--body-only",
+                       "--max-frames", "4")
+    assert proc.returncode == 0, proc.stderr
+    line = one_error_line(run("contactmimic.cli.train", "--task", "Contact-Clip", "--clip",
+                              str(bare), "--device", "cpu"))
+    assert "has no contact_labels" in line and "tools/import_humoto.py" in line
+
+
+def test_contact_clip_options_are_checked() -> None:
+    line = one_error_line(run("contactmimic.cli.train", "--task", "Contact-Clip"))
+    assert "needs --clip" in line and "tools/import_humoto.py" in line
+    line = one_error_line(run("contactmimic.cli.train", "--task", "Track-Stand-Squat",
+                              "--clip", "x.npz"))
+    assert "takes no --clip" in line and "Contact-Clip" in line
+
+
+def test_target_option_replaces_the_clip_target(imported: Path) -> None:
+    from contactmimic.envs.contact_clip import make_contact_clip_env_cfg
+    from contactmimic.errors import ContactMimicError
+
+    cfg = make_contact_clip_env_cfg(str(imported), target="left_wrist_yaw:post,pelvis:post",
+                                    mode="tp_fp")
+    params = cfg.commands["motion"].params
+    assert params["target_bodies"] == ["left_wrist_yaw_link", "pelvis"]
+    assert params["target_parts"] == ["post"]
+    assert params["far_clip_path"] == str(imported.parent / "reach_far.npz")
+    assert cfg.rewards["contact_label_match"].params["mode"] == "tp_fp"
+    with pytest.raises(ContactMimicError, match="no part 'seat'"):
+        make_contact_clip_env_cfg(str(imported), target="pelvis:seat")
