@@ -1,5 +1,9 @@
-"""glTF 2.0 reading: the GLB container (header, JSON and BIN chunks), the JSON document and
-the accessors (buffer views, strides, sparse values, normalized integers) into a ``Gltf``.
+"""glTF 2.0 reading with pygltflib (the maintained glTF reader of the Python ecosystem): it
+parses the GLB container and the JSON document (nodes, skins, animations, meshes, accessors,
+buffer views); this module checks what pygltflib accepts silently (the GLB header, version
+and chunk bounds of a truncated file), decodes accessor data into NumPy arrays (pygltflib
+exposes the binary blob and the accessor descriptions, not decoded arrays: strides, sparse
+values and normalized integers are applied here) and builds a ``Gltf``.
 
 Every problem with the input file is a one-line
 :class:`~contactmimic.errors.ClipFormatError` that names the file and the fix.
@@ -10,10 +14,12 @@ from __future__ import annotations
 import base64
 import json
 import struct
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pygltflib
 
 from contactmimic.errors import ClipFormatError
 from contactmimic.retarget.gltf_math import decompose_matrix
@@ -31,7 +37,6 @@ from contactmimic.retarget.gltf_types import (
 _FIX = "pass a HUMOTO sequence .glb (glTF 2.0 binary)"
 _GLB_MAGIC = b"glTF"
 _CHUNK_JSON = 0x4E4F534A
-_CHUNK_BIN = 0x004E4942
 _COMPONENTS: dict[int, np.dtype] = {
     5120: np.dtype("<i1"),
     5121: np.dtype("<u1"),
@@ -47,6 +52,12 @@ _TYPES: dict[str, int] = {
 _PATH_WIDTH: dict[str, int] = {"translation": 3, "rotation": 4, "scale": 3}
 
 
+def _get(obj: Any, key: str, default: Any = None) -> Any:
+    """A pygltflib property (None where the file leaves it out) or ``default``."""
+    value = getattr(obj, key, None)
+    return default if value is None else value
+
+
 # ---------------------------------------------------------------------------------------------
 # Reading
 # ---------------------------------------------------------------------------------------------
@@ -58,7 +69,15 @@ def read_glb(path: str | Path) -> Gltf:
         raise ClipFormatError(f"file {path} does not exist; {_FIX}")
     data = path.read_bytes()
     if path.suffix.lower() == ".gltf":
-        return _parse(path, _json(data, name), None)
+        doc = _load(name, lambda: pygltflib.GLTF2.from_json(data.decode("utf-8")))
+        return _parse(path, doc, None)
+    _check_container(data, name)
+    doc = _load(name, lambda: pygltflib.GLTF2.load_from_bytes(data))
+    return _parse(path, doc, doc.binary_blob())
+
+
+def _check_container(data: bytes, name: str) -> None:
+    """The GLB header and chunk bounds (pygltflib reads past a truncated file silently)."""
     if len(data) < 12:
         raise ClipFormatError(
             f"file {name} is not a GLB ({len(data)} bytes, shorter than the 12-byte header); {_FIX}"
@@ -76,7 +95,7 @@ def read_glb(path: str | Path) -> Gltf:
             f"file {name} is truncated: the GLB header declares {length} bytes but the file has "
             f"{len(data)}; copy or export the sequence again"
         )
-    offset, chunks = 12, []
+    offset, first = 12, None
     while offset < length:
         if offset + 8 > length:
             raise ClipFormatError(
@@ -84,30 +103,35 @@ def read_glb(path: str | Path) -> Gltf:
                 "copy or export the sequence again"
             )
         chunk_len, chunk_type = struct.unpack_from("<II", data, offset)
-        start, stop = offset + 8, offset + 8 + chunk_len
+        first = chunk_type if first is None else first
+        stop = offset + 8 + chunk_len
         if stop > length:
             raise ClipFormatError(
-                f"file {name} is truncated: chunk {len(chunks)} needs bytes {start}..{stop} of "
+                f"file {name} is truncated: a chunk needs bytes {offset + 8}..{stop} of "
                 f"{length}; copy or export the sequence again"
             )
-        chunks.append((chunk_type, data[start:stop]))
         offset = stop + (-stop % 4)  # chunks are 4-byte aligned
-    if not chunks or chunks[0][0] != _CHUNK_JSON:
+    if first != _CHUNK_JSON:
         raise ClipFormatError(f"file {name} is not a valid GLB (first chunk is not JSON); {_FIX}")
-    bin_chunk = next((c for t, c in chunks[1:] if t == _CHUNK_BIN), None)
-    return _parse(path, _json(chunks[0][1], name), bin_chunk)
 
 
-def _json(raw: bytes, name: str) -> dict[str, Any]:
+def _load(name: str, load: Any) -> pygltflib.GLTF2:
     try:
-        doc = json.loads(raw.decode("utf-8").rstrip("\x00 "))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # pygltflib warns of unknown chunks / extensions
+            doc = load()
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ClipFormatError(
             f"file {name}: its glTF JSON is not valid ({str(exc).splitlines()[0]}); {_FIX}"
         ) from exc
-    if not isinstance(doc, dict):
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:  # pygltflib's schema
+        raise ClipFormatError(
+            f"file {name}: malformed glTF content ({type(exc).__name__}: "
+            f"{str(exc).splitlines()[0] if str(exc) else ''}); copy or export the sequence again"
+        ) from exc
+    if not isinstance(doc, pygltflib.GLTF2):
         raise ClipFormatError(f"file {name}: its glTF JSON is not an object; {_FIX}")
-    version = str(doc.get("asset", {}).get("version", ""))
+    version = str(_get(_get(doc, "asset"), "version", ""))
     if not version.startswith("2"):
         raise ClipFormatError(
             f"file {name}: glTF asset version {version or 'missing'!r} is not 2.x; {_FIX}"
@@ -118,11 +142,11 @@ def _json(raw: bytes, name: str) -> dict[str, Any]:
 class _Reader:
     """Accessor decoding with bounds checks against the file's buffers."""
 
-    def __init__(self, path: Path, doc: dict[str, Any], bin_chunk: bytes | None) -> None:
+    def __init__(self, path: Path, doc: pygltflib.GLTF2, bin_chunk: bytes | None) -> None:
         self.name, self.doc = path.name, doc
         self.buffers: list[bytes] = []
-        for i, buf in enumerate(doc.get("buffers", [])):
-            uri = buf.get("uri")
+        for i, buf in enumerate(_get(doc, "buffers", [])):
+            uri = _get(buf, "uri")
             if uri is None:
                 if i != 0 or bin_chunk is None:
                     raise self.fail(f"buffer {i} has no uri and there is no GLB BIN chunk")
@@ -134,7 +158,7 @@ class _Reader:
                 if not ext.is_file():
                     raise self.fail(f"buffer {i} refers to {uri!r}, which is not next to the file")
                 blob = ext.read_bytes()
-            need = int(buf.get("byteLength", len(blob)))
+            need = int(_get(buf, "byteLength", len(blob)))
             if need > len(blob):
                 raise self.fail(f"buffer {i} declares {need} bytes but has {len(blob)} (truncated)")
             self.buffers.append(blob)
@@ -142,8 +166,8 @@ class _Reader:
     def fail(self, problem: str) -> ClipFormatError:
         return ClipFormatError(f"file {self.name}: {problem}; copy or export the sequence again")
 
-    def item(self, key: str, index: Any) -> dict[str, Any]:
-        items = self.doc.get(key, [])
+    def item(self, key: str, index: Any) -> Any:
+        items = _get(self.doc, key, [])
         if not isinstance(index, int) or not 0 <= index < len(items):
             raise self.fail(f"{key} index {index!r} is out of range (the file has {len(items)})")
         return items[index]
@@ -152,15 +176,15 @@ class _Reader:
         self, view_index: int, offset: int, count: int, ncomp: int, dtype: np.dtype
     ) -> np.ndarray:
         view = self.item("bufferViews", view_index)
-        b = view.get("buffer")
+        b = _get(view, "buffer")
         if not isinstance(b, int) or not 0 <= b < len(self.buffers):
             raise self.fail(f"bufferView {view_index} refers to missing buffer {b!r}")
         buf = self.buffers[b]
         elem = ncomp * dtype.itemsize
-        stride = int(view.get("byteStride", 0)) or elem
-        start = int(view.get("byteOffset", 0)) + offset
+        stride = int(_get(view, "byteStride", 0)) or elem
+        start = int(_get(view, "byteOffset", 0)) + offset
         need = (count - 1) * stride + elem if count else 0
-        view_len = int(view.get("byteLength", 0))
+        view_len = int(_get(view, "byteLength", 0))
         if offset + need > view_len or start + need > len(buf):
             raise self.fail(
                 f"bufferView {view_index} is too short: {count} elements of {elem} bytes "
@@ -176,33 +200,33 @@ class _Reader:
         """(count,) for SCALAR, (count, n) for VECn, (count, n, n) for MATn; float64 unless the
         accessor holds (unnormalized) integers."""
         acc = self.item("accessors", index)
-        ctype, atype = acc.get("componentType"), acc.get("type")
+        ctype, atype = _get(acc, "componentType"), _get(acc, "type")
         if ctype not in _COMPONENTS or atype not in _TYPES:
             raise self.fail(f"accessor {index} has componentType {ctype!r} / type {atype!r}")
-        dtype, ncomp, count = _COMPONENTS[ctype], _TYPES[atype], int(acc.get("count", 0))
-        if "bufferView" in acc:
-            out = self._view(acc["bufferView"], int(acc.get("byteOffset", 0)), count, ncomp, dtype)
+        dtype, ncomp, count = _COMPONENTS[ctype], _TYPES[atype], int(_get(acc, "count", 0))
+        if _get(acc, "bufferView") is not None:
+            out = self._view(acc.bufferView, int(_get(acc, "byteOffset", 0)), count, ncomp, dtype)
         else:
             out = np.zeros((count, ncomp), dtype=dtype)
-        sparse = acc.get("sparse")
+        sparse = _get(acc, "sparse")
         if sparse:
-            n = int(sparse["count"])
-            ind = sparse["indices"]
+            n = int(sparse.count)
+            ind = sparse.indices
             idx = self._view(
-                ind["bufferView"],
-                int(ind.get("byteOffset", 0)),
+                ind.bufferView,
+                int(_get(ind, "byteOffset", 0)),
                 n,
                 1,
-                _COMPONENTS[ind["componentType"]],
+                _COMPONENTS[ind.componentType],
             )[:, 0].astype(np.int64)
-            val = sparse["values"]
-            vals = self._view(val["bufferView"], int(val.get("byteOffset", 0)), n, ncomp, dtype)
+            val = sparse.values
+            vals = self._view(val.bufferView, int(_get(val, "byteOffset", 0)), n, ncomp, dtype)
             if idx.size and (idx.min() < 0 or idx.max() >= count):
                 raise self.fail(f"accessor {index} has sparse indices outside 0..{count - 1}")
             out[idx] = vals
         if dtype.kind == "f":
             out = out.astype(np.float64)
-        elif acc.get("normalized"):
+        elif _get(acc, "normalized"):
             out = np.maximum(out.astype(np.float64) / _NORMALIZE[ctype], -1.0)
         if atype.startswith("MAT"):
             n = int(atype[3])
@@ -210,7 +234,7 @@ class _Reader:
         return out[:, 0] if ncomp == 1 else out
 
 
-def _parse(path: Path, doc: dict[str, Any], bin_chunk: bytes | None) -> Gltf:
+def _parse(path: Path, doc: pygltflib.GLTF2, bin_chunk: bytes | None) -> Gltf:
     try:
         return _parse_doc(path, doc, bin_chunk)
     except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
@@ -221,9 +245,9 @@ def _parse(path: Path, doc: dict[str, Any], bin_chunk: bytes | None) -> Gltf:
         ) from exc
 
 
-def _parse_doc(path: Path, doc: dict[str, Any], bin_chunk: bytes | None) -> Gltf:
+def _parse_doc(path: Path, doc: pygltflib.GLTF2, bin_chunk: bytes | None) -> Gltf:
     r = _Reader(path, doc, bin_chunk)
-    nodes = [_node(r, i, n) for i, n in enumerate(doc.get("nodes", []))]
+    nodes = [_node(r, i, n) for i, n in enumerate(_get(doc, "nodes", []))]
     parents = np.full(len(nodes), -1, dtype=np.int64)
     for i, n in enumerate(nodes):
         for c in n.children:
@@ -240,14 +264,17 @@ def _parse_doc(path: Path, doc: dict[str, Any], bin_chunk: bytes | None) -> Gltf
         seen[key] = i
         names.append(key)
     skins = []
-    for i, s in enumerate(doc.get("skins", [])):
-        joints = tuple(int(j) for j in s.get("joints", []))
+    for i, s in enumerate(_get(doc, "skins", [])):
+        joints = tuple(int(j) for j in _get(s, "joints", []))
         if any(not 0 <= j < len(nodes) for j in joints):
             raise r.fail(f"skin {i} lists a joint that is not a node")
-        ibm = r.accessor(s["inverseBindMatrices"]) if "inverseBindMatrices" in s else None
-        skins.append(Skin(s.get("name", f"skin{i}"), joints, s.get("skeleton"), ibm))
-    animations = [_animation(r, i, a, len(nodes)) for i, a in enumerate(doc.get("animations", []))]
-    meshes = [_mesh(r, i, m) for i, m in enumerate(doc.get("meshes", []))]
+        ibm_index = _get(s, "inverseBindMatrices")
+        ibm = r.accessor(ibm_index) if ibm_index is not None else None
+        skins.append(Skin(_get(s, "name", f"skin{i}"), joints, _get(s, "skeleton"), ibm))
+    animations = [
+        _animation(r, i, a, len(nodes)) for i, a in enumerate(_get(doc, "animations", []))
+    ]
+    meshes = [_mesh(r, i, m) for i, m in enumerate(_get(doc, "meshes", []))]
     for i, n in enumerate(nodes):
         if n.mesh is not None and not 0 <= n.mesh < len(meshes):
             raise r.fail(f"node {i} refers to mesh {n.mesh}, which does not exist")
@@ -256,12 +283,12 @@ def _parse_doc(path: Path, doc: dict[str, Any], bin_chunk: bytes | None) -> Gltf
     return gltf
 
 
-def _node(r: _Reader, i: int, raw: dict[str, Any]) -> Node:
+def _node(r: _Reader, i: int, raw: Any) -> Node:
     try:
-        t = np.array(raw.get("translation", (0.0, 0.0, 0.0)), dtype=np.float64).reshape(3)
-        q = np.array(raw.get("rotation", (0.0, 0.0, 0.0, 1.0)), dtype=np.float64).reshape(4)
-        s = np.array(raw.get("scale", (1.0, 1.0, 1.0)), dtype=np.float64).reshape(3)
-        m = raw.get("matrix")
+        t = np.array(_get(raw, "translation", (0.0, 0.0, 0.0)), dtype=np.float64).reshape(3)
+        q = np.array(_get(raw, "rotation", (0.0, 0.0, 0.0, 1.0)), dtype=np.float64).reshape(4)
+        s = np.array(_get(raw, "scale", (1.0, 1.0, 1.0)), dtype=np.float64).reshape(3)
+        m = _get(raw, "matrix")
         matrix = None if m is None else np.array(m, dtype=np.float64).reshape(4, 4).T
     except (ValueError, TypeError) as exc:
         raise r.fail(f"node {i} has a malformed transform ({exc})") from exc
@@ -271,38 +298,38 @@ def _node(r: _Reader, i: int, raw: dict[str, Any]) -> Node:
     else:
         matrix = None
     return Node(
-        raw.get("name", ""),
+        _get(raw, "name", ""),
         t,
         q / max(np.linalg.norm(q), 1e-12),
         s,
         matrix,
-        tuple(int(c) for c in raw.get("children", [])),
-        raw.get("mesh"),
-        raw.get("skin"),
+        tuple(int(c) for c in _get(raw, "children", [])),
+        _get(raw, "mesh"),
+        _get(raw, "skin"),
     )
 
 
-def _animation(r: _Reader, i: int, raw: dict[str, Any], num_nodes: int) -> Animation:
-    samplers, channels = raw.get("samplers", []), []
-    for c in raw.get("channels", []):
-        target = c.get("target", {})
-        path, node = target.get("path"), target.get("node")
+def _animation(r: _Reader, i: int, raw: Any, num_nodes: int) -> Animation:
+    samplers, channels = _get(raw, "samplers", []), []
+    for c in _get(raw, "channels", []):
+        target = _get(c, "target")
+        path, node = _get(target, "path"), _get(target, "node")
         if path not in _PATH_WIDTH or node is None:
             continue  # morph-target weights or pointer extensions: not needed
         if not 0 <= node < num_nodes:
             raise r.fail(f"animation {i} targets node {node}, which does not exist")
-        sampler_index = c.get("sampler")
+        sampler_index = _get(c, "sampler")
         if not isinstance(sampler_index, int) or not 0 <= sampler_index < len(samplers):
             raise r.fail(f"animation {i} channel refers to missing sampler {sampler_index!r}")
         sampler = samplers[sampler_index]
-        interp = sampler.get("interpolation", "LINEAR")
+        interp = _get(sampler, "interpolation", "LINEAR")
         if interp not in ("LINEAR", "STEP"):
             raise ClipFormatError(
                 f"file {r.name}: animation {i} uses {interp} interpolation, only LINEAR and STEP "
                 "are read; re-export the sequence with sampled linear keyframes"
             )
-        times = r.accessor(sampler.get("input")).astype(np.float64).reshape(-1)
-        values = r.accessor(sampler.get("output")).astype(np.float64)
+        times = r.accessor(_get(sampler, "input")).astype(np.float64).reshape(-1)
+        values = r.accessor(_get(sampler, "output")).astype(np.float64)
         values = values.reshape(len(values), -1)
         if len(times) == 0 or len(values) != len(times):
             raise r.fail(
@@ -314,25 +341,25 @@ def _animation(r: _Reader, i: int, raw: dict[str, Any], num_nodes: int) -> Anima
         if np.any(np.diff(times) < 0):
             raise r.fail(f"animation {i} sampler {sampler_index} times are not increasing")
         channels.append(Channel(int(node), path, interp, times, values))
-    return Animation(raw.get("name", f"animation{i}"), channels)
+    return Animation(_get(raw, "name", f"animation{i}"), channels)
 
 
-def _mesh(r: _Reader, i: int, raw: dict[str, Any]) -> Mesh:
+def _mesh(r: _Reader, i: int, raw: Any) -> Mesh:
     prims = []
-    for p in raw.get("primitives", []):
-        mode = p.get("mode", 4)
-        attrs = p.get("attributes", {})
-        if mode not in (4, 5, 6) or "POSITION" not in attrs:
+    for p in _get(raw, "primitives", []):
+        mode = _get(p, "mode", 4)
+        position = _get(_get(p, "attributes"), "POSITION")
+        if mode not in (4, 5, 6) or position is None:
             continue  # points / lines: no surface
-        pos = r.accessor(attrs["POSITION"]).astype(np.float64).reshape(-1, 3)
-        if "indices" in p:
-            idx = r.accessor(p["indices"]).astype(np.int64).reshape(-1)
+        pos = r.accessor(position).astype(np.float64).reshape(-1, 3)
+        if _get(p, "indices") is not None:
+            idx = r.accessor(p.indices).astype(np.int64).reshape(-1)
         else:
             idx = np.arange(len(pos), dtype=np.int64)
         if idx.size and (idx.min() < 0 or idx.max() >= len(pos)):
             raise r.fail(f"mesh {i} has indices outside its {len(pos)} vertices")
         prims.append(Primitive(pos, _triangles(idx, mode)))
-    return Mesh(raw.get("name", f"mesh{i}"), prims)
+    return Mesh(_get(raw, "name", f"mesh{i}"), prims)
 
 
 def _triangles(idx: np.ndarray, mode: int) -> np.ndarray:

@@ -93,7 +93,8 @@ class Gltf:
     """A parsed glTF 2.0 file. ``node_names`` are unique keys (duplicates get ``#<index>``)."""
 
     path: Path
-    json: dict[str, Any]
+    document: Any
+    """The pygltflib ``GLTF2`` document (every property of the file, extras included)."""
     nodes: list[Node]
     parents: np.ndarray  # (num_nodes,) int, -1 for roots
     node_names: tuple[str, ...]
