@@ -149,7 +149,7 @@ def test_far_variants_keep_their_inflation(imported: Path, name: str, inflation:
     assert far.contact_labels[:, hand, obj.part_names.index("top")].sum() == 0
 
 
-def test_clip_trains_and_evaluates(imported: Path, tmp_path: Path) -> None:
+def test_clip_trains_plays_and_evaluates(imported: Path, tmp_path: Path) -> None:
     proc = run("contactmimic.cli.train", "--task", "Contact-Clip", "--clip", str(imported),
                "--num-envs", "2", "--max-iterations", "2", "--device", "cpu",
                "--log-dir", str(tmp_path))
@@ -167,6 +167,11 @@ def test_clip_trains_and_evaluates(imported: Path, tmp_path: Path) -> None:
     assert result["task"] == "Contact-Clip"
     assert result["key_joint"] == "right_shoulder_pitch_joint"
     assert result["ref_contact_bodies"]["near_on"] > 0.5
+    proc = run("contactmimic.cli.play", "--checkpoint", str(run_dir / "model_1.pt"),
+               "--num-envs", "1", "--steps", "5", "--device", "cpu",
+               "--export-onnx", str(tmp_path / "policy.onnx"), cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "policy.onnx").is_file()
 
 
 # ----------------------------------------------------------------------------- bad inputs

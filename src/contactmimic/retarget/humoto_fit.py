@@ -58,6 +58,7 @@ def fit_box(vertices: np.ndarray) -> PrimitiveGeom:
     """The minimum-volume oriented bounding box of ``vertices`` (n, 3) as a box primitive
     (trimesh's ``oriented_bounds``: the convex hull's best face orientation)."""
     import trimesh
+    from scipy.spatial import QhullError
 
     pts = np.asarray(vertices, dtype=np.float64)
     if len(np.unique(np.round(pts, 9), axis=0)) < 4:
@@ -68,7 +69,7 @@ def fit_box(vertices: np.ndarray) -> PrimitiveGeom:
             to_origin, extents = trimesh.bounds.oriented_bounds(pts)
             inv = np.linalg.inv(to_origin)
             centre, rot = inv[:3, 3], inv[:3, :3]
-        except Exception:  # degenerate (flat) hulls: qhull refuses them; take the AABB
+        except (QhullError, ValueError):  # a flat piece has no 3-D hull: take its AABB
             lo, hi = pts.min(0), pts.max(0)
             centre, rot, extents = (lo + hi) / 2, np.eye(3), hi - lo
     if np.linalg.det(rot) < 0:  # keep a proper rotation (a mirror axis flips nothing on a box)
