@@ -228,3 +228,21 @@ def test_target_option_replaces_the_clip_target(imported: Path) -> None:
     assert cfg.rewards["contact_label_match"].params["mode"] == "tp_fp"
     with pytest.raises(ContactMimicError, match="no part 'seat'"):
         make_contact_clip_env_cfg(str(imported), target="pelvis:seat")
+
+
+def test_target_option_reaches_the_command(imported: Path) -> None:
+    """In the env, --target sets the command's task mask and the metadata eval reads."""
+    import torch
+
+    from contactmimic.envs.contact_clip import make_contact_clip_env_cfg
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
+
+    cfg = make_contact_clip_env_cfg(str(imported), target="left_wrist_yaw:post")
+    env = ManagerBasedRLEnv(cfg, num_envs=1, device="cpu")
+    cmd = env.command_manager.get_term("motion")
+    expected = torch.zeros_like(cmd.task_mask)
+    expected[g1.CONTACT_BODIES.index("left_wrist_yaw_link"), cmd.part_names.index("post")] = 1.0
+    torch.testing.assert_close(cmd.task_mask, expected)
+    assert cmd.clip.metadata["target_bodies"] == ["left_wrist_yaw_link"]
+    assert cmd.clip.metadata["target_parts"] == ["post"]
+    assert len(cmd.clips) == 2  # the clip and its 5 cm far variant
