@@ -2,11 +2,11 @@
 
 HUMOTO ships one binary glTF 2.0 file per sequence: a Mixamo-rig skeleton
 (``mixamorig:Hips`` ... ``mixamorig:RightToeBase``) animated at 30 fps and the interacted
-objects as animated mesh nodes. This module needs only numpy (and trimesh for the object
-meshes):
+objects as animated mesh nodes. This module needs pygltflib (the file), numpy and trimesh
+(the object meshes):
 
-* :func:`read_glb` parses the GLB container, the JSON and the binary buffer (accessors,
-  nodes, the node hierarchy, skins, animations, meshes) into a :class:`Gltf`;
+* :func:`read_glb` reads the file with pygltflib and decodes its accessors (nodes, the node
+  hierarchy, skins, animations, meshes) into a :class:`Gltf`;
 * :func:`sample_animation` evaluates every node's animated TRS at a fixed rate and composes
   the hierarchy into global (T, 4, 4) transforms;
 * :func:`mixamo_keypoints` maps Mixamo joints to the retargeter's keypoint names and converts
@@ -26,7 +26,7 @@ Rotations transform as ``R_zup = A @ R_gltf @ A.T``. Every error about the input
 one-line :class:`~contactmimic.errors.ClipFormatError` that names the file and the fix.
 
 The pieces live in small modules, whose public names are all re-exported here:
-``retarget.gltf`` (reading), ``gltf_types`` (the parsed file), ``gltf_math`` (transforms,
+``retarget.gltf`` (reading, on pygltflib), ``gltf_types`` (the parsed file), ``gltf_math`` (transforms,
 quaternions, ``YUP_TO_ZUP``), ``gltf_anim`` (sampling, resampling) and ``humoto_objects``
 (object tracks, meshes, part maps); this module keeps the Mixamo keypoints.
 """
