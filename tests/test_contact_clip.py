@@ -12,7 +12,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
-from glb_builder import STAND_POST, STAND_TOP, reach_sequence
+from glb_builder import STAND_AT, STAND_POST, STAND_TOP, reach_sequence
 from test_cli import one_error_line, run
 
 from contactmimic.motion.clip import MotionClip, load_clip
@@ -102,10 +102,16 @@ def test_object_is_fitted_boxes_per_part(imported: Path) -> None:
     obj = object_from_dict(clip.metadata["object"])
     assert obj.part_names == ("top", "post") == clip.object_part_names
     assert obj.fixed and clip.object_pose is None
-    for part, (half, _) in (("top", STAND_TOP), ("post", STAND_POST)):
+    np.testing.assert_allclose(obj.quat, (1.0, 0.0, 0.0, 0.0), atol=1e-9)
+    for part, (half, centre) in (("top", STAND_TOP), ("post", STAND_POST)):
         (box,) = obj.parts[part]
         expected = 0.01 * SCALE * np.array([half[2], half[0], half[1]])
         np.testing.assert_allclose(sorted(box.size), sorted(expected), rtol=1e-4)
+        # world centre: glTF (x, y, z) -> (z, x, y), cm -> m, scaled about the hips' foot
+        # point (the origin here)
+        world = 0.01 * SCALE * np.array([STAND_AT[2] + centre[2], STAND_AT[0] + centre[0],
+                                         STAND_AT[1] + centre[1]])
+        np.testing.assert_allclose(np.add(obj.pos, box.pos), world, atol=1e-5)
     assert obj.mass == pytest.approx(500.0 * obj.volume)
 
 
