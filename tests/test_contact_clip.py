@@ -252,3 +252,39 @@ def test_target_option_reaches_the_command(imported: Path) -> None:
     assert cmd.clip.metadata["target_bodies"] == ["left_wrist_yaw_link"]
     assert cmd.clip.metadata["target_parts"] == ["post"]
     assert len(cmd.clips) == 2  # the clip and its 5 cm far variant
+
+
+def test_part_boxes_weld_split_vertices_and_cap_the_count() -> None:
+    """A box exported with its own three vertices per triangle (as glTF exporters write
+    normals) is one piece, one box; a rotated box is fitted with its orientation; pieces
+    beyond max_boxes share one box."""
+    import trimesh
+
+    from contactmimic.retarget.humoto_fit import part_boxes
+
+    corners, faces = _unit_box()
+    soup = trimesh.Trimesh(corners[faces].reshape(-1, 3), np.arange(36).reshape(12, 3),
+                           process=False)
+    (box,) = part_boxes(soup, np.arange(12), max_boxes=8)
+    np.testing.assert_allclose(sorted(box.size), [0.1, 0.2, 0.3], atol=1e-9)
+    rot = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # 90 deg about z
+    turned = trimesh.Trimesh(corners @ rot.T + 1.0, faces, process=False)
+    (box,) = part_boxes(turned, np.arange(12), max_boxes=8)
+    m = np.zeros(9)
+    mujoco.mju_quat2Mat(m, np.array(box.quat))
+    local = (corners @ rot.T) @ m.reshape(3, 3)  # the corners in the box frame
+    np.testing.assert_allclose(np.abs(local).max(0), box.size, atol=1e-9)
+    np.testing.assert_allclose(box.pos, (1.0, 1.0, 1.0), atol=1e-9)
+    shifts = [np.array([3.0 * k, 0.0, 0.0]) for k in range(5)]
+    many = trimesh.util.concatenate(
+        [trimesh.Trimesh(corners + d, faces, process=False) for d in shifts])
+    boxes = part_boxes(many, np.arange(60), max_boxes=3)
+    assert len(boxes) == 4  # pieces 3 and 4 (x = 9, 12) share the last box
+    assert sorted(boxes[-1].size) == pytest.approx([0.2, 0.3, 1.6])
+    assert boxes[-1].pos == pytest.approx((10.5, 0.0, 0.0), abs=1e-9)
+
+
+def _unit_box() -> tuple[np.ndarray, np.ndarray]:
+    from glb_builder import _box
+
+    return _box((0.1, 0.2, 0.3), (0.0, 0.0, 0.0))

@@ -26,9 +26,9 @@ Rotations transform as ``R_zup = A @ R_gltf @ A.T``. Every error about the input
 one-line :class:`~contactmimic.errors.ClipFormatError` that names the file and the fix.
 
 The pieces live in small modules, whose public names are all re-exported here:
-``retarget.gltf`` (reading, on pygltflib), ``gltf_types`` (the parsed file), ``gltf_math`` (transforms,
-quaternions, ``YUP_TO_ZUP``), ``gltf_anim`` (sampling, resampling) and ``humoto_objects``
-(object tracks, meshes, part maps); this module keeps the Mixamo keypoints.
+``retarget.gltf`` (reading, on pygltflib), ``gltf_types`` (the parsed file), ``gltf_math``
+(transforms, quaternions, ``YUP_TO_ZUP``), ``gltf_anim`` (sampling, resampling) and
+``humoto_objects`` (object tracks, meshes, part maps); this module keeps the Mixamo keypoints.
 """
 
 from __future__ import annotations

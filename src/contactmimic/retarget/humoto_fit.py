@@ -88,6 +88,7 @@ def part_boxes(mesh: object, faces: np.ndarray, max_boxes: int) -> tuple[Primiti
 
     assert isinstance(mesh, trimesh.Trimesh)
     sub = mesh.submesh([np.asarray(faces)], append=True, repair=False)
+    sub.merge_vertices()  # exporters split vertices per face (normals, UVs): weld by position
     pieces = sub.split(only_watertight=False) or [sub]
     pieces = sorted(pieces, key=lambda p: -float(np.prod(np.ptp(p.vertices, axis=0) + 1e-9)))
     boxes = [fit_box(p.vertices) for p in pieces[:max_boxes]]
