@@ -60,7 +60,10 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
                          configure=lambda cfg: _require_contact_task(cfg, task))
     spec, env, run = loaded.spec, loaded.env, loaded.run
     cmd = env.command_manager.get_term("motion")
-    key_joint = spec.info.get("key_joint", "waist_pitch_joint")
+    from contactmimic.envs.contact_clip import key_joint_for
+
+    key_joint = spec.info.get("key_joint") or key_joint_for(
+        list(cmd.clip.metadata.get("target_bodies", [])))
     probe = ProbeRecorder(loaded.actor) if args.probe else None
     sets, ref = {}, {}
     for name in SETS:

@@ -111,7 +111,7 @@ def env_cfg_for_run(spec: TaskSpec, run: dict[str, Any],
     """The task's env config with the overrides ``cm-train`` recorded in the run's
     ``run.json`` (so the env is the scene the policy was trained in: the same contact and
     constraint buffers), changed as ``settings`` say (none: the training env)."""
-    cfg = spec.env_cfg()
+    cfg = spec.env_cfg(**dict(run.get("task_options") or {}))  # e.g. Contact-Clip's --clip
     if run.get("contacts_per_world"):
         cfg.sim.contacts_per_world = int(run["contacts_per_world"])
     if run.get("constraints_per_world"):
