@@ -84,7 +84,8 @@ def main() -> None:
                    choices=["mujoco", "mujoco-warp"])
     p.add_argument("--steps", type=int, default=200)
     p.add_argument("--warmup", type=int, default=10)
-    p.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    p.add_argument("--threads", type=int, default=1,
+                   help="torch CPU threads (cm-play --viewer uses 1 on the CPU)")
     p.add_argument("--append-md", default=None, help="append result rows to this Markdown file")
     p.add_argument("--json", default=None, help="write the results as JSON here")
     args = p.parse_args()

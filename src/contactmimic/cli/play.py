@@ -67,6 +67,10 @@ def main() -> int:
 
     device = resolve_device(args.device)
     init_warp(device)
+    if args.viewer and device == "cpu":
+        # One world: tensors of a few hundred numbers, where a second thread only waits
+        # (and, with other programs on the cores, made the actor 30x slower).
+        torch.set_num_threads(1)
     base = VIEWER_SETTINGS if args.viewer else PlaySettings(num_envs=args.num_envs)
     settings = dataclasses.replace(base, terminations=not args.no_terminations)
     if args.physics:
