@@ -2,12 +2,17 @@
 Keypoint-Only and Kick-Chair-No-Aug.
 """
 
-from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
+from contactmimic.envs.contact_cfg import (
+    MotionSettings,
+    clip_path,
+    far_clips,
+    register_contact_motion,
+)
 
 KICK_CHAIR = MotionSettings(
     name="Kick-Chair",
     clip=clip_path("kick_chair"),
-    far_clip=clip_path("kick_chair_far"),
+    far_clip=far_clips("kick_chair"),
     mode="tp_fp",
     key_joint="right_knee_joint",
 )

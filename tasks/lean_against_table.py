@@ -2,12 +2,17 @@
 Against-Table, Lean-Against-Table-Keypoint-Only and Lean-Against-Table-No-Aug.
 """
 
-from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
+from contactmimic.envs.contact_cfg import (
+    MotionSettings,
+    clip_path,
+    far_clips,
+    register_contact_motion,
+)
 
 LEAN_AGAINST_TABLE = MotionSettings(
     name="Lean-Against-Table",
     clip=clip_path("lean_against_table"),
-    far_clip=clip_path("lean_against_table_far"),
+    far_clip=far_clips("lean_against_table"),
     mode="balanced",
     key_joint="waist_pitch_joint",
 )

@@ -2,12 +2,17 @@
 Lean-Backrest-I-Keypoint-Only and Lean-Backrest-I-No-Aug.
 """
 
-from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
+from contactmimic.envs.contact_cfg import (
+    MotionSettings,
+    clip_path,
+    far_clips,
+    register_contact_motion,
+)
 
 LEAN_BACKREST_I = MotionSettings(
     name="Lean-Backrest-I",
     clip=clip_path("lean_backrest_i"),
-    far_clip=clip_path("lean_backrest_i_far"),
+    far_clip=far_clips("lean_backrest_i"),
     mode="balanced",
     key_joint="left_hip_pitch_joint",
 )

@@ -2,12 +2,17 @@
 Backrest-II-Keypoint-Only and Lean-Backrest-II-No-Aug.
 """
 
-from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
+from contactmimic.envs.contact_cfg import (
+    MotionSettings,
+    clip_path,
+    far_clips,
+    register_contact_motion,
+)
 
 LEAN_BACKREST_II = MotionSettings(
     name="Lean-Backrest-II",
     clip=clip_path("lean_backrest_ii"),
-    far_clip=clip_path("lean_backrest_ii_far"),
+    far_clip=far_clips("lean_backrest_ii"),
     mode="balanced",
     key_joint="left_hip_pitch_joint",
 )

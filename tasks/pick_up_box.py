@@ -2,12 +2,17 @@
 Box-Keypoint-Only and Pick-Up-Box-No-Aug.
 """
 
-from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
+from contactmimic.envs.contact_cfg import (
+    MotionSettings,
+    clip_path,
+    far_clips,
+    register_contact_motion,
+)
 
 PICK_UP_BOX = MotionSettings(
     name="Pick-Up-Box",
     clip=clip_path("pick_up_box"),
-    far_clip=clip_path("pick_up_box_far"),
+    far_clip=far_clips("pick_up_box"),
     mode="tp_fp",
     key_joint="left_shoulder_pitch_joint",
 )

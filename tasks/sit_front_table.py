@@ -2,12 +2,17 @@
 Sit-Front-Table-Keypoint-Only and Sit-Front-Table-No-Aug.
 """
 
-from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
+from contactmimic.envs.contact_cfg import (
+    MotionSettings,
+    clip_path,
+    far_clips,
+    register_contact_motion,
+)
 
 SIT_FRONT_TABLE = MotionSettings(
     name="Sit-Front-Table",
     clip=clip_path("sit_front_table"),
-    far_clip=clip_path("sit_front_table_far"),
+    far_clip=far_clips("sit_front_table"),
     mode="balanced",
     key_joint="waist_pitch_joint",
 )

@@ -2,12 +2,17 @@
 Table, Sit-On-Table-Keypoint-Only and Sit-On-Table-No-Aug.
 """
 
-from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
+from contactmimic.envs.contact_cfg import (
+    MotionSettings,
+    clip_path,
+    far_clips,
+    register_contact_motion,
+)
 
 SIT_ON_TABLE = MotionSettings(
     name="Sit-On-Table",
     clip=clip_path("sit_on_table"),
-    far_clip=clip_path("sit_on_table_far"),
+    far_clip=far_clips("sit_on_table"),
     mode="balanced",
     key_joint="left_hip_pitch_joint",
     p_remove=0.0,

@@ -2,12 +2,17 @@
 Foot-Chair-Keypoint-Only and Step-Foot-Chair-No-Aug.
 """
 
-from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
+from contactmimic.envs.contact_cfg import (
+    MotionSettings,
+    clip_path,
+    far_clips,
+    register_contact_motion,
+)
 
 STEP_FOOT_CHAIR = MotionSettings(
     name="Step-Foot-Chair",
     clip=clip_path("step_foot_chair"),
-    far_clip=clip_path("step_foot_chair_far"),
+    far_clip=far_clips("step_foot_chair"),
     mode="balanced",
     key_joint="right_knee_joint",
 )

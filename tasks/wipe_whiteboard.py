@@ -2,12 +2,17 @@
 Whiteboard, Wipe-Whiteboard-Keypoint-Only and Wipe-Whiteboard-No-Aug.
 """
 
-from contactmimic.envs.contact_cfg import MotionSettings, clip_path, register_contact_motion
+from contactmimic.envs.contact_cfg import (
+    MotionSettings,
+    clip_path,
+    far_clips,
+    register_contact_motion,
+)
 
 WIPE_WHITEBOARD = MotionSettings(
     name="Wipe-Whiteboard",
     clip=clip_path("wipe_whiteboard"),
-    far_clip=clip_path("wipe_whiteboard_far"),
+    far_clip=far_clips("wipe_whiteboard"),
     mode="tp_fp",
     key_joint="right_wrist_pitch_joint",
 )

@@ -13,6 +13,7 @@ import torch
 from contactmimic.envs.rl_env import env_scene
 from contactmimic.motion.clip import MotionClip as Clip
 from contactmimic.motion.clip import load_clip
+from contactmimic.motion.far_variants import FAR_INFLATIONS_M, far_clip_stem
 from contactmimic.objects.mjcf import object_mocap_id, object_qpos_adr
 from contactmimic.objects.serialize import object_from_dict
 from contactmimic.registry import get_task
@@ -23,17 +24,17 @@ from contactmimic.sim.robot import RobotView
 from contactmimic.sim.scene import compile_scene
 from contactmimic.sim.simulator import SimCfg, Simulator
 
-MOTIONS = {  # task -> (clip, far clip or None)
-    "Sit-And-Squat": ("sit_and_squat", None),
-    "Sit-Front-Table": ("sit_front_table", "sit_front_table_far"),
-    "Lean-Backrest-I": ("lean_backrest_i", "lean_backrest_i_far"),
-    "Lean-Backrest-II": ("lean_backrest_ii", "lean_backrest_ii_far"),
-    "Step-Foot-Chair": ("step_foot_chair", "step_foot_chair_far"),
-    "Sit-On-Table": ("sit_on_table", "sit_on_table_far"),
-    "Lean-Against-Table": ("lean_against_table", "lean_against_table_far"),
-    "Kick-Chair": ("kick_chair", "kick_chair_far"),
-    "Pick-Up-Box": ("pick_up_box", "pick_up_box_far"),
-    "Wipe-Whiteboard": ("wipe_whiteboard", "wipe_whiteboard_far"),
+MOTIONS = {  # task -> (clip, has far variants)
+    "Sit-And-Squat": ("sit_and_squat", False),
+    "Sit-Front-Table": ("sit_front_table", True),
+    "Lean-Backrest-I": ("lean_backrest_i", True),
+    "Lean-Backrest-II": ("lean_backrest_ii", True),
+    "Step-Foot-Chair": ("step_foot_chair", True),
+    "Sit-On-Table": ("sit_on_table", True),
+    "Lean-Against-Table": ("lean_against_table", True),
+    "Kick-Chair": ("kick_chair", True),
+    "Pick-Up-Box": ("pick_up_box", True),
+    "Wipe-Whiteboard": ("wipe_whiteboard", True),
 }
 FRAMES = 24  # frames per clip evaluated (worlds of one simulator)
 
@@ -95,7 +96,7 @@ def _host_distance(task: str, clip: Clip, sim: Simulator, distmax: float) -> np.
 
 @pytest.mark.parametrize("task", list(MOTIONS))
 def test_distance_matches_mujoco_and_labels(task: str) -> None:
-    stem, far_stem = MOTIONS[task]
+    stem, has_far = MOTIONS[task]
     clip = _clip(stem)
     frames = _frames(clip)
     d, sim = _device_distance(task, clip, frames)
@@ -107,17 +108,19 @@ def test_distance_matches_mujoco_and_labels(task: str) -> None:
     labels = clip.contact_labels[frames].astype(bool)
     assert labels.any()
     assert (d[labels] <= 0.01 + 1e-3).all(), d[labels].max()
-    if far_stem is None:
+    if not has_far:
         return
-    far = _clip(far_stem)
-    inflation = float(far.metadata["inflation_m"])
-    d_far, _ = _device_distance(task, far, frames)
-    b = [far.contact_body_names.index(x) for x in far.metadata["target_bodies"]]
-    p = [far.object_part_names.index(x) for x in far.metadata["target_parts"]]
-    target = d_far[:, b][:, :, p]
-    # the far keypoints keep the target bodies at least the inflation away (small slack
-    # for the IK's soft limits)
-    assert target.min() >= inflation - 0.01, (target.min(), inflation)
+    for delta in FAR_INFLATIONS_M:
+        far = _clip(far_clip_stem(stem, delta))
+        inflation = float(far.metadata["inflation_m"])
+        assert inflation == pytest.approx(delta)
+        d_far, _ = _device_distance(task, far, frames)
+        b = [far.contact_body_names.index(x) for x in far.metadata["target_bodies"]]
+        p = [far.object_part_names.index(x) for x in far.metadata["target_parts"]]
+        target = d_far[:, b][:, :, p]
+        # the far keypoints keep the target bodies at least the inflation away (small slack
+        # for the IK's soft limits)
+        assert target.min() >= inflation - 0.01, (delta, target.min())
 
 
 def test_crafted_gap_of_a_capsule_above_a_box() -> None:

@@ -91,6 +91,23 @@ def test_round_trip(clip: MotionClip, tmp_path: Path) -> None:
             assert value == other, key
 
 
+def test_quantized_save_rounds_to_the_grid_and_is_smaller(clip: MotionClip,
+                                                           tmp_path: Path) -> None:
+    from contactmimic.motion.clip import QUANTUM_POSE, QUANTUM_VELOCITY
+
+    plain = save_clip(clip, tmp_path / "plain.npz")
+    small = save_clip(clip, tmp_path / "small.npz", quantize=True)
+    back = load_clip(small, expected_joint_names=g1.JOINT_NAMES)
+    assert small.stat().st_size < 0.8 * plain.stat().st_size
+    for name, q in (("joint_pos", QUANTUM_POSE), ("body_pos_w", QUANTUM_POSE),
+                    ("body_quat_w", QUANTUM_POSE), ("body_lin_vel_w", QUANTUM_VELOCITY)):
+        a, b = getattr(clip, name).astype(np.float64), getattr(back, name).astype(np.float64)
+        assert np.abs(a - b).max() <= q / 2 + 1e-7, name  # rounded, not truncated
+        assert np.allclose(np.round(b / q), b / q, atol=1e-3), name  # on the grid
+        assert not np.array_equal(a, b), name
+    assert np.array_equal(clip.contact_command, back.contact_command)
+
+
 def test_round_trip_with_object_and_labels(clip: MotionClip, tmp_path: Path) -> None:
     T, nb = clip.num_frames, len(clip.contact_body_names)
     labels = np.zeros((T, nb, 2), dtype=np.uint8)

@@ -4,6 +4,8 @@ the command and the actor's keypoints."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -12,6 +14,7 @@ from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.mdp import contact_terms
 from contactmimic.registry import get_task
 
+CLIPS = Path(__file__).resolve().parents[1] / "data" / "humoto_clips"
 PELVIS, SEAT = 0, 0  # CONTACT_BODIES[0] is the pelvis; the chair's first part is the seat
 
 
@@ -87,14 +90,19 @@ def test_augmentations_and_override(sit_env) -> None:
     assert cmd.contact_command[:, PELVIS].tolist() == [1.0, 1.0]
 
 
-def test_variant_probabilities_at_reset() -> None:
-    cfg = get_task("Pick-Up-Box").env_cfg()
-    env = ManagerBasedRLEnv(cfg, num_envs=64, device="cpu")
+@pytest.fixture(scope="module")
+def box_env() -> ManagerBasedRLEnv:
+    torch.manual_seed(0)
+    return ManagerBasedRLEnv(get_task("Pick-Up-Box").env_cfg(), num_envs=64, device="cpu")
+
+
+def test_variant_probabilities_at_reset(box_env) -> None:
+    env = box_env
     cmd = env.command_manager.get_term("motion")
     removed = cmd.removed.float().mean().item()
-    far = (cmd.clip_index == 1).float().mean().item()
+    far = (cmd.clip_index >= 1).float().mean().item()
     assert 0.1 < removed < 0.5 and 0.05 < far < 0.45  # p_rem 0.3, p_far 0.3 of the rest
-    assert not (cmd.removed & (cmd.clip_index == 1)).any()
+    assert not (cmd.removed & (cmd.clip_index >= 1)).any()
     # a removed free box is parked far away, resting on the floor
     pos, _ = cmd.object_pose_w
     assert (pos[cmd.removed, 0] > 50.0).all() and (pos[~cmd.removed, 0] < 5.0).all()
@@ -106,7 +114,7 @@ def test_variant_probabilities_at_reset() -> None:
         assert torch.equal(cmd.frame, expected)
         assert torch.equal(cmd.joint_pos, cmd.ref_joint_pos[expected])
 
-    assert (cmd.clip_index == 1).any()
+    assert (cmd.clip_index >= 1).any()
     assert_frame_current()
     before = cmd.time_steps.clone()
     env.command_manager.compute(env.step_dt)
@@ -114,6 +122,50 @@ def test_variant_probabilities_at_reset() -> None:
     assert_frame_current()
     env.step(torch.zeros(env.num_envs, env.num_actions))
     assert_frame_current()
+
+
+def test_each_far_episode_draws_one_variant_and_sees_its_keypoints(box_env) -> None:
+    """The three far variants (5 / 7.5 / 10 cm) are drawn about equally often at reset
+    (fixed seed), and a far world's keypoint observation is that variant's clip, read from
+    its file, around the robot."""
+    from contactmimic.mdp import observations
+    from contactmimic.motion.clip import load_clip
+    from contactmimic.motion.far_variants import far_clip_paths
+    from contactmimic.utils.math import quat_apply_inverse
+
+    env = box_env
+    cmd = env.command_manager.get_term("motion")
+    assert cmd.far_inflations_m == pytest.approx((0.05, 0.075, 0.10))
+    assert cmd.far_inflations_m[cmd.eval_far_index - 1] == pytest.approx(0.075)
+    p_remove, p_far = cmd.p_remove, cmd.p_far
+    cmd.p_remove, cmd.p_far = 0.0, 1.0
+    try:
+        torch.manual_seed(0)
+        drawn = []
+        for _ in range(4):
+            env.reset()
+            drawn.append(cmd.clip_index.clone())
+        counts = torch.bincount(torch.cat(drawn), minlength=4).tolist()
+        assert counts[0] == 0  # p_far 1: every world follows a far variant
+        assert all(50 <= c <= 120 for c in counts[1:]), counts  # 256 draws, ~85 each
+        clips = [load_clip(f) for f in far_clip_paths(CLIPS / "pick_up_box.npz")]
+        assert len(clips) == 3
+        idx = clips[0].body_indices(list(cmd.clip_body_names))
+        seen = observations.motion_keypoints_b(env, "motion").view(env.num_envs, -1, 3)
+        for w in range(env.num_envs):
+            k, t = int(cmd.clip_index[w]), int(cmd.time_steps[w])
+            ref = torch.as_tensor(clips[k - 1].body_pos_w[t, idx])
+            want = quat_apply_inverse(cmd.robot_anchor_quat_w[w].expand(len(idx), 4),
+                                      ref - cmd.robot_anchor_pos_w[w])
+            torch.testing.assert_close(seen[w], want, atol=1e-5, rtol=0)
+        # the variants really differ where the hands hold the box (the far hands keep off)
+        t = int(np.flatnonzero(cmd.clip.contact_command.any(-1))[0]) + 20
+        gap = [np.linalg.norm(c.body_pos_w[t] - clips[0].body_pos_w[t], axis=-1).max()
+               for c in clips[1:]]
+        assert min(gap) > 0.01, gap
+    finally:
+        cmd.p_remove, cmd.p_far = p_remove, p_far
+        env.reset()
 
 
 def test_actor_keypoints_show_the_offset_from_the_reference(sit_env) -> None:

@@ -1,5 +1,7 @@
-"""The shipped authored clips: valid files, contacts where the motion says, none in the far
-variants, no penetration of the object (checked independently with mj_geomDistance)."""
+"""The shipped authored clips: valid files, contacts where the motion says (a seated G1 on
+its pelvis and thighs, a leaning one on its chest and upper arms), none in the far variants
+(5 / 7.5 / 10 cm), no penetration of the object (checked independently with
+mj_geomDistance)."""
 
 from __future__ import annotations
 
@@ -11,10 +13,12 @@ import numpy as np
 import pytest
 
 from contactmimic.motion.clip import MotionClip, load_clip
+from contactmimic.motion.far_variants import far_clip_stem
 from contactmimic.motion.fk import clip_frame_qpos
 from contactmimic.objects.mjcf import object_editor, set_object_pose
 from contactmimic.objects.serialize import object_from_dict
 from contactmimic.retarget.motions import MOTIONS
+from contactmimic.retarget.pipeline import far_key
 from contactmimic.robots.g1 import constants as g1
 from contactmimic.sim.scene import SceneCfg, compile_scene
 
@@ -61,21 +65,60 @@ def test_original_clip_has_its_contact(name: str) -> None:
     assert labels.any(axis=(1, 2)).mean() > 0.05, "the target contact must really occur"
     ref = labels.any(axis=2).sum(axis=1).mean()
     assert ref == pytest.approx(REPORT[name]["ref_target_bodies"], abs=1e-6)
+    p = [clip.object_part_names.index(x) for x in clip.metadata["target_parts"]]
+    on_part = clip.contact_labels[:, :, p].any(axis=2).sum(axis=1).mean()
+    assert on_part == pytest.approx(REPORT[name]["ref_contact_bodies"], abs=1e-6)
     assert min_robot_object_distance(clip) > -0.01  # no penetration deeper than 1 cm
 
 
-@pytest.mark.parametrize("name", [n for n in MOTIONS if REPORT[n]["inflation_m"] is not None])
-def test_far_clip_keeps_away(name: str) -> None:
-    clip = load_clip(CLIPS / f"{snake(name)}_far.npz", expected_joint_names=g1.JOINT_NAMES)
-    delta = clip.metadata["inflation_m"]
-    assert clip.metadata["variant"] == "inflated" and 0.05 <= delta <= 0.10
+FAR = [(n, d) for n in MOTIONS for d in REPORT[n]["inflations_m"]]
+
+
+@pytest.mark.parametrize(("name", "delta"), FAR, ids=[f"{n}-{far_key(d)}" for n, d in FAR])
+def test_far_clip_keeps_away(name: str, delta: float) -> None:
+    path = CLIPS / f"{far_clip_stem(snake(name), delta)}.npz"
+    clip = load_clip(path, expected_joint_names=g1.JOINT_NAMES)
+    assert clip.metadata["variant"] == "inflated"
+    assert clip.metadata["inflation_m"] == pytest.approx(delta)
     assert not task_labels(clip).any()
-    assert REPORT[name]["far_min_clearance_to_target_m"] >= delta
+    assert REPORT[name]["far"][far_key(delta)]["far_min_clearance_to_target_m"] >= delta
     assert min_robot_object_distance(clip) > -0.01
+    # the far motion never touches the object: a free one rests where the motion starts
+    if clip.object_pose is not None:
+        assert np.ptp(clip.object_pose, axis=0).max() == 0.0
 
 
-def test_sit_and_squat_has_pelvis_on_seat_within_1cm_while_seated() -> None:
+def test_every_contact_motion_ships_the_paper_range_of_far_variants() -> None:
+    for name in MOTIONS:
+        want = [] if name == "Sit-And-Squat" else [0.05, 0.075, 0.10]
+        assert REPORT[name]["inflations_m"] == pytest.approx(want)
+        assert sorted(CLIPS.glob(f"{snake(name)}_far*.npz")) == sorted(
+            CLIPS / f"{far_clip_stem(snake(name), d)}.npz" for d in want)
+
+
+def seated_on(clip: MotionClip, bodies: list[str], part: str) -> np.ndarray:
+    """(T,) frames where every one of ``bodies`` is labelled on ``part``."""
+    b = [clip.contact_body_names.index(x) for x in bodies]
+    assert clip.contact_labels is not None
+    return clip.contact_labels[:, b, clip.object_part_names.index(part)].all(axis=1)
+
+
+def test_sit_and_squat_rests_on_pelvis_and_both_thighs() -> None:
     clip = load_clip(CLIPS / "sit_and_squat.npz")
-    seated = task_labels(clip)[:, 0, 0].astype(bool)
-    assert seated.sum() >= 50  # >= 1 s seated
-    assert not (CLIPS / "sit_and_squat_far.npz").exists()
+    thighs = ["pelvis", "left_hip_roll_link", "right_hip_roll_link"]
+    assert seated_on(clip, thighs, "seat").sum() >= 100  # >= 2 s on pelvis and both thighs
+    assert not list(CLIPS.glob("sit_and_squat_far*.npz"))
+
+
+@pytest.mark.parametrize("name", ["Lean-Backrest-I", "Lean-Backrest-II"])
+def test_leaning_back_rests_chest_and_both_upper_arms_on_the_backrest(name: str) -> None:
+    clip = load_clip(CLIPS / f"{snake(name)}.npz")
+    back = ["torso_link", "left_shoulder_roll_link", "right_shoulder_roll_link"]
+    assert seated_on(clip, back, "backrest").sum() >= 25  # >= 0.5 s leaning on all three
+    assert seated_on(clip, ["left_hip_roll_link", "right_hip_roll_link"], "seat").sum() >= 100
+
+
+def test_seated_at_the_table_rests_both_hands_on_the_top_most_of_the_clip() -> None:
+    clip = load_clip(CLIPS / "sit_front_table.npz")
+    hands = seated_on(clip, ["left_wrist_yaw_link", "right_wrist_yaw_link"], "top")
+    assert hands.mean() > 0.5

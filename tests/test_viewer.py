@@ -217,7 +217,7 @@ def test_clip_viewer_serves_a_clip_with_its_far_variant(
     clips = Path(__file__).resolve().parents[1] / "data" / "humoto_clips"
     near = clips / "sit_and_squat.npz"
     assert far_variant_path(near) is None
-    assert far_variant_path(clips / "kick_chair.npz") == clips / "kick_chair_far.npz"
+    assert far_variant_path(clips / "kick_chair.npz") == clips / "kick_chair_far_75mm.npz"
     clip = load_clip(near)
     on = int(clip.contact_command[:, 0].argmax())
     assert 'data-body="pelvis" data-label="on"' in labels_html(clip, on)

@@ -1,7 +1,7 @@
-"""Regenerate the shipped clips: the ten authored motions (original + far variant), their
+"""Regenerate the shipped clips: the ten authored motions (original + far variants), their
 contact-label timelines and the table in data/humoto_clips/README.md.
 
-    python tools/make_clips.py            # all ten motions (~1 min on 2 CPU cores)
+    python tools/make_clips.py            # all ten motions (a few minutes on 2 CPU cores)
     python tools/make_clips.py Sit-And-Squat Pick-Up-Box
 """
 
@@ -17,8 +17,9 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tools"))
 
 from contactmimic.motion.clip import save_clip  # noqa: E402
+from contactmimic.motion.far_variants import EVAL_INFLATION_M, far_clip_stem  # noqa: E402
 from contactmimic.retarget.motions import MOTIONS  # noqa: E402
-from contactmimic.retarget.pipeline import author  # noqa: E402
+from contactmimic.retarget.pipeline import author, far_key  # noqa: E402
 
 OUT = REPO / "data" / "humoto_clips"
 
@@ -29,28 +30,36 @@ def snake(name: str) -> str:
 
 def table(reports: dict[str, dict]) -> str:
     rows = [
-        "| motion | file (+ far) | duration s | frames | object | target contact | Ref "
-        "(mean target bodies in contact) | inflation m | far min clearance m | max "
+        "| motion | file (+ far variants) | duration s | frames | object | target contact | "
+        "Ref (mean bodies on the target part) | Ref of the target pairs | bodies on the "
+        "target part (fraction of frames) | inflations cm | far min clearance m | max "
         "penetration m | CoM supported |",
-        "|---" * 11 + "|",
+        "|---" * 13 + "|",
     ]
     for name, r in reports.items():
-        far = f" + `{snake(name)}_far.npz`" if r["inflation_m"] is not None else ""
+        infl = r["inflations_m"]
+        far = (f" + `{snake(name)}_far_{{{','.join(far_key(d)[:-2] for d in infl)}}}mm.npz`"
+               if infl else "")
         pair = (
-            f"{', '.join(b.replace('_link', '') for b in r['target_bodies'])} / "
+            f"{', '.join(short(b) for b in r['target_bodies'])} / "
             f"{', '.join(r['target_parts'])}"
         )
-        infl = "-" if r["inflation_m"] is None else f"{r['inflation_m']:.2f}"
-        clr = r.get("far_min_clearance_to_target_m")
-        clr_s = "-" if clr is None else f"{clr:.3f}"
+        bodies = ", ".join(f"{short(b)} {v:.2f}" for b, v in r["contact_fraction_per_body"].items())
+        fars = [r["far"][far_key(d)] for d in infl]
+        infl_s = " / ".join(f"{100 * d:g}" for d in infl) or "-"
+        clr_s = " / ".join(f"{f['far_min_clearance_to_target_m']:.3f}" for f in fars) or "-"
+        pen = max([r["max_penetration_m"]] + [f["far_max_penetration_m"] for f in fars])
         rows.append(
             f"| {name} | `{snake(name)}.npz`{far} | {r['duration_s']:.1f} | {r['frames']} | "
             f"{r['object']} ({'fixed' if r['fixed'] else 'free'}) | {pair} | "
-            f"{r['ref_target_bodies']:.2f} | {infl} | {clr_s} | "
-            f"{max(r['max_penetration_m'], r.get('far_max_penetration_m', 0.0)):.3f} | "
-            f"{100 * r['supported_fraction']:.0f}% |"
+            f"{r['ref_contact_bodies']:.2f} | {r['ref_target_bodies']:.2f} | {bodies} | "
+            f"{infl_s} | {clr_s} | {pen:.3f} | {100 * r['supported_fraction']:.0f}% |"
         )
     return "\n".join(rows)
+
+
+def short(body: str) -> str:
+    return body.removesuffix("_link")
 
 
 def main() -> int:
@@ -68,18 +77,21 @@ def main() -> int:
             return 2
         clips = author(MOTIONS[name]())
         base = snake(name)
-        save_clip(clips.original, OUT / f"{base}.npz")
-        if clips.far is not None:
-            save_clip(clips.far, OUT / f"{base}_far.npz")
+        for stale in [*OUT.glob(f"{base}_far*.npz"), *OUT.glob(f"timelines/{base}_far*.png")]:
+            stale.unlink()  # variants of an earlier set of inflations
+        save_clip(clips.original, OUT / f"{base}.npz", quantize=True)
+        for delta, far in clips.far.items():
+            save_clip(far, OUT / f"{far_clip_stem(base, delta)}.npz", quantize=True)
         if not args.no_timelines:
             from show_clip import plot_timeline
 
             plot_timeline(clips.original, OUT / "timelines" / f"{base}.png")
-            if clips.far is not None:
-                plot_timeline(clips.far, OUT / "timelines" / f"{base}_far.png")
+            if EVAL_INFLATION_M in clips.far:  # the far labels differ only in the task pairs
+                stem = far_clip_stem(base, EVAL_INFLATION_M)
+                plot_timeline(clips.far[EVAL_INFLATION_M], OUT / "timelines" / f"{stem}.png")
         reports[name] = clips.report
         print(
-            f"{name}: Ref {clips.report['ref_target_bodies']:.2f}, "
+            f"{name}: Ref {clips.report['ref_contact_bodies']:.2f}, "
             f"penetration {clips.report['max_penetration_m']:.3f} m",
             flush=True,
         )

@@ -26,6 +26,7 @@ from contactmimic.mdp import contact_terms, events
 from contactmimic.mdp.contact_command import ContactMotionCommand
 from contactmimic.mdp.motion_command import resolve_clip_path
 from contactmimic.motion.clip import load_clip
+from contactmimic.motion.far_variants import FAR_INFLATIONS_M, far_clip_stem
 from contactmimic.objects.serialize import object_from_dict
 
 Variant = Literal["full", "keypoint_only", "no_aug"]
@@ -37,7 +38,9 @@ class MotionSettings:
 
     name: str
     clip: str
-    far_clip: str | None
+    far_clip: str | tuple[str, ...] | None
+    """The far (inflated-geometry) clip, or its variants (``far_clips(stem)``: one per
+    inflation; each far episode draws one); None: no far keypoints."""
     mode: Literal["balanced", "tp_fp"]
     p_remove: float = 0.3
     p_flip: float = 0.2
@@ -154,3 +157,8 @@ def register_contact_motion(m: MotionSettings) -> None:
 
 def clip_path(stem: str) -> str:
     return f"data/humoto_clips/{stem}.npz"
+
+
+def far_clips(stem: str, inflations_m: tuple[float, ...] = FAR_INFLATIONS_M) -> tuple[str, ...]:
+    """The far variants of shipped clip ``stem``: ``<stem>_far_<mm>mm`` per inflation."""
+    return tuple(clip_path(far_clip_stem(stem, d)) for d in inflations_m)

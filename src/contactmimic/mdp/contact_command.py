@@ -4,10 +4,16 @@ labels c̄[t, b, p], the object in the scene, and the per-episode augmentations 
 composition with the flip.
 
 Per episode (at reset) each world draws: ``removed`` with p_remove (object parked out of
-reach, every label 0); otherwise ``far`` with p_far (the far clip's keypoints) and ``flip``
-with p_flip. The task labels (target bodies x target parts) are on for near keypoints and
-off for far ones, and the flip swaps that: near + flip = label off, far + flip = label on
-(the original clip's task labels on the far keypoints).
+reach, every label 0); otherwise ``far`` with p_far (the keypoints of one far clip, the
+variant drawn uniformly among the inflations given, e.g. 5 / 7.5 / 10 cm) and ``flip`` with
+p_flip. The task labels (target bodies x target parts) are on for near keypoints and off
+for far ones, and the flip swaps that: near + flip = label off, far + flip = label on (the
+original clip's task labels on the far keypoints).
+
+The clips are stacked along time (``MotionCommand``): ``clip_index`` 0 is the original,
+1..K the far variants in the order given. Evaluation and the viewer use one fixed variant,
+``eval_far_index`` (the 7.5 cm one when present, else the middle one), so their numbers do
+not depend on a draw.
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ import torch
 
 from contactmimic.errors import ClipFormatError, ContactMimicError
 from contactmimic.mdp.motion_command import MotionCommand
+from contactmimic.motion.far_variants import EVAL_INFLATION_M
 from contactmimic.objects.mjcf import object_mocap_id, object_qpos_adr, park_pos
 from contactmimic.objects.serialize import object_from_dict
 
@@ -31,13 +38,20 @@ class ContactMotionCommand(MotionCommand):
         self,
         env: Any,
         clip_path: str,
-        far_clip_path: str | None = None,
+        far_clip_path: str | Sequence[str] | None = None,
         p_remove: float = 0.0,
         p_flip: float = 0.0,
         p_far: float = 0.0,
         **motion: Any,
     ) -> None:
-        extra = (far_clip_path,) if far_clip_path else ()
+        """``far_clip_path``: one far clip or several (its variants, e.g. one per
+        inflation); each episode with far keypoints follows one of them."""
+        if far_clip_path is None:
+            extra: tuple[str, ...] = ()
+        elif isinstance(far_clip_path, str):
+            extra = (far_clip_path,)
+        else:
+            extra = tuple(far_clip_path)
         super().__init__(env, clip_path, extra_clip_paths=extra, **motion)
         clip = self.clip
         if clip.contact_labels is None or "object" not in clip.metadata:
@@ -64,7 +78,12 @@ class ContactMotionCommand(MotionCommand):
                 task[self.body_names.index(b), parts.index(p)] = 1.0
         self.task_mask = task
         self.p_remove, self.p_flip = p_remove, p_flip
-        self.p_far = p_far if far_clip_path else 0.0
+        self.p_far = p_far if extra else 0.0
+        self.far_inflations_m = tuple(float(c.metadata.get("inflation_m", 0.0))
+                                      for c in self.clips[1:])
+        """Inflation (m) of each far variant, clip_index 1..K."""
+        self.eval_far_index = self._eval_far_index()
+        """The clip index of the far variant that evaluation and the viewer follow."""
         n = self.num_envs
         self.removed = torch.zeros(n, dtype=torch.bool, device=dev)
         self.flip = torch.zeros(n, dtype=torch.bool, device=dev)
@@ -73,11 +92,13 @@ class ContactMotionCommand(MotionCommand):
         poses = clip.object_pose
         if poses is None:
             poses = np.tile(np.array([*self.object.pos, *self.object.quat]), (clip.num_frames, 1))
-        # The far clip routes the robot around the object, so the object never moves there:
-        # it rests where the motion starts. Stacked like the other reference arrays, so a
-        # world's object starts where the trajectory it follows has it.
+        # Each clip's own object track, stacked like the other reference arrays, so a world's
+        # object starts where the trajectory it follows has it. A far clip routes the robot
+        # around the object, so its track is the object at rest where the motion starts
+        # (tools/make_clips.py stores it; a far clip without one gets that rest pose).
         rest = np.tile(poses[:1], (clip.num_frames, 1))
-        stacked = np.concatenate([poses] + [rest] * (len(self.clips) - 1))
+        stacked = np.concatenate([poses] + [rest if c.object_pose is None else c.object_pose
+                                            for c in self.clips[1:]])
         self.ref_object_pose = torch.as_tensor(stacked, dtype=torch.float32, device=dev)
         """(C * T, 7) object pose (position, quaternion w, x, y, z) per clip and frame."""
         self.park = torch.tensor([*park_pos(self.object), *self.object.quat], device=dev)
@@ -89,6 +110,17 @@ class ContactMotionCommand(MotionCommand):
         )
         for v in VARIANTS:
             self.metrics[f"variant_{v}"] = torch.zeros(n, device=dev)
+        self._clip_inflation = torch.tensor([0.0, *self.far_inflations_m], device=dev)
+        self.metrics["far_inflation_m"] = torch.zeros(n, device=dev)
+        """Inflation of the followed far variant per world (0 near), logged per episode."""
+
+    def _eval_far_index(self) -> int:
+        if not self.far_inflations_m:
+            return 0
+        for k, d in enumerate(self.far_inflations_m):
+            if abs(d - EVAL_INFLATION_M) < 1e-6:
+                return k + 1
+        return len(self.far_inflations_m) // 2 + 1
 
     # ------------------------------------------------------------------ labels
     @property
@@ -139,9 +171,13 @@ class ContactMotionCommand(MotionCommand):
         removed = torch.rand(n, device=dev) < self.p_remove
         far = (torch.rand(n, device=dev) < self.p_far) & ~removed
         flip = (torch.rand(n, device=dev) < self.p_flip) & ~removed
+        # the far variant, uniform over 1..K (K = 0 never draws far: p_far is 0 then)
+        k = max(self.num_clips - 1, 1)
+        variant = (torch.rand(n, device=dev) * k).long().clamp(max=k - 1) + 1
         self.removed.copy_(torch.where(env_mask, removed, self.removed))
         self.flip.copy_(torch.where(env_mask, flip, self.flip))
-        self.clip_index.copy_(torch.where(env_mask, far.long(), self.clip_index))
+        clip_index = torch.where(far, variant, 0)
+        self.clip_index.copy_(torch.where(env_mask, clip_index, self.clip_index))
         super()._resample(env_mask)
         self._write_object(env_mask)
         near = self.clip_index == 0
@@ -154,30 +190,34 @@ class ContactMotionCommand(MotionCommand):
         for k, v in kinds.items():
             self.metrics[f"variant_{k}"].copy_((v & ~self.removed).float())
         self.metrics["variant_removed"].copy_(self.removed.float())
+        self.metrics["far_inflation_m"].copy_(self._clip_inflation[self.clip_index])
 
     def start_episode(self, env_mask: torch.Tensor, frame: int = 0, far: bool = False,
                       flip: bool = False, removed: bool = False) -> None:
         """Put the worlds in ``env_mask`` at ``frame`` of one trajectory set (evaluation:
         near/far keypoints x label on/off, or the object removed), exactly on the reference
-        (no reset noise). The caller then refreshes kinematics (``eval.rollout`` does)."""
+        (no reset noise). Far keypoints are those of ``eval_far_index``. The caller then
+        refreshes kinematics (``eval.rollout`` does)."""
         if far and self.num_clips < 2:
             raise ContactMimicError("this task has no far (inflated-geometry) clip")
         m = env_mask
-        self.clip_index.copy_(torch.where(m, int(far), self.clip_index))
+        index = self.eval_far_index if far else 0
+        self.clip_index.copy_(torch.where(m, index, self.clip_index))
         self.flip.copy_(torch.where(m, flip, self.flip))
         self.removed.copy_(torch.where(m, removed, self.removed))
         self.start_at(m, frame)
         self._write_object(m)
 
     def switch_trajectory(self, env_mask: torch.Tensor, far: bool, removed: bool) -> None:
-        """Mid-episode (the viewer): follow the near or far keypoints from the same time
-        step, and park or restore the object, without moving the robot. A restored object
-        goes where the followed trajectory has it now. The caller then refreshes
-        kinematics (``env.refresh_after_state_write``)."""
+        """Mid-episode (the viewer): follow the near or far (``eval_far_index``) keypoints
+        from the same time step, and park or restore the object, without moving the robot.
+        A restored object goes where the followed trajectory has it now. The caller then
+        refreshes kinematics (``env.refresh_after_state_write``)."""
         if far and self.num_clips < 2:
             raise ContactMimicError("this task has no far (inflated-geometry) clip")
         m = env_mask
-        self.clip_index.copy_(torch.where(m, int(far), self.clip_index))
+        index = self.eval_far_index if far else 0
+        self.clip_index.copy_(torch.where(m, index, self.clip_index))
         self.refresh_frame()
         moved = m & (self.removed != removed)
         self.removed.copy_(torch.where(m, removed, self.removed))

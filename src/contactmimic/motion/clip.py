@@ -106,10 +106,31 @@ def default_metadata(**overrides: Any) -> dict[str, Any]:
     return meta
 
 
-def save_clip(clip: MotionClip, path: str | Path) -> Path:
-    """Validate ``clip`` and write it as a compressed npz (format v1). Returns the path."""
+QUANTUM_POSE = 2.0**-16
+"""Grid of positions, angles and quaternion components of a quantized clip (1.5e-5)."""
+QUANTUM_VELOCITY = 2.0**-12
+"""Grid of velocities of a quantized clip (2.4e-4 m/s or rad/s)."""
+
+
+def quantize_arrays(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The float32 arrays rounded to a fixed grid (velocities to QUANTUM_VELOCITY, all
+    else to QUANTUM_POSE). Float noise below the grid does not compress; without it the
+    npz is about half the size, and the rounding stays far below what tracking resolves."""
+    out = dict(arrays)
+    for key, value in arrays.items():
+        if value.dtype == np.float32:
+            q = QUANTUM_VELOCITY if "vel" in key else QUANTUM_POSE
+            out[key] = (np.round(value.astype(np.float64) / q) * q).astype(np.float32)
+    return out
+
+
+def save_clip(clip: MotionClip, path: str | Path, quantize: bool = False) -> Path:
+    """Validate ``clip`` and write it as a compressed npz (format v1). Returns the path.
+    ``quantize``: round the float arrays first (:func:`quantize_arrays`)."""
     path = Path(path)
     arrays = _to_arrays(clip)
+    if quantize:
+        arrays = quantize_arrays(arrays)
     _from_arrays(arrays, f"clip {path} (not written)")
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("wb") as f:  # a file object keeps numpy from appending ".npz"

@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 
 from contactmimic.errors import ContactMimicError
+from contactmimic.motion.far_variants import FAR_INFLATIONS_M
 from contactmimic.objects.parts import ObjectCfg
 from contactmimic.retarget.ik import KeypointTrack, keypoints_from_qpos
 from contactmimic.robots.g1 import constants as g1
@@ -67,8 +68,9 @@ class MotionScript:
     target_object: str
     target_parts: tuple[str, ...]
     target_bodies: tuple[str, ...]
-    inflation_m: float | None = 0.07
-    """Inflation of the target parts for the far variant; None: no inflated variant."""
+    inflations_m: tuple[float, ...] = FAR_INFLATIONS_M
+    """Inflations of the target parts, one far variant each (paper appendix C: 5-10 cm);
+    empty: no inflated variant."""
     fps: float = 50.0
 
     @property

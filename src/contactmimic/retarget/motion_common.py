@@ -65,6 +65,13 @@ def feet_with(**override: tuple[float, float, float]) -> dict[str, tuple[float, 
 SEAT_H = 0.35
 CHAIR_X = -0.36  # seat centre behind the robot: it sits down backwards onto it
 PELVIS_ON_SEAT = (CHAIR_X, 0.0, SEAT_H + 0.19 - 0.02)  # pelvis capsule 2 cm into the seat
+PELVIS_DEEP = (CHAIR_X - 0.07, 0.0, PELVIS_ON_SEAT[2])
+"""Seated back on the seat: the longer hip-to-ankle reach opens the knees, so the thighs
+lie flat enough to rest on the seat, and the pelvis is near the backrest."""
+KNEE_AHEAD = 0.33
+"""Knee targets of a seated G1 are this far ahead of the pelvis target and 3 cm below the
+seat top: they bring the thighs down onto the seat (a seated person rests on the pelvis
+and both thighs); the IK stops them at the surface."""
 DOWN = Pose(
     joints={
         "hip_pitch": -0.9,
@@ -88,16 +95,33 @@ SIT = Pose(
 )
 
 
-def g1_chair(**kw: float) -> ObjectCfg:
-    return make_chair(seat_height=SEAT_H, seat_size=(0.40, 0.42), pos=(CHAIR_X, 0.0, 0.0), **kw)
+def g1_chair(x: float = CHAIR_X, depth: float = 0.40, **kw: float) -> ObjectCfg:
+    return make_chair(seat_height=SEAT_H, seat_size=(depth, 0.42), pos=(x, 0.0, 0.0), **kw)
 
 
-def sit_down(t0: float) -> list[Keyframe]:
-    seat = {**FEET, "pelvis": PELVIS_ON_SEAT}
+Vec3 = tuple[float, float, float]
+
+
+def seated(pelvis: Vec3 = PELVIS_DEEP) -> dict[str, Vec3]:
+    """Targets of a seated G1: feet on the floor, pelvis and thighs on the seat."""
+    knee = (pelvis[0] + KNEE_AHEAD, 0.12, SEAT_H - 0.03)
+    return {
+        **FEET,
+        "pelvis": pelvis,
+        "left_knee": knee,
+        "right_knee": (knee[0], -knee[1], knee[2]),
+    }
+
+
+def sit_down(t0: float, seat: dict[str, Vec3] | None = None, sit: Pose | None = None
+             ) -> list[Keyframe]:
+    """Stand -> down -> seated with ``seat`` targets (default :func:`seated`) in the ``sit``
+    sketch (default SIT)."""
+    seat = seated() if seat is None else seat
     return [
         Keyframe(t0, STAND, FEET),
         Keyframe(t0 + 1.2, DOWN, FEET),
-        Keyframe(t0 + 2.2, SIT, seat),
+        Keyframe(t0 + 2.2, SIT if sit is None else sit, seat),
     ]
 
 

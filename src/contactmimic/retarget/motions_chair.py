@@ -13,6 +13,7 @@ from contactmimic.retarget.motion_common import (
     STAND,
     feet_with,
     g1_chair,
+    seated,
     sit_down,
     stand_up,
     yaw_quat,
@@ -20,32 +21,43 @@ from contactmimic.retarget.motion_common import (
 
 
 def sit_and_squat() -> MotionScript:
-    seat = {**FEET, "pelvis": PELVIS_ON_SEAT}
+    seat = seated()
     kfs = [
         Keyframe(0.0, STAND, FEET),
-        *sit_down(1.0),
-        Keyframe(5.0, SIT, seat),
-        *stand_up(5.0),
-        Keyframe(8.0, STAND, FEET),
+        *sit_down(0.6),
+        Keyframe(5.8, SIT, seat),
+        *stand_up(5.8),
     ]
     return MotionScript(
         "Sit-And-Squat",
-        "stand, sit down on the seat, hold, rise",
+        "stand, sit down on the seat (pelvis and both thighs on it), hold, rise",
         tuple(kfs),
         (g1_chair(),),
         "chair",
         ("seat",),
-        ("pelvis",),
-        inflation_m=None,
+        ("pelvis", "left_hip_roll_link", "right_hip_roll_link"),
+        inflations_m=(),
     )
 
 
 def _lean(
     name: str, description: str, leans: list[tuple[float, float]], hold_end: float
 ) -> MotionScript:
-    chair = g1_chair(backrest_height=0.45)
-    back_front = CHAIR_X - 0.40 / 2 + 0.03  # backrest front face (x)
-    seat = {**FEET, "pelvis": PELVIS_ON_SEAT}
+    """Sit back in the seat (thighs on it), lean the chest and both upper arms back onto the
+    backrest for each (start, hold) in ``leans``, rise. The G1's abdomen is behind its
+    pelvis capsule when upright, so the back meets the backrest ~2 cm before the pelvis
+    does: the pelvis rests on the seat, not on the backrest."""
+    # A seat 0.34 m deep (front edge where the sitting chair has it): seated back against
+    # the backrest, the G1's 0.3 m thighs still reach past the front edge, so the shins go
+    # down in front of it with the feet flat.
+    depth = 0.34
+    x = CHAIR_X + (0.40 - depth) / 2
+    chair = g1_chair(x, depth, backrest_height=0.45)
+    back_front = x - depth / 2 + 0.03  # backrest front face (x)
+    pelvis_x = back_front + 0.04
+    seat = seated((pelvis_x, 0.0, PELVIS_ON_SEAT[2]))
+    # the sketch sits where the pelvis target is, so its other keypoints agree with it
+    sit = Pose(joints=SIT.joints, root_xy=(pelvis_x, 0.0), root_height=SIT.root_height)
     lean_pose = Pose(
         joints={
             "hip_pitch": -0.85,
@@ -54,41 +66,50 @@ def _lean(
             "waist_pitch": -0.3,
             "shoulder_pitch": 0.2,
         },
-        root_xy=(-0.35, 0.0),
+        root_xy=(pelvis_x - 0.02, 0.0),
         root_height=0.53,
     )
-    touching = {**seat, "torso": (back_front + 0.07 - 0.05, 0.0, SEAT_H + 0.40)}
-    kfs = [Keyframe(0.0, STAND, FEET), *sit_down(0.8)]
-    t = 3.0
+    # chest and upper arms 1-2 cm behind the backrest's face: the IK stops them on it
+    touching = {
+        **seat,
+        "torso": (back_front + 0.07 - 0.02, 0.0, SEAT_H + 0.40),
+        "left_shoulder": (back_front + 0.04 - 0.01, 0.15, SEAT_H + 0.45),
+        "right_shoulder": (back_front + 0.04 - 0.01, -0.15, SEAT_H + 0.45),
+    }
+    kfs = [Keyframe(0.0, STAND, FEET), *sit_down(0.8, seat, sit)]
     for start, dur in leans:
         kfs += [
-            Keyframe(start, SIT, seat),
+            Keyframe(start, sit, seat),
             Keyframe(start + 0.8, lean_pose, touching),
             Keyframe(start + 0.8 + dur, lean_pose, touching),
-            Keyframe(start + 1.6 + dur, SIT, seat),
+            Keyframe(start + 1.6 + dur, sit, seat),
         ]
-        t = start + 1.6 + dur
-    kfs += [Keyframe(hold_end, SIT, seat), *stand_up(hold_end)]
+    kfs += [Keyframe(hold_end, sit, seat), *stand_up(hold_end)]
     kfs.append(Keyframe(hold_end + 2.5, STAND, FEET))
-    del t
     return MotionScript(
-        name, description, tuple(kfs), (chair,), "chair", ("backrest",), ("torso_link",)
+        name,
+        description,
+        tuple(kfs),
+        (chair,),
+        "chair",
+        ("backrest",),
+        ("torso_link", "left_shoulder_roll_link", "right_shoulder_roll_link"),
     )
 
 
 def lean_backrest_1() -> MotionScript:
     return _lean(
         "Lean-Backrest-I",
-        "sit, lean back against the backrest, hold, sit up, rise",
-        [(3.4, 1.6)],
-        7.2,
+        "sit back in the seat, lean back against the backrest, hold, sit up, rise",
+        [(3.2, 2.4)],
+        7.4,
     )
 
 
 def lean_backrest_2() -> MotionScript:
     return _lean(
         "Lean-Backrest-II",
-        "sit, lean back twice (short, then long), rise",
+        "sit back in the seat, lean back twice (short, then long), rise",
         [(3.1, 0.3), (5.2, 0.6)],
         7.5,
     )

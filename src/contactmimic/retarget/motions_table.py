@@ -15,6 +15,7 @@ from contactmimic.retarget.motion_common import (
     combine,
     feet_with,
     g1_chair,
+    seated,
 )
 
 
@@ -23,7 +24,7 @@ def sit_front_table() -> MotionScript:
     a per-frame IK cannot plan): hands from the lap onto the top, hold, back."""
     table = make_table(height=TABLE_H, top_size=(0.6, 1.0), pos=(0.33, 0.0, 0.0))
     scene = combine("chair_table", g1_chair(), table)
-    seat = {**FEET, "pelvis": PELVIS_ON_SEAT}
+    seat = seated(PELVIS_ON_SEAT)
     reach = Pose(
         joints={**SIT.joints, "waist_pitch": 0.35, "shoulder_pitch": -1.0, "elbow": -0.3},
         root_xy=SIT.root_xy,
@@ -41,17 +42,17 @@ def sit_front_table() -> MotionScript:
     }
     kfs = (
         Keyframe(0.0, SIT, seat),
-        Keyframe(1.0, SIT, seat),
-        Keyframe(1.7, reach, over),
-        Keyframe(2.4, reach, hands),
-        Keyframe(4.4, reach, hands),
-        Keyframe(5.1, reach, over),
-        Keyframe(5.8, SIT, seat),
-        Keyframe(6.6, SIT, seat),
+        Keyframe(0.6, SIT, seat),
+        Keyframe(1.2, reach, over),
+        Keyframe(1.8, reach, hands),
+        Keyframe(6.8, reach, hands),
+        Keyframe(7.4, reach, over),
+        Keyframe(8.0, SIT, seat),
     )
     return MotionScript(
         "Sit-Front-Table",
-        "seated at the table: hands from the lap onto the top, hold, back to the lap",
+        "seated at the table (pelvis and thighs on the seat): hands from the lap onto the "
+        "top, rest them there, back to the lap",
         kfs,
         (scene,),
         "chair_table",

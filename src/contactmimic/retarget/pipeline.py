@@ -29,7 +29,8 @@ SOURCE = "authored: tools/make_clips.py (keyframed sketch + IK retargeting; not 
 @dataclass
 class AuthoredClips:
     original: MotionClip
-    far: MotionClip | None
+    far: dict[float, MotionClip] = field(default_factory=dict)
+    """Inflation (m) -> far clip, in the order of the script's ``inflations_m``."""
     report: dict[str, Any] = field(default_factory=dict)
 
 
@@ -184,6 +185,7 @@ def author(script: MotionScript, sketch: SketchModel | None = None) -> AuthoredC
     target = reference_contact_report(
         labels, g1.CONTACT_BODIES, parts, script.target_parts, script.target_bodies
     )
+    on_part = reference_contact_report(labels, g1.CONTACT_BODIES, parts, script.target_parts)
     report: dict[str, Any] = {
         "name": script.name,
         "object": obj.name,
@@ -192,8 +194,10 @@ def author(script: MotionScript, sketch: SketchModel | None = None) -> AuthoredC
         "duration_s": (track.num_frames - 1) / script.fps,
         "target_parts": list(script.target_parts),
         "target_bodies": list(script.target_bodies),
+        "ref_contact_bodies": on_part.mean_bodies,
         "ref_target_bodies": target.mean_bodies,
         "target_contact_fraction": target.contact_frame_fraction,
+        "contact_fraction_per_body": {b: v for b, v in on_part.per_body.items() if v > 0},
         "max_penetration_m": float(max(0.0, -res.min_obstacle_distance.min())),
         "max_keypoint_error_m": float(np.nanmax(res.max_keypoint_error)),
         "max_foot_slide_m": float(np.nanmax(res.foot_slide)) if res.foot_slide.size else 0.0,
@@ -219,30 +223,36 @@ def author(script: MotionScript, sketch: SketchModel | None = None) -> AuthoredC
         object_pose=poses,
         contact_labels=labels,
     )
-    far = None
-    if script.inflation_m is not None:
-        delta = script.inflation_m
+    far: dict[float, MotionClip] = {}
+    far_reports: dict[str, dict[str, float]] = {}
+    # A far motion never touches the object, so a free object stays where the motion
+    # starts: the far pass is solved around it at rest and stores that (constant) track.
+    rest = None if poses is None else np.repeat(poses[:1], track.num_frames, axis=0)
+    body_idx = [g1.CONTACT_BODIES.index(b) for b in script.target_bodies]
+    part_idx = [parts.index(p) for p in script.target_parts]
+    for delta in script.inflations_m:
         inflated = obj.inflated(list(script.target_parts), delta)
-        m_far, res_far = _solve(script, inflated, track, poses, sketch_q[0])
-        labels_far = extract_contact_labels(m, res_far.qpos, obj, object_pose=poses)
-        body_idx = [g1.CONTACT_BODIES.index(b) for b in script.target_bodies]
-        part_idx = [parts.index(p) for p in script.target_parts]
+        _, res_far = _solve(script, inflated, track, rest, sketch_q[0])
+        labels_far = extract_contact_labels(m, res_far.qpos, obj, object_pose=rest)
         labels_far[np.ix_(range(labels_far.shape[0]), body_idx, part_idx)] = 0
-        report.update(_shift_report(m, res.qpos, res_far.qpos, labels, body_idx, part_idx))
-        report.update(_far_report(m, res.qpos, res_far.qpos, obj, script, poses, labels))
-        report["far_max_penetration_m"] = float(max(0.0, -res_far.min_obstacle_distance.min()))
-        far = qpos_to_clip(
+        far_reports[far_key(delta)] = {
+            "inflation_m": delta,
+            **_shift_report(m, res.qpos, res_far.qpos, labels, body_idx, part_idx),
+            **_far_report(m, res.qpos, res_far.qpos, obj, script, (poses, rest), labels),
+            "far_max_penetration_m": float(max(0.0, -res_far.min_obstacle_distance.min())),
+        }
+        far[delta] = qpos_to_clip(
             m,
             res_far.qpos,
             script.fps,
             {**meta, "variant": "inflated", "inflation_m": delta},
             object_name=obj.name,
             object_part_names=parts,
-            object_pose=poses,
+            object_pose=rest,
             contact_labels=labels_far,
         )
-        del m_far
-    report["inflation_m"] = script.inflation_m
+    report["inflations_m"] = list(script.inflations_m)
+    report["far"] = far_reports
     return AuthoredClips(original, far, report)
 
 
@@ -276,6 +286,11 @@ def _shift_report(
     }
 
 
+def far_key(inflation_m: float) -> str:
+    """The report's key of a far variant: its inflation in millimetres, e.g. ``75mm``."""
+    return f"{round(inflation_m * 1000)}mm"
+
+
 def _clearance(
     m: mujoco.MjModel,
     qpos: np.ndarray,
@@ -298,14 +313,15 @@ def _far_report(
     q_far: np.ndarray,
     obj: ObjectCfg,
     script: MotionScript,
-    poses: np.ndarray | None,
+    poses: tuple[np.ndarray | None, np.ndarray | None],
     labels: np.ndarray,
 ) -> dict[str, float]:
     """How far the far clip keeps the target bodies from the (original) target parts: the
     clearance gained over the frames where the original had the contact, and the smallest
-    clearance of the far clip overall."""
-    d0 = _clearance(m, q, obj, script, poses)
-    d1 = _clearance(m, q_far, obj, script, poses)
+    clearance of the far clip overall. ``poses``: the object tracks of the original and
+    the far clip."""
+    d0 = _clearance(m, q, obj, script, poses[0])
+    d1 = _clearance(m, q_far, obj, script, poses[1])
     body_idx = [g1.CONTACT_BODIES.index(b) for b in script.target_bodies]
     part_idx = [obj.part_names.index(p) for p in script.target_parts]
     mask = labels[:, body_idx][:, :, part_idx].astype(bool)

@@ -12,6 +12,7 @@ import mujoco
 import numpy as np
 
 from contactmimic.motion.clip import MotionClip, load_clip
+from contactmimic.motion.far_variants import EVAL_INFLATION_M, far_clip_stem
 from contactmimic.motion.fk import clip_frame_qpos
 from contactmimic.robots.g1 import constants as g1
 from contactmimic.viewer.controls import short
@@ -50,9 +51,15 @@ def set_frame(m: mujoco.MjModel, d: mujoco.MjData, clip: MotionClip, t: int, obj
 
 
 def far_variant_path(path: Path) -> Path | None:
-    """``<name>_far.npz`` beside ``<name>.npz``, as tools/make_clips.py writes them."""
-    far = path.with_name(f"{path.stem}_far{path.suffix}")
-    return far if far.is_file() and not path.stem.endswith("_far") else None
+    """The far variant the viewer shows beside ``<name>.npz``: ``<name>_far_75mm.npz`` (the
+    one evaluation uses), as tools/make_clips.py writes them, else ``<name>_far.npz``."""
+    if "_far" in path.stem:
+        return None
+    for far in (path.with_name(f"{far_clip_stem(path.stem, EVAL_INFLATION_M)}{path.suffix}"),
+                path.with_name(f"{path.stem}_far{path.suffix}")):
+        if far.is_file():
+            return far
+    return None
 
 
 def labels_html(clip: MotionClip, t: int) -> str:
