@@ -22,7 +22,11 @@ from contactmimic.retarget.motion_common import (
 def sit_front_table() -> MotionScript:
     """Starts seated at the table (sitting down with the knees under the top needs a path
     a per-frame IK cannot plan): hands from the lap onto the top, hold, back."""
-    table = make_table(height=TABLE_H, top_size=(0.6, 1.0), pos=(0.33, 0.0, 0.0))
+    # 7 cm above the standing table: the top's underside (0.58 m) clears the seated
+    # thighs by more than the largest far inflation (10 cm), so every far variant is
+    # reachable from the seat
+    height = TABLE_H + 0.07
+    table = make_table(height=height, top_size=(0.6, 1.0), pos=(0.33, 0.0, 0.0))
     scene = combine("chair_table", g1_chair(), table)
     seat = seated(PELVIS_ON_SEAT)
     reach = Pose(
@@ -32,13 +36,13 @@ def sit_front_table() -> MotionScript:
     )
     hands = {
         **seat,
-        "left_hand": (0.10, 0.17, TABLE_H + 0.02),
-        "right_hand": (0.10, -0.17, TABLE_H + 0.02),
+        "left_hand": (0.10, 0.17, height + 0.02),
+        "right_hand": (0.10, -0.17, height + 0.02),
     }
     over = {
         **seat,
-        "left_hand": (-0.02, 0.20, TABLE_H + 0.15),
-        "right_hand": (-0.02, -0.20, TABLE_H + 0.15),
+        "left_hand": (-0.02, 0.20, height + 0.15),
+        "right_hand": (-0.02, -0.20, height + 0.15),
     }
     kfs = (
         Keyframe(0.0, SIT, seat),
