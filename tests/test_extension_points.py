@@ -56,12 +56,15 @@ def test_custom_manager_term_and_env_run_with_hand_checked_values(doc_namespace:
     assert isinstance(rm, doc_namespace["ContactPhaseRewardManager"])
     cmd = env.command_manager.get_term("motion")
     assert cmd.p_remove == 0.5 and cmd.p_flip == 0.3  # the replaced settings
-    # worlds 0-1 seated (label on), world 2 seated with the label flipped off, 3 standing
+    # worlds 0-1 seated (label on), world 2 seated with the label flipped off, 3 standing;
+    # the pelvis carries the weight of a robot held on the reference, its thighs rest 4 mm
+    # above the seat, so only the pelvis label is followed (the thighs' are forced off)
     seated = torch.nonzero(cmd.orig_labels[:, 0, 0])[:, 0]
     frame = int(seated[len(seated) // 2])
     env.reset()
     for w, (f, flip) in enumerate(((frame, False), (frame, False), (frame, True), (0, False))):
         cmd.start_episode(torch.arange(4) == w, f, flip=flip)
+    cmd.set_contact_override(0.0, ["left_hip_roll_link", "right_hip_roll_link"])
     env.refresh_after_state_write(torch.ones(4, dtype=torch.bool))
     ended_before = float(env.ended_episodes)
     names = rm.names
@@ -90,6 +93,7 @@ def test_custom_manager_term_and_env_run_with_hand_checked_values(doc_namespace:
         ended += int(dones.sum())
     assert float(env.ended_episodes) - ended_before == ended
     assert (held[:2] > 0).all()  # the seated, commanded worlds held their contact
+    cmd.set_contact_override(None)
 
 
 def test_task_from_an_installed_package_is_listed(tmp_path: Path) -> None:
