@@ -116,10 +116,12 @@ def test_far_keypoints_and_object_removal_keep_the_robot_where_it_is() -> None:
     qpos = s.env.robot.joint_pos.clone()
     t = int(s.command.time_steps[0])
     s.set_trajectory(far=True, removed=False)
-    # Same time step, the far clip's rows of the reference (whose first frames equal the
-    # near clip's: both start standing).
-    assert int(s.command.clip_index[0]) == 1 and int(s.command.time_steps[0]) == t
-    assert int(s.command.frame[0]) == s.command.num_frames + t
+    # Same time step, the rows of the 7.5 cm far variant in the stacked reference (whose
+    # first frames equal the near clip's: both start standing).
+    far = s.command.eval_far_index
+    assert s.command.far_inflations_m[far - 1] == pytest.approx(0.075)
+    assert int(s.command.clip_index[0]) == far and int(s.command.time_steps[0]) == t
+    assert int(s.command.frame[0]) == far * s.command.num_frames + t
     torch.testing.assert_close(s.env.robot.joint_pos, qpos)
     s.set_trajectory(far=False, removed=True)
     obj_pos = s.command.object_pose_w[0][0]
