@@ -82,13 +82,13 @@ def _robot_object_distance(clip: MotionClip, obj_dict: dict) -> np.ndarray:
 
 
 def test_import_writes_clip_far_variants_timeline_and_report(imported: Path) -> None:
-    for name in ("reach.npz", "reach_far.npz", "reach_far_7.5.npz", "reach_far_10.npz",
+    for name in ("reach.npz", "reach_far_50mm.npz", "reach_far_75mm.npz", "reach_far_100mm.npz",
                  "reach_timeline.png", "reach_report.md", "reach_report.json"):
         assert (imported.parent / name).is_file(), name
     clip = load_clip(imported, expected_joint_names=g1.JOINT_NAMES)
     meta = clip.metadata
-    assert meta["far_variants"] == {"0.05": "reach_far.npz", "0.075": "reach_far_7.5.npz",
-                                    "0.1": "reach_far_10.npz"}
+    assert meta["far_variants"] == {"0.05": "reach_far_50mm.npz", "0.075": "reach_far_75mm.npz",
+                                    "0.1": "reach_far_100mm.npz"}
     assert meta["target_bodies"] == ["right_wrist_yaw_link"] and meta["target_parts"] == ["top"]
     report = json.loads((imported.parent / "reach_report.json").read_text())
     assert report["max_penetration_m"] <= 0.005
@@ -117,7 +117,7 @@ def test_object_is_fitted_boxes_per_part(imported: Path) -> None:
 
 def test_robot_stays_out_of_the_object(imported: Path) -> None:
     clip = load_clip(imported)
-    for name in ("reach.npz", "reach_far.npz", "reach_far_10.npz"):
+    for name in ("reach.npz", "reach_far_50mm.npz", "reach_far_100mm.npz"):
         far = load_clip(imported.parent / name)
         assert _robot_object_distance(far, clip.metadata["object"]).min() > -0.005, name
 
@@ -141,8 +141,8 @@ def test_labels_where_the_hand_touches_the_top(imported: Path) -> None:
 
 
 @pytest.mark.parametrize(("name", "inflation"),
-                         [("reach_far.npz", 0.05), ("reach_far_7.5.npz", 0.075),
-                          ("reach_far_10.npz", 0.10)])
+                         [("reach_far_50mm.npz", 0.05), ("reach_far_75mm.npz", 0.075),
+                          ("reach_far_100mm.npz", 0.10)])
 def test_far_variants_keep_their_inflation(imported: Path, name: str, inflation: float) -> None:
     far = load_clip(imported.parent / name)
     assert far.metadata["variant"] == "inflated"
@@ -230,7 +230,7 @@ def test_target_option_replaces_the_clip_target(imported: Path) -> None:
     params = cfg.commands["motion"].params
     assert params["target_bodies"] == ["left_wrist_yaw_link", "pelvis"]
     assert params["target_parts"] == ["post"]
-    assert params["far_clip_path"] == str(imported.parent / "reach_far.npz")
+    assert params["far_clip_path"] == str(imported.parent / "reach_far_50mm.npz")
     assert cfg.rewards["contact_label_match"].params["mode"] == "tp_fp"
     with pytest.raises(ContactMimicError, match="no part 'seat'"):
         make_contact_clip_env_cfg(str(imported), target="pelvis:seat")

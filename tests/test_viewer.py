@@ -117,10 +117,12 @@ def test_far_keypoints_and_object_removal_keep_the_robot_where_it_is() -> None:
     qpos = s.env.robot.joint_pos.clone()
     t = int(s.command.time_steps[0])
     s.set_trajectory(far=True, removed=False)
-    # Same time step, the far clip's rows of the reference (whose first frames equal the
-    # near clip's: both start standing).
-    assert int(s.command.clip_index[0]) == 1 and int(s.command.time_steps[0]) == t
-    assert int(s.command.frame[0]) == s.command.num_frames + t
+    # Same time step, the rows of the 7.5 cm far variant in the stacked reference (whose
+    # first frames equal the near clip's: both start standing).
+    far = s.command.eval_far_index
+    assert s.command.far_inflations_m[far - 1] == pytest.approx(0.075)
+    assert int(s.command.clip_index[0]) == far and int(s.command.time_steps[0]) == t
+    assert int(s.command.frame[0]) == far * s.command.num_frames + t
     torch.testing.assert_close(s.env.robot.joint_pos, qpos)
     s.set_trajectory(far=False, removed=True)
     obj_pos = s.command.object_pose_w[0][0]
@@ -218,7 +220,7 @@ def test_clip_viewer_serves_a_clip_with_its_far_variant(
     clips = Path(__file__).resolve().parents[1] / "data" / "humoto_clips"
     near = clips / "sit_and_squat.npz"
     assert far_variant_path(near) is None
-    assert far_variant_path(clips / "kick_chair.npz") == clips / "kick_chair_far.npz"
+    assert far_variant_path(clips / "kick_chair.npz") == clips / "kick_chair_far_75mm.npz"
     clip = load_clip(near)
     on = int(clip.contact_command[:, 0].argmax())
     assert 'data-body="pelvis" data-label="on"' in labels_html(clip, on)

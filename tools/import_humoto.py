@@ -14,7 +14,7 @@ linearly, quaternions by slerp), fits the object's parts with boxes
 (contactmimic.retarget.humoto_fit), retargets the keypoints to the G1 around the object
 (contactmimic.retarget.humoto_clip: the IK's non-penetration limits), labels the contacts,
 re-retargets around the inflated target parts for each far variant and writes NAME.npz,
-NAME_far.npz (5 cm), NAME_far_7.5.npz, NAME_far_10.npz, NAME_timeline.png and
+NAME_far_50mm.npz, NAME_far_75mm.npz, NAME_far_100mm.npz (5, 7.5, 10 cm), NAME_timeline.png and
 NAME_report.md/.json. The clip trains with `cm-train --task Contact-Clip --clip NAME.npz`.
 --body-only retargets the bare body (no object, no labels); --keypoints-only writes the
 keypoint track and does not retarget. docs/humoto.md describes the conventions.

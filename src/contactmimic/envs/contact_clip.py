@@ -19,6 +19,7 @@ from contactmimic.managers.term_cfg import CommandTermCfg
 from contactmimic.mdp.contact_command import ContactMotionCommand
 from contactmimic.mdp.motion_command import resolve_clip_path
 from contactmimic.motion.clip import MotionClip, load_clip
+from contactmimic.motion.far_variants import far_clip_paths
 from contactmimic.motion.targets import parse_target_pairs
 from contactmimic.objects.serialize import object_from_dict
 from contactmimic.robots.g1 import constants as g1
@@ -79,31 +80,36 @@ def check_contact_clip(path: str | Path) -> MotionClip:
     return clip
 
 
-def far_clip_for(clip: MotionClip, path: Path) -> str | None:
-    """The far clip the env tracks: the smallest inflation of ``metadata["far_variants"]``
-    (5 cm for an import), else ``<stem>_far.npz`` beside the clip, else None (no far
-    augmentation). A listed variant that is missing, or one of another length, is an error."""
+def far_clip_for(clip: MotionClip, path: Path) -> tuple[str, ...] | None:
+    """The far clips the env samples from: every variant of ``metadata["far_variants"]``
+    (5, 7.5 and 10 cm for an import), else the shipped clips' ``<stem>_far_<mm>mm.npz``
+    beside the clip, else None (no far augmentation). A listed variant that is missing, or
+    one of another length or without labels, is an error."""
     variants: dict[str, str] = dict(clip.metadata.get("far_variants") or {})
     if variants:
-        name = variants[min(variants, key=float)]
-        far = path.parent / name
-        if not far.is_file():
-            raise ClipFormatError(
-                f"clip {path} lists the far variant {name} but {far} does not exist; write it "
-                f"again with `{MAKE_CLIP.format(clip=path)}`"
-            )
+        fars = []
+        for key in sorted(variants, key=float):
+            far = path.parent / variants[key]
+            if not far.is_file():
+                raise ClipFormatError(
+                    f"clip {path} lists the far variant {variants[key]} but {far} does not "
+                    f"exist; write it again with `{MAKE_CLIP.format(clip=path)}`"
+                )
+            fars.append(far)
     else:
-        far = path.with_name(f"{path.stem}_far.npz")
-        if not far.is_file():
+        fars = far_clip_paths(path)
+        if not fars:
             return None
-    other = load_clip(far, expected_joint_names=g1.JOINT_NAMES)
-    if other.num_frames != clip.num_frames or other.contact_labels is None:
-        raise ClipFormatError(
-            f"far clip {far} has {other.num_frames} frames"
-            + ("" if other.contact_labels is not None else " and no labels")
-            + f", {path} has {clip.num_frames}; write both with `{MAKE_CLIP.format(clip=path)}`"
-        )
-    return str(far)
+    for far in fars:
+        other = load_clip(far, expected_joint_names=g1.JOINT_NAMES)
+        if other.num_frames != clip.num_frames or other.contact_labels is None:
+            raise ClipFormatError(
+                f"far clip {far} has {other.num_frames} frames"
+                + ("" if other.contact_labels is not None else " and no labels")
+                + f", {path} has {clip.num_frames}; write both with "
+                f"`{MAKE_CLIP.format(clip=path)}`"
+            )
+    return tuple(str(f) for f in fars)
 
 
 class ClipContactCommand(ContactMotionCommand):

@@ -15,6 +15,7 @@ import numpy as np
 
 from contactmimic.errors import ContactMimicError
 from contactmimic.motion.clip import MotionClip
+from contactmimic.motion.far_variants import far_clip_stem
 from contactmimic.motion.targets import default_target_pairs, format_target_pairs
 from contactmimic.objects.mjcf import object_editor
 from contactmimic.objects.parts import ObjectCfg
@@ -30,12 +31,9 @@ FAR_INFLATIONS_M: tuple[float, ...] = (0.05, 0.075, 0.10)
 
 
 def far_clip_name(stem: str, inflation_m: float) -> str:
-    """File name of a far variant: ``<stem>_far.npz`` for 5 cm (the name single-far-clip
-    code reads), ``<stem>_far_<cm>.npz`` for the others (``_far_7.5``, ``_far_10``)."""
-    cm = round(inflation_m * 100.0, 3)
-    if abs(cm - 5.0) < 1e-6:
-        return f"{stem}_far.npz"
-    return f"{stem}_far_{cm:g}.npz"
+    """File name of a far variant, as the shipped clips name theirs
+    (``motion/far_variants.py``): ``<stem>_far_50mm.npz``, ``_far_75mm``, ``_far_100mm``."""
+    return far_clip_stem(stem, inflation_m) + ".npz"
 
 
 @dataclass
