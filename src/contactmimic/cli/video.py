@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
 import torch
 
 from contactmimic.errors import ContactMimicError
+
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 _GL_HINT = (
     "set MUJOCO_GL=egl (GPU or Mesa's EGL, e.g. apt install libegl1 libgl1-mesa-dri) or "
@@ -34,7 +37,8 @@ class VideoRecorder:
     """Copies world 0 from the device, renders it with a camera that follows the pelvis,
     draws the reference keypoints (green) and, if given, per-body markers."""
 
-    def __init__(self, env: Any, path: Path, width: int = 640, height: int = 480) -> None:
+    def __init__(self, env: ManagerBasedRLEnv, path: Path, width: int = 640,
+                 height: int = 480) -> None:
         self.env = env
         self.path = Path(path)
         self.model = env.mj_model
@@ -92,7 +96,8 @@ class VideoRecorder:
         return self.path
 
 
-def reference_markers(env: Any, command_name: str = "motion") -> list[tuple[np.ndarray, Any]]:
+def reference_markers(env: ManagerBasedRLEnv,
+                      command_name: str = "motion") -> list[tuple[np.ndarray, Any]]:
     """Green spheres at the reference keypoints of world 0 (re-expressed around the robot)."""
     term = env.command_manager.terms.get(command_name)
     if term is None or not hasattr(term, "body_pos_relative_w"):
@@ -101,7 +106,8 @@ def reference_markers(env: Any, command_name: str = "motion") -> list[tuple[np.n
     return [(p.numpy(), (0.1, 0.9, 0.2, 0.6)) for p in pts]
 
 
-def contact_markers(env: Any, command_name: str = "motion") -> list[tuple[np.ndarray, Any]]:
+def contact_markers(env: ManagerBasedRLEnv,
+                    command_name: str = "motion") -> list[tuple[np.ndarray, Any]]:
     """World 0 of a contact task: a yellow sphere above each body whose contact is commanded,
     a red one on each body actually touching the object (|F| > 1 N)."""
     term = env.command_manager.terms.get(command_name)

@@ -8,7 +8,7 @@ and the command that makes a complete clip."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import torch
 
@@ -23,6 +23,9 @@ from contactmimic.motion.far_variants import far_clip_paths
 from contactmimic.motion.targets import parse_target_pairs
 from contactmimic.objects.serialize import object_from_dict
 from contactmimic.robots.g1 import constants as g1
+
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 MODES = ("balanced", "tp_fp")
 MAKE_CLIP = "python tools/import_humoto.py SEQ.glb --part-map map.json --out {clip}"
@@ -118,7 +121,7 @@ class ClipContactCommand(ContactMotionCommand):
 
     def __init__(
         self,
-        env: Any,
+        env: ManagerBasedRLEnv,
         target_bodies: list[str] | None = None,
         target_parts: list[str] | None = None,
         **params: Any,

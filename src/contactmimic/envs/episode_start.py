@@ -11,12 +11,15 @@ first action sees the state that was set up.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
-def start_episodes(env: Any, place: Callable[[torch.Tensor], None]) -> Any:
+
+def start_episodes(env: ManagerBasedRLEnv, place: Callable[[torch.Tensor], None]) -> Any:
     """Reset all worlds and start their episodes where ``place(mask)`` puts them (a
     command call such as ``start_episode(mask, 0, ...)`` or ``start_at(mask, 0)``);
     returns the observations of that state."""

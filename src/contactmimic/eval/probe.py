@@ -3,10 +3,13 @@ from its second hidden layer? (Logistic regression, train/test split by episode.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
+
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 
 def f1(pred: np.ndarray, y: np.ndarray) -> float:
@@ -58,7 +61,7 @@ class ProbeRecorder:
     def _hook(self, _module: Any, _inp: Any, out: torch.Tensor) -> None:
         self._last = out.detach()
 
-    def after_policy(self, env: Any, obs: Any, alive: torch.Tensor) -> None:
+    def after_policy(self, env: ManagerBasedRLEnv, obs: Any, alive: torch.Tensor) -> None:
         """Record the step of every world whose episode is still running."""
         cmd = env.command_manager.get_term("motion")
         keep = alive.cpu().numpy()

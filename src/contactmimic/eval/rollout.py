@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 
 from contactmimic.envs.episode_start import start_episodes
 from contactmimic.eval.metrics import Rollout
+
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 SETS: dict[str, tuple[bool, bool]] = {
     "near_on": (False, False), "far_off": (True, False),
@@ -28,7 +31,7 @@ def set_spec(cmd: Any, name: str) -> dict[str, bool]:
     return {"far": far, "flip": flip, "removed": False, "force_on": False}
 
 
-def start_set(env: Any, name: str) -> Any:
+def start_set(env: ManagerBasedRLEnv, name: str) -> Any:
     """Every world at frame 0 of the set's trajectory; returns the first observations."""
     cmd = env.command_manager.get_term("motion")
     spec = set_spec(cmd, name)
@@ -42,8 +45,8 @@ def start_set(env: Any, name: str) -> Any:
     return start_episodes(env, place)
 
 
-def run_set(env: Any, policy: Callable[[Any], torch.Tensor], name: str, key_joint: str,
-            max_steps: int | None = None,
+def run_set(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], name: str,
+            key_joint: str, max_steps: int | None = None,
             on_step: Callable[[Any, Any, torch.Tensor], None] | None = None) -> Rollout:
     """One episode per world over the whole clip (frame 0 to the end)."""
     cmd = env.command_manager.get_term("motion")

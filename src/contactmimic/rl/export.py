@@ -8,12 +8,15 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
-def export_onnx(actor: Any, env: Any, task: str, path: Path) -> Path:
+
+def export_onnx(actor: Any, env: ManagerBasedRLEnv, task: str, path: Path) -> Path:
     """Write ``path`` (input 'obs' (1, n), output 'actions' (1, 29)) and its metadata:
     joint names, PD gains, effort limits, action scale, default joint positions, the actor
     observation layout and the control period."""

@@ -14,13 +14,16 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 from rsl_rl.runners import OnPolicyRunner
 
 from contactmimic.errors import CheckpointError
 from contactmimic.rl.progress import ProgressLogger
+
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 RESUME_FILE = "resume.pt"
 FORMAT = "contactmimic-resume-1"
@@ -53,7 +56,7 @@ class ContactMimicRunner(OnPolicyRunner):
     iteration. It prints one progress line per iteration (``rl/progress.py``); ``verbose``
     prints rsl-rl's block instead."""
 
-    def __init__(self, env: Any, train_cfg: dict, log_dir: str | None = None,
+    def __init__(self, env: ManagerBasedRLEnv, train_cfg: dict, log_dir: str | None = None,
                  device: str = "cpu", *, verbose: bool = False) -> None:
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
         # rsl-rl builds its Logger in __init__ and first uses it in learn(): replace it,

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -17,6 +17,9 @@ import torch
 from contactmimic.envs.episode_start import start_episodes
 from contactmimic.errors import ContactMimicError
 from contactmimic.rl.policy_loader import PlaySettings, load_policy
+
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 CONTACT_MODES = ("clip", "on", "off")
 """Per-body contact command: follow the clip's labels, force on, force off."""
@@ -48,7 +51,7 @@ class PolicySession:
     """Plays a policy in world 0 of ``env`` (built with one world). Episodes that end
     (time-out or failure) restart at frame 0 with the current settings."""
 
-    def __init__(self, env: Any, policy: Callable[[Any], torch.Tensor]) -> None:
+    def __init__(self, env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor]) -> None:
         if env.num_envs != 1:
             raise ContactMimicError("the viewer runs one world; build the env with num_envs=1")
         self.env = env
