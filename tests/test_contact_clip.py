@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import subprocess
+import sys
 from pathlib import Path
 
 import mujoco
@@ -179,6 +180,26 @@ def test_clip_trains_plays_and_evaluates(imported: Path, tmp_path: Path) -> None
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "policy.onnx").is_file()
 
+    # Shipped, the policy carries its clip: it evaluates with the original clip gone.
+    proc = subprocess.run([sys.executable, str(REPO / "tools" / "ship_policy.py"), str(run_dir),
+                           "--out", str(tmp_path / "shipped")], cwd=REPO, capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    shipped = tmp_path / "shipped"
+    assert json.loads((shipped / "run.json").read_text())["task_options"] == {
+        "clip": "clip/reach.npz"}
+    assert sorted(p.name for p in (shipped / "clip").iterdir()) == [
+        "reach.npz", "reach_far_100mm.npz", "reach_far_50mm.npz", "reach_far_75mm.npz"]
+    hidden = imported.parent.with_name("hidden")
+    imported.parent.rename(hidden)
+    try:
+        proc = run("contactmimic.cli.eval", "--policy", str(shipped), "--episodes", "2",
+                   "--max-steps", "5", "--device", "cpu", "--out", str(tmp_path / "eval2"),
+                   cwd=tmp_path)
+    finally:
+        hidden.rename(imported.parent)
+    assert proc.returncode == 0, proc.stderr
+
 
 # ----------------------------------------------------------------------------- bad inputs
 def _tool_error(proc: subprocess.CompletedProcess) -> str:
@@ -230,7 +251,8 @@ def test_target_option_replaces_the_clip_target(imported: Path) -> None:
     params = cfg.commands["motion"].params
     assert params["target_bodies"] == ["left_wrist_yaw_link", "pelvis"]
     assert params["target_parts"] == ["post"]
-    assert params["far_clip_path"] == str(imported.parent / "reach_far_50mm.npz")
+    assert params["far_clip_path"] == tuple(
+        str(imported.parent / f"reach_far_{mm}mm.npz") for mm in (50, 75, 100))
     assert cfg.rewards["contact_label_match"].params["mode"] == "tp_fp"
     with pytest.raises(ContactMimicError, match="no part 'seat'"):
         make_contact_clip_env_cfg(str(imported), target="pelvis:seat")
@@ -251,7 +273,8 @@ def test_target_option_reaches_the_command(imported: Path) -> None:
     torch.testing.assert_close(cmd.task_mask, expected)
     assert cmd.clip.metadata["target_bodies"] == ["left_wrist_yaw_link"]
     assert cmd.clip.metadata["target_parts"] == ["post"]
-    assert len(cmd.clips) == 2  # the clip and its 5 cm far variant
+    assert len(cmd.clips) == 4  # the clip and its 5, 7.5 and 10 cm far variants
+    assert cmd.far_inflations_m == pytest.approx((0.05, 0.075, 0.10))
 
 
 def test_part_boxes_weld_split_vertices_and_cap_the_count() -> None:

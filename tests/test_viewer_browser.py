@@ -2,8 +2,8 @@
 iterations; the page shows the robot; clicking the pelvis toggle changes the server's
 contact command and the page's label indicator.
 
-Deselected by default (``-m browser`` runs it; about two minutes on two CPU cores, most of
-it training and loading). Chromium comes from the system packages (installed with apt-get
+Part of the suite (marker ``browser``: ``-m browser`` runs it alone); about three minutes
+on two CPU cores, most of it training and loading. Chromium comes from the system packages (installed with apt-get
 when missing, as root); the test is skipped, saying why, when it can't be had.
 ``CM_VIEWER_SCREENSHOT=docs/images/viewer.png`` also keeps the screenshot there.
 """

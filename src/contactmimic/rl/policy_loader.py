@@ -85,6 +85,16 @@ def read_run(checkpoint: str | Path, flag: str = "--checkpoint") -> dict[str, An
         raise CheckpointError(f"{run_json} names no task; it is not a cm-train run.json")
     get_task(run["task"])  # an unknown task first: it is what the user has to fix
     check_checkpoint_task(ckpt, run["task"])  # truncated or foreign: before the env
+    options = run.get("task_options")
+    if isinstance(options, dict) and options.get("clip"):
+        clip = Path(options["clip"])
+        if not clip.is_absolute():  # a shipped folder's own copy (rl/ship.py)
+            options["clip"] = str(run_json.parent / clip)
+        if not Path(options["clip"]).is_file():
+            raise CheckpointError(
+                f"{run_json}: the clip it was trained on, {options['clip']}, is missing; "
+                "put the clip there, or ship the run with tools/ship_policy.py, which copies "
+                "it into the policy folder")
     return run
 
 

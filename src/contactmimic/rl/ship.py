@@ -5,8 +5,9 @@ The folder holds ``policy.pt`` (the actor with its observation normaliser, the i
 and the training infos; no critic, no optimizer), ``policy.onnx`` (rsl-rl's export with the
 task's metadata, ``rl/export.py``), ``run.json`` (the run's, plus iterations and the
 checkpoint's name), the run's ``env_cfg.json`` / ``agent_cfg.json``, ``curve.md`` (the
-curve's key numbers) and, when asked, the run's ``resume.pt`` (to continue training later:
-``cm-train --resume policies/<Task>/resume.pt``).
+curve's key numbers), for a task trained on a clip of the user's (``Contact-Clip
+--clip``) that clip and its far variants in ``clip/``, and, when asked, the run's
+``resume.pt`` (to continue training later: ``cm-train --resume policies/<Task>/resume.pt``).
 """
 
 from __future__ import annotations
@@ -46,6 +47,9 @@ def ship_run(run_dir: Path, checkpoint: Path | None = None, out: Path | None = N
               "iter": state["iter"], "infos": state.get("infos") or {}}
     torch.save(policy, out / POLICY_FILE)
     run = {**run, "iterations": int(state["iter"]) + 1, "checkpoint": ckpt.name}
+    if (run.get("task_options") or {}).get("clip"):
+        run["task_options"] = {**run["task_options"],
+                               "clip": ship_clip(Path(run["task_options"]["clip"]), out)}
     (out / RUN_FILE).write_text(json.dumps(run, indent=2))
     for name in ("env_cfg.json", "agent_cfg.json"):
         if (run_dir / name).is_file():
@@ -55,6 +59,25 @@ def ship_run(run_dir: Path, checkpoint: Path | None = None, out: Path | None = N
     write_curve(run_dir, out / "curve.md")
     export_shipped_onnx(out)
     return out, run
+
+
+def ship_clip(clip: Path, out: Path) -> str:
+    """Copy a task option's clip and its far variants into ``out/clip/`` (a Contact-Clip
+    run trains a clip of the user's, which another machine does not have); returns the
+    clip's path relative to ``out``, which ``read_run`` resolves against the folder."""
+    from contactmimic.motion.clip import load_clip_metadata
+    from contactmimic.motion.far_variants import far_clip_paths
+
+    if not clip.is_file():
+        raise CheckpointError(f"the run's clip {clip} is missing; restore it (or re-import "
+                              "it with tools/import_humoto.py) and ship again")
+    listed = dict(load_clip_metadata(clip).get("far_variants") or {})
+    fars = [clip.parent / name for name in listed.values()] or far_clip_paths(clip)
+    folder = out / "clip"
+    folder.mkdir(exist_ok=True)
+    for path in (clip, *fars):
+        shutil.copy(path, folder / path.name)
+    return f"clip/{clip.name}"
 
 
 def write_curve(run_dir: Path, path: Path) -> None:
