@@ -3,8 +3,9 @@ iterations; the page shows the robot; clicking the pelvis toggle changes the ser
 contact command and the page's label indicator.
 
 Part of the suite (marker ``browser``: ``-m browser`` runs it alone); about three minutes
-on two CPU cores, most of it training and loading. Chromium comes from the system packages (installed with apt-get
-when missing, as root); the test is skipped, saying why, when it can't be had.
+on two CPU cores, most of it training and loading. Chromium comes from the system packages
+(installed with apt-get when missing, as root); the test is skipped, saying why, when it
+can't be had.
 ``CM_VIEWER_SCREENSHOT=docs/images/viewer.png`` also keeps the screenshot there.
 """
 
@@ -107,7 +108,11 @@ def test_viewer_toggle_in_the_browser(chromium: str, checkpoint: Path, tmp_path:
         clicked_at = time.time()
         browser.js(f"{PELVIS_BUTTON}.click()")
         line = lines.get(timeout=60)
-        assert line.strip() == "contact command: pelvis=1 (pelvis=on)", line
+        # Sit-And-Squat's task bodies: the pelvis (now on) and both thighs (following the
+        # clip, which labels no contact at frame 0)
+        assert line.strip() == (
+            "contact command: pelvis=1 left_hip_roll_link=0 right_hip_roll_link=0 "
+            "(pelvis=on, left_hip_roll_link=clip, right_hip_roll_link=clip)"), line
         browser.wait_for(f"{ROW}.dataset.command === 'touch' && "
                          f"{PELVIS_BUTTON}.innerText === 'pelvis: on'", timeout=60)
         print(f"toggle to page indicator: {time.time() - clicked_at:.1f} s")
