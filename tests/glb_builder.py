@@ -183,10 +183,12 @@ STAND_TOP = ((12.0, 2.0, 12.0), (0.0, 103.0, 0.0))  # half-sizes, centre: top fa
 STAND_POST = ((4.0, 50.0, 4.0), (0.0, 50.0, 0.0))  # 0 to 100 cm, 1 cm below the top
 
 
-def reach_sequence(with_object: bool = True, object_name: str = "Stand") -> bytes:
+def reach_sequence(with_object: bool = True, object_name: str = "Stand",
+                   slide_cm: float = 0.0) -> bytes:
     """A human stands and lowers the right hand onto the top of a stand beside it: the stand
-    is an animated mesh node (constant keys, so it is fixed) with two primitives, the top
-    (primitive 0) and the post (primitive 1); with ``with_object=False`` it is left out."""
+    is an animated mesh node with two primitives, the top (primitive 0) and the post
+    (primitive 1); its keys are constant (it is fixed) unless ``slide_cm`` slides it along
+    glTF z over the sequence; with ``with_object=False`` it is left out."""
     b = GlbBuilder()
     ids: dict[str, int] = {}
     for joint, (parent, offset) in T_POSE.items():
@@ -205,6 +207,7 @@ def reach_sequence(with_object: bool = True, object_name: str = "Stand") -> byte
     if with_object:
         stand = b.mesh(f"{object_name}Mesh", [_box(*STAND_TOP), _box(*STAND_POST)])
         node = b.node(object_name, translation=STAND_AT, mesh=stand)
-        channels.append((node, "translation", times[[0, -1]], np.tile(STAND_AT, (2, 1)), "LINEAR"))
+        keys = np.array([STAND_AT, np.add(STAND_AT, (0.0, 0.0, slide_cm))])
+        channels.append((node, "translation", times[[0, -1]], keys, "LINEAR"))
     b.animation(channels)
     return b.to_bytes()

@@ -201,6 +201,37 @@ def test_clip_trains_plays_and_evaluates(imported: Path, tmp_path: Path) -> None
     assert proc.returncode == 0, proc.stderr
 
 
+def test_a_moving_object_is_free_keeps_its_track_and_trains(tmp_path: Path) -> None:
+    """The stand slides 6 cm (unscaled) along glTF z while the hand reaches for it: it is
+    imported free, with its track (glTF z -> robot x), the robot kept out of it along the
+    way, the hand labelled on its top; Contact-Clip trains on it (the object starts where
+    the track has it)."""
+    slide = 6.0
+    (tmp_path / "slide.glb").write_bytes(reach_sequence(slide_cm=slide))
+    (tmp_path / "map.json").write_text(json.dumps(PART_MAP))
+    out = tmp_path / "my" / "slide.npz"
+    proc = import_tool(str(tmp_path / "slide.glb"), "--part-map", str(tmp_path / "map.json"),
+                       "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    clip = load_clip(out, expected_joint_names=g1.JOINT_NAMES)
+    obj = object_from_dict(clip.metadata["object"])
+    assert not obj.fixed and obj.mass == pytest.approx(500.0 * obj.volume)
+    track = clip.object_pose
+    assert track is not None and track.shape == (clip.num_frames, 7)
+    np.testing.assert_allclose(track[-1, :3] - track[0, :3], (0.01 * SCALE * slide, 0.0, 0.0),
+                               atol=1e-3)
+    np.testing.assert_allclose(track[:, 3:], np.tile((1.0, 0.0, 0.0, 0.0), (len(track), 1)),
+                               atol=1e-6)
+    report = json.loads((out.parent / "slide_report.json").read_text())
+    assert report["fixed"] is False and report["max_penetration_m"] <= 0.005
+    hand = g1.CONTACT_BODIES.index("right_wrist_yaw_link")
+    assert clip.contact_labels[-10:, hand, obj.part_names.index("top")].all()
+    proc = run("contactmimic.cli.train", "--task", "Contact-Clip", "--clip", str(out),
+               "--num-envs", "2", "--max-iterations", "1", "--device", "cpu",
+               "--log-dir", str(tmp_path / "logs"))
+    assert proc.returncode == 0, proc.stderr
+
+
 # ----------------------------------------------------------------------------- bad inputs
 def _tool_error(proc: subprocess.CompletedProcess) -> str:
     assert proc.returncode == 1, proc.stderr
