@@ -18,13 +18,13 @@ import argparse
 import datetime
 import json
 import os
-import platform
 import socket
 import time
 from pathlib import Path
 
 import torch
 
+from contactmimic.bench.timing import device_name
 from contactmimic.cli.common import checkout_commit, default_warp_cache, quiet_stdout
 from contactmimic.registry import get_task
 
@@ -36,17 +36,15 @@ def free_port() -> int:
 
 
 def time_viewer_loop(task: str, physics: str, steps: int, warmup: int) -> dict:
+    from contactmimic.rl.policy_loader import env_cfg_for_run
     from contactmimic.rl.runner import ContactMimicRunner
-    from contactmimic.viewer.policy_session import PolicySession
+    from contactmimic.viewer.policy_session import VIEWER_SETTINGS, PolicySession
     from contactmimic.viewer.scene import MujocoScene
     from contactmimic.viewer.server import open_server, stop_server
 
     spec = get_task(task)
-    cfg = spec.env_cfg()
+    cfg = env_cfg_for_run(spec, {"task": task}, VIEWER_SETTINGS)  # as cm-play --viewer
     cfg.sim.physics = physics
-    for group in cfg.observations.values():  # as cm-play --viewer builds it
-        group.enable_corruption = False
-    cfg.events = {k: v for k, v in cfg.events.items() if v.mode != "interval"}
     env = spec.make_env(cfg, num_envs=1, device="cpu")
     with quiet_stdout():
         runner = ContactMimicRunner(env, spec.runner_cfg().to_rsl_rl(), log_dir=None,
@@ -92,7 +90,7 @@ def main() -> None:
     default_warp_cache()
     if args.threads:
         torch.set_num_threads(args.threads)
-    card = f"CPU ({platform.processor() or platform.machine()}, {torch.get_num_threads()} threads)"
+    card = device_name("cpu")
     commit = checkout_commit()
     rows = []
     for physics in args.physics:

@@ -19,7 +19,7 @@ from contactmimic.managers.term_cfg import CommandTermCfg
 from contactmimic.mdp.contact_command import ContactMotionCommand
 from contactmimic.mdp.motion_command import resolve_clip_path
 from contactmimic.motion.clip import MotionClip, load_clip
-from contactmimic.motion.far_variants import far_clip_paths
+from contactmimic.motion.far_variants import far_variant_paths
 from contactmimic.motion.targets import parse_target_pairs
 from contactmimic.objects.serialize import object_from_dict
 from contactmimic.robots.g1 import constants as g1
@@ -88,22 +88,15 @@ def far_clip_for(clip: MotionClip, path: Path) -> tuple[str, ...] | None:
     (5, 7.5 and 10 cm for an import), else the shipped clips' ``<stem>_far_<mm>mm.npz``
     beside the clip, else None (no far augmentation). A listed variant that is missing, or
     one of another length or without labels, is an error."""
-    variants: dict[str, str] = dict(clip.metadata.get("far_variants") or {})
-    if variants:
-        fars = []
-        for key in sorted(variants, key=float):
-            far = path.parent / variants[key]
-            if not far.is_file():
-                raise ClipFormatError(
-                    f"clip {path} lists the far variant {variants[key]} but {far} does not "
-                    f"exist; write it again with `{MAKE_CLIP.format(clip=path)}`"
-                )
-            fars.append(far)
-    else:
-        fars = far_clip_paths(path)
-        if not fars:
-            return None
+    fars = far_variant_paths(path, clip.metadata)
+    if not fars:
+        return None
     for far in fars:
+        if not far.is_file():
+            raise ClipFormatError(
+                f"clip {path} lists the far variant {far.name} but {far} does not exist; "
+                f"write it again with `{MAKE_CLIP.format(clip=path)}`"
+            )
         other = load_clip(far, expected_joint_names=g1.JOINT_NAMES)
         if other.num_frames != clip.num_frames or other.contact_labels is None:
             raise ClipFormatError(

@@ -40,7 +40,7 @@ def randomize_geom_friction(
     geom_names: list[str] | None,
     static_range: tuple[float, float],
 ) -> None:
-    """Sliding friction per world .
+    """Sliding friction per world.
     MuJoCo has one sliding coefficient; the static range of the paper is used for it."""
     import mujoco
 

@@ -29,3 +29,14 @@ def far_clip_paths(clip_path: str | Path,
     path = Path(clip_path)
     out = [path.with_name(far_clip_stem(path.stem, d) + path.suffix) for d in inflations_m]
     return [p for p in out if p.is_file()]
+
+
+def far_variant_paths(clip_path: str | Path, metadata: dict) -> list[Path]:
+    """The far variants of a clip, by inflation: those its metadata lists
+    (``far_variants``, written by the HUMOTO importer; they may be missing on disk), else
+    the ``far_clip_stem`` files beside it that exist."""
+    path = Path(clip_path)
+    listed = dict(metadata.get("far_variants") or {})
+    if listed:
+        return [path.parent / listed[key] for key in sorted(listed, key=float)]
+    return far_clip_paths(path)

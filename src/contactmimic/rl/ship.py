@@ -66,13 +66,12 @@ def ship_clip(clip: Path, out: Path) -> str:
     run trains a clip of the user's, which another machine does not have); returns the
     clip's path relative to ``out``, which ``read_run`` resolves against the folder."""
     from contactmimic.motion.clip import load_clip_metadata
-    from contactmimic.motion.far_variants import far_clip_paths
+    from contactmimic.motion.far_variants import far_variant_paths
 
     if not clip.is_file():
         raise CheckpointError(f"the run's clip {clip} is missing; restore it (or re-import "
                               "it with tools/import_humoto.py) and ship again")
-    listed = dict(load_clip_metadata(clip).get("far_variants") or {})
-    fars = [clip.parent / name for name in listed.values()] or far_clip_paths(clip)
+    fars = far_variant_paths(clip, load_clip_metadata(clip))
     folder = out / "clip"
     folder.mkdir(exist_ok=True)
     for path in (clip, *fars):

@@ -34,6 +34,14 @@ from contactmimic.errors import ContactMimicError, SimulationBufferOverflowError
 if TYPE_CHECKING:
     from contactmimic.sim.simulator import Simulator
 
+STATE_IN = ("qpos", "qvel", "act", "ctrl", "qacc_warmstart", "xfrc_applied", "mocap_pos",
+            "mocap_quat")
+"""What the env may have written into the mujoco-warp data since the last step."""
+
+STATE_OUT = ("qpos", "qvel", "act", "qacc", "qacc_warmstart", "actuator_force",
+             "qfrc_actuator", "sensordata")
+"""What the substeps produce, besides the kinematics and the contacts."""
+
 KINEMATICS = ("xpos", "xquat", "xmat", "xipos", "ximat", "xanchor", "xaxis", "geom_xpos",
               "geom_xmat", "site_xpos", "site_xmat", "subtree_com", "cinert", "cdof", "cvel",
               "cdof_dot")
@@ -56,10 +64,7 @@ class MujocoPhysics:
         self.model = copy.copy(sim.mj_model)  # world 0's randomised fields go here
         self.data = mujoco.MjData(self.model)
         self._force = np.zeros(6)
-        self._np = {name: getattr(sim, name)[0].numpy() for name in (
-            "qpos", "qvel", "ctrl", "qacc", "qacc_warmstart", "xfrc_applied", "mocap_pos",
-            "mocap_quat", "actuator_force", "qfrc_actuator", "sensordata")}
-        self._act = sim.act[0].numpy() if sim.act.numel() else None
+        self._np = {name: getattr(sim, name)[0].numpy() for name in {*STATE_IN, *STATE_OUT}}
         self._time = sim.time.numpy()
         self._fields = [(name, sim.model_field(name)) for name in sim.per_world_fields]
         self._kinematics_out = [
@@ -73,15 +78,11 @@ class MujocoPhysics:
     def step(self, substeps: int) -> None:
         m, d, v = self.model, self.data, self._np
         self._sync_model()
-        for name in ("qpos", "qvel", "ctrl", "qacc_warmstart", "xfrc_applied", "mocap_pos",
-                     "mocap_quat"):
+        for name in STATE_IN:
             np.copyto(getattr(d, name), v[name])
-        if self._act is not None:
-            np.copyto(d.act, self._act)
         for _ in range(substeps):
             mujoco.mj_step(m, d)
-        for name in ("qpos", "qvel", "qacc", "qacc_warmstart", "actuator_force",
-                     "qfrc_actuator", "sensordata"):
+        for name in STATE_OUT:
             np.copyto(v[name], getattr(d, name))
         # The kinematics pass of the new state, here rather than as mujoco-warp launches
         # (the same quantities, a fraction of the time for one world).
@@ -90,8 +91,6 @@ class MujocoPhysics:
         mujoco.mj_comVel(m, d)
         for name, out in self._kinematics_out:
             np.copyto(out, getattr(d, name).reshape(out.shape))
-        if self._act is not None:
-            np.copyto(self._act, d.act)
         self._time[...] = d.time
         self._write_contacts()
 
