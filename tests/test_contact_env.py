@@ -11,6 +11,7 @@ import pytest
 import torch
 
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
+from contactmimic.errors import ContactMimicError
 from contactmimic.mdp import contact_terms
 from contactmimic.registry import get_task
 
@@ -58,21 +59,32 @@ def test_pelvis_pressed_on_seat_makes_contact_and_removal_clears_it(sit_env) -> 
     assert cmd.contact_command[0, PELVIS] == 1.0 and cmd.contact_command[1].sum() == 0.0
 
 
-def test_env_distance_is_the_gap_of_the_collision_geometry(sit_env) -> None:
-    """In the env, d(pelvis, seat) is the gap of the pelvis capsule to the seat: under 1 cm
-    on a labelled frame (the body origin is ~0.19 m above the seat there), and large for a
-    parked chair; it follows a state write at once (kinematics hook)."""
+def test_env_distance_from_the_body_origin_and_from_the_geometry(sit_env) -> None:
+    """d(b, p) as the paper defines it (the reward's default) is the distance of body b's
+    origin from part p's surface: for the seated pelvis over the seat box, its height above
+    the seat's top face (~0.19 m). The geometry kind is the gap of the pelvis capsule, under
+    1 cm there. Both are large for a parked chair and follow a state write at once."""
     env = sit_env
     frame = seat_frame(env)
     hold_reference_pose(env, frame, removed=[False, True])
-    d = contact_terms.body_part_distance(env)  # (N, B, P)
+    d = contact_terms.body_part_distance(env)  # (N, B, P), origin
     assert d.shape == (2, len(env.object.contact_bodies), len(env.object.part_names))
-    assert 0.0 <= d[0, PELVIS, SEAT] <= 0.01
-    assert d[1, PELVIS, SEAT] > 5.0  # the chair is parked 10 m under the floor
-    origin_gap = env.sim.xpos[0, env.object.contact_body_ids[PELVIS], 2] - 0.0
-    assert origin_gap > 0.3  # the pelvis origin is far above the floor, d is not from it
+    (seat,) = env.object.cfg.part("seat")  # an axis-aligned box, the chair unrotated
+    centre = env.object.pos_w[0] + torch.tensor(seat.pos)
+    half = torch.tensor(seat.padded_size)
+    pelvis = env.sim.xpos[0, env.object.contact_body_ids[PELVIS]]
+    assert ((pelvis[:2] - centre[:2]).abs() < half[:2]).all()  # over the seat
+    by_hand = pelvis[2] - (centre[2] + half[2])
+    assert 0.1 < by_hand < 0.3
+    assert d[0, PELVIS, SEAT] == pytest.approx(float(by_hand), abs=1e-5)
+    gap = contact_terms.body_part_distance(env, "geometry")
+    assert 0.0 <= gap[0, PELVIS, SEAT] <= 0.01
+    assert d[1, PELVIS, SEAT] > 5.0 and gap[1, PELVIS, SEAT] > 5.0  # parked 10 m under
     hold_reference_pose(env, 0, removed=[False, False])  # standing in front of the chair
-    assert contact_terms.body_part_distance(env)[0, PELVIS, SEAT] > 0.05
+    assert contact_terms.body_part_distance(env)[0, PELVIS, SEAT] > 0.3
+    assert contact_terms.body_part_distance(env, "geometry")[0, PELVIS, SEAT] > 0.05
+    with pytest.raises(ContactMimicError, match="unknown distance kind 'surface'"):
+        env.object.distance("surface")
 
 
 def test_augmentations_and_override(sit_env) -> None:
@@ -122,6 +134,34 @@ def test_variant_probabilities_at_reset(box_env) -> None:
     assert_frame_current()
     env.step(torch.zeros(env.num_envs, env.num_actions))
     assert_frame_current()
+
+
+def test_training_mix_counts_the_episodes_started(box_env) -> None:
+    """``Mix/<kind>`` is the share of each kind among the episodes started in a log window,
+    ``episodes_started`` the run's counts, and the configured shares follow from p_remove,
+    p_far and p_flip (here 0.3, 0.3, 0.2)."""
+    env = box_env
+    cmd = env.command_manager.get_term("motion")
+    cmd.window_logs()  # close the window of the env's first reset
+    before = cmd.episodes_started.clone()
+    mask = torch.zeros(env.num_envs, dtype=torch.bool)
+    mask[:10] = True
+    env.reset_worlds(mask)
+    kinds = {"removed": cmd.removed[:10],
+             "near_on": ~cmd.removed[:10] & (cmd.clip_index[:10] == 0) & ~cmd.flip[:10],
+             "far_on": ~cmd.removed[:10] & (cmd.clip_index[:10] > 0) & cmd.flip[:10]}
+    logs = cmd.window_logs()
+    assert sum(float(v) for v in logs.values()) == pytest.approx(1.0)
+    for k, v in kinds.items():
+        assert float(logs[f"Mix/{k}"]) == pytest.approx(float(v.sum()) / 10)
+    assert float((cmd.episodes_started - before).sum()) == 10
+    again = cmd.window_logs()  # no episode started since: the last shares again
+    assert all(float(again[k]) == float(v) for k, v in logs.items())
+    mix = cmd.configured_mix()
+    assert mix["removed"] == pytest.approx(0.3)
+    assert mix["far_on"] == pytest.approx(0.7 * 0.3 * 0.2)
+    assert mix["near_on"] == pytest.approx(0.7 * 0.7 * 0.8)
+    assert sum(mix.values()) == pytest.approx(1.0)
 
 
 def test_each_far_episode_draws_one_variant_and_sees_its_keypoints(box_env) -> None:

@@ -305,3 +305,37 @@ def test_public_reset_worlds_and_refresh_observations(tracking_env: ManagerBased
     assert not torch.allclose(obs["actor"][world], before[world])
     assert not env.step_graph_active  # CPU: always the eager step
     env.reset()
+
+
+def test_a_changed_physics_step_drops_the_captured_step_graph(
+    tracking_env: ManagerBasedRLEnv,
+) -> None:
+    """A graph of the env step records the physics step's work as it was at the capture: a
+    kinematics hook or contact forces added later bump ``Simulator.graph_epoch``, and the
+    env then steps eagerly once and captures again instead of replaying the stale graph."""
+    env = tracking_env
+    env.reset()
+
+    class Graph:
+        replays = 0
+
+        def replay(self) -> None:
+            Graph.replays += 1
+
+    saved = env._step_graph, env._step_graph_epoch, env._eager_steps_before_capture
+    try:
+        env._step_graph, env._step_graph_epoch = Graph(), env.sim.graph_epoch
+        env._graph_step()
+        assert Graph.replays == 1  # same epoch: the captured graph is replayed
+        ran: list[int] = []
+        env.sim.add_kinematics_hook(lambda: ran.append(1))
+        steps = int(env.episode_length_buf[0])
+        env._graph_step()
+        assert Graph.replays == 1 and env._step_graph is None  # dropped, not replayed
+        assert int(env.episode_length_buf[0]) == steps + 1 and ran  # an eager step with it
+        assert env._eager_steps_before_capture == 0  # the next step captures again
+    finally:
+        env.sim._kinematics_hooks.pop()
+        env._step_graph, env._step_graph_epoch, env._eager_steps_before_capture = saved
+    assert callable(env._capture_step)
+    env.reset()

@@ -9,6 +9,7 @@ from contactmimic.eval.metrics import (
     Rollout,
     contact_bodies,
     contact_impulse,
+    episode_impulse,
     key_joint_torque,
     mpjpe_cm,
     object_displacement,
@@ -43,7 +44,9 @@ def test_contact_bodies_and_impulse_by_hand() -> None:
     r = rollout()
     assert contact_bodies(r) == pytest.approx([(1 + 2 + 2 + 1) / 4, 0.0])
     # episode 0: (10 * 4 + 5 * 2) N * 0.02 s = 1.0 N s; episode 1: 0.5 N counts as force
-    assert contact_impulse(r) == pytest.approx([1.0, 0.5 * 3 * 0.02])
+    assert episode_impulse(r) == pytest.approx([1.0, 0.5 * 3 * 0.02])
+    # the paper's figure is per control step: over 4 and 3 counted steps
+    assert contact_impulse(r) == pytest.approx([1.0 / 4, 0.5 * 0.02])
 
 
 def test_mpjpe_torque_displacement_failure_by_hand() -> None:

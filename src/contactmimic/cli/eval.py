@@ -92,11 +92,11 @@ def _require_contact_task(cfg: Any, task: str) -> None:
 
 def _reference_count(cmd: Any, set_name: str) -> float:
     """The clip's Ref: mean number of bodies on the target part in the reference labels of
-    the keypoints this set tracks (0 for far and removed sets)."""
+    the keypoints this set tracks (0 for far keypoints)."""
     from contactmimic.eval.rollout import set_spec
 
     spec = set_spec(cmd, set_name)
-    if spec["removed"] or spec["far"]:
+    if spec["far"]:
         return 0.0
     parts = [cmd.part_names.index(p) for p in cmd.clip.metadata["target_parts"]]
     return float(cmd.orig_labels[:, :, parts].amax(-1).sum(-1).mean())

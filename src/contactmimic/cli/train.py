@@ -189,6 +189,9 @@ def main() -> int:
     t0 = time.monotonic()
     with stop_on_signals(runner):
         runner.learn(num_learning_iterations=remaining, init_at_random_ep_len=True)
+    mix = training_mix(env, (resumed or {}).get("training_mix"))
+    if mix is not None:
+        record["training_mix"] = mix
     record["wall_time_s"] = round(time.monotonic() - t0, 1) + float(
         (resumed or {}).get("wall_time_s", 0.0))
     if runner.stop_reason is None:
@@ -229,6 +232,25 @@ def stop_on_signals(runner: Any) -> Iterator[None]:
     finally:
         for sig, old in previous.items():
             signal.signal(sig, old)
+
+
+def training_mix(env: Any, earlier: dict | None) -> dict[str, Any] | None:
+    """What the run was taught: the share of each kind of episode (near + on, near + off,
+    far + off, far + on, removed) its probabilities give and the share actually started,
+    over every piece of the run (``earlier``: the resumed run's record); None for tasks
+    without the contact command."""
+    cmd = env.command_manager.terms.get("motion")
+    if cmd is None or not hasattr(cmd, "configured_mix"):
+        return None
+    from contactmimic.mdp.contact_command import VARIANTS
+
+    counts = dict(zip(VARIANTS, cmd.episodes_started.cpu().tolist(), strict=True))
+    for k, v in ((earlier or {}).get("episodes_started") or {}).items():
+        counts[k] = counts.get(k, 0.0) + float(v)
+    total = sum(counts.values())
+    return {"configured": {k: round(v, 4) for k, v in cmd.configured_mix().items()},
+            "started": {k: round(v / max(total, 1.0), 4) for k, v in counts.items()},
+            "episodes_started": {k: int(v) for k, v in counts.items()}}
 
 
 def task_options(args: argparse.Namespace, resumed: dict | None) -> dict[str, Any]:

@@ -109,6 +109,7 @@ class ManagerBasedRLEnv(VecEnv):
         self._use_step_graph = self.device.startswith("cuda") and cfg.capture_step_graph
         self._step_graph: torch.cuda.CUDAGraph | None = None
         self._eager_steps_before_capture = 3
+        self._step_graph_epoch = -1
         self.capture_failure: str | None = None
         """Why the step-graph capture failed (the env then steps eagerly), else None."""
         self.obs_buf: TensorDict | None = None
@@ -214,6 +215,9 @@ class ManagerBasedRLEnv(VecEnv):
         """CUDA: after a few eager steps, capture the whole step (torch terms and the
         mujoco-warp substeps) in one CUDA graph and replay it. A capture that fails leaves
         the env on the eager step, with one warning naming the reason."""
+        if self._step_graph is not None and self._step_graph_epoch != self.sim.graph_epoch:
+            # the physics step changed since the capture (a hook or contact forces added)
+            self._step_graph, self._eager_steps_before_capture = None, 1
         if self._step_graph is None:
             if self._eager_steps_before_capture > 0:
                 self._eager_steps_before_capture -= 1
@@ -227,6 +231,17 @@ class ManagerBasedRLEnv(VecEnv):
                 self._step_core()
                 return
         self._step_graph.replay()
+
+    def _capture_step(self) -> torch.cuda.CUDAGraph:
+        """Record one whole step (the warp work on torch's capture stream) and replay it
+        once: capturing only records, the replay performs this step."""
+        graph = torch.cuda.CUDAGraph()
+        torch.cuda.synchronize(self.device)
+        with torch.cuda.graph(graph), self.sim.external_capture():
+            self._step_core()
+        self._step_graph_epoch = self.sim.graph_epoch
+        graph.replay()
+        return graph
 
     def _abandon_capture(self, exc: Exception, rng: torch.Tensor) -> None:
         """Back to the eager step after a failed capture (``torch.cuda.graph`` ends the
@@ -324,6 +339,7 @@ class ManagerBasedRLEnv(VecEnv):
         self._log_sums.zero_()
         self._log_count.zero_()
         logs = {k: self._log_last[i] for i, k in enumerate(self._log_keys)}
+        logs.update(self.command_manager.window_logs())
         logs["Faults/diverged"] = self._diverged_in_window.clone()
         self._warn_if_diverging(self._steps_in_log_window)
         self._diverged_in_window.zero_()

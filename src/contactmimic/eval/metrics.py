@@ -37,10 +37,20 @@ def contact_bodies(r: Rollout) -> np.ndarray:
     return _mean_over_alive(touching.astype(float), r.alive)
 
 
+def _target_impulse(r: Rollout) -> np.ndarray:
+    """(T, E) |F| dt summed over bodies and target parts: one control step's impulse (N s)."""
+    return r.force[..., list(r.target_parts)].sum((-1, -2)) * r.dt
+
+
 def contact_impulse(r: Rollout) -> np.ndarray:
+    """(E,) mean over the episode's steps of one step's |F| dt on the target parts (N s):
+    the paper's figure (2.18 N s at dt 0.02 s is a ~109 N mean force)."""
+    return _mean_over_alive(_target_impulse(r), r.alive)
+
+
+def episode_impulse(r: Rollout) -> np.ndarray:
     """(E,) sum over the episode of |F| dt on the target parts (N s)."""
-    f = r.force[..., list(r.target_parts)].sum((-1, -2))  # (T, E)
-    return (f * r.alive).sum(0) * r.dt
+    return (_target_impulse(r) * r.alive).sum(0)
 
 
 def key_joint_torque(r: Rollout) -> np.ndarray:
@@ -68,6 +78,7 @@ def object_displacement(r: Rollout) -> np.ndarray:
 METRICS = {
     "contact_bodies": contact_bodies,
     "contact_impulse_Ns": contact_impulse,
+    "episode_impulse_Ns": episode_impulse,
     "key_joint_torque_Nm": key_joint_torque,
     "mpjpe_cm": mpjpe_cm,
     "object_displacement_m": object_displacement,

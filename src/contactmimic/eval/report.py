@@ -8,9 +8,12 @@ from typing import Any
 
 SET_LABELS = {"near_on": "near + on", "far_off": "far + off", "near_off": "near + off",
               "far_on": "far + on"}
-COLUMNS = [("contact_bodies", "contact bodies"), ("contact_impulse_Ns", "impulse (N s)"),
-           ("key_joint_torque_Nm", "key torque (N m)"), ("mpjpe_cm", "MPJPE (cm)"),
+COLUMNS = [("contact_bodies", "contact bodies"), ("contact_impulse_Ns", "impulse per step (N s)"),
+           ("key_joint_torque_Nm", "key torque (N m)"),
+           ("episode_impulse_Ns", "episode impulse (N s)"), ("mpjpe_cm", "MPJPE (cm)"),
            ("object_displacement_m", "obj. disp. (m)"), ("failure_rate", "failure")]
+"""The table's columns; the first three also get arrow plots. The impulse per step is the
+paper's figure, the episode impulse its sum over the episode."""
 
 
 def fmt(v: dict[str, float]) -> str:
@@ -33,7 +36,7 @@ def controllability_table(result: dict[str, Any]) -> str:
 
 
 def comparison_table(results: list[dict[str, Any]], sets: tuple[str, ...]) -> str:
-    keys = [("contact_bodies", "contact bodies"), ("contact_impulse_Ns", "impulse (N s)"),
+    keys = [("contact_bodies", "contact bodies"), ("contact_impulse_Ns", "impulse per step (N s)"),
             ("object_displacement_m", "obj. disp. (m)"), ("mpjpe_cm", "MPJPE (cm)")]
     head = "| run | set | " + " | ".join(k[1] for k in keys) + " |"
     rows = [head, "|---" * (len(keys) + 2) + "|"]

@@ -23,12 +23,14 @@ flip swaps it (ContactMotionCommand)."""
 
 
 def set_spec(cmd: Any, name: str) -> dict[str, bool]:
-    """The command settings of a set. Without a far clip (Sit-And-Squat) the far sets are
-    the object removed, as in the paper: far_off = removed, far_on = removed + label on."""
+    """The command settings of a set. Without a far clip (Sit-And-Squat, whose no-contact
+    version is the chair removed rather than an inflated one) the far sets follow the near
+    keypoints with the object kept, as the paper evaluates them: far_off with the task
+    label off, far_on with it forced on."""
     far, flip = SETS[name]
     if far and cmd.num_clips < 2:
-        return {"far": False, "flip": False, "removed": True, "force_on": flip}
-    return {"far": far, "flip": flip, "removed": False, "force_on": False}
+        return {"far": False, "flip": not flip}
+    return {"far": far, "flip": flip}
 
 
 def start_set(env: ManagerBasedRLEnv, name: str) -> Any:
@@ -37,10 +39,7 @@ def start_set(env: ManagerBasedRLEnv, name: str) -> Any:
     spec = set_spec(cmd, name)
 
     def place(worlds: torch.Tensor) -> None:
-        cmd.start_episode(worlds, 0, far=spec["far"], flip=spec["flip"],
-                          removed=spec["removed"])
-        cmd.set_contact_override(1.0 if spec["force_on"] else None,
-                                 list(cmd.clip.metadata["target_bodies"]))
+        cmd.start_episode(worlds, 0, far=spec["far"], flip=spec["flip"])
 
     return start_episodes(env, place)
 
@@ -74,7 +73,6 @@ def run_set(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], name:
             rec["obj"].append(cmd.object_pose_w[0].clone())
             failed |= alive & dones & ~extras["time_outs"]
             alive &= ~dones
-    cmd.set_contact_override(None)
 
     def stack(k: str) -> np.ndarray:
         return torch.stack(rec[k]).cpu().numpy()

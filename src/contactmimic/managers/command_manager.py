@@ -49,6 +49,12 @@ class CommandTerm:
     def post_reset(self) -> None:
         """Called once the reset states are in the simulator and kinematics is fresh."""
 
+    def window_logs(self) -> dict[str, torch.Tensor]:
+        """Values of the last log window (one rollout) as a whole, not per episode, e.g.
+        the share of each kind of episode started in it; the env logs them under the
+        names given (on device: no host sync)."""
+        return {}
+
     def _resample(self, env_mask: torch.Tensor) -> None:
         raise NotImplementedError
 
@@ -85,4 +91,10 @@ class CommandManager:
         for name, term in self.terms.items():
             for k, v in term.reset(env_mask).items():
                 logs[f"Metrics/{name}/{k}"] = v
+        return logs
+
+    def window_logs(self) -> dict[str, torch.Tensor]:
+        logs: dict[str, torch.Tensor] = {}
+        for term in self.terms.values():
+            logs.update(term.window_logs())
         return logs

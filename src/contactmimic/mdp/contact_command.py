@@ -105,6 +105,10 @@ class ContactMotionCommand(MotionCommand):
         self._clip_inflation = torch.tensor([0.0, *self.far_inflations_m], device=dev)
         self.metrics["far_inflation_m"] = torch.zeros(n, device=dev)
         """Inflation of the followed far variant per world (0 near), logged per episode."""
+        self.episodes_started = torch.zeros(len(VARIANTS), device=dev)
+        """Episodes started per kind (``VARIANTS`` order) since the env was built."""
+        self._started_in_window = torch.zeros(len(VARIANTS), device=dev)
+        self._window_mix = torch.zeros(len(VARIANTS), device=dev)
 
     def _eval_far_index(self) -> int:
         if not self.far_inflations_m:
@@ -168,6 +172,27 @@ class ContactMotionCommand(MotionCommand):
             self.metrics[f"variant_{k}"].copy_((v & ~self.removed).float())
         self.metrics["variant_removed"].copy_(self.removed.float())
         self.metrics["far_inflation_m"].copy_(self._clip_inflation[self.clip_index])
+        started = torch.stack([self.metrics[f"variant_{v}"] for v in VARIANTS]) @ env_mask.float()
+        self._started_in_window.add_(started)
+        self.episodes_started.add_(started)
+
+    def window_logs(self) -> dict[str, torch.Tensor]:
+        """``Mix/<kind>``: the share of each kind of episode among those started in the
+        window (a rollout), what the policy was taught; a window without a start repeats
+        the last shares."""
+        total = self._started_in_window.sum()
+        mix = self._started_in_window / total.clamp(min=1.0)
+        self._window_mix.copy_(torch.where(total > 0, mix, self._window_mix))
+        self._started_in_window.zero_()
+        return {f"Mix/{v}": self._window_mix[i] for i, v in enumerate(VARIANTS)}
+
+    def configured_mix(self) -> dict[str, float]:
+        """The share of each kind of episode the probabilities give: removed p_remove; of
+        the rest, far p_far and flip p_flip independently."""
+        kept, far, flip = 1.0 - self.p_remove, self.p_far, self.p_flip
+        return {"near_on": kept * (1 - far) * (1 - flip), "near_off": kept * (1 - far) * flip,
+                "far_off": kept * far * (1 - flip), "far_on": kept * far * flip,
+                "removed": self.p_remove}
 
     def start_episode(self, env_mask: torch.Tensor, frame: int = 0, far: bool = False,
                       flip: bool = False, removed: bool = False) -> None:

@@ -14,7 +14,7 @@ from contactmimic.utils.math import matrix_first_two_columns, subtract_frame
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
-    from contactmimic.sim.object_view import ObjectView
+    from contactmimic.sim.object_view import DistanceKind, ObjectView
 
 
 def _cmd(env: ManagerBasedRLEnv, command_name: str) -> ContactMotionCommand:
@@ -33,9 +33,10 @@ def actual_contact(env: ManagerBasedRLEnv, threshold: float = 1.0) -> torch.Tens
     return _object(env).in_contact(threshold)
 
 
-def body_part_distance(env: ManagerBasedRLEnv) -> torch.Tensor:
-    """(N, B, P) d(b, p): gap between body b's collision geoms and part p (m)."""
-    return _object(env).distance()
+def body_part_distance(env: ManagerBasedRLEnv, kind: DistanceKind = "origin") -> torch.Tensor:
+    """(N, B, P) d(b, p) (m): ``origin`` from the origin of body b to the surface of part p
+    (the paper's), ``geometry`` the gap between b's collision geoms and part p."""
+    return _object(env).distance(kind)
 
 
 # observations ------------------------------------------------------------------
@@ -75,12 +76,20 @@ def contact_label_match(
 
 
 def contact_distance(
-    env: ManagerBasedRLEnv, command_name: str, sigma: float = 0.2, delta: float = 0.05
+    env: ManagerBasedRLEnv,
+    command_name: str,
+    sigma: float = 0.2,
+    delta: float = 0.05,
+    distance: DistanceKind = "origin",
 ) -> torch.Tensor:
-    """r_cd = mean over S+ of exp(-d^2 / 2 sigma^2) - fraction of S- closer than delta."""
+    """r_cd = mean over S+ of exp(-d^2 / 2 sigma^2) - fraction of S- closer than delta.
+
+    ``distance``: ``origin`` (default, the paper's d(b, p): body origin to part surface) or
+    ``geometry`` (the collision-geometry gap, which is ~0 wherever a body rests near a part,
+    so the keep-away half also fires where the reference itself passes close by)."""
     target = _cmd(env, command_name).target_labels
     return contact_math.contact_distance(
-        target, body_part_distance(env), sigma=sigma, delta=delta
+        target, body_part_distance(env, distance), sigma=sigma, delta=delta
     )
 
 

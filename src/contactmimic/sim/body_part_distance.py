@@ -15,9 +15,12 @@ minimum over (geom of b, primitive of p). The pose of each geom comes from its b
 ``xpos``/``xmat``, so the kernel runs after every kinematics pass (the physics step's last
 one and the one after reset writes).
 
-This is the distance the reference labels use (MuJoCo's ``mj_geomDistance`` below 1 cm,
-``retarget/labels.py``), not the body-origin distance, which stays 8-19 cm even when a body
-rests on a part (pelvis on a seat, wrists on a table).
+This is the ``geometry`` kind of d(b, p) (``ObjectView.distance("geometry")``): the
+distance the reference labels use (MuJoCo's ``mj_geomDistance`` below 1 cm,
+``retarget/labels.py``). The contact reward's default is the paper's ``origin`` kind, the
+distance of body b's origin from the part's surface (``sim/object_view.py``), which stays
+8-19 cm when a body rests on a part (pelvis on a seat, wrists on a table); this gap is ~0
+there, so a keep-away penalty on it also fires where the reference itself passes close by.
 """
 
 from __future__ import annotations

@@ -2,6 +2,13 @@
 and masked per-world writes), parking for removal, and its contacts with the robot
 (|F|(b, p) from the contact reduction, c(b, p), d(b, p)), batched on device.
 
+d(b, p) comes in two kinds. ``origin`` (the paper's, section 3.1, and the contact reward's
+default) is the distance of the origin of body b from the surface of part p, 0 inside it:
+the analytic part distance (``objects/distance.py``) of the contact bodies' positions, a
+few tensor ops computed when read. ``geometry`` is the gap between b's collision geoms and
+p's primitives (``sim/body_part_distance.py``, the distance the reference labels use): a
+warp kernel that runs after every kinematics pass once something has asked for it.
+
 The env builds one from ``EnvCfg.object`` once the scene is compiled; commands and terms
 read and move the object only through it, never through simulator addresses. Writes are
 ``torch.where`` over a boolean world mask into the simulator's persistent arrays, so they
@@ -15,10 +22,12 @@ the object's parts in definition order. A clip's labels must use the same axes;
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import Literal
 
 import torch
 
-from contactmimic.errors import ClipFormatError
+from contactmimic.errors import ClipFormatError, ContactMimicError
+from contactmimic.objects.distance import build_part_geometry
 from contactmimic.objects.mjcf import (
     free_joint_name,
     object_body_id,
@@ -32,6 +41,9 @@ from contactmimic.sim.body_part_distance import BodyPartDistance
 from contactmimic.sim.contact_reduction import GeomPairForceReducer
 from contactmimic.sim.object_contacts import object_slot_name
 from contactmimic.sim.simulator import Simulator
+
+DistanceKind = Literal["origin", "geometry"]
+DISTANCE_KINDS: tuple[str, ...] = ("origin", "geometry")
 
 
 class ObjectView:
@@ -70,8 +82,9 @@ class ObjectView:
         self.contact_body_ids = torch.tensor(
             [m.body(b).id for b in self.contact_bodies], device=dev)
         """(B,) model body ids of the contact bodies (rows of the contact arrays)."""
-        self._distance = BodyPartDistance(sim, obj, self.contact_bodies, body_geoms)
-        sim.add_kinematics_hook(self._distance.compute)
+        self._body_geoms = body_geoms
+        self._geometry_distance: BodyPartDistance | None = None
+        self._parts = build_part_geometry(obj, device=dev)
 
     # ------------------------------------------------------------------ pose
     @property
@@ -135,10 +148,27 @@ class ObjectView:
         """(N, B, P) contact impulse of one step, |F| dt (N s)."""
         return self.force() * dt
 
-    def distance(self) -> torch.Tensor:
-        """(N, B, P) gap (m) between the collision geoms of body b and the primitives of
-        part p, 0 where they overlap; current as of the last kinematics pass."""
-        return self._distance.value
+    def distance(self, kind: DistanceKind = "origin") -> torch.Tensor:
+        """(N, B, P) d(b, p) in metres, 0 where b is on or inside part p; current as of the
+        last kinematics pass. ``origin``: from the origin of body b to the surface of part
+        p (the paper's); ``geometry``: the gap between b's collision geoms and p's
+        primitives (the first call starts its kernel, which then runs after every
+        kinematics pass)."""
+        if kind == "origin":
+            sim = self.sim
+            points = sim.xpos[:, self.contact_body_ids]  # (N, B, 3)
+            pos = sim.xpos[:, self.body_id, None]
+            quat = sim.xquat[:, self.body_id, None]
+            return self._parts.distance(points, pos, quat).clamp(min=0.0)
+        if kind == "geometry":
+            if self._geometry_distance is None:
+                dist = BodyPartDistance(self.sim, self.cfg, self.contact_bodies, self._body_geoms)
+                dist.compute()
+                self.sim.add_kinematics_hook(dist.compute)
+                self._geometry_distance = dist
+            return self._geometry_distance.value
+        raise ContactMimicError(
+            f"unknown distance kind '{kind}'; use one of {', '.join(DISTANCE_KINDS)}")
 
     def check_label_axes(
         self, body_names: Sequence[str], part_names: Sequence[str], source: str

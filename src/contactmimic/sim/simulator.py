@@ -150,6 +150,9 @@ class Simulator:
         wp.synchronize_device(self.wp_device)
         self._bind_views()
         self._graphs: dict[str, Any] = {}
+        self.graph_epoch = 0
+        """Counts the changes to the work of a physics step (hooks, contact forces); a CUDA
+        graph captured at another epoch lacks them."""
         self._external_capture = False
         self._capture_stream: Any = None
         self._steps_since_check = 0
@@ -216,7 +219,7 @@ class Simulator:
             self._contact_ids = wp.array(np.arange(self.naconmax, dtype=np.int32), dtype=int)
             self._contact_force = wp.zeros(self.naconmax, dtype=wp.spatial_vector)
         self._contact_force_w = wp.to_torch(self._contact_force)
-        self._graphs.clear()
+        self.drop_graphs()
 
     @property
     def has_contact_forces(self) -> bool:
@@ -243,7 +246,7 @@ class Simulator:
         kinematics pass: at the end of each physics step and after each reset write. Graphs
         captured before are dropped (they lack the launch)."""
         self._kinematics_hooks.append(fn)
-        self._graphs.clear()
+        self.drop_graphs()
 
     def _contact_forces(self) -> None:
         if self._contact_force is None or self._contact_ids is None:
@@ -381,8 +384,11 @@ class Simulator:
         return capture.graph
 
     def drop_graphs(self) -> None:
-        """Forget the captured warp graphs (they are captured again on the next launch)."""
+        """Forget the captured warp graphs (they are captured again on the next launch) and
+        count the change in ``graph_epoch``, so that a graph captured around them (the env
+        step's) is captured again too."""
         self._graphs.clear()
+        self.graph_epoch += 1
 
     def clear_warmstart(self, env_mask: torch.Tensor) -> None:
         """Forget the solver warm start of reset worlds (their old contacts are gone)."""
