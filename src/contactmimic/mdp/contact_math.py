@@ -57,10 +57,21 @@ def contact_distance(target: torch.Tensor, distance: torch.Tensor, sigma: float 
                      delta: float = 0.05, valid: torch.Tensor | None = None) -> torch.Tensor:
     """r_cd = r+ + r-: r+ = mean over S+ of exp(-d^2 / (2 sigma^2)); r- = -(fraction of S-
     with d < delta)."""
-    pos, neg = _sets(target, valid)
-    d = distance.flatten(1)
-    r_pos = _rate(torch.exp(-(d**2) / (2.0 * sigma**2)), pos)
+    return (distance_attraction(target, distance, sigma, valid)
+            + distance_penalty(target, distance, delta, valid))
+
+
+def distance_attraction(target: torch.Tensor, distance: torch.Tensor, sigma: float = 0.2,
+                        valid: torch.Tensor | None = None) -> torch.Tensor:
+    """r+ = mean over S+ of exp(-d^2 / (2 sigma^2)) (1 over an empty S+)."""
+    pos, _ = _sets(target, valid)
+    return _rate(torch.exp(-(distance.flatten(1) ** 2) / (2.0 * sigma**2)), pos)
+
+
+def distance_penalty(target: torch.Tensor, distance: torch.Tensor, delta: float = 0.05,
+                     valid: torch.Tensor | None = None) -> torch.Tensor:
+    """r- = -(fraction of S- with d < delta) (0 over an empty S-)."""
+    _, neg = _sets(target, valid)
     n_neg = neg.sum(-1)
-    close = (d < delta).float()
-    r_neg = -torch.where(n_neg > 0, (close * neg).sum(-1) / n_neg.clamp(min=1.0), 0.0)
-    return r_pos + r_neg
+    close = (distance.flatten(1) < delta).float()
+    return -torch.where(n_neg > 0, (close * neg).sum(-1) / n_neg.clamp(min=1.0), 0.0)

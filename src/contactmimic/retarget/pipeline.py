@@ -19,7 +19,7 @@ from contactmimic.retarget.labels import extract_contact_labels, reference_conta
 from contactmimic.robots.g1 import constants as g1
 from contactmimic.sim.scene import SceneCfg, compile_scene
 
-CONTACT_GAP = 0.004
+CONTACT_GAP = 0.001
 """Distance the retargeter keeps between robot and object geoms: a contact rests 4 mm from
 the surface, inside the 1 cm label threshold, with no penetration."""
 

@@ -1,0 +1,130 @@
+"""How the reference itself scores on the contact rewards of its task.
+
+A robot held exactly on the near reference with its labels as the clip has them should
+score what a perfect policy scores: no "keep away" penalty (r_cd- = 0) and a label match
+near 1. Held on the same reference with the task labels flipped (the flip augmentation:
+same keypoints, contact commanded off), the contact it makes must cost it. A clip that
+fails the first check teaches the policy to leave the reference; one that fails the second
+cannot teach the label.
+
+Every world starts exactly on one frame of the clip (no reset noise), its servos aimed at
+that frame's joints, and the physics runs ``SETTLE_STEPS`` control steps: the retargeted
+reference keeps bodies a few millimetres off the object (the retargeting's clearance), so a
+labelled body takes a few tens of milliseconds to come to rest on it. The contact forces
+are then those of the reference pose resting on the object, and the terms are evaluated as
+the reward manager does (``mdp/contact_math.py``, the task's mode, d(b, p) from the body
+origin).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from contactmimic.mdp import contact_math
+
+
+@dataclass(frozen=True)
+class ReferenceScore:
+    task: str
+    frames: int
+    """Frames of the clip evaluated (evenly spread, first and last included)."""
+    label_match: float
+    """Mean r_lm on the near reference, labels as the clip has them."""
+    distance_penalty: float
+    """Mean r_cd- (<= 0) there: the share of unlabelled pairs whose body origin is closer
+    than delta to the part."""
+    flipped_frames: int
+    """Frames with a task label on (where the flip changes the command)."""
+    flipped_label_match: float
+    """Mean r_lm on those frames with the task labels flipped off."""
+    on_label_match: float
+    """Mean r_lm on the same frames with the labels on."""
+
+    @property
+    def passes(self) -> bool:
+        """r_cd- = 0 and r_lm >= 0.9 on the reference; the flip penalised."""
+        return (self.distance_penalty == 0.0 and self.label_match >= 0.9
+                and (self.flipped_frames == 0
+                     or self.flipped_label_match < self.on_label_match))
+
+    def row(self) -> str:
+        flip = (f"{self.flipped_label_match:.3f} (on {self.on_label_match:.3f}, "
+                f"{self.flipped_frames} frames)" if self.flipped_frames else "-")
+        return (f"| {self.task} | {self.frames} | {self.label_match:.3f} | "
+                f"{self.distance_penalty:.3f} | {flip} | {'yes' if self.passes else 'NO'} |")
+
+
+TABLE_HEAD = ("| task | frames | label match (>= 0.9) | r_cd- (= 0) | label match, task labels "
+              "flipped | passes |\n|---|---|---|---|---|---|")
+
+
+def _reward_params(env: Any) -> tuple[str, float, float, str]:
+    lm = env.cfg.rewards["contact_label_match"].params
+    cd = env.cfg.rewards["contact_distance"].params
+    return (lm.get("mode", "balanced"), float(lm.get("fp_weight", 1.0)),
+            float(cd.get("delta", 0.05)), cd.get("distance", "origin"))
+
+
+SETTLE_STEPS = 3
+"""Control steps (0.06 s at 50 Hz) a held reference pose gets to come to rest: a body 8 mm
+above a surface falls onto it in 40 ms."""
+
+
+def hold_on_reference(env: Any, frames: np.ndarray, flip: np.ndarray,
+                      settle_steps: int = SETTLE_STEPS) -> None:
+    """World i exactly on ``frames[i]`` of the near clip (``flip[i]``: task labels off),
+    servos at the reference joints, then ``settle_steps`` control steps of physics."""
+    cmd = env.command_manager.get_term("motion")
+    env.reset()
+    for f in np.unique(frames):
+        for fl in (False, True):
+            worlds = torch.as_tensor((frames == f) & (flip == fl), device=env.device)
+            if worlds.any():
+                cmd.start_episode(worlds, int(f), flip=fl)
+    env.refresh_after_state_write(torch.ones(env.num_envs, dtype=torch.bool, device=env.device))
+    env.robot.set_joint_targets(cmd.joint_pos)
+    for _ in range(settle_steps):
+        env.sim.step()
+
+
+def score_reference(env: Any, task: str) -> ReferenceScore:
+    """Score the near reference of ``env``'s clip on its contact rewards. ``env`` is the
+    task's env (no pushes, no terminations) with an even number of worlds: the first half
+    hold evenly spread frames with the clip's labels, the second half the same frames with
+    the task labels flipped."""
+    cmd = env.command_manager.get_term("motion")
+    n = env.num_envs // 2
+    frames = np.linspace(0, cmd.num_frames - 1, n).round().astype(int)
+    flip = np.repeat([False, True], n)
+    hold_on_reference(env, np.tile(frames, 2), flip)
+    mode, fp_weight, delta, kind = _reward_params(env)
+    target = cmd.target_labels
+    actual = env.object.in_contact()
+    lm = contact_math.label_match(target, actual, mode=mode, fp_weight=fp_weight)
+    penalty = contact_math.distance_penalty(target, env.object.distance(kind), delta)
+    task_on = (cmd.orig_labels[torch.as_tensor(frames, device=env.device)]
+               * cmd.task_mask).flatten(1).amax(1) > 0
+    on, off = lm[:n], lm[n:]
+    k = int(task_on.sum())
+    return ReferenceScore(
+        task=task, frames=n,
+        label_match=float(on.mean()), distance_penalty=float(penalty[:n].mean()),
+        flipped_frames=k,
+        flipped_label_match=float(off[task_on].mean()) if k else float("nan"),
+        on_label_match=float(on[task_on].mean()) if k else float("nan"))
+
+
+def reference_env(task: str, frames: int = 16, device: str = "cpu", **options: Any) -> Any:
+    """The task's env for ``score_reference``: 2 x ``frames`` worlds, no pushes, no
+    terminations (a held robot must not be reset)."""
+    from contactmimic.registry import get_task
+
+    spec = get_task(task)
+    cfg = spec.env_cfg(**options)
+    cfg.events = {k: v for k, v in cfg.events.items() if v.mode != "interval"}
+    cfg.terminations = {}
+    return spec.make_env(cfg, num_envs=2 * frames, device=device)

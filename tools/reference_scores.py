@@ -1,0 +1,44 @@
+"""Print how the reference of each contact task scores on its own contact rewards.
+
+    python tools/reference_scores.py                 # every shipped motion
+    python tools/reference_scores.py --task Pick-Up-Box --frames 32
+    python tools/reference_scores.py --task Contact-Clip --clip data/my/NAME.npz
+
+A robot held exactly on the near reference should score r_cd- = 0 and a label match >= 0.9,
+and be penalised when the task labels are flipped (``eval/reference_score.py``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from contactmimic.cli.common import default_warp_cache
+from contactmimic.eval.reference_score import TABLE_HEAD, reference_env, score_reference
+
+MOTIONS = ("Sit-And-Squat", "Sit-Front-Table", "Lean-Backrest-I", "Lean-Backrest-II",
+           "Step-Foot-Chair", "Sit-On-Table", "Lean-Against-Table", "Kick-Chair",
+           "Pick-Up-Box", "Wipe-Whiteboard")
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--task", action="append", default=None, help="task id (repeatable)")
+    p.add_argument("--clip", default=None, help="Contact-Clip: the clip to score")
+    p.add_argument("--frames", type=int, default=16, help="frames per clip (>= 1)")
+    args = p.parse_args()
+    if args.frames < 1:
+        p.error(f"--frames must be at least 1 (got {args.frames})")
+    default_warp_cache()
+    options = {"clip": args.clip} if args.clip else {}
+    print(TABLE_HEAD)
+    ok = True
+    for task in args.task or MOTIONS:
+        score = score_reference(reference_env(task, args.frames, **options), task)
+        print(score.row(), flush=True)
+        ok &= score.passes
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
