@@ -1,5 +1,6 @@
 """Shared fixtures. The warp kernel cache is pointed at the repository before anything
-imports warp, so CPU kernels compile once (~minutes on a 2-core CI box) and are reused."""
+imports warp, so CPU kernels compile once (~minutes on a 2-core CI box) and are reused;
+MuJoCo's offscreen GL backend is chosen before anything imports mujoco (EGL, as cm-play)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 os.environ.setdefault("WARP_CACHE_PATH", str(REPO / ".warp_cache"))
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 import pytest  # noqa: E402
 import torch  # noqa: E402

@@ -90,6 +90,14 @@ def test_truncated_checkpoint_is_one_line_and_keeps_the_run(
     before = folder_state(folder)
     line = cli_error(monkeypatch, capsys, tool, folder / "model_1.pt")
     assert "model_1.pt is not a readable checkpoint" in line and "truncated" in line
+    # our words first; the library's message comes after them whole, ending the line
+    ours, _, theirs = line.partition(" (torch said: ")
+    assert "pass a model_N.pt or resume.pt" in ours and theirs.endswith(")")
+    try:
+        torch.load(folder / "model_1.pt", weights_only=False)
+    except Exception as exc:  # what torch says, every word of it
+        words = " ".join(ln.strip() for ln in str(exc).splitlines() if ln.strip())
+        assert theirs == f"{type(exc).__name__}: {words})"
     assert folder_state(folder) == before  # nothing rewritten, resume.pt still loads
     assert torch.load(folder / RESUME_FILE, weights_only=False)["iter"] == 0
 

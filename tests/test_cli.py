@@ -274,3 +274,40 @@ def test_sigterm_saves_a_checkpoint_and_says_where(tmp_path: Path) -> None:
     meta = json.loads((run_dir / "run.json").read_text())
     assert meta["interrupted"] == "SIGTERM" and meta["iterations"] == 1
     assert (run_dir / "env_cfg.json").is_file() and list(run_dir.glob("events.out.tfevents.*"))
+
+
+COUNT_OPTIONS = [
+    ("contactmimic.cli.train", "--num-envs", "0", "1 or more"),
+    ("contactmimic.cli.train", "--num-envs", "-3", "1 or more"),
+    ("contactmimic.cli.train", "--max-iterations", "0", "1 or more"),
+    ("contactmimic.cli.train", "--save-interval", "ten", "not a whole number"),
+    ("contactmimic.cli.train", "--contacts-per-world", "0", "1 or more"),
+    ("contactmimic.cli.train", "--constraints-per-world", "-1", "1 or more"),
+    ("contactmimic.cli.train", "--seed", "-1", "from 0 to 4294967295"),
+    ("contactmimic.cli.play", "--num-envs", "0", "1 or more"),
+    ("contactmimic.cli.play", "--steps", "0", "1 or more"),
+    ("contactmimic.cli.play", "--port", "70000", "from 1 to 65535"),
+    ("contactmimic.cli.eval", "--episodes", "0", "1 or more"),
+    ("contactmimic.cli.eval", "--max-steps", "0", "1 or more"),
+]
+
+
+@pytest.mark.parametrize(("module", "option", "value", "accepted"), COUNT_OPTIONS)
+def test_count_options_are_checked_before_anything_is_written(
+    tmp_path: Path, module: str, option: str, value: str, accepted: str
+) -> None:
+    """A count out of range is one error line naming the option and the accepted range;
+    nothing is built or written (no run folder)."""
+    extra = ["--log-dir", str(tmp_path / "logs")] if module.endswith("train") else []
+    line = one_error_line(run(module, option, value, *extra, cwd=tmp_path, timeout=120))
+    assert option in line and accepted in line, line
+    assert not (tmp_path / "logs").exists()
+
+
+def test_tool_counts_are_checked_too() -> None:
+    for tool, option, value in (("import_humoto.py", "--max-frames", "0"),
+                                ("bench_env.py", "--num-envs", "0"),
+                                ("show_clip.py", "--port", "0")):
+        proc = subprocess.run([sys.executable, str(REPO / "tools" / tool), "x", option, value],
+                              capture_output=True, text=True, timeout=120, cwd=REPO)
+        assert option in one_error_line(proc)

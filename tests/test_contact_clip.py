@@ -94,6 +94,11 @@ def test_import_writes_clip_far_variants_timeline_and_report(imported: Path) -> 
     report = json.loads((imported.parent / "reach_report.json").read_text())
     assert report["max_penetration_m"] <= 0.005
     assert set(report["far"]) == set(meta["far_variants"].values())
+    # the report scores the reference on its own contact rewards, and says it in Markdown
+    score = report["reference_score"]
+    assert score["frames"] == 8 and score["distance_penalty"] <= 0.0
+    assert 0.0 <= score["label_match"] <= 1.0 and isinstance(score["passes"], bool)
+    assert "on its own contact rewards" in (imported.parent / "reach_report.md").read_text()
 
 
 def test_object_is_fitted_boxes_per_part(imported: Path) -> None:

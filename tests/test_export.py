@@ -50,3 +50,21 @@ def test_onnx_actions_match_the_torch_policy(tracking_env: ManagerBasedRLEnv,
     np.testing.assert_allclose(got, expected, rtol=1e-4, atol=1e-5)
     meta = {p.key: p.value for p in onnx.load(str(path)).metadata_props}
     assert len(json.loads(meta["action_scale"])) == 29 and meta["task"] == TASK
+
+
+def test_the_rsl_rl_floor_has_the_export_call_we_make() -> None:
+    """``rl/export.py`` calls ``as_onnx()`` with no argument, which rsl-rl-lib declares so from
+    5.5.2 on (5.0-5.5.1: ``as_onnx(self, verbose)``): the declared floor must not admit the
+    older releases, and the installed one must take the call."""
+    import inspect
+    import re
+    from pathlib import Path
+
+    from rsl_rl.models.mlp_model import MLPModel
+
+    text = (Path(__file__).resolve().parents[1] / "pyproject.toml").read_text()
+    floor = re.search(r'"rsl-rl-lib>=([0-9.]+),<6"', text)
+    assert floor is not None, "rsl-rl-lib is declared as >=X,<6"
+    assert tuple(int(x) for x in floor.group(1).split(".")) >= (5, 5, 2)
+    params = inspect.signature(MLPModel.as_onnx).parameters
+    assert all(p.default is not p.empty for n, p in params.items() if n != "self")

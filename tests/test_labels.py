@@ -17,8 +17,10 @@ from contactmimic.retarget.labels import (
     conditioning_labels,
     contact_counts,
     contact_distances,
+    extend_over_approach,
     extract_contact_labels,
     labels_from_distances,
+    origin_distances,
     reference_contact_report,
 )
 from contactmimic.robots.g1 import constants as g1
@@ -158,3 +160,29 @@ def test_bad_inputs_raise_clear_errors(fixed_model: mujoco.MjModel) -> None:
         extract_contact_labels(
             fixed_model, seat_gap_pose(0.0)[None], CHAIR, object_pose=np.zeros(3)
         )
+
+
+def test_origin_distance_is_the_pelvis_height_over_the_seat(fixed_model: mujoco.MjModel) -> None:
+    """d(b, p) from the body origin, by hand: the pelvis origin sits PELVIS_DROP above the
+    bottom of its capsule, so over the seat it is PELVIS_DROP + gap above the seat's top."""
+    qpos = np.stack([seat_gap_pose(0.005), seat_gap_pose(0.02)])
+    d = origin_distances(fixed_model, qpos, CHAIR)
+    assert d.shape == (2, len(g1.CONTACT_BODIES), 3)
+    assert d[:, PELVIS, SEAT] == pytest.approx([PELVIS_DROP + 0.005, PELVIS_DROP + 0.02],
+                                               abs=1e-6)
+
+
+def test_approach_and_release_are_labelled_with_their_contact() -> None:
+    """By hand, one body and two parts over 8 frames: the run of frames whose origin stays
+    within 5 cm of part 0 and holds a labelled frame is labelled, except where the body
+    touches part 1; a run within 5 cm with no contact in it stays unlabelled."""
+    labels = np.zeros((8, 1, 2), dtype=np.uint8)
+    labels[3, 0, 0] = 1  # contact with part 0 at frame 3
+    labels[1, 0, 1] = 1  # and with part 1 at frame 1
+    d = np.full((8, 1, 2), 0.2)
+    d[1:6, 0, 0] = [0.04, 0.03, 0.0, 0.02, 0.045]  # approach 1-2, contact 3, release 4-5
+    d[7, 0, 0] = 0.01  # near again at the end, without contact
+    out = extend_over_approach(labels, d, approach=0.05)
+    assert out[:, 0, 0].tolist() == [0, 0, 1, 1, 1, 1, 0, 0]  # frame 1 is on part 1
+    assert out[:, 0, 1].tolist() == labels[:, 0, 1].tolist()
+    assert extend_over_approach(labels, d, approach=0.0).tolist() == labels.tolist()

@@ -58,3 +58,26 @@ def test_no_writer_prints_nothing(capsys: pytest.CaptureFixture[str]) -> None:
     logger.writer = None  # another rank of a distributed run
     _log(logger, 0)
     assert capsys.readouterr().out == ""
+
+
+def test_progress_bars_only_on_a_terminal_and_not_when_quiet(monkeypatch) -> None:
+    import io
+    import sys
+
+    from contactmimic.utils.progress import progress_bar
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    monkeypatch.setattr(sys, "stderr", io.StringIO())  # a pipe or a log file
+    assert progress_bar(10, "x").disable
+    term = Terminal()
+    monkeypatch.setattr(sys, "stderr", term)
+    bar = progress_bar(10, "eval near_on", unit="step")
+    assert not bar.disable
+    bar.update(4)
+    bar.close()
+    shown = term.getvalue()
+    assert "eval near_on" in shown and "4/10" in shown and "<" in shown  # elapsed<remaining
+    assert progress_bar(10, "x", quiet=True).disable

@@ -15,13 +15,13 @@ the robot at its keyframe, three ways:
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import datetime
 import json
 from pathlib import Path
 
 from contactmimic.bench.timing import device_name, timed
+from contactmimic.cli.args import Parser, count
 from contactmimic.cli.common import default_warp_cache
 from contactmimic.envs.rl_env import env_contact_slots, env_scene
 from contactmimic.registry import get_task
@@ -32,12 +32,12 @@ from contactmimic.sim.simulator import Simulator, resolve_device
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = Parser(description=__doc__.splitlines()[0])
     p.add_argument("--task", default="Sit-And-Squat")
-    p.add_argument("--num-envs", type=int, default=64)
+    p.add_argument("--num-envs", type=count(), default=64)
     p.add_argument("--device", default=None)
-    p.add_argument("--steps", type=int, default=100)
-    p.add_argument("--warmup", type=int, default=10)
+    p.add_argument("--steps", type=count(), default=100)
+    p.add_argument("--warmup", type=count(0), default=10)
     p.add_argument("--json", default=None, help="write the result as JSON here")
     args = p.parse_args()
     default_warp_cache()  # warp reads it when it initialises, at the first kernel

@@ -20,7 +20,6 @@ gives the 1-GPU figure in the same form:
 
 from __future__ import annotations
 
-import argparse
 import datetime
 import json
 import time
@@ -29,19 +28,20 @@ from pathlib import Path
 import torch
 
 from contactmimic.bench.timing import device_name, slowest, start_together, sync, timed
+from contactmimic.cli.args import Parser, count
 from contactmimic.cli.common import checkout_commit, default_warp_cache
 from contactmimic.registry import get_task
 from contactmimic.rl.distributed import setup_distributed
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = Parser(description=__doc__.splitlines()[0])
     p.add_argument("--task", default="Track-Stand-Squat")
-    p.add_argument("--num-envs", type=int, default=64)
+    p.add_argument("--num-envs", type=count(), default=64)
     p.add_argument("--device", default=None)
-    p.add_argument("--steps", type=int, default=100)
-    p.add_argument("--warmup", type=int, default=10)
-    p.add_argument("--ppo-iterations", type=int, default=0)
+    p.add_argument("--steps", type=count(), default=100)
+    p.add_argument("--warmup", type=count(0), default=10)
+    p.add_argument("--ppo-iterations", type=count(0), default=0)
     p.add_argument("--append-md", default=None, help="append a result row to this Markdown file")
     p.add_argument("--json", default=None, help="write the result as JSON here")
     p.add_argument("--commit", default=None, help="commit to record (default: git's HEAD)")

@@ -14,7 +14,6 @@ is the env's policy rate (50 Hz); a factor of 1 or more means the viewer keeps u
 
 from __future__ import annotations
 
-import argparse
 import datetime
 import json
 import os
@@ -25,6 +24,7 @@ from pathlib import Path
 import torch
 
 from contactmimic.bench.timing import device_name
+from contactmimic.cli.args import Parser, count
 from contactmimic.cli.common import checkout_commit, default_warp_cache, quiet_stdout
 from contactmimic.registry import get_task
 
@@ -76,13 +76,13 @@ def time_viewer_loop(task: str, physics: str, steps: int, warmup: int) -> dict:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = Parser(description=__doc__.splitlines()[0])
     p.add_argument("--task", default="Sit-And-Squat")
     p.add_argument("--physics", nargs="+", default=["mujoco", "mujoco-warp"],
                    choices=["mujoco", "mujoco-warp"])
-    p.add_argument("--steps", type=int, default=200)
-    p.add_argument("--warmup", type=int, default=10)
-    p.add_argument("--threads", type=int, default=1,
+    p.add_argument("--steps", type=count(), default=200)
+    p.add_argument("--warmup", type=count(0), default=10)
+    p.add_argument("--threads", type=count(), default=1,
                    help="torch CPU threads (cm-play --viewer uses 1 on the CPU)")
     p.add_argument("--append-md", default=None, help="append result rows to this Markdown file")
     p.add_argument("--json", default=None, help="write the results as JSON here")

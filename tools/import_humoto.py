@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from contactmimic.cli.args import Parser, count, positive_float
 from contactmimic.errors import ContactMimicError
 from contactmimic.retarget import humoto
 
@@ -218,7 +219,10 @@ def write_contact_clips(path: Path, data: dict[str, Any], args: argparse.Namespa
     from contactmimic.retarget import humoto_clip
     from contactmimic.retarget.humoto_fit import FitCfg, object_from_mesh
     from contactmimic.robots.g1 import constants as g1
+    from contactmimic.utils.progress import progress_bar
 
+    bar = progress_bar(5, f"import {path.stem}", unit="stage", quiet=args.quiet)
+    bar.set_postfix_str("fitting the object")
     track = _track(data, args.max_frames)
     T = track.num_frames
     name = data["object"]
@@ -244,6 +248,8 @@ def write_contact_clips(path: Path, data: dict[str, Any], args: argparse.Namespa
         f"object {obj.name}",
         "humoto": info,
     }
+    bar.update(1)
+    bar.set_postfix_str("retargeting, labels, far variants")
     clips = humoto_clip.build_clips(
         track,
         obj,
@@ -253,22 +259,42 @@ def write_contact_clips(path: Path, data: dict[str, Any], args: argparse.Namespa
         target=target,
         inflations=args.far_cm,
     )
+    bar.update(1)
+    bar.set_postfix_str("writing the clips")
     path.parent.mkdir(parents=True, exist_ok=True)
     save_clip(clips.original, path)
     for delta, far in clips.far.items():
         save_clip(far, path.with_name(humoto_clip.far_clip_name(path.stem, delta)))
-    sys.path.insert(0, str(REPO / "tools"))
-    from show_clip import plot_timeline
+    from contactmimic.viewer.clip_media import plot_timeline
 
+    bar.update(1)
+    bar.set_postfix_str("label timeline")
     plot_timeline(clips.original, path.with_name(f"{path.stem}_timeline.png"))
+    bar.update(1)
+    bar.set_postfix_str("reference on its own rewards")
+    clips.report["reference_score"] = reference_score(path)
+    bar.update(1)
+    bar.close()
     report = humoto_clip.write_report(clips.report, path)
     print(humoto_clip.report_markdown(clips.report, path.name))
     print(f"wrote {report} and {report.with_suffix('.json').name}")
     return load_clip(path, expected_joint_names=g1.JOINT_NAMES)
 
 
+def reference_score(path: Path) -> dict[str, Any]:
+    """How the written clip's reference scores on its own contact rewards, trained as
+    ``Contact-Clip`` (``eval/reference_score.py``): held on the near reference it should get
+    r_cd- = 0 and a label match >= 0.9, and be penalised with its task labels flipped."""
+    from dataclasses import asdict
+
+    from contactmimic.eval.reference_score import reference_env, score_reference
+
+    score = score_reference(reference_env("Contact-Clip", 8, clip=str(path)), "Contact-Clip")
+    return {**asdict(score), "passes": score.passes}
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = Parser(description=__doc__.splitlines()[0])
     p.add_argument("glb", type=Path, help="HUMOTO sequence .glb")
     p.add_argument("--out", type=Path, help="clip to write (format v1 .npz)")
     p.add_argument(
@@ -284,7 +310,8 @@ def build_parser() -> argparse.ArgumentParser:
         default="cm",
         help="length unit of the file (HUMOTO: cm, the default)",
     )
-    p.add_argument("--fps-out", type=float, default=50.0, help="output frame rate (default 50)")
+    p.add_argument("--fps-out", type=positive_float, default=50.0,
+                   help="output frame rate (default 50)")
     p.add_argument(
         "--fps-in",
         type=float,
@@ -312,9 +339,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--target", default=None, metavar="BODY:PART,...",
                    help="target contact pairs (default: every pair labelled in >= 5%% of the "
                    "frames), e.g. right_wrist_yaw:top; the far variants inflate these parts")
-    p.add_argument("--density", type=float, default=500.0,
+    p.add_argument("--density", type=positive_float, default=500.0,
                    help="density of the object's fitted boxes in kg/m^3 (default 500: wood)")
-    p.add_argument("--max-boxes", type=int, default=8,
+    p.add_argument("--max-boxes", type=count(), default=8,
                    help="boxes per part at most (default 8; one per connected piece)")
     fixed = p.add_mutually_exclusive_group()
     fixed.add_argument("--fixed", dest="fixed", action="store_const", const=True, default=None,
@@ -326,9 +353,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="inflations of the far variants in cm (default 5,7.5,10); '' for none")
     p.add_argument("--body-only", action="store_true",
                    help="retarget the bare body: no object limits, labels or far variants")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument(
         "--max-frames",
-        type=int,
+        type=count(),
         default=None,
         help="retarget only the first N output frames (quick checks)",
     )

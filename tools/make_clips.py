@@ -7,16 +7,17 @@ contact-label timelines and the table in data/humoto_clips/README.md.
 
 from __future__ import annotations
 
-import argparse
 import json
 import re
 import sys
 from pathlib import Path
 
+from contactmimic.cli.args import Parser
 from contactmimic.motion.clip import save_clip
 from contactmimic.motion.far_variants import EVAL_INFLATION_M, far_clip_stem
 from contactmimic.retarget.motions import MOTIONS
 from contactmimic.retarget.pipeline import author, far_key
+from contactmimic.utils.progress import progress_bar
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -62,18 +63,21 @@ def short(body: str) -> str:
 
 
 def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = Parser(description=__doc__.splitlines()[0])
     p.add_argument("motions", nargs="*", default=list(MOTIONS))
     p.add_argument("--no-timelines", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     args = p.parse_args()
+    unknown = [n for n in args.motions if n not in MOTIONS]
+    if unknown:
+        print(f"error: unknown motion {unknown[0]!r}; choose from {', '.join(MOTIONS)}",
+              file=sys.stderr)
+        return 2
     report_path = OUT / "report.json"
     reports = json.loads(report_path.read_text()) if report_path.exists() else {}
+    bar = progress_bar(len(args.motions), "clips", unit="motion", quiet=args.quiet)
     for name in args.motions:
-        if name not in MOTIONS:
-            print(
-                f"error: unknown motion {name!r}; choose from {', '.join(MOTIONS)}", file=sys.stderr
-            )
-            return 2
+        bar.set_description(name)
         clips = author(MOTIONS[name]())
         base = snake(name)
         for stale in [*OUT.glob(f"{base}_far*.npz"), *OUT.glob(f"timelines/{base}_far*.png")]:
@@ -89,11 +93,10 @@ def main() -> int:
                 stem = far_clip_stem(base, EVAL_INFLATION_M)
                 plot_timeline(clips.far[EVAL_INFLATION_M], OUT / "timelines" / f"{stem}.png")
         reports[name] = clips.report
-        print(
-            f"{name}: Ref {clips.report['ref_contact_bodies']:.2f}, "
-            f"penetration {clips.report['max_penetration_m']:.3f} m",
-            flush=True,
-        )
+        bar.write(f"{name}: Ref {clips.report['ref_contact_bodies']:.2f}, "
+                  f"penetration {clips.report['max_penetration_m']:.3f} m")
+        bar.update(1)
+    bar.close()
     ordered = {k: reports[k] for k in MOTIONS if k in reports}
     report_path.write_text(json.dumps(ordered, indent=2, default=float))
     readme = OUT / "README.md"

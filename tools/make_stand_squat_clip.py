@@ -12,13 +12,13 @@ centre of mass is over the middle of the soles. Velocities are central finite di
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from contactmimic.cli.args import Parser, positive_float
 from contactmimic.errors import ContactMimicError
 from contactmimic.motion.clip import MotionClip, default_metadata, load_clip, save_clip
 from contactmimic.motion.fk import clip_from_poses
@@ -197,9 +197,9 @@ def make_clip(duration: float) -> MotionClip:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = Parser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("data/humoto_clips/stand_squat.npz"))
-    parser.add_argument("--duration", type=float, default=8.0, help="seconds (default 8)")
+    parser.add_argument("--duration", type=positive_float, default=8.0, help="seconds (default 8)")
     args = parser.parse_args(argv)
     try:
         path = save_clip(make_clip(args.duration), args.out)

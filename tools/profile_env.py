@@ -6,7 +6,6 @@
 
 from __future__ import annotations
 
-import argparse
 import collections
 import time
 import traceback
@@ -15,6 +14,7 @@ import torch
 from torch.profiler import ProfilerActivity, profile
 from torch.utils._python_dispatch import TorchDispatchMode
 
+from contactmimic.cli.args import Parser, count
 from contactmimic.cli.common import default_warp_cache
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.registry import get_task
@@ -54,12 +54,12 @@ def count_ops(env: ManagerBasedRLEnv, act: torch.Tensor, rows: int) -> None:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser()
+    p = Parser()
     p.add_argument("--task", default="Track-Stand-Squat")
-    p.add_argument("--num-envs", type=int, default=64)
+    p.add_argument("--num-envs", type=count(), default=64)
     p.add_argument("--device", default=None)
-    p.add_argument("--steps", type=int, default=10)
-    p.add_argument("--rows", type=int, default=30)
+    p.add_argument("--steps", type=count(), default=10)
+    p.add_argument("--rows", type=count(), default=30)
     p.add_argument(
         "--count-ops",
         action="store_true",

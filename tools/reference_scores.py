@@ -10,9 +10,9 @@ and be penalised when the task labels are flipped (``eval/reference_score.py``).
 
 from __future__ import annotations
 
-import argparse
 import sys
 
+from contactmimic.cli.args import Parser, count
 from contactmimic.cli.common import default_warp_cache
 from contactmimic.eval.reference_score import TABLE_HEAD, reference_env, score_reference
 
@@ -22,13 +22,11 @@ MOTIONS = ("Sit-And-Squat", "Sit-Front-Table", "Lean-Backrest-I", "Lean-Backrest
 
 
 def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = Parser(description=__doc__.splitlines()[0])
     p.add_argument("--task", action="append", default=None, help="task id (repeatable)")
     p.add_argument("--clip", default=None, help="Contact-Clip: the clip to score")
-    p.add_argument("--frames", type=int, default=16, help="frames per clip (>= 1)")
+    p.add_argument("--frames", type=count(), default=16, help="frames per clip (>= 1)")
     args = p.parse_args()
-    if args.frames < 1:
-        p.error(f"--frames must be at least 1 (got {args.frames})")
     default_warp_cache()
     options = {"clip": args.clip} if args.clip else {}
     print(TABLE_HEAD)

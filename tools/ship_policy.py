@@ -7,15 +7,15 @@ holds): what ``cm-play --policy`` and ``cm-eval --policy`` load on a CPU with no
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
+from contactmimic.cli.args import Parser
 from contactmimic.cli.common import run_cli
 from contactmimic.rl.ship import ship_run
 
 
 def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = Parser(description=__doc__.splitlines()[0])
     p.add_argument("run", type=Path, help="a cm-train run folder")
     p.add_argument("--checkpoint", type=Path, default=None, help="default: the latest")
     p.add_argument("--out", type=Path, default=None, help="default: policies/<Task>")

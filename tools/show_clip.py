@@ -9,13 +9,13 @@ it with its labels and far variant.
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from contactmimic.cli.args import PORT, Parser
 from contactmimic.errors import ContactMimicError
 from contactmimic.motion.clip import load_clip
 from contactmimic.robots.g1 import constants as g1
@@ -25,14 +25,14 @@ from contactmimic.viewer.server import DEFAULT_HOST, DEFAULT_PORT
 
 
 def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = Parser(description=__doc__.splitlines()[0])
     p.add_argument("clip", type=Path)
     p.add_argument("--video", type=Path, default=None)
     p.add_argument("--timeline", type=Path, default=None)
     p.add_argument("--viewer", action="store_true", help="serve a web page to scrub the clip")
     p.add_argument("--host", default=DEFAULT_HOST,
                    help="viewer address (default: this machine only; 0.0.0.0 exposes it)")
-    p.add_argument("--port", type=int, default=DEFAULT_PORT)
+    p.add_argument("--port", type=PORT, default=DEFAULT_PORT)
     args = p.parse_args()
     try:
         if args.viewer:

@@ -8,18 +8,18 @@ python tools/summarize_run.py logs/sit_and_squat/<run> --per-step \
 
 from __future__ import annotations
 
-import argparse
 import json
 from pathlib import Path
 
+from contactmimic.cli.args import Parser, count
 from contactmimic.cli.common import run_cli
 from contactmimic.eval.training_curve import DEFAULT_TAGS, run_curve
 
 
 def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = Parser(description=__doc__.splitlines()[0])
     p.add_argument("run_dir", type=Path)
-    p.add_argument("--every", type=int, default=50)
+    p.add_argument("--every", type=count(), default=50)
     p.add_argument("--tags", nargs="*", default=list(DEFAULT_TAGS))
     p.add_argument("--json", type=Path, default=None)
     p.add_argument("--per-step", action="store_true",

@@ -8,12 +8,13 @@ import json
 from pathlib import Path
 from typing import Any
 
+from contactmimic.cli.args import SEED, Parser, count
 from contactmimic.cli.common import default_warp_cache, init_warp, run_cli
 from contactmimic.errors import CheckpointError
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="cm-eval", description=__doc__)
+    p = Parser(prog="cm-eval", description=__doc__)
     p.add_argument("--checkpoint", default=None, help="model_N.pt of a contact task run")
     p.add_argument("--policy", default=None,
                    help="a shipped policy folder (policies/<Task>) instead of --checkpoint")
@@ -22,16 +23,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--all", default=None, metavar="RUNS_DIR",
                    help="evaluate the latest checkpoint of every run under RUNS_DIR")
     p.add_argument("--probe", action="store_true", help="also run the linear probe")
-    p.add_argument("--episodes", type=int, default=16, help="episodes per trajectory set")
+    p.add_argument("--episodes", type=count(), default=16, help="episodes per trajectory set")
     p.add_argument("--out", default=None, help="output folder (default: <run>/eval)")
     p.add_argument("--results-md", default=None,
                    help="with --all: write the combined tables here (e.g. docs/results.md)")
     p.add_argument("--device", default=None, help="cuda, cuda:N or cpu")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--max-steps", type=int, default=None,
+    p.add_argument("--seed", type=SEED, default=0)
+    p.add_argument("--max-steps", type=count(), default=None,
                    help="cap the steps per episode (default: the whole clip; for quick checks)")
     p.add_argument("--no-terminations", action="store_true",
                    help="run every episode to the end of the clip")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress bars (they show only on a terminal anyway)")
     p.add_argument("--obs-noise", action="store_true",
                    help="keep the training observation noise (default: off, so tables "
                         "move only with the policy and the seed)")
@@ -46,8 +49,9 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
 
     from contactmimic.eval.metrics import summarize
     from contactmimic.eval.probe import ProbeRecorder
-    from contactmimic.eval.rollout import SETS, run_set
+    from contactmimic.eval.rollout import SETS, run_set, set_steps
     from contactmimic.sim.simulator import resolve_device
+    from contactmimic.utils.progress import progress_bar
 
     device = resolve_device(args.device)
     init_warp(device)
@@ -67,8 +71,10 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
     probe = ProbeRecorder(loaded.actor) if args.probe else None
     sets, ref = {}, {}
     for name in SETS:
-        rollout = run_set(env, loaded.policy, name, key_joint, max_steps=args.max_steps,
-                          on_step=probe.after_policy if probe else None)
+        with progress_bar(set_steps(cmd, args.max_steps), f"{spec.name} {name} "
+                          f"({args.episodes} episodes)", quiet=args.quiet) as bar:
+            rollout = run_set(env, loaded.policy, name, key_joint, max_steps=args.max_steps,
+                              on_step=probe.after_policy if probe else None, progress=bar)
         sets[name] = summarize(rollout)
         ref[name] = _reference_count(cmd, name)
     result = {"task": spec.name, "checkpoint": str(ckpt), "episodes": args.episodes,

@@ -8,18 +8,19 @@ import dataclasses
 import os
 from pathlib import Path
 
+from contactmimic.cli.args import PORT, Parser, count
 from contactmimic.cli.common import default_warp_cache, init_warp, run_cli
 from contactmimic.errors import CheckpointError
 from contactmimic.viewer.server import DEFAULT_HOST, DEFAULT_PORT
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="cm-play", description=__doc__)
+    p = Parser(prog="cm-play", description=__doc__)
     p.add_argument("--checkpoint", default=None, help="model_N.pt inside a cm-train run folder")
     p.add_argument("--policy", default=None,
                    help="a shipped policy folder (policies/<Task>) instead of --checkpoint")
-    p.add_argument("--num-envs", type=int, default=1)
-    p.add_argument("--steps", type=int, default=500, help="control steps to run")
+    p.add_argument("--num-envs", type=count(), default=1)
+    p.add_argument("--steps", type=count(), default=500, help="control steps to run")
     p.add_argument("--device", default=None, help="cuda, cuda:N or cpu (default: cuda if present)")
     p.add_argument("--video", default=None, help="write an MP4 of world 0 here")
     p.add_argument("--export-onnx", default=None, help="write the policy as ONNX here")
@@ -34,11 +35,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--host", default=DEFAULT_HOST,
                    help="viewer address (default: this machine only; 0.0.0.0 to reach it "
                    "from other machines)")
-    p.add_argument("--port", type=int, default=DEFAULT_PORT, help="viewer port")
+    p.add_argument("--port", type=PORT, default=DEFAULT_PORT, help="viewer port")
     p.add_argument("--physics", choices=("mujoco-warp", "mujoco"), default=None,
                    help="who runs the physics: mujoco-warp, or MuJoCo's C library for one "
                    "world on the CPU (default: mujoco for --viewer on the CPU, so it runs in "
                    "real time; mujoco-warp otherwise)")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress bar while a --video is recorded (it shows only on a "
+                   "terminal anyway)")
     p.add_argument(
         "--no-terminations",
         action="store_true",
@@ -107,13 +111,17 @@ def main() -> int:
         command.set_contact_override(value, bodies)
         obs = env.get_observations()
     total = torch.zeros(args.num_envs, device=env.device)
-    with torch.inference_mode():
+    from contactmimic.utils.progress import progress_bar
+
+    with torch.inference_mode(), progress_bar(args.steps, f"cm-play {spec.name}",
+                                              quiet=args.quiet or recorder is None) as bar:
         for _ in range(args.steps):
             actions = policy(obs)
             obs, rew, _, _ = env.step(actions)
             total += rew
             if recorder is not None:
                 recorder.capture(reference_markers(env) + contact_markers(env))
+            bar.update(1)
     print(f"{args.steps} steps: mean return {total.mean().item():.3f}")
     if recorder is not None:
         path = recorder.save(fps=1.0 / env.step_dt)

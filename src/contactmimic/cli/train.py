@@ -13,6 +13,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from contactmimic.cli.args import SEED, Parser, count
 from contactmimic.cli.common import (
     checkout_commit,
     default_warp_cache,
@@ -27,7 +28,7 @@ from contactmimic.rl.distributed import check_launch, setup_distributed
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="cm-train", description=__doc__)
+    p = Parser(prog="cm-train", description=__doc__)
     p.add_argument("--task", default=None,
                    help="registered task id (default: Track-Stand-Squat, or the resumed run's)")
     p.add_argument("--list", action="store_true", help="print the registered tasks and exit")
@@ -40,33 +41,33 @@ def build_parser() -> argparse.ArgumentParser:
                    help="Contact-Clip tasks: contact label reward mode (default: the clip's)")
     p.add_argument(
         "--num-envs",
-        type=int,
+        type=count(),
         default=None,
         help="parallel worlds (default: 4096 on cuda, 8 on cpu)",
     )
     p.add_argument(
         "--max-iterations",
-        type=int,
+        type=count(),
         default=None,
         help="PPO iterations (default: the task's; 30000)",
     )
     p.add_argument("--device", default=None, help="cuda, cuda:N or cpu (default: cuda if present)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=SEED, default=0)
     p.add_argument("--log-dir", default="logs", help="root folder of the runs")
     p.add_argument("--run-name", default="", help="suffix of the run folder")
     p.add_argument("--resume", default=None,
                    help="model_N.pt or resume.pt of a run to continue (in its own folder, with "
                    "its settings; --max-iterations is then the run's total)")
-    p.add_argument("--save-interval", type=int, default=None, help="iterations between saves")
+    p.add_argument("--save-interval", type=count(), default=None, help="iterations between saves")
     p.add_argument(
         "--contacts-per-world",
-        type=int,
+        type=count(),
         default=None,
         help="contact buffer slots per world (default: sized from the scene)",
     )
     p.add_argument(
         "--constraints-per-world",
-        type=int,
+        type=count(),
         default=None,
         help="constraint rows per world (default: sized from the contacts and joint limits)",
     )
@@ -82,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "--nproc-per-node N -m contactmimic.cli.train --distributed ...): each rank "
                    "--num-envs worlds on cuda:LOCAL_RANK (or cpu, gloo), seed + rank; rank 0 "
                    "writes the run folder")
-    p.add_argument("--nproc-per-node", type=int, default=None, metavar="N",
+    p.add_argument("--nproc-per-node", type=count(), default=None, metavar="N",
                    help="start the torchrun launch of N processes itself (implies --distributed)")
     return p
 

@@ -33,9 +33,39 @@ def open_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Rend
         ) from exc
 
 
+DEFAULT_AZIMUTH = 135.0
+"""Camera azimuth (degrees) of a task without an object."""
+SIDE_OFFSET = 60.0
+"""With an object: the camera looks this many degrees off the line from the robot to the
+object, from the robot's side, so the object is never between the camera and the robot and
+the contact is seen from the side."""
+
+
+def video_camera(env: ManagerBasedRLEnv, distance: float = 3.0,
+                 elevation: float = -15.0) -> mujoco.MjvCamera:
+    """A camera that follows world 0's pelvis. With an object in the scene it is placed
+    from where the robot stands at the first frame: looking ``SIDE_OFFSET`` degrees off the
+    robot-to-object direction (a wall-like board behind the robot's back no longer hides
+    the robot)."""
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    cam.trackbodyid = env.robot.root_body_id
+    cam.distance = distance
+    cam.elevation = elevation
+    cam.azimuth = DEFAULT_AZIMUTH
+    if env.object is not None:
+        robot = env.sim.xpos[0, env.robot.root_body_id, :2].detach().cpu().numpy()
+        obj = env.sim.xpos[0, env.object.body_id, :2].detach().cpu().numpy()
+        v = obj - robot
+        if np.linalg.norm(v) > 1e-6 and np.linalg.norm(v) < 50.0:  # not parked away
+            cam.azimuth = float(np.degrees(np.arctan2(v[1], v[0]))) + SIDE_OFFSET
+    return cam
+
+
 class VideoRecorder:
-    """Copies world 0 from the device, renders it with a camera that follows the pelvis,
-    draws the reference keypoints (green) and, if given, per-body markers."""
+    """Copies world 0 from the device, renders it with a camera that follows the pelvis
+    (``video_camera``), draws the reference keypoints (green) and, if given, per-body
+    markers."""
 
     def __init__(self, env: ManagerBasedRLEnv, path: Path, width: int = 640,
                  height: int = 480) -> None:
@@ -44,12 +74,7 @@ class VideoRecorder:
         self.model = env.mj_model
         self.data = mujoco.MjData(self.model)
         self.renderer = open_renderer(self.model, height, width)
-        self.camera = mujoco.MjvCamera()
-        self.camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-        self.camera.trackbodyid = env.robot.root_body_id
-        self.camera.distance = 3.0
-        self.camera.azimuth = 135.0
-        self.camera.elevation = -15.0
+        self.camera = video_camera(env)
         self.option = mujoco.MjvOption()
         self.option.geomgroup[:] = 0
         for g in (0, 1, 2):

@@ -44,13 +44,20 @@ def start_set(env: ManagerBasedRLEnv, name: str) -> Any:
     return start_episodes(env, place)
 
 
+def set_steps(cmd: Any, max_steps: int | None = None) -> int:
+    """Control steps of one trajectory set: the whole clip, or ``max_steps`` of it."""
+    return cmd.num_frames - 1 if max_steps is None else min(max_steps, cmd.num_frames - 1)
+
+
 def run_set(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], name: str,
             key_joint: str, max_steps: int | None = None,
-            on_step: Callable[[Any, Any, torch.Tensor], None] | None = None) -> Rollout:
-    """One episode per world over the whole clip (frame 0 to the end)."""
+            on_step: Callable[[Any, Any, torch.Tensor], None] | None = None,
+            progress: Any | None = None) -> Rollout:
+    """One episode per world over the whole clip (frame 0 to the end). ``progress``: a
+    ``tqdm`` bar told of each step and, now and then, of the episodes ended early."""
     cmd = env.command_manager.get_term("motion")
     obs = start_set(env, name)
-    steps = cmd.num_frames - 1 if max_steps is None else min(max_steps, cmd.num_frames - 1)
+    steps = set_steps(cmd, max_steps)
     jidx = env.robot.joint_names.index(key_joint)
     pelvis = list(cmd.clip_body_names).index(env.cfg.robot.root_body)
     parts = tuple(cmd.part_names.index(p) for p in cmd.clip.metadata["target_parts"])
@@ -73,6 +80,10 @@ def run_set(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], name:
             rec["obj"].append(cmd.object_pose_w[0].clone())
             failed |= alive & dones & ~extras["time_outs"]
             alive &= ~dones
+            if progress is not None:
+                progress.update(1)
+                if progress.n % 25 == 0 and not progress.disable:
+                    progress.set_postfix(ended=int((~alive).sum()), failed=int(failed.sum()))
 
     def stack(k: str) -> np.ndarray:
         return torch.stack(rec[k]).cpu().numpy()

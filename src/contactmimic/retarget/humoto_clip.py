@@ -185,8 +185,23 @@ def report_markdown(report: Mapping[str, Any], clip_file: str) -> str:
         f"Ref per target pair (fraction of frames labelled):\n\n| pair | Ref |\n|---|---|\n"
         f"{pairs}\n\nCoM outside the support at most {report['max_com_outside_m']:.3f} m; "
         f"keypoint error at most {report['max_keypoint_error_m']:.3f} m; object mass "
-        f"{report['mass_kg']:.2f} kg.\n"
+        f"{report['mass_kg']:.2f} kg.\n" + _reference_score_markdown(report)
     )
+
+
+def _reference_score_markdown(report: Mapping[str, Any]) -> str:
+    """The clip's reference on its own contact rewards (tools/import_humoto.py adds it)."""
+    s = report.get("reference_score")
+    if s is None:
+        return ""
+    flip = (f"{s['flipped_label_match']:.3f} with its task labels flipped (on "
+            f"{s['on_label_match']:.3f} over the same {s['flipped_frames']} frames)"
+            if s["flipped_frames"] else "no task contact to flip")
+    verdict = ("passes" if s["passes"] else "FAILS: fix the clip or its labels before "
+               "training (docs/humoto.md)")
+    return (f"\nThe reference on its own contact rewards (held on the near reference, "
+            f"{s['frames']} frames): label match {s['label_match']:.3f} (>= 0.9), r_cd- "
+            f"{s['distance_penalty']:.3f} (= 0), label match {flip}: {verdict}.\n")
 
 
 def write_report(report: Mapping[str, Any], clip_path: Path) -> Path:

@@ -9,8 +9,17 @@ Rule: at frame t, robot body b touches object part p (``c[t, b, p] = 1``) when
 
 Distances are MuJoCo's ``mj_geomDistance`` (signed: negative when the geoms overlap) on the
 host model, after ``mj_kinematics`` of each frame. A body's distance to a part is the
-minimum over (body geom, part geom) pairs. The conditioning vector of the policy is
-``labels.max(axis=2)`` (:func:`conditioning_labels`).
+minimum over (body geom, part geom) pairs.
+
+A contact's approach and release are labelled with it: where the origin of b stays within
+``approach`` (5 cm, the contact reward's delta) of p over an unbroken run of frames that
+contains a labelled frame, the whole run is labelled (at frames where b touches no other
+part). The contact reward penalises an unlabelled pair whose body origin is closer than
+delta (paper section 3.1); without this a reference that puts a hand down on a table is
+penalised over the few frames before the hand lands.
+
+The conditioning vector of the policy is ``labels.max(axis=2)``
+(:func:`conditioning_labels`).
 """
 
 from __future__ import annotations
@@ -28,6 +37,16 @@ from contactmimic.robots.g1 import constants as g1
 
 DEFAULT_THRESHOLD = 0.01
 """Contact threshold of the paper (m)."""
+DEFAULT_APPROACH = 0.05
+"""Origin distance (m) over which a contact's approach and release are labelled with it:
+the contact reward's delta."""
+
+
+def runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(start, length) of each run of True in a 1-D bool array."""
+    edges = np.diff(np.concatenate(([0], np.asarray(mask, dtype=np.int8), [0])))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    return list(zip(starts.tolist(), (ends - starts).tolist(), strict=True))
 
 
 def _body_geom_ids(
@@ -151,6 +170,62 @@ def labels_from_distances(
     return labels
 
 
+def origin_distances(
+    mjm: mujoco.MjModel,
+    qpos: np.ndarray,
+    obj: ObjectCfg,
+    contact_bodies: Sequence[str] = g1.CONTACT_BODIES,
+    object_pose: np.ndarray | None = None,
+) -> np.ndarray:
+    """(T, nB, nParts) distance (m) of each body's origin from the surface of each part, 0
+    inside it: the contact reward's d(b, p) (``objects/distance.py``); arguments as
+    :func:`contact_distances`."""
+    import torch
+
+    from contactmimic.objects.distance import build_part_geometry
+    from contactmimic.objects.mjcf import object_body_id
+
+    full, pose_in_qpos = _full_qpos(mjm, qpos, obj)
+    T = full.shape[0]
+    poses = _object_poses(obj, object_pose, T)
+    if poses is None and not pose_in_qpos:
+        poses = np.broadcast_to(np.array([*obj.pos, *obj.quat]), (T, 7))
+    bodies = [mjm.body(b).id for b in contact_bodies]
+    obody = object_body_id(mjm, obj)
+    data = mujoco.MjData(mjm)
+    points = np.zeros((T, len(bodies), 3))
+    frame = np.zeros((T, 7))
+    for t in range(T):
+        data.qpos[:] = full[t]
+        if poses is not None:
+            set_object_pose(mjm, data, obj, poses[t, :3], poses[t, 3:])
+        mujoco.mj_kinematics(mjm, data)
+        points[t] = data.xpos[bodies]
+        frame[t] = np.r_[data.xpos[obody], data.xquat[obody]]
+    geo = build_part_geometry(obj, dtype=torch.float64)
+    f = torch.as_tensor(frame)[:, None]
+    d = geo.distance(torch.as_tensor(points), f[..., :3], f[..., 3:])
+    return d.clamp(min=0.0).numpy()
+
+
+def extend_over_approach(labels: np.ndarray, origin_distance: np.ndarray,
+                         approach: float = DEFAULT_APPROACH) -> np.ndarray:
+    """``labels`` with each contact's approach and release labelled (module docstring):
+    every unbroken run of frames with the origin of b within ``approach`` of p that holds a
+    labelled frame is labelled where b touches no other part."""
+    out = np.array(labels, dtype=np.uint8, copy=True)
+    near = np.asarray(origin_distance) < approach
+    _, nb, npart = out.shape
+    for b in range(nb):
+        for p in range(npart):
+            for start, n in runs(near[:, b, p]):
+                seg = slice(start, start + n)
+                if labels[seg, b, p].any():
+                    free = np.asarray(labels)[seg, b].sum(-1) == 0
+                    out[seg, b, p] |= free.astype(np.uint8)
+    return out
+
+
 def extract_contact_labels(
     mjm: mujoco.MjModel,
     qpos: np.ndarray,
@@ -159,14 +234,20 @@ def extract_contact_labels(
     body_geoms: Mapping[str, Sequence[str]] = g1.CONTACT_GEOMS,
     object_pose: np.ndarray | None = None,
     threshold: float = DEFAULT_THRESHOLD,
+    approach: float = DEFAULT_APPROACH,
 ) -> np.ndarray:
     """(T, len(contact_bodies), len(obj.part_names)) uint8 reference contact labels of a
-    trajectory (the rule in the module docstring); arguments as :func:`contact_distances`."""
+    trajectory (the rule in the module docstring); arguments as :func:`contact_distances`;
+    ``approach`` 0 leaves approaches and releases unlabelled."""
     if threshold <= 0.0:
         raise ContactMimicError(f"contact threshold must be > 0 m, got {threshold}")
     distmax = max(2.0 * threshold, threshold + 0.01)
     dist = contact_distances(mjm, qpos, obj, contact_bodies, body_geoms, object_pose, distmax)
-    return labels_from_distances(dist, threshold)
+    labels = labels_from_distances(dist, threshold)
+    if approach <= 0.0:
+        return labels
+    origin = origin_distances(mjm, qpos, obj, contact_bodies, object_pose)
+    return extend_over_approach(labels, origin, approach)
 
 
 def conditioning_labels(labels: np.ndarray) -> np.ndarray:

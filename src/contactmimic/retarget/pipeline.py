@@ -20,8 +20,10 @@ from contactmimic.robots.g1 import constants as g1
 from contactmimic.sim.scene import SceneCfg, compile_scene
 
 CONTACT_GAP = 0.001
-"""Distance the retargeter keeps between robot and object geoms: a contact rests 4 mm from
-the surface, inside the 1 cm label threshold, with no penetration."""
+"""Distance the retargeter keeps between robot and object geoms: a contact rests 1 mm from
+the surface, inside the 1 cm label threshold, with no penetration, so a robot held on the
+reference settles onto it within a few tens of milliseconds (``eval/reference_score.py``);
+at 4 mm the seated thighs stayed off the seat."""
 
 SOURCE = "authored: tools/make_clips.py (keyframed sketch + IK retargeting; not HUMOTO data)"
 

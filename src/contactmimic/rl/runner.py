@@ -223,9 +223,9 @@ def read_checkpoint(path: str | Path, map_location: str | None = "cpu") -> dict[
         loaded = torch.load(path, weights_only=False, map_location=map_location)
     except Exception as exc:  # truncated or not a torch file
         raise CheckpointError(
-            f"{path} is not a readable checkpoint ({type(exc).__name__}: "
-            f"{_one_line(exc)}); it is truncated or not a torch file, pass a model_N.pt or "
-            "resume.pt written by cm-train") from exc
+            f"{path} is not a readable checkpoint: it is truncated (a copy or save that did "
+            "not finish) or not a torch file; pass a model_N.pt or resume.pt written by "
+            f"cm-train (torch said: {type(exc).__name__}: {_one_line(exc)})") from exc
     if not isinstance(loaded, dict) or "actor_state_dict" not in loaded:
         raise CheckpointError(f"{path} holds no policy; pass a model_N.pt or resume.pt")
     if "iter" not in loaded:
@@ -276,5 +276,5 @@ def _first_mismatch(exc: BaseException) -> str:
 
 
 def _one_line(exc: BaseException) -> str:
-    lines = str(exc).strip().splitlines()
-    return lines[0][:120] if lines else ""
+    """The library's message whole, its lines joined (nothing cut mid-word)."""
+    return " ".join(ln.strip() for ln in str(exc).strip().splitlines() if ln.strip())

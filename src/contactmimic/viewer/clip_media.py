@@ -11,6 +11,7 @@ import numpy as np
 
 from contactmimic.cli.video import open_renderer
 from contactmimic.motion.clip import MotionClip
+from contactmimic.retarget.labels import runs
 from contactmimic.robots.g1 import constants as g1
 from contactmimic.viewer.clip_viewer import build_model, set_frame
 
@@ -49,41 +50,46 @@ def render_video(clip: MotionClip, out: Path, width: int = 640, height: int = 48
     return out
 
 
+TIMELINE_COLORS = ("#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b")
+"""Bar colour of each object part, in part order."""
+
+
 def plot_timeline(clip: MotionClip, out: Path) -> Path:
-    """Rows: contact bodies; columns: time; colour: the part each body touches."""
+    """One labelled row per contact body, time along x: a bar where the body is labelled
+    in contact, coloured by the part it touches. Rows are separated by a gap and a rule, so
+    neighbouring bodies labelled at the same time stay two bars."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.colors import ListedColormap
 
     labels = clip.contact_labels
     parts = list(clip.object_part_names) or ["(none)"]
-    nb = len(clip.contact_body_names)
-    grid = np.zeros((nb, clip.num_frames))
-    if labels is not None:
+    bodies = list(clip.contact_body_names)
+    nb = len(bodies)
+    dt = 1.0 / clip.fps
+    fig, ax = plt.subplots(figsize=(10, 0.4 * nb + 1.6))
+    for b in range(nb):
+        ax.axhspan(b - 0.32, b + 0.32, color="#f2f2f2", lw=0)
+        if labels is None:
+            continue
         for p in range(labels.shape[2]):
-            grid[labels[:, :, p].T.astype(bool)] = p + 1
-    colors = ["#f2f2f2", "#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd"]
-    cmap = ListedColormap(colors[: len(parts) + 1])
-    fig, ax = plt.subplots(figsize=(10, 0.35 * nb + 1.6))
-    t_end = (clip.num_frames - 1) / clip.fps
-    ax.imshow(
-        grid,
-        aspect="auto",
-        interpolation="nearest",
-        cmap=cmap,
-        vmin=0,
-        vmax=len(parts),
-        extent=(0.0, t_end, nb - 0.5, -0.5),
-    )
-    ax.set_yticks(range(nb), [b.replace("_link", "") for b in clip.contact_body_names])
+            bars = [(s * dt, n * dt) for s, n in runs(labels[:, b, p].astype(bool))]
+            if bars:
+                ax.broken_barh(bars, (b - 0.32, 0.64), color=TIMELINE_COLORS[p % 6], lw=0)
+    for y in np.arange(nb - 1) + 0.5:
+        ax.axhline(y, color="#bbbbbb", lw=0.6)
+    ax.set_ylim(nb - 0.5, -0.5)
+    ax.set_xlim(0.0, clip.num_frames * dt)
+    ax.set_yticks(range(nb), [b.replace("_link", "") for b in bodies])
     ax.set_xlabel("time (s)")
     variant = clip.metadata.get("variant", "")
     name = clip.metadata.get("name", out.stem)
     ax.set_title(f"{name}: contact labels ({variant}) on {clip.object_name or 'no object'}")
-    handles = [plt.Rectangle((0, 0), 1, 1, color=colors[i + 1]) for i in range(len(parts))]
-    ax.legend(handles, parts, loc="upper right", fontsize=8, title="part")
+    handles = [plt.Rectangle((0, 0), 1, 1, color=TIMELINE_COLORS[i % 6])
+               for i in range(len(parts))]
+    ax.legend(handles, parts, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
+              title="part")
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=100)

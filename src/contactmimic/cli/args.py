@@ -1,0 +1,54 @@
+"""Command-line parsing with checked values: every count-like option names its accepted
+range, and every parse error is one ``error:`` line (no usage block, no traceback), before
+anything is built or written."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+from typing import NoReturn
+
+
+class Parser(argparse.ArgumentParser):
+    """``argparse.ArgumentParser`` whose errors are one line: ``error: <prog>: <what>
+    (see <prog> --help)``, exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        print(f"error: {self.prog}: {message} (see {self.prog} --help)", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def count(minimum: int = 1, maximum: int | None = None) -> Callable[[str], int]:
+    """An ``argparse`` type: an integer in [minimum, maximum] (no upper bound if None)."""
+    span = f"from {minimum} to {maximum}" if maximum is not None else f"{minimum} or more"
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"'{text}' is not a whole number; give one {span}") from None
+        if value < minimum or (maximum is not None and value > maximum):
+            raise argparse.ArgumentTypeError(f"{value} is out of range; give a number {span}")
+        return value
+
+    parse.__name__ = "count"
+    return parse
+
+
+def positive_float(text: str) -> float:
+    """An ``argparse`` type: a number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if not value > 0.0:
+        raise argparse.ArgumentTypeError(f"{value} must be greater than 0")
+    return value
+
+
+PORT = count(1, 65535)
+"""A TCP port."""
+SEED = count(0, 2**32 - 1)
+"""A random seed (numpy's range)."""
