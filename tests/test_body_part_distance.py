@@ -17,7 +17,7 @@ from contactmimic.motion.far_variants import FAR_INFLATIONS_M, far_clip_stem
 from contactmimic.objects.mjcf import object_mocap_id, object_qpos_adr
 from contactmimic.objects.serialize import object_from_dict
 from contactmimic.registry import get_task
-from contactmimic.retarget.labels import contact_distances
+from contactmimic.retarget.labels import DEFAULT_APPROACH, contact_distances, origin_distances
 from contactmimic.robots.g1 import constants as g1
 from contactmimic.sim.body_part_distance import BodyPartDistance
 from contactmimic.sim.robot import RobotView
@@ -104,10 +104,20 @@ def test_distance_matches_mujoco_and_labels(task: str) -> None:
     ref = _host_distance(task, clip, sim, distmax)
     # the same gap as MuJoCo's geom distance (0 where MuJoCo reports overlap)
     np.testing.assert_allclose(np.minimum(d, distmax), np.clip(ref, 0.0, None), atol=2e-3)
-    # labelled (body, part) pairs of these frames touch: d <= 1 cm
+    # labelled (body, part) pairs of these frames touch (d <= 1 cm), or are the approach or
+    # release of a contact: the body origin within the reward's delta (5 cm) of the part
     labels = clip.contact_labels[frames].astype(bool)
     assert labels.any()
-    assert (d[labels] <= 0.01 + 1e-3).all(), d[labels].max()
+    obj = object_from_dict(clip.metadata["object"])
+    qpos = sim.qpos.numpy().astype(np.float64)
+    pose = None
+    if obj.fixed:
+        k = object_mocap_id(_scene(task), obj)
+        pose = np.concatenate([sim.mocap_pos.numpy()[:, k], sim.mocap_quat.numpy()[:, k]], -1)
+    origin = origin_distances(_scene(task), qpos, obj, clip.contact_body_names, pose)
+    ok = (d <= 0.01 + 1e-3) | (origin < DEFAULT_APPROACH)
+    assert ok[labels].all(), (d[labels & ~ok], origin[labels & ~ok])
+    assert (d[labels] <= 0.01 + 1e-3).mean() > 0.8  # most labelled pairs touch
     if not has_far:
         return
     for delta in FAR_INFLATIONS_M:

@@ -32,7 +32,6 @@ HELD_POSE_MISSES_ITS_CONTACT = {
     # are to be re-authored so the labelled bodies press into the part.
     "Lean-Backrest-I": "torso and shoulders stay 1-4 mm off the backrest when held",
     "Lean-Backrest-II": "torso and shoulders stay 1-4 mm off the backrest when held",
-    "Sit-On-Table": "the held thighs do not all settle onto the table top",
     "Kick-Chair": "the kick reaches the chair legs only in motion",
     "Pick-Up-Box": "held hands do not squeeze the free box, which drops",
     "Wipe-Whiteboard": "the held hand stays off the vertical board",

@@ -8,7 +8,8 @@ fails the first check teaches the policy to leave the reference; one that fails 
 cannot teach the label.
 
 Every world starts exactly on one frame of the clip (no reset noise), its servos aimed at
-that frame's joints, and the physics runs ``SETTLE_STEPS`` control steps: the retargeted
+that frame's joints. The distance term is scored on that pose; then the physics runs
+``SETTLE_STEPS`` control steps for the contact terms: the retargeted
 reference keeps bodies a few millimetres off the object (the retargeting's clearance), so a
 labelled body takes a few tens of milliseconds to come to rest on it. The contact forces
 are then those of the reference pose resting on the object, and the terms are evaluated as
@@ -35,14 +36,14 @@ class ReferenceScore:
     label_match: float
     """Mean r_lm on the near reference, labels as the clip has them."""
     distance_penalty: float
-    """Mean r_cd- (<= 0) there: the share of unlabelled pairs whose body origin is closer
-    than delta to the part."""
+    """Mean r_cd- (<= 0) of the reference pose: the share of unlabelled pairs whose body
+    origin is closer than delta to the part."""
     flipped_frames: int
     """Frames with a task label on (where the flip changes the command)."""
     flipped_label_match: float
-    """Mean r_lm on those frames with the task labels flipped off."""
+    """Mean r_lm over the task pairs on those frames with the task labels flipped off."""
     on_label_match: float
-    """Mean r_lm on the same frames with the labels on."""
+    """Mean r_lm over the task pairs on the same frames with the labels on."""
 
     @property
     def passes(self) -> bool:
@@ -58,8 +59,8 @@ class ReferenceScore:
                 f"{self.distance_penalty:.3f} | {flip} | {'yes' if self.passes else 'NO'} |")
 
 
-TABLE_HEAD = ("| task | frames | label match (>= 0.9) | r_cd- (= 0) | label match, task labels "
-              "flipped | passes |\n|---|---|---|---|---|---|")
+TABLE_HEAD = ("| task | frames | label match (>= 0.9) | r_cd- (= 0) | task-pair label match, "
+              "task labels flipped | passes |\n|---|---|---|---|---|---|")
 
 
 def _reward_params(env: Any) -> tuple[str, float, float, str]:
@@ -100,19 +101,26 @@ def score_reference(env: Any, task: str) -> ReferenceScore:
     n = env.num_envs // 2
     frames = np.linspace(0, cmd.num_frames - 1, n).round().astype(int)
     flip = np.repeat([False, True], n)
-    hold_on_reference(env, np.tile(frames, 2), flip)
     mode, fp_weight, delta, kind = _reward_params(env)
+    # the distance term is a function of the pose: scored on the reference pose itself
+    hold_on_reference(env, np.tile(frames, 2), flip, settle_steps=0)
+    penalty = contact_math.distance_penalty(cmd.target_labels, env.object.distance(kind), delta)
+    # contact needs force: the held pose, come to rest on the object
+    hold_on_reference(env, np.tile(frames, 2), flip)
     target = cmd.target_labels
     actual = env.object.in_contact()
     lm = contact_math.label_match(target, actual, mode=mode, fp_weight=fp_weight)
-    penalty = contact_math.distance_penalty(target, env.object.distance(kind), delta)
+    # the flip is judged on the task pairs, where it changes the command: over all pairs
+    # one false positive among ~40 true negatives hardly moves a balanced accuracy
+    task_lm = contact_math.label_match(target, actual, mode=mode, fp_weight=fp_weight,
+                                       valid=cmd.task_mask > 0)
     task_on = (cmd.orig_labels[torch.as_tensor(frames, device=env.device)]
                * cmd.task_mask).flatten(1).amax(1) > 0
-    on, off = lm[:n], lm[n:]
+    on, off = task_lm[:n], task_lm[n:]
     k = int(task_on.sum())
     return ReferenceScore(
         task=task, frames=n,
-        label_match=float(on.mean()), distance_penalty=float(penalty[:n].mean()),
+        label_match=float(lm[:n].mean()), distance_penalty=float(penalty[:n].mean()),
         flipped_frames=k,
         flipped_label_match=float(off[task_on].mean()) if k else float("nan"),
         on_label_match=float(on[task_on].mean()) if k else float("nan"))
