@@ -183,13 +183,8 @@ STAND_TOP = ((12.0, 2.0, 12.0), (0.0, 103.0, 0.0))  # half-sizes, centre: top fa
 STAND_POST = ((4.0, 50.0, 4.0), (0.0, 50.0, 0.0))  # 0 to 100 cm, 1 cm below the top
 
 
-def reach_sequence(with_object: bool = True, object_name: str = "Stand",
-                   slide_cm: float = 0.0) -> bytes:
-    """A human stands and lowers the right hand onto the top of a stand beside it: the stand
-    is an animated mesh node with two primitives, the top (primitive 0) and the post
-    (primitive 1); its keys are constant (it is fixed) unless ``slide_cm`` slides it along
-    glTF z over the sequence; with ``with_object=False`` it is left out."""
-    b = GlbBuilder()
+def _skinned_t_pose(b: GlbBuilder) -> dict[str, int]:
+    """The Mixamo skeleton in its T-pose with a skinned body mesh; returns the joint nodes."""
     ids: dict[str, int] = {}
     for joint, (parent, offset) in T_POSE.items():
         ids[joint] = b.node(
@@ -197,6 +192,17 @@ def reach_sequence(with_object: bool = True, object_name: str = "Stand",
         )
     skin = b.skin([ids[j] for j in T_POSE])
     b.node("Body", mesh=b.mesh("BodyMesh", [_box((20.0, 80.0, 10.0), (0, 90, 0))]), skin=skin)
+    return ids
+
+
+def reach_sequence(with_object: bool = True, object_name: str = "Stand",
+                   slide_cm: float = 0.0) -> bytes:
+    """A human stands and lowers the right hand onto the top of a stand beside it: the stand
+    is an animated mesh node with two primitives, the top (primitive 0) and the post
+    (primitive 1); its keys are constant (it is fixed) unless ``slide_cm`` slides it along
+    glTF z over the sequence; with ``with_object=False`` it is left out."""
+    b = GlbBuilder()
+    ids = _skinned_t_pose(b)
     n = 37
     times = np.linspace(0.0, REACH_DURATION_S, n)
     angle = REACH_ANGLE * np.clip(times / (REACH_DURATION_S / 2), 0.0, 1.0)
@@ -210,4 +216,29 @@ def reach_sequence(with_object: bool = True, object_name: str = "Stand",
         keys = np.array([STAND_AT, np.add(STAND_AT, (0.0, 0.0, slide_cm))])
         channels.append((node, "translation", times[[0, -1]], keys, "LINEAR"))
     b.animation(channels)
+    return b.to_bytes()
+
+
+MIRROR_STAND_X = 53.0
+"""The two stands of ``mirrored_reach_sequence`` stand this far (cm) to either side."""
+
+
+def mirrored_reach_sequence() -> bytes:
+    """Mirror-symmetric about the character's sagittal plane: both arms turn down together
+    onto two stands at x = +-MIRROR_STAND_X (one object, parts ``top`` = primitives 0-1 and
+    ``post`` = 2-3)."""
+    b = GlbBuilder()
+    ids = _skinned_t_pose(b)
+    times = np.linspace(0.0, REACH_DURATION_S, 37)
+    angle = REACH_ANGLE * np.clip(times / (REACH_DURATION_S / 2), 0.0, 1.0)
+    x = MIRROR_STAND_X
+    boxes = [_box((12.0, 2.0, 12.0), (x, 103.0, 0.0)), _box((12.0, 2.0, 12.0), (-x, 103.0, 0.0)),
+             _box((4.0, 50.0, 4.0), (x, 50.0, 0.0)), _box((4.0, 50.0, 4.0), (-x, 50.0, 0.0))]
+    node = b.node("Stands", translation=(0.0, 0.0, 0.0), mesh=b.mesh("StandsMesh", boxes))
+    b.animation([
+        (ids["RightArm"], "rotation", times, np.stack([_quat_z_xyzw(a) for a in angle]), "LINEAR"),
+        (ids["LeftArm"], "rotation", times, np.stack([_quat_z_xyzw(-a) for a in angle]), "LINEAR"),
+        (ids["Hips"], "translation", times[[0, -1]], np.tile(T_POSE["Hips"][1], (2, 1)), "LINEAR"),
+        (node, "translation", times[[0, -1]], np.zeros((2, 3)), "LINEAR"),
+    ])
     return b.to_bytes()

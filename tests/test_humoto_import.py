@@ -615,3 +615,34 @@ def test_tool_retargets_to_a_valid_clip(tmp_path: Path, glb_path: Path) -> None:
         * (humoto.object_tracks(humoto.read_glb(glb_path), 50.0)["Box"][:4, :3] - kp.scale_centre),
         atol=1e-5,
     )
+
+
+def test_a_mirror_symmetric_sequence_retargets_symmetrically(tmp_path: Path) -> None:
+    """Both arms lowered together onto mirrored stands: the retargeted robot is its own
+    mirror image (left and right joints mirrored, no waist roll or yaw, root on the
+    sagittal plane), so neither wrist gets more contact label than the other. With a uniform
+    posture pull the first frame fell into a twisted torso (waist roll at its limit)."""
+    from glb_builder import mirrored_reach_sequence
+
+    from contactmimic.retarget.ik import retarget
+    from contactmimic.retarget.ik_config import RetargetCfg
+    from contactmimic.robots.g1 import constants as g1
+    from contactmimic.sim.scene import SceneCfg, compile_scene
+
+    glb = tmp_path / "mirror.glb"
+    glb.write_bytes(mirrored_reach_sequence())
+    kp = humoto.mixamo_keypoints(humoto.read_glb(glb), FPS,
+                                 scale_to_robot=humoto.G1_LEG_LENGTH_M).resampled(50.0)
+    names = [n for n in kp.names if n in RetargetCfg().keypoint_frames]
+    res = retarget(kp.to_track(names=names, frames=3), compile_scene(SceneCfg()), RetargetCfg())
+    q = res.qpos[:, 7:]
+    joints = list(g1.JOINT_NAMES)
+    for name in joints:
+        if not name.startswith("left_"):
+            continue
+        mirrored = 1.0 if any(k in name for k in ("pitch", "knee", "elbow")) else -1.0
+        left, right = q[:, joints.index(name)], q[:, joints.index(name.replace("left_", "right_"))]
+        np.testing.assert_allclose(left, mirrored * right, atol=2e-3, err_msg=name)
+    for name in ("waist_roll_joint", "waist_yaw_joint"):
+        assert np.abs(q[:, joints.index(name)]).max() < 2e-3, name
+    assert np.abs(res.qpos[:, 1]).max() < 1e-3  # root on the sagittal plane

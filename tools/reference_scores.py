@@ -13,7 +13,7 @@ from __future__ import annotations
 import sys
 
 from contactmimic.cli.args import Parser, count
-from contactmimic.cli.common import default_warp_cache
+from contactmimic.cli.common import default_warp_cache, init_warp, run_cli
 from contactmimic.eval.reference_score import TABLE_HEAD, reference_env, score_reference
 
 MOTIONS = ("Sit-And-Squat", "Sit-Front-Table", "Lean-Backrest-I", "Lean-Backrest-II",
@@ -28,6 +28,7 @@ def main() -> int:
     p.add_argument("--frames", type=count(), default=16, help="frames per clip (>= 1)")
     args = p.parse_args()
     default_warp_cache()
+    init_warp("cpu")
     options = {"clip": args.clip} if args.clip else {}
     print(TABLE_HEAD)
     ok = True
@@ -39,4 +40,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_cli(main))

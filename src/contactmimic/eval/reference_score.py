@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from contactmimic.errors import ContactMimicError
 from contactmimic.mdp import contact_math
 
 
@@ -63,7 +64,11 @@ TABLE_HEAD = ("| task | frames | label match (>= 0.9) | r_cd- (= 0) | task-pair 
               "task labels flipped | passes |\n|---|---|---|---|---|---|")
 
 
-def _reward_params(env: Any) -> tuple[str, float, float, str]:
+def _reward_params(env: Any, task: str) -> tuple[str, float, float, str]:
+    if not {"contact_label_match", "contact_distance"} <= set(env.cfg.rewards):
+        raise ContactMimicError(
+            f"{task} has no contact rewards to score its reference on; pick a ContactMimic "
+            "task (not a -Keypoint-Only one)")
     lm = env.cfg.rewards["contact_label_match"].params
     cd = env.cfg.rewards["contact_distance"].params
     return (lm.get("mode", "balanced"), float(lm.get("fp_weight", 1.0)),
@@ -101,7 +106,7 @@ def score_reference(env: Any, task: str) -> ReferenceScore:
     n = env.num_envs // 2
     frames = np.linspace(0, cmd.num_frames - 1, n).round().astype(int)
     flip = np.repeat([False, True], n)
-    mode, fp_weight, delta, kind = _reward_params(env)
+    mode, fp_weight, delta, kind = _reward_params(env, task)
     # the distance term is a function of the pose: scored on the reference pose itself
     hold_on_reference(env, np.tile(frames, 2), flip, settle_steps=0)
     penalty = contact_math.distance_penalty(cmd.target_labels, env.object.distance(kind), delta)

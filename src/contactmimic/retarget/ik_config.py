@@ -158,6 +158,12 @@ class RetargetCfg:
     default_orientation_cost: float = 1.0
     posture_cost: float = 0.02
     """Pull (per rad) of every robot joint toward ``posture_joint_pos`` (regulariser)."""
+    joint_posture_costs: dict[str, float] = field(
+        default_factory=lambda: {"waist_roll_joint": 0.5, "waist_yaw_joint": 0.5})
+    """Joints whose posture pull is stronger than ``posture_cost``: the torso does not roll or
+    twist unless the keypoints ask for it. With the uniform 0.02 a mirror-symmetric T-pose
+    retargeted to a twisted, rolled torso (waist roll at its 0.52 rad limit) that met the
+    keypoints 7 mm better: the symmetric pose was a saddle of the cost."""
     posture_joint_pos: tuple[float, ...] | None = None
     """Nominal joint angles in robots/g1 JOINT_NAMES order; None = the G1 default pose."""
     smoothness_cost: float = 0.2

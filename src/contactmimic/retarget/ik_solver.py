@@ -59,6 +59,18 @@ def _initial_qpos(
     return q
 
 
+def _posture_costs(model: mujoco.MjModel, cfg: RetargetCfg) -> np.ndarray:
+    """(nv,) posture cost per DoF: ``posture_cost``, ``joint_posture_costs`` where named."""
+    cost = np.full(model.nv, float(cfg.posture_cost))
+    for name, value in cfg.joint_posture_costs.items():
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if jid < 0:
+            raise ContactMimicError(
+                f"RetargetCfg.joint_posture_costs names joint '{name}', which the model lacks")
+        cost[model.jnt_dofadr[jid]] = float(value)
+    return cost
+
+
 class _Problem:
     """Tasks, limits and per-frame state of one retargeting run (see ``retarget``)."""
 
@@ -126,7 +138,7 @@ class _Problem:
             cost = np.broadcast_to(np.asarray(cost, dtype=np.float64), (3,)).copy()
             task = mink.FrameTask(fname, ftype, position_cost=0.0, orientation_cost=cost)
             self.ori_tasks[track.names.index(name)] = (task, cost)
-        self.posture = mink.PostureTask(model, cost=cfg.posture_cost)
+        self.posture = mink.PostureTask(model, cost=_posture_costs(model, cfg))
         self.smooth = mink.PostureTask(model, cost=cfg.smoothness_cost)
         self.root_smooth = mink.FrameTask(
             cfg.root_body,
