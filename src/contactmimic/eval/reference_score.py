@@ -93,7 +93,12 @@ def hold_on_reference(env: Any, frames: np.ndarray, flip: np.ndarray,
                 cmd.start_episode(worlds, int(f), flip=fl)
     env.refresh_after_state_write(torch.ones(env.num_envs, dtype=torch.bool, device=env.device))
     env.robot.set_joint_targets(cmd.joint_pos)
-    for _ in range(settle_steps):
+    settle(env, settle_steps)
+
+
+def settle(env: Any, steps: int = SETTLE_STEPS) -> None:
+    """``steps`` control steps of physics with the servo targets as they are."""
+    for _ in range(steps):
         env.sim.step()
 
 
@@ -111,7 +116,7 @@ def score_reference(env: Any, task: str) -> ReferenceScore:
     hold_on_reference(env, np.tile(frames, 2), flip, settle_steps=0)
     penalty = contact_math.distance_penalty(cmd.target_labels, env.object.distance(kind), delta)
     # contact needs force: the held pose, come to rest on the object
-    hold_on_reference(env, np.tile(frames, 2), flip)
+    settle(env)
     target = cmd.target_labels
     actual = env.object.in_contact()
     lm = contact_math.label_match(target, actual, mode=mode, fp_weight=fp_weight)

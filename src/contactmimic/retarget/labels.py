@@ -103,6 +103,17 @@ def _full_qpos(mjm: mujoco.MjModel, qpos: np.ndarray, obj: ObjectCfg) -> tuple[n
     )
 
 
+def _frames(mjm: mujoco.MjModel, qpos: np.ndarray, obj: ObjectCfg,
+            object_pose: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
+    """(T, nq) full qpos and the (T, 7) object pose to set per frame, or None where the
+    object's pose comes with qpos (a free object's joint)."""
+    full, pose_in_qpos = _full_qpos(mjm, qpos, obj)
+    poses = _object_poses(obj, object_pose, full.shape[0])
+    if poses is None and not pose_in_qpos:
+        poses = np.broadcast_to(np.array([*obj.pos, *obj.quat]), (full.shape[0], 7))
+    return full, poses
+
+
 def contact_distances(
     mjm: mujoco.MjModel,
     qpos: np.ndarray,
@@ -121,11 +132,8 @@ def contact_distances(
     w, x, y, z) when given, else the free joint's part of a full qpos, else ``obj.pos`` /
     ``obj.quat``.
     """
-    full, pose_in_qpos = _full_qpos(mjm, qpos, obj)
+    full, poses = _frames(mjm, qpos, obj, object_pose)
     T = full.shape[0]
-    poses = _object_poses(obj, object_pose, T)
-    if poses is None and not pose_in_qpos:
-        poses = np.broadcast_to(np.array([*obj.pos, *obj.quat]), (T, 7))
     body_ids = _body_geom_ids(mjm, contact_bodies, body_geoms)
     parts = part_geom_ids(mjm, obj)
     robot_geoms = np.array(sorted({g for ids in body_ids for g in ids}))
@@ -185,11 +193,8 @@ def origin_distances(
     from contactmimic.objects.distance import build_part_geometry
     from contactmimic.objects.mjcf import object_body_id
 
-    full, pose_in_qpos = _full_qpos(mjm, qpos, obj)
+    full, poses = _frames(mjm, qpos, obj, object_pose)
     T = full.shape[0]
-    poses = _object_poses(obj, object_pose, T)
-    if poses is None and not pose_in_qpos:
-        poses = np.broadcast_to(np.array([*obj.pos, *obj.quat]), (T, 7))
     bodies = [mjm.body(b).id for b in contact_bodies]
     obody = object_body_id(mjm, obj)
     data = mujoco.MjData(mjm)
