@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -10,36 +9,16 @@ import mujoco
 import numpy as np
 import torch
 
-from contactmimic.errors import ContactMimicError
+from contactmimic.utils.render import (  # noqa: F401  (re-exported for the video tools)
+    DEFAULT_AZIMUTH,
+    SIDE_OFFSET,
+    open_renderer,
+    side_azimuth,
+    tracking_camera,
+)
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
-
-_GL_HINT = (
-    "set MUJOCO_GL=egl (GPU or Mesa's EGL, e.g. apt install libegl1 libgl1-mesa-dri) or "
-    "MUJOCO_GL=osmesa (apt install libosmesa6) and rerun"
-)
-
-
-def open_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
-    """An offscreen renderer, or one error line naming the GL setting to fix."""
-    try:
-        return mujoco.Renderer(model, height=height, width=width)
-    except Exception as exc:  # no GL backend: MuJoCo raises several kinds
-        backend = os.environ.get("MUJOCO_GL", "<unset>")
-        raise ContactMimicError(
-            f"offscreen rendering failed with MUJOCO_GL={backend} ({type(exc).__name__}: "
-            f"{str(exc).splitlines()[0] if str(exc) else 'no message'}); {_GL_HINT}"
-        ) from exc
-
-
-DEFAULT_AZIMUTH = 135.0
-"""Camera azimuth (degrees) of a task without an object."""
-SIDE_OFFSET = 60.0
-"""With an object: the camera looks this many degrees off the line from the robot to the
-object, from the robot's side, so the object is never between the camera and the robot and
-the contact is seen from the side."""
-
 
 def video_camera(env: ManagerBasedRLEnv, distance: float = 3.0,
                  elevation: float = -15.0) -> mujoco.MjvCamera:
@@ -47,18 +26,11 @@ def video_camera(env: ManagerBasedRLEnv, distance: float = 3.0,
     from where the robot stands at the first frame: looking ``SIDE_OFFSET`` degrees off the
     robot-to-object direction (a wall-like board behind the robot's back no longer hides
     the robot)."""
-    cam = mujoco.MjvCamera()
-    cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-    cam.trackbodyid = env.robot.root_body_id
-    cam.distance = distance
-    cam.elevation = elevation
-    cam.azimuth = DEFAULT_AZIMUTH
+    cam = tracking_camera(env.robot.root_body_id, distance, elevation)
     if env.object is not None:
         robot = env.sim.xpos[0, env.robot.root_body_id, :2].detach().cpu().numpy()
         obj = env.sim.xpos[0, env.object.body_id, :2].detach().cpu().numpy()
-        v = obj - robot
-        if np.linalg.norm(v) > 1e-6 and np.linalg.norm(v) < 50.0:  # not parked away
-            cam.azimuth = float(np.degrees(np.arctan2(v[1], v[0]))) + SIDE_OFFSET
+        cam.azimuth = side_azimuth(robot, obj)
     return cam
 
 

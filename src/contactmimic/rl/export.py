@@ -6,23 +6,26 @@ rsl-rl's models as they change; this module only adds what a robot needs beside 
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import torch
 
+from contactmimic.rl.deploy_contract import deploy_metadata, write_scene_xml
+
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
+SCENE_FILE = "scene.xml"
+"""Written beside the ONNX file: the scene the policy was trained in, as one MJCF."""
+
 
 def export_onnx(actor: Any, env: ManagerBasedRLEnv, task: str, path: Path) -> Path:
-    """Write ``path`` (input 'obs' (1, n), output 'actions' (1, 29)) and its metadata:
-    joint names, PD gains, effort limits, action scale, default joint positions, the actor
-    observation layout and the control period."""
+    """Write ``path`` (input 'obs' (1, n), output 'actions' (1, 29)) with the deployment
+    contract as metadata (``rl/deploy_contract.py``: joints, PD gains, effort limits, action
+    scale and offset, the actor observation term by term, rates, contact and failure
+    definitions), and the scene beside it (``scene.xml``)."""
     import onnx
-
-    from contactmimic.robots.g1 import constants as g1
 
     module = actor.as_onnx().to("cpu").eval()
     path = Path(path)
@@ -39,22 +42,10 @@ def export_onnx(actor: Any, env: ManagerBasedRLEnv, task: str, path: Path) -> Pa
         dynamo=False,
     )
     model = onnx.load(str(path))
-    layout = env.observation_manager.describe()["actor"]
-    meta = {
-        "task": task,
-        "joint_names": ",".join(env.robot.joint_names),
-        "kp": json.dumps(list(g1.KP)),
-        "kd": json.dumps(list(g1.KD)),
-        "effort": json.dumps(list(g1.EFFORT)),
-        "action_scale": json.dumps(
-            [float(x) for x in env.action_manager.terms["joint_pos"].scale.tolist()]
-        ),
-        "default_joint_pos": json.dumps(list(env.cfg.robot.default_joint_pos)),
-        "observation_layout": json.dumps(layout),
-        "control_dt": str(env.step_dt),
-    }
+    meta = deploy_metadata(env, task)
     for k, v in meta.items():
         entry = model.metadata_props.add()
         entry.key, entry.value = k, v
     onnx.save(model, str(path))
+    write_scene_xml(env, path.parent / SCENE_FILE)
     return path

@@ -1,0 +1,147 @@
+"""cm-deploy-check: run a shipped ``policy.onnx`` in plain C MuJoCo at the robot's rates
+(PD loop 1 kHz, policy 50 Hz) from its files alone, and report the paper's metrics beside
+cm-eval's (docs/deploy.md). Imports neither torch nor warp."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from contactmimic.cli.args import Parser, count, positive_float
+from contactmimic.cli.common import run_cli
+from contactmimic.errors import ContactMimicError
+
+
+def build_parser() -> Parser:
+    p = Parser(prog="cm-deploy-check", description=__doc__.splitlines()[0])
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--policy", type=Path, help="a shipped folder: policies/<Task>")
+    src.add_argument("--onnx", type=Path, help="an exported policy.onnx (with --clip)")
+    p.add_argument("--clip", type=Path, help="the reference clip (default: the policy's)")
+    p.add_argument("--scene", type=Path, help="MJCF of the scene (default: scene.xml beside "
+                   "the ONNX file)")
+    p.add_argument("--contact", choices=("clip", "on", "off"), action="append",
+                   help="contact label: the clip's (cm-eval near+on), off (near+off) or on in "
+                   "every frame; repeat for several runs (default: clip and off)")
+    p.add_argument("--toggle", action="append", default=[], metavar="TIME:MODE",
+                   help="switch the label at TIME seconds, e.g. 3.0:off (repeatable)")
+    p.add_argument("--pd-rate", type=positive_float, default=1000.0, metavar="HZ",
+                   help="joint PD loop rate (default 1000)")
+    p.add_argument("--latency-ms", type=float, help="perturbation: observation-to-target delay")
+    p.add_argument("--kp-scale", type=positive_float, help="perturbation: PD stiffness factor")
+    p.add_argument("--friction-scale", type=positive_float,
+                   help="perturbation: sliding friction factor of every geom")
+    p.add_argument("--push", type=count(1), metavar="N",
+                   help="perturbation: N random pushes per episode")
+    p.add_argument("--push-speed", type=positive_float, default=0.5,
+                   help="root velocity change of one push, m/s (default 0.5)")
+    p.add_argument("--episodes", type=count(1), default=1,
+                   help="episodes per run (they differ only by the random pushes)")
+    p.add_argument("--max-steps", type=count(1), help="stop each episode after this many steps")
+    p.add_argument("--seed", type=count(0), default=0)
+    p.add_argument("--video", type=Path, help="MP4 of the first run's first episode")
+    p.add_argument("--eval-json", type=Path,
+                   help="cm-eval's results.json to compare with (default: <policy>/eval/)")
+    p.add_argument("--out", type=Path, help="where deploy.md / deploy.json go (default: "
+                   "<policy>/deploy, or beside the ONNX file)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def perturbations(args: Any) -> list[Any]:
+    """The nominal robot, then each perturbation asked for on its own."""
+    from contactmimic.deploy.plant import Perturbation
+
+    out = [Perturbation()]
+    if args.latency_ms is not None:
+        if args.latency_ms < 0:
+            raise ContactMimicError(f"--latency-ms {args.latency_ms:g} is negative; give 0 or more")
+        out.append(Perturbation(latency_ms=args.latency_ms))
+    if args.kp_scale is not None:
+        out.append(Perturbation(kp_scale=args.kp_scale))
+    if args.friction_scale is not None:
+        out.append(Perturbation(friction_scale=args.friction_scale))
+    if args.push is not None:
+        out.append(Perturbation(pushes=args.push, push_speed=args.push_speed))
+    return out
+
+
+def main() -> int:
+    args = build_parser().parse_args()
+    from contactmimic.deploy.check import DeployCheck, eval_results, report_table, resolve_files
+    from contactmimic.deploy.episode import LabelSchedule, OnnxPolicy, parse_toggle
+    from contactmimic.utils.progress import progress_bar
+
+    def clip_of(onnx: Path) -> str:
+        return OnnxPolicy(onnx).metadata.get("clip", "")
+
+    files = resolve_files(args.policy, args.onnx, args.clip, args.scene, clip_of)
+    check = DeployCheck.load(files, args.pd_rate)
+    toggles = tuple(parse_toggle(t) for t in args.toggle)
+    if check.contract.contact is None:
+        if args.contact or toggles:
+            raise ContactMimicError(f"policy {files.onnx} has no contact command; drop "
+                                    "--contact / --toggle")
+        modes = ["clip"]
+    else:
+        modes = args.contact or (["clip"] if toggles else ["clip", "off"])
+        if toggles and len(modes) > 1:
+            raise ContactMimicError("--toggle needs one --contact (the label it starts with)")
+    schedules = [LabelSchedule(m, toggles) for m in modes]
+    conditions = perturbations(args)
+    steps = (check.clip.num_frames - 1) if args.max_steps is None else min(
+        args.max_steps, check.clip.num_frames - 1)
+    video: Any = None
+    rows = []
+    bar = progress_bar(len(conditions) * len(schedules) * args.episodes * steps,
+                       "deploy check", quiet=args.quiet)
+    with bar:
+        for pert in conditions:
+            for schedule in schedules:
+                hook = None
+                if args.video is not None and video is None:
+                    from contactmimic.deploy.video import PlantVideo
+
+                    def hook(plant: Any) -> None:
+                        nonlocal video
+                        if video is None:
+                            video = PlantVideo(plant, args.video)
+
+                def on_step(_k: int) -> None:
+                    bar.update(1)
+                    if video is not None and len(video.frames) < steps:
+                        video.capture()
+
+                metrics = check.run(schedule, pert, args.episodes, args.max_steps, args.seed,
+                                    on_step=on_step, plant_hook=hook)
+                rows.append({"perturbation": pert.label(), "labels": schedule.describe(),
+                             "metrics": metrics})
+    evaluation = eval_results(args.policy, args.eval_json)
+    table = report_table(rows, evaluation)
+    out = args.out or ((args.policy / "deploy") if args.policy else files.onnx.parent / "deploy")
+    out.mkdir(parents=True, exist_ok=True)
+    c = check.contract
+    head = (f"# Deploy check: {c.task}\n\n`{files.onnx}` in C MuJoCo, PD loop "
+            f"{args.pd_rate:g} Hz, policy {1.0 / c.control_dt:g} Hz, {args.episodes} "
+            f"episode(s) per run, {steps} steps each.\n\n")
+    if evaluation is None:
+        head += "(No cm-eval results beside it: run `cm-eval --policy ...` to compare.)\n\n"
+    (out / "deploy.md").write_text(head + table + "\n")
+    (out / "deploy.json").write_text(json.dumps(
+        {"task": c.task, "onnx": str(files.onnx), "pd_rate_hz": args.pd_rate,
+         "episodes": args.episodes, "steps": steps, "runs": rows}, indent=2))
+    print(table)
+    written = [out / "deploy.md", out / "deploy.json"]
+    if video is not None:
+        written.append(video.save(1.0 / c.control_dt))
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
+def entry() -> int:
+    return run_cli(main)
+
+
+if __name__ == "__main__":
+    raise SystemExit(entry())

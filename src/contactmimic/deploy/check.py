@@ -1,0 +1,151 @@
+"""The deploy check: a shipped ``policy.onnx`` run in plain C MuJoCo from its files alone
+(the ONNX file and its metadata, ``scene.xml``, the clip), under the nominal robot and each
+perturbation asked for, with the paper's metrics beside ``cm-eval``'s for the same policy."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from contactmimic.deploy.contract import PolicyContract, parse_contract
+from contactmimic.deploy.episode import (
+    EVAL_SET,
+    LabelSchedule,
+    OnnxPolicy,
+    check_policy_fits,
+    run_episode,
+    to_rollout,
+)
+from contactmimic.deploy.observation import ObservationBuilder
+from contactmimic.deploy.plant import DeployPlant, Perturbation
+from contactmimic.errors import ContactMimicError
+from contactmimic.eval.metrics import summarize
+from contactmimic.motion.clip import MotionClip, load_clip
+
+METRICS = (
+    ("contact_bodies", "contact bodies"),
+    ("contact_impulse_Ns", "impulse / step (N s)"),
+    ("mpjpe_cm", "MPJPE (cm)"),
+    ("failure_rate", "failure"),
+    ("object_displacement_m", "object moved (m)"),
+)
+
+
+@dataclass(frozen=True)
+class PolicyFiles:
+    onnx: Path
+    scene: Path
+    clip: Path
+
+
+def resolve_files(policy_dir: Path | None, onnx: Path | None, clip: Path | None,
+                  scene: Path | None, contract_clip: Callable[[Path], str]) -> PolicyFiles:
+    """``--policy DIR`` (policy.onnx, scene.xml and the clip the metadata names) or
+    ``--onnx FILE`` (scene.xml beside it unless ``--scene``) with ``--clip``."""
+    if policy_dir is not None:
+        onnx = policy_dir / "policy.onnx"
+        if not onnx.is_file():
+            raise ContactMimicError(f"{policy_dir} has no policy.onnx; ship the run with "
+                                    "tools/ship_policy.py (it exports one)")
+    if onnx is None or not onnx.is_file():
+        raise ContactMimicError(f"ONNX file {onnx} not found; pass --policy policies/<Task> "
+                                "or --onnx FILE")
+    scene = scene or onnx.parent / "scene.xml"
+    if not scene.is_file():
+        raise ContactMimicError(f"scene {scene} not found; re-export the policy (the export "
+                                "writes scene.xml beside policy.onnx) or pass --scene")
+    if clip is None:
+        named = Path(contract_clip(onnx))
+        tries = [named, onnx.parent / named, Path(__file__).resolve().parents[3] / named]
+        clip = next((p for p in tries if p.is_file()), None)
+        if clip is None:
+            raise ContactMimicError(f"the policy's clip {named} was not found (here, beside the "
+                                    "policy or in the repository); pass --clip")
+    elif not clip.is_file():
+        raise ContactMimicError(f"clip {clip} not found; pass the clip the policy was trained on")
+    return PolicyFiles(onnx=onnx, scene=scene, clip=clip)
+
+
+@dataclass
+class DeployCheck:
+    """Everything loaded once: policy, contract, clip; ``run`` makes a plant per
+    perturbation and episode."""
+
+    files: PolicyFiles
+    policy: OnnxPolicy
+    contract: PolicyContract
+    clip: MotionClip
+    pd_rate_hz: float = 1000.0
+
+    @staticmethod
+    def load(files: PolicyFiles, pd_rate_hz: float = 1000.0) -> DeployCheck:
+        policy = OnnxPolicy(files.onnx)
+        contract = parse_contract(policy.metadata)
+        check_policy_fits(contract, int(policy.session.get_inputs()[0].shape[-1]))
+        clip = load_clip(files.clip, expected_joint_names=contract.joint_names)
+        if abs(clip.fps * contract.control_dt - 1.0) > 1e-6:
+            raise ContactMimicError(f"clip {files.clip} has {clip.fps:g} fps but the policy runs "
+                                    f"at {1.0 / contract.control_dt:g} Hz; use its own clip")
+        return DeployCheck(files, policy, contract, clip, pd_rate_hz)
+
+    def run(self, schedule: LabelSchedule, perturbation: Perturbation, episodes: int = 1,
+            max_steps: int | None = None, seed: int = 0,
+            on_step: Callable[[int], None] | None = None,
+            plant_hook: Callable[[DeployPlant], None] | None = None) -> dict[str, Any]:
+        logs = []
+        for e in range(episodes):
+            plant = DeployPlant(self.files.scene, self.contract, self.pd_rate_hz, perturbation,
+                                seed=seed + e)
+            if plant_hook is not None:
+                plant_hook(plant)
+            builder = ObservationBuilder(self.contract, plant.model, self.clip)
+            logs.append(run_episode(self.contract, plant, builder, self.policy, self.clip,
+                                    schedule, max_steps, on_step))
+        result: dict[str, Any] = summarize(to_rollout(self.contract, logs))
+        result["failures"] = [e.failure for e in logs if e.failed]
+        result["steps"] = max(len(e.body_pos) for e in logs)
+        return result
+
+
+def eval_results(policy_dir: Path | None, path: Path | None) -> dict[str, Any] | None:
+    """cm-eval's results.json for the same policy (``--eval-json``, or the shipped
+    folder's ``eval/results.json``), or None."""
+    p = path or (policy_dir / "eval" / "results.json" if policy_dir else None)
+    if p is None or not p.is_file():
+        return None
+    try:
+        return json.loads(p.read_text())
+    except json.JSONDecodeError as exc:
+        raise ContactMimicError(f"{p} is not cm-eval's JSON ({exc}); rerun cm-eval") from exc
+
+
+def _cell(stats: dict[str, Any] | None, key: str) -> str:
+    if not stats or key not in stats:
+        return "-"
+    v = stats[key]["mean"] if isinstance(stats[key], dict) else stats[key]
+    return "-" if v is None or (isinstance(v, float) and np.isnan(v)) else f"{v:.3g}"
+
+
+def report_table(rows: Sequence[dict[str, Any]], evaluation: dict[str, Any] | None) -> str:
+    """One row per (perturbation, label schedule) of the deploy check, and cm-eval's row of
+    the same trajectory set under it."""
+    head = "| run | labels | " + " | ".join(label for _, label in METRICS) + " |"
+    lines = [head, "|" + "---|" * (len(METRICS) + 2)]
+    shown: set[str] = set()
+    for r in rows:
+        cells = [_cell(r["metrics"], k) for k, _ in METRICS]
+        lines.append(f"| deploy: {r['perturbation']} | {r['labels']} | " + " | ".join(cells) + " |")
+        eval_set = EVAL_SET.get(r["labels"])
+        if evaluation and eval_set and eval_set not in shown and eval_set in evaluation.get(
+                "sets", {}):
+            shown.add(eval_set)
+            stats = evaluation["sets"][eval_set]
+            cells = [_cell(stats, k) for k, _ in METRICS]
+            lines.append(f"| cm-eval ({evaluation.get('episodes', '?')} episodes) | "
+                         f"{eval_set} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)

@@ -1,0 +1,140 @@
+"""The deployment contract of a policy, read off its env: what ``policy.onnx`` carries as
+metadata so that a controller with nothing of contactmimic (``contactmimic.deploy``, a robot
+lab's own) can build the actor's observation, turn actions into joint targets and judge the
+episode the way the env does (docs/deploy.md documents every field).
+
+Every value is a string (ONNX metadata): numbers and lists as JSON."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import mujoco
+
+from contactmimic.mdp import contact_terms, observations, terminations
+
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
+
+CONTRACT_VERSION = "1"
+
+OBSERVATION_KINDS: dict[Any, str] = {
+    observations.generated_commands: "reference_joint_command",
+    observations.motion_anchor_pos_b: "reference_anchor_pos_b",
+    observations.motion_anchor_ori_b: "reference_anchor_ori_b",
+    observations.base_lin_vel: "base_lin_vel_b",
+    observations.base_ang_vel: "base_ang_vel_b",
+    observations.projected_gravity: "projected_gravity_b",
+    observations.joint_pos_rel: "joint_pos_rel",
+    observations.joint_pos: "joint_pos",
+    observations.joint_vel: "joint_vel",
+    observations.last_action: "last_action",
+    observations.motion_keypoints_b: "reference_keypoints_b",
+    observations.motion_keypoints_relative_b: "reference_keypoints_relative_b",
+    contact_terms.contact_command: "contact_command",
+}
+"""Observation function -> the name the contract gives it (docs/deploy.md defines each)."""
+
+
+def observation_kind(func: Any) -> str:
+    """The contract name of an observation term, or ``python:<module>.<name>`` for a term
+    the contract does not define (a deploy check then names it as unsupported)."""
+    kind = OBSERVATION_KINDS.get(func)
+    if kind is not None:
+        return kind
+    return f"python:{getattr(func, '__module__', '?')}.{getattr(func, '__qualname__', func)}"
+
+
+def _failure(env: ManagerBasedRLEnv) -> dict[str, Any]:
+    """The termination thresholds the deploy check judges failure by (those it knows)."""
+    out: dict[str, Any] = {}
+    for term in env.cfg.terminations.values():
+        if term.func is terminations.bad_anchor_height:
+            out["anchor_height_m"] = float(term.params["threshold"])
+        elif term.func is terminations.bad_anchor_orientation:
+            out["anchor_gravity_z"] = float(term.params["threshold"])
+        elif term.func is terminations.bad_body_height:
+            out["body_height_m"] = float(term.params["threshold"])
+            out["body_height_bodies"] = list(term.params["body_names"])
+    return out
+
+
+def _json(value: Any) -> str:
+    return json.dumps(value)
+
+
+def deploy_metadata(env: ManagerBasedRLEnv, task: str) -> dict[str, str]:
+    """Every metadata field of the contract for a policy of ``env``."""
+    from contactmimic.objects.mjcf import part_geom_ids
+    from contactmimic.robots.g1 import constants as g1
+
+    cmd: Any = env.command_manager.get_term("motion")
+    m = env.mj_model
+    layout = env.observation_manager.describe()["actor"]
+    group = env.cfg.observations["actor"]
+    terms = []
+    for (name, width), cfg in zip(layout, group.terms.values(), strict=True):
+        terms.append({"name": name, "kind": observation_kind(cfg.func), "width": width,
+                      "clip": list(cfg.clip) if cfg.clip else None, "scale": cfg.scale})
+    act = env.robot.actuator_idx.tolist()
+    meta = {
+        "contract_version": CONTRACT_VERSION,
+        "task": task,
+        "joint_names": ",".join(env.robot.joint_names),
+        "kp": _json(list(g1.KP)),
+        "kd": _json(list(g1.KD)),
+        "effort": _json(list(g1.EFFORT)),
+        "action_scale": _json(
+            [float(x) for x in env.action_manager.terms["joint_pos"].scale.tolist()]),
+        "default_joint_pos": _json(list(env.cfg.robot.default_joint_pos)),
+        "joint_target_limits": _json([[float(v) for v in m.actuator_ctrlrange[a]]
+                                      for a in act]),
+        "observation_layout": _json(layout),
+        "observation_terms": _json(terms),
+        "control_dt": str(env.step_dt),
+        "physics_dt": str(float(m.opt.timestep)),
+        "root_body": env.cfg.robot.root_body,
+        "anchor_body": m.body(cmd.anchor_id).name,
+        "keypoint_bodies": _json(list(cmd.clip_body_names)),
+        "clip": str(cmd_clip_path(env)),
+        "failure": _json(_failure(env)),
+    }
+    if env.object is not None and hasattr(cmd, "task_mask"):
+        obj = env.object
+        meta.update({
+            "contact_bodies": _json(list(cmd.body_names)),
+            "contact_parts": _json(list(cmd.part_names)),
+            "target_bodies": _json(list(cmd.clip.metadata["target_bodies"])),
+            "target_parts": _json(list(cmd.clip.metadata["target_parts"])),
+            "contact_geoms": _json({b: list(g1.CONTACT_GEOMS[b]) for b in cmd.body_names}),
+            "part_geoms": _json({p: [m.geom(int(i)).name for i in ids]
+                                 for p, ids in part_geom_ids(m, obj.cfg).items()}),
+            "contact_threshold_N": "1.0",
+            "object_body": obj.name,
+        })
+    return meta
+
+
+def cmd_clip_path(env: ManagerBasedRLEnv) -> str:
+    """The main clip of the env's motion command, as the task names it (a path relative to
+    the working directory or the repository, or absolute)."""
+    return str(env.cfg.commands["motion"].params["clip_path"])
+
+
+def write_scene_xml(env: ManagerBasedRLEnv, path: Path) -> Path:
+    """The env's scene (robot, floor, object at its compiled pose, nominal physics: no
+    start-up randomisation) as one self-contained MJCF file."""
+    from contactmimic.envs.rl_env import env_scene
+    from contactmimic.sim.scene import build_scene_spec
+
+    spec = build_scene_spec(env_scene(env.cfg))
+    spec.compile()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(spec.to_xml())
+    check = mujoco.MjModel.from_xml_path(str(path))
+    if check.nq != env.mj_model.nq or check.ngeom != env.mj_model.ngeom:
+        raise RuntimeError(f"{path} does not reload to the env's model")
+    return path
