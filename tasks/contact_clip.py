@@ -4,6 +4,8 @@ Contact-Clip, Contact-Clip-Keypoint-Only and Contact-Clip-No-Aug; settings come 
 clip's metadata (docs/tasks.md), the options are recorded in the run for cm-play / cm-eval.
 """
 
+import functools
+
 from contactmimic.envs.contact_cfg import VARIANTS
 from contactmimic.envs.contact_clip import make_contact_clip_env_cfg
 from contactmimic.registry import TaskSpec, register_task
@@ -13,10 +15,9 @@ for _suffix, (_variant, _what) in VARIANTS.items():
     register_task(
         TaskSpec(
             name=f"Contact-Clip{_suffix}",
-            env_cfg=lambda v=_variant, **options: make_contact_clip_env_cfg(**options, variant=v),
-            runner_cfg=lambda s=_suffix: RunnerCfg(
-                experiment_name=f"contact_clip{s}".lower().replace("-", "_")
-            ),
+            env_cfg=functools.partial(make_contact_clip_env_cfg, variant=_variant),
+            runner_cfg=functools.partial(
+                RunnerCfg, experiment_name=f"contact_clip{_suffix}".lower().replace("-", "_")),
             description=f"any labelled clip (--clip): {_what}",
             info={"variant": _variant},
             options=("clip", "target", "mode"),

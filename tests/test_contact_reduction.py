@@ -52,7 +52,9 @@ def press_pelvis_on_seat(env: ManagerBasedRLEnv) -> None:
         cmd.start_episode(torch.arange(env.num_envs) == i, frame, removed=removed)
     env.refresh_after_state_write(torch.ones(env.num_envs, dtype=torch.bool))
     env.robot.set_joint_targets(cmd.joint_pos)
-    for _ in range(5):  # 0.1 s: the pelvis settles onto the seat
+    # 0.5 s: the seat carries the pelvis and thighs (pressed into it by the reference) at
+    # once; the legs take a few tenths of a second to sag until the feet bear on the floor
+    for _ in range(25):
         env.sim.step()
 
 

@@ -30,11 +30,7 @@ HELD_POSE_MISSES_ITS_CONTACT = {
     # needs the motion itself (a kick, a squeeze, a press against a vertical surface), or
     # a lean whose back rests on the backrest only under the torso's own push. Their clips
     # are to be re-authored so the labelled bodies press into the part.
-    "Lean-Backrest-I": "torso and shoulders stay 1-4 mm off the backrest when held",
-    "Lean-Backrest-II": "torso and shoulders stay 1-4 mm off the backrest when held",
     "Kick-Chair": "the kick reaches the chair legs only in motion",
-    "Pick-Up-Box": "held hands do not squeeze the free box, which drops",
-    "Wipe-Whiteboard": "the held hand stays off the vertical board",
 }
 
 

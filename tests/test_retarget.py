@@ -158,6 +158,55 @@ def test_box_obstacle_keeps_the_hand_outside() -> None:
     assert hand_distance(free.qpos)[-1] < -0.05  # the test does push the hand inside
 
 
+def test_a_pressed_pair_rests_press_depth_into_the_obstacle() -> None:
+    """The hand driven into a box stops ``collision_min_distance`` outside it, or, as a
+    pressed pair (kept off the box's twin shrunk by 3 mm), 2 mm inside it with a 1 mm gap;
+    the other hand, not pressed, keeps the gap from the same box."""
+    from contactmimic.objects.mjcf import object_editor, pressed_twin_editor
+    from contactmimic.objects.parts import ObjectCfg, PrimitiveGeom
+
+    m0 = compile_scene(SceneCfg())
+    data = mujoco.MjData(m0)
+    data.qpos[:] = _stand(m0)
+    mujoco.mj_kinematics(m0, data)
+    hands = {s: (data.site(f"{s}_palm").xpos.copy(), data.body(f"{s}_wrist_yaw_link").xpos.copy())
+             for s in ("left", "right")}
+    mid = 0.5 * (hands["left"][0] + hands["right"][0])
+    crate = ObjectCfg(name="crate", kind="box", pos=tuple(mid + np.array([0.3, 0.0, 0.0])),
+                      parts={"surface": (PrimitiveGeom("box", (0.15, 0.4, 0.1)),)})
+    model = compile_scene(SceneCfg(editors=[object_editor(crate),
+                                            pressed_twin_editor(crate, ["surface"], 0.003)]))
+    T = 6
+    track = keypoints_from_qpos(model, np.tile(_stand(model), (T, 1)), FPS)
+    pos = track.positions.copy()
+    shift = np.minimum(np.arange(T) / 3.0, 1.0)[:, None] * np.array([0.3, 0.0, 0.0])
+    for side, (palm, wrist) in hands.items():
+        pos[:, track.names.index(f"{side}_hand")] = palm + shift
+        pos[:, track.names.index(f"{side}_wrist")] = wrist + shift
+    track = KeypointTrack(FPS, track.names, pos, track.orientations)
+    box = model.geom("crate/surface/0").id
+
+    def final_distances(cfg: RetargetCfg) -> dict[str, float]:
+        q = retarget(track, model, cfg, objects=["crate"]).qpos[-1]
+        d = mujoco.MjData(model)
+        d.qpos[:] = q
+        mujoco.mj_kinematics(model, d)
+        return {s: float(mujoco.mj_geomDistance(model, d, model.geom(f"{s}_hand_collision").id,
+                                                 box, 1.0, None)) for s in hands}
+
+    kept = final_distances(RetargetCfg(collision_min_distance=0.001))
+    left_on_box = (("left_hand_collision",), "crate/surface/")
+    pressed = final_distances(RetargetCfg(collision_min_distance=0.001,
+                                          pressed_pairs=(left_on_box,)))
+    for side in hands:
+        assert abs(kept[side] - 0.001) < 5e-4, kept
+    assert abs(pressed["left"] + 0.002) < 5e-4, pressed
+    assert abs(pressed["right"] - 0.001) < 5e-4, pressed
+    with pytest.raises(ContactMimicError, match="no geom is named table/"):
+        retarget(track, model, RetargetCfg(pressed_pairs=((("left_hand_collision",), "table/"),)),
+                 objects=["crate"])
+
+
 def test_planted_foot_does_not_slide(model: mujoco.MjModel) -> None:
     """Still foot keypoints with mocap-like jitter (3 mm) and moving upper-body targets: the
     feet are planted from frame 1 on and slide < 5 mm in total; unplanted, they follow

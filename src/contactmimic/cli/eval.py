@@ -50,6 +50,7 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
     from contactmimic.eval.metrics import summarize
     from contactmimic.eval.probe import ProbeRecorder
     from contactmimic.eval.rollout import SETS, run_set, set_steps
+    from contactmimic.mdp.contact_command import ContactMotionCommand
     from contactmimic.sim.simulator import resolve_device
     from contactmimic.utils.progress import progress_bar
 
@@ -63,7 +64,7 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
     loaded = load_policy(ckpt, device, settings,
                          configure=lambda cfg: _require_contact_task(cfg, task))
     spec, env, run = loaded.spec, loaded.env, loaded.run
-    cmd = env.command_manager.get_term("motion")
+    cmd = env.command_manager.term_of("motion", ContactMotionCommand)
     from contactmimic.envs.contact_clip import key_joint_for
 
     key_joint = spec.info.get("key_joint") or key_joint_for(
@@ -116,8 +117,7 @@ def main() -> int:
 
     if args.all:
         runs = sorted(p.parent for p in Path(args.all).rglob("run.json"))
-        ckpts = [latest_checkpoint(r) for r in runs]
-        ckpts = [c for c in ckpts if c is not None]
+        ckpts = [c for c in (latest_checkpoint(r) for r in runs) if c is not None]
         if not ckpts:
             raise CheckpointError(f"no run folders with checkpoints under {args.all}")
         results = [evaluate(c, args) for c in ckpts]

@@ -59,6 +59,7 @@ def main() -> int:
         check_port_free(args.host, args.port)
     if args.video:  # MuJoCo picks its GL backend when it is first imported
         os.environ.setdefault("MUJOCO_GL", "egl")
+    from contactmimic.mdp.contact_command import ContactMotionCommand
     from contactmimic.rl.policy_loader import PlaySettings, load_policy, policy_file, read_run
     from contactmimic.viewer.policy_session import VIEWER_SETTINGS
 
@@ -103,7 +104,7 @@ def main() -> int:
     obs = env.reset()
     command = env.command_manager.get_term("motion")
     if args.contact != "clip" or args.contact_bodies:
-        if not hasattr(command, "set_contact_override"):
+        if not isinstance(command, ContactMotionCommand):
             raise CheckpointError(f"--contact needs a contact task; {spec.name} has no contact "
                                   "command")
         bodies = args.contact_bodies or command.clip.metadata.get("target_bodies")

@@ -85,9 +85,10 @@ class VideoRecorder:
         import imageio.v2 as imageio
 
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        with imageio.get_writer(
-            self.path, fps=fps, codec="libx264", quality=7, macro_block_size=16
-        ) as writer:
+        # imageio types get_writer as its base class, which lacks the ffmpeg writer's calls
+        writer: Any = imageio.get_writer(self.path, fps=fps, codec="libx264", quality=7,
+                                         macro_block_size=16)
+        with writer:
             for frame in self.frames:
                 writer.append_data(frame)
         return self.path

@@ -159,7 +159,9 @@ def run_episode(contract: PolicyContract, plant: DeployPlant, builder: Observati
         log.body_pos.append(np.array(plant.data.xpos[builder.addr.keypoints]))
         if contact is not None:
             log.force.append(plant.contact_force())
-            log.object_pos.append(plant.object_pos())
+            pos = plant.object_pos()
+            if pos is not None:
+                log.object_pos.append(pos)
         if on_step is not None:
             on_step(k)
         reason = failure_reason(contract, builder, plant, frame)

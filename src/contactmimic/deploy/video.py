@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -36,8 +37,10 @@ class PlantVideo:
         import imageio.v2 as imageio
 
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        with imageio.get_writer(self.path, fps=fps, codec="libx264", quality=7,
-                                macro_block_size=16) as writer:
+        # imageio types get_writer as its base class, which lacks the ffmpeg writer's calls
+        writer: Any = imageio.get_writer(self.path, fps=fps, codec="libx264", quality=7,
+                                         macro_block_size=16)
+        with writer:
             for frame in self.frames:
                 writer.append_data(frame)
         self.renderer.close()

@@ -4,6 +4,7 @@ appendix B; weights and parameters from the paper's tables)."""
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Literal
 
@@ -150,10 +151,9 @@ def register_contact_motion(m: MotionSettings) -> None:
         register_task(
             TaskSpec(
                 name=f"{m.name}{suffix}",
-                env_cfg=lambda v=variant: make_contact_env_cfg(m, v),
-                runner_cfg=lambda s=suffix: RunnerCfg(
-                    experiment_name=(m.name + s).lower().replace("-", "_")
-                ),
+                env_cfg=functools.partial(make_contact_env_cfg, m, variant),
+                runner_cfg=functools.partial(
+                    RunnerCfg, experiment_name=(m.name + suffix).lower().replace("-", "_")),
                 description=f"{m.name}: {what}",
                 info={"key_joint": m.key_joint, "motion": m.name, "variant": variant},
             )

@@ -155,7 +155,7 @@ def make_contact_clip_env_cfg(
         name=str(data.metadata.get("name") or path.stem),
         clip=str(path),
         far_clip=far_clip_for(data, path),
-        mode=mode,  # type: ignore[arg-type]
+        mode=mode,
         key_joint=key_joint_for(bodies),
     )
     cfg = make_contact_env_cfg(settings, variant)

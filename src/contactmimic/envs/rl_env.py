@@ -163,8 +163,15 @@ class ManagerBasedRLEnv(VecEnv):
         return terms
 
     # ----------------------------------------------------------------- VecEnv
-    def get_observations(self) -> TensorDict:
+    @property
+    def observations(self) -> TensorDict:
+        """The observation buffer (written by the constructor's first reset)."""
+        if self.obs_buf is None:
+            raise RuntimeError("observations read before the env wrote its first ones")
         return self.obs_buf
+
+    def get_observations(self) -> TensorDict:
+        return self.observations
 
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
         self._actions_in.copy_(actions)
@@ -179,7 +186,7 @@ class ManagerBasedRLEnv(VecEnv):
         self._steps_in_log_window += 1
         if self._steps_in_log_window >= self.cfg.log_interval_steps:
             extras["log"] = self._flush_logs()
-        return self.obs_buf.clone(), self._rewards.clone(), self._dones.clone(), extras
+        return self.observations.clone(), self._rewards.clone(), self._dones.clone(), extras
 
     def _step_core(self) -> None:
         """All device work of one step, writing into persistent buffers only."""
@@ -271,7 +278,7 @@ class ManagerBasedRLEnv(VecEnv):
         """Reset every world (rsl-rl does not need it; tools and tests do)."""
         self._reset(torch.ones(self.num_envs, dtype=torch.bool, device=self.device), log=False)
         self._write_observations()
-        return self.obs_buf.clone()
+        return self.observations.clone()
 
     # ------------------------------------------------------- public state access
     # For evaluation, the viewer and tools, which set worlds up by hand between steps.
@@ -280,7 +287,7 @@ class ManagerBasedRLEnv(VecEnv):
         commands by hand, so the next action sees it) and return them: the env's
         observation buffer, as ``get_observations`` does."""
         self._write_observations()
-        return self.obs_buf
+        return self.observations
 
     def reset_worlds(self, env_mask: torch.Tensor, log: bool = True) -> None:
         """Reset the worlds in ``env_mask`` (bool, one per world) as a step does when they

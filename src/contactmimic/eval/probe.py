@@ -8,6 +8,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import torch
 
+from contactmimic.mdp.contact_command import ContactMotionCommand
+
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
@@ -63,12 +65,14 @@ class ProbeRecorder:
 
     def after_policy(self, env: ManagerBasedRLEnv, obs: Any, alive: torch.Tensor) -> None:
         """Record the step of every world whose episode is still running."""
-        cmd = env.command_manager.get_term("motion")
+        cmd = env.command_manager.term_of("motion", ContactMotionCommand)
         keep = alive.cpu().numpy()
         mask = cmd.task_mask.bool()
-        touching = env.object.in_contact()[:, mask].any(-1)
+        touching = cmd.object.in_contact()[:, mask].any(-1)
         label = (cmd.target_labels[:, mask] > 0.5).any(-1)
         self.rows["x"].append(obs["actor"].detach().cpu().numpy()[keep])
+        if self._last is None:
+            raise RuntimeError("the probe hook has not seen a policy call yet")
         self.rows["h"].append(self._last.cpu().numpy()[keep])
         self.rows["y"].append(touching.cpu().numpy()[keep])
         self.rows["label"].append(label.cpu().numpy()[keep])

@@ -9,12 +9,13 @@ cannot teach the label.
 
 Every world starts exactly on one frame of the clip (no reset noise), its servos aimed at
 that frame's joints. The distance term is scored on that pose; then the physics runs
-``SETTLE_STEPS`` control steps for the contact terms: the retargeted
-reference keeps bodies a few millimetres off the object (the retargeting's clearance), so a
-labelled body takes a few tens of milliseconds to come to rest on it. The contact forces
-are then those of the reference pose resting on the object, and the terms are evaluated as
-the reward manager does (``mdp/contact_math.py``, the task's mode, d(b, p) from the body
-origin).
+``SETTLE_STEPS`` control steps for the contact terms, and a pair is in contact if it
+touched in any of them: the retargeted reference rests contacts 1 mm off the object and
+presses the task pairs 2 mm into their part (``retarget/pipeline.py``), so a pressed
+contact touches at once (and may push the held robot off it: a backrest, a free box), a
+resting one comes down onto it within a few tens of milliseconds. The terms are evaluated
+as the reward manager does (``mdp/contact_math.py``, the task's mode, d(b, p) from the
+body origin).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import torch
 
 from contactmimic.errors import ContactMimicError
 from contactmimic.mdp import contact_math
+from contactmimic.mdp.contact_command import ContactMotionCommand
 
 
 @dataclass(frozen=True)
@@ -84,7 +86,7 @@ def hold_on_reference(env: Any, frames: np.ndarray, flip: np.ndarray,
                       settle_steps: int = SETTLE_STEPS) -> None:
     """World i exactly on ``frames[i]`` of the near clip (``flip[i]``: task labels off),
     servos at the reference joints, then ``settle_steps`` control steps of physics."""
-    cmd = env.command_manager.get_term("motion")
+    cmd = env.command_manager.term_of("motion", ContactMotionCommand)
     env.reset()
     for f in np.unique(frames):
         for fl in (False, True):
@@ -94,6 +96,17 @@ def hold_on_reference(env: Any, frames: np.ndarray, flip: np.ndarray,
     env.refresh_after_state_write(torch.ones(env.num_envs, dtype=torch.bool, device=env.device))
     env.robot.set_joint_targets(cmd.joint_pos)
     settle(env, settle_steps)
+
+
+def touched_while_held(env: Any, steps: int = SETTLE_STEPS) -> torch.Tensor:
+    """(N, B, P) the pairs in contact (|F| > 1 N) after any of ``steps`` control steps of
+    holding: a contact the reference presses into touches in the first step (and may push
+    the held robot off it), one that rests a millimetre off comes down onto it later."""
+    touched = torch.zeros_like(env.object.in_contact())
+    for _ in range(steps):
+        env.sim.step()
+        touched |= env.object.in_contact()
+    return touched
 
 
 def settle(env: Any, steps: int = SETTLE_STEPS) -> None:
@@ -107,7 +120,7 @@ def score_reference(env: Any, task: str) -> ReferenceScore:
     task's env (no pushes, no terminations) with an even number of worlds: the first half
     hold evenly spread frames with the clip's labels, the second half the same frames with
     the task labels flipped."""
-    cmd = env.command_manager.get_term("motion")
+    cmd = env.command_manager.term_of("motion", ContactMotionCommand)
     n = env.num_envs // 2
     frames = np.linspace(0, cmd.num_frames - 1, n).round().astype(int)
     flip = np.repeat([False, True], n)
@@ -115,10 +128,9 @@ def score_reference(env: Any, task: str) -> ReferenceScore:
     # the distance term is a function of the pose: scored on the reference pose itself
     hold_on_reference(env, np.tile(frames, 2), flip, settle_steps=0)
     penalty = contact_math.distance_penalty(cmd.target_labels, env.object.distance(kind), delta)
-    # contact needs force: the held pose, come to rest on the object
-    settle(env)
+    # contact needs force: a pair is in contact if it touches in any step of the hold
+    actual = touched_while_held(env)
     target = cmd.target_labels
-    actual = env.object.in_contact()
     lm = contact_math.label_match(target, actual, mode=mode, fp_weight=fp_weight)
     # the flip is judged on the task pairs, where it changes the command: over all pairs
     # one false positive among ~40 true negatives hardly moves a balanced accuracy

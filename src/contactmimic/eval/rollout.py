@@ -10,6 +10,7 @@ import torch
 
 from contactmimic.envs.episode_start import start_episodes
 from contactmimic.eval.metrics import Rollout
+from contactmimic.mdp.contact_command import ContactMotionCommand
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
@@ -35,7 +36,7 @@ def set_spec(cmd: Any, name: str) -> dict[str, bool]:
 
 def start_set(env: ManagerBasedRLEnv, name: str) -> Any:
     """Every world at frame 0 of the set's trajectory; returns the first observations."""
-    cmd = env.command_manager.get_term("motion")
+    cmd = env.command_manager.term_of("motion", ContactMotionCommand)
     spec = set_spec(cmd, name)
 
     def place(worlds: torch.Tensor) -> None:
@@ -55,7 +56,7 @@ def run_set(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], name:
             progress: Any | None = None) -> Rollout:
     """One episode per world over the whole clip (frame 0 to the end). ``progress``: a
     ``tqdm`` bar told of each step and, now and then, of the episodes ended early."""
-    cmd = env.command_manager.get_term("motion")
+    cmd = env.command_manager.term_of("motion", ContactMotionCommand)
     obs = start_set(env, name)
     steps = set_steps(cmd, max_steps)
     jidx = env.robot.joint_names.index(key_joint)
@@ -73,7 +74,7 @@ def run_set(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], name:
             tracked = cmd.frame.clone()  # the frame this step's rewards score
             obs, _, dones, extras = env.step(actions)
             rec["alive"].append(alive.clone())
-            rec["force"].append(env.object.force())
+            rec["force"].append(cmd.object.force())
             rec["body"].append(cmd.robot_body_pos_w.clone())
             rec["ref"].append(cmd.reference_around_robot(tracked)[0])
             rec["tau"].append(env.robot.applied_torque[:, jidx].clone())

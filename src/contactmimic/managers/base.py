@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import inspect
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, Generic, TypeVar
 
 import torch
 
@@ -33,14 +34,20 @@ class ManagerTermBase:
         """Clear per-world state where ``env_mask`` is True (default: no state)."""
 
 
-class ResolvedTerm:
+CfgT = TypeVar("CfgT", bound=TermCfg)
+
+
+class ResolvedTerm(Generic[CfgT]):
     """A term ready to call: functions as they are, classes built once with (cfg, env)."""
 
-    def __init__(self, name: str, cfg: TermCfg, env: ManagerBasedRLEnv) -> None:
+    def __init__(self, name: str, cfg: CfgT, env: ManagerBasedRLEnv) -> None:
         self.name = name
         self.cfg = cfg
-        if inspect.isclass(cfg.func):
-            self.impl = cfg.func(cfg, env)
+        self.impl: Callable[..., torch.Tensor]
+        func: Any = cfg.func
+        stateful = inspect.isclass(func)  # a ManagerTermBase subclass, built once
+        if stateful:
+            self.impl = func(cfg, env)
         else:
             self.impl = cfg.func
             _check_params(name, cfg)
@@ -79,7 +86,8 @@ def check_term_shapes(env: ManagerBasedRLEnv) -> None:
     terminations give one value per world (N,), observation terms (N, k). A wrong shape is
     one error naming the term (class terms keep state, so they are checked when used)."""
     n = env.num_envs
-    checks = [("reward", t, False) for t in env.reward_manager.terms]
+    checks: list[tuple[str, ResolvedTerm[Any], bool]] = [
+        ("reward", t, False) for t in env.reward_manager.terms]
     checks += [("termination", t, False) for t in env.termination_manager.terms]
     checks += [("observation", t, True) for g in env.observation_manager.terms.values()
                for t in g]

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import torch
 
+from contactmimic.errors import ContactMimicError
 from contactmimic.managers.term_cfg import CommandTermCfg
 
 if TYPE_CHECKING:
@@ -62,6 +63,9 @@ class CommandTerm:
         raise NotImplementedError
 
 
+TermT = TypeVar("TermT", bound=CommandTerm)
+
+
 class CommandManager:
     def __init__(self, terms: dict[str, CommandTermCfg], env: ManagerBasedRLEnv) -> None:
         self.terms: dict[str, CommandTerm] = {
@@ -70,6 +74,17 @@ class CommandManager:
 
     def get_term(self, name: str) -> CommandTerm:
         return self.terms[name]
+
+    def term_of(self, name: str, kind: type[TermT]) -> TermT:
+        """Term ``name``, checked to be a ``kind`` (e.g. ``ContactMotionCommand``): one
+        error naming what the task has instead, for code that needs that kind of term."""
+        term = self.terms.get(name)
+        if not isinstance(term, kind):
+            have = type(term).__name__ if term is not None else "no such term"
+            raise ContactMimicError(
+                f"this needs command '{name}' to be a {kind.__name__}, but the task has "
+                f"{have}; use a task built on it (e.g. a ContactMimic task for contacts)")
+        return term
 
     def get_command(self, name: str) -> torch.Tensor:
         return self.terms[name].command

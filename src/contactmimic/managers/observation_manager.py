@@ -10,7 +10,7 @@ import torch
 from tensordict import TensorDict
 
 from contactmimic.managers.base import ResolvedTerm
-from contactmimic.managers.term_cfg import ObservationGroupCfg
+from contactmimic.managers.term_cfg import ObservationGroupCfg, ObservationTermCfg
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
@@ -20,14 +20,15 @@ class ObservationManager:
     def __init__(self, groups: dict[str, ObservationGroupCfg], env: ManagerBasedRLEnv) -> None:
         self.env = env
         self.groups = groups
-        self.terms: dict[str, list[ResolvedTerm]] = {
+        self.terms: dict[str, list[ResolvedTerm[ObservationTermCfg]]] = {
             g: [ResolvedTerm(f"{g}/{n}", t, env) for n, t in cfg.terms.items()]
             for g, cfg in groups.items()
         }
         self.layout: dict[str, list[tuple[str, int]]] = {}
         self._column_cache: dict[str, dict[str, torch.Tensor | None]] = {}
 
-    def _raw(self, term: ResolvedTerm, memo: dict[Any, torch.Tensor] | None) -> torch.Tensor:
+    def _raw(self, term: ResolvedTerm[ObservationTermCfg],
+             memo: dict[Any, torch.Tensor] | None) -> torch.Tensor:
         """A term's value; plain-function terms with equal parameters are computed once per
         ``compute`` (the critic repeats most actor terms)."""
         key = None
@@ -74,13 +75,15 @@ class ObservationManager:
         parts = [self._raw(t, memo) for t in self.terms[group]]
         value = torch.cat(parts, dim=-1)
         cols = self._columns(group, [p.shape[1] for p in parts])
-        lo = cols["noise_lo"]
-        if self.groups[group].enable_corruption and lo is not None:
-            value = value + lo + torch.rand_like(value) * (cols["noise_hi"] - lo)
-        if cols["clip_min"] is not None:
-            value = torch.maximum(torch.minimum(value, cols["clip_max"]), cols["clip_min"])
-        if cols["scale"] is not None:
-            value = value * cols["scale"]
+        lo, hi = cols["noise_lo"], cols["noise_hi"]
+        if self.groups[group].enable_corruption and lo is not None and hi is not None:
+            value = value + lo + torch.rand_like(value) * (hi - lo)
+        cmin, cmax = cols["clip_min"], cols["clip_max"]
+        if cmin is not None and cmax is not None:
+            value = torch.maximum(torch.minimum(value, cmax), cmin)
+        scale = cols["scale"]
+        if scale is not None:
+            value = value * scale
         return value
 
     def compute(self) -> TensorDict:

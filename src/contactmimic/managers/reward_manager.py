@@ -33,7 +33,7 @@ class RewardManager:
         """The step's reward; worlds in the bool mask ``void`` (diverged, set by the env)
         get zero, in the episode sums too."""
         for i, term in enumerate(self.terms):
-            weight = term.cfg.weight  # type: ignore[attr-defined]
+            weight = term.cfg.weight
             self.step_values[i] = term(self.env) * (weight * dt)
         if self.void is not None:
             self.step_values.masked_fill_(self.void[None, :], 0.0)

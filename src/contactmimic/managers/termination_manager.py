@@ -28,7 +28,7 @@ class TerminationManager:
         for i, term in enumerate(self.terms):
             value = term(self.env).bool()
             self.term_dones[i] = value
-            if term.cfg.time_out:  # type: ignore[attr-defined]
+            if term.cfg.time_out:
                 self.time_outs |= value
             else:
                 self.terminated |= value

@@ -153,8 +153,8 @@ class ContactMotionCommand(MotionCommand):
         far = (torch.rand(n, device=dev) < self.p_far) & ~removed
         flip = (torch.rand(n, device=dev) < self.p_flip) & ~removed
         # the far variant, uniform over 1..K (K = 0 never draws far: p_far is 0 then)
-        k = max(self.num_clips - 1, 1)
-        variant = (torch.rand(n, device=dev) * k).long().clamp(max=k - 1) + 1
+        nfar = max(self.num_clips - 1, 1)
+        variant = (torch.rand(n, device=dev) * nfar).long().clamp(max=nfar - 1) + 1
         self.removed.copy_(torch.where(env_mask, removed, self.removed))
         self.flip.copy_(torch.where(env_mask, flip, self.flip))
         clip_index = torch.where(far, variant, 0)

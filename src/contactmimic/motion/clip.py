@@ -134,7 +134,8 @@ def save_clip(clip: MotionClip, path: str | Path, quantize: bool = False) -> Pat
     _from_arrays(arrays, f"clip {path} (not written)")
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("wb") as f:  # a file object keeps numpy from appending ".npz"
-        np.savez_compressed(f, **arrays)
+        np.savez_compressed(f, **arrays)  # type: ignore[arg-type]  # numpy's stub: a key
+        # of **arrays could be allow_pickle
     return path
 
 

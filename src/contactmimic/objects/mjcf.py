@@ -106,6 +106,29 @@ def object_editor(
     return edit
 
 
+def pressed_twin_editor(obj: ObjectCfg, parts: Sequence[str], depth: float) -> SpecEditor:
+    """A scene editor giving every geom of ``parts`` of ``obj`` (added first by
+    ``object_editor``) a twin ``<geom>/pressed``: the same primitive shrunk by ``depth``,
+    colliding with nothing, on the object's body. Retargeting keeps the task contacts off
+    the twins (``RetargetCfg.pressed_pairs``), so they rest ``depth`` deeper on the part."""
+    unknown = [p for p in parts if p not in obj.parts]
+    if unknown:
+        raise ContactMimicError(f"object '{obj.name}' has no part(s) {unknown}")
+
+    def edit(spec: mujoco.MjSpec) -> None:
+        body = spec.body(obj.name)
+        if body is None:
+            raise ContactMimicError(f"add object '{obj.name}' (object_editor) before its twins")
+        for part in parts:
+            for i, g in enumerate(obj.parts[part]):
+                twin = g.shrunk(depth)
+                body.add_geom(name=geom_name(obj, part, i) + "/pressed", type=_MJ_TYPE[g.type],
+                              size=list(twin.padded_size), pos=list(g.pos), quat=list(g.quat),
+                              contype=0, conaffinity=0, group=5, mass=0.0)
+
+    return edit
+
+
 def park_pos(obj: ObjectCfg) -> Vec3:
     """Where to put ``obj`` to take it out of the scene (removal augmentation): PARK_POS
     for fixed objects, ``obj.pos + PARK_FREE_OFFSET`` for free ones (keep ``obj.quat``)."""
@@ -171,8 +194,8 @@ def set_object_pose(
     mjm: mujoco.MjModel,
     data: mujoco.MjData,
     obj: ObjectCfg,
-    pos: Sequence[float],
-    quat: Sequence[float],
+    pos: Sequence[float] | np.ndarray,
+    quat: Sequence[float] | np.ndarray,
 ) -> None:
     """Write the world pose of ``obj`` into host ``data`` (mocap pose or free-joint qpos).
     Call ``mj_kinematics``/``mj_forward`` afterwards."""

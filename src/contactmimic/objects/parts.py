@@ -19,7 +19,10 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
+
+if TYPE_CHECKING:
+    import numpy as np
 
 from contactmimic.errors import ContactMimicError
 
@@ -32,20 +35,20 @@ Quat = tuple[float, float, float, float]
 IDENTITY_QUAT: Quat = (1.0, 0.0, 0.0, 0.0)
 
 
-def _vec(values: Sequence[float], n: int, what: str) -> tuple[float, ...]:
+def _vec(values: Sequence[float] | np.ndarray, n: int, what: str) -> tuple[float, ...]:
     out = tuple(float(v) for v in values)
     if len(out) != n:
         raise ContactMimicError(f"{what} needs {n} numbers, got {len(out)}: {out}")
     return out
 
 
-def as_vec3(values: Sequence[float], what: str = "vector") -> Vec3:
+def as_vec3(values: Sequence[float] | np.ndarray, what: str = "vector") -> Vec3:
     """``values`` as a 3-tuple of floats (raises ContactMimicError otherwise)."""
     x, y, z = _vec(values, 3, what)
     return (x, y, z)
 
 
-def as_quat(q: Sequence[float], what: str = "quaternion") -> Quat:
+def as_quat(q: Sequence[float] | np.ndarray, what: str = "quaternion") -> Quat:
     """``q`` (w, x, y, z) normalised to a unit 4-tuple of floats."""
     w, x, y, z = _vec(q, 4, what)
     n = math.sqrt(w * w + x * x + y * y + z * z)
@@ -99,6 +102,24 @@ class PrimitiveGeom:
             size = (self.size[0] + delta, self.size[1] + delta)
         else:
             size = (self.size[0] + delta,)
+        return replace(self, size=size)
+
+    def shrunk(self, delta: float) -> PrimitiveGeom:
+        """This primitive with every face moved in by ``delta`` (m): the inverse of
+        ``inflated`` (a box's half-sizes, a capsule's radius, a cylinder's radius and
+        half-length, a sphere's radius less ``delta``)."""
+        if delta < 0.0:
+            raise ContactMimicError(f"shrink delta must be >= 0, got {delta}")
+        if self.type == "box":
+            size = tuple(s - delta for s in self.size)
+        elif self.type == "capsule":
+            size = (self.size[0] - delta, self.size[1])
+        elif self.type == "cylinder":
+            size = (self.size[0] - delta, self.size[1] - delta)
+        else:
+            size = (self.size[0] - delta,)
+        if min(size) <= 0.0:
+            raise ContactMimicError(f"a {self.type} of size {self.size} cannot shrink by {delta} m")
         return replace(self, size=size)
 
     @property

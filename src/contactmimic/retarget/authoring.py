@@ -119,8 +119,8 @@ class SketchModel:
                 q[i] = value if pose.absolute else q[i] + value
         return q
 
-    def qpos(self, joints: np.ndarray, root_xy: Sequence[float], root_height: float | None,
-             root_pitch: float, root_yaw: float) -> np.ndarray:
+    def qpos(self, joints: np.ndarray, root_xy: Sequence[float] | np.ndarray,
+             root_height: float | None, root_pitch: float, root_yaw: float) -> np.ndarray:
         m, d = self.model, self.data
         d.qpos[:] = m.qpos0
         d.qpos[self.qadr] = joints
@@ -199,10 +199,10 @@ def script_track(script: MotionScript, sketch: SketchModel | None = None
                            if name in kf.targets else np.zeros(3))
         if not any(np.any(o) for o in offsets):
             continue
-        offsets = np.stack(offsets)
+        steps = np.stack(offsets)
         for i, t in enumerate(times):
             j = min(int(np.searchsorted(kf_times, t, side="right")) - 1, len(kf_times) - 2)
             s = float(min_jerk(np.array((t - kf_times[j]) / (kf_times[j + 1] - kf_times[j]))))
-            positions[i, k] += (1.0 - s) * offsets[j] + s * offsets[j + 1]
+            positions[i, k] += (1.0 - s) * steps[j] + s * steps[j + 1]
     return KeypointTrack(fps=script.fps, names=track.names, positions=positions,
                          orientations=track.orientations), qpos

@@ -300,7 +300,7 @@ def _node(r: _Reader, i: int, raw: Any) -> Node:
     return Node(
         _get(raw, "name", ""),
         t,
-        q / max(np.linalg.norm(q), 1e-12),
+        q / max(float(np.linalg.norm(q)), 1e-12),
         s,
         matrix,
         tuple(int(c) for c in _get(raw, "children", [])),

@@ -25,7 +25,8 @@ def get_animation(gltf: Gltf, animation: int | str | None = None) -> Animation:
         if len(gltf.animations) == 1:
             return gltf.animations[0]
         channels: list[Channel] = []
-        names, taken = [], set()
+        names: list[str] = []
+        taken: set[int] = set()
         for a in gltf.animations:
             nodes = {c.node for c in a.channels}
             if nodes and not nodes & taken:

@@ -103,7 +103,8 @@ def build_clips(
         "mode": "balanced",
         "far_variants": far_names,
     }
-    clip_args = {"object_name": obj.name, "object_part_names": parts, "object_pose": poses}
+    clip_args: dict[str, Any] = {"object_name": obj.name, "object_part_names": parts,
+                                 "object_pose": poses}
     original = qpos_to_clip(m, res.qpos, track.fps, meta, contact_labels=labels, **clip_args)
     task = labels[:, body_idx][:, :, part_idx]
     report: dict[str, Any] = {

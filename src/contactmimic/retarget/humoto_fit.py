@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from contactmimic.errors import ClipFormatError
-from contactmimic.objects.parts import ObjectCfg, PrimitiveGeom
+from contactmimic.objects.parts import ObjectCfg, PrimitiveGeom, as_quat, as_vec3
 
 MIN_HALF_SIZE = 0.005
 """Smallest box half-size (m): a flat piece (a board modelled as one quad) still gets a
@@ -79,7 +79,7 @@ def fit_box(vertices: np.ndarray) -> PrimitiveGeom:
 
     mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rot).ravel())
     half = np.maximum(np.asarray(extents, dtype=np.float64) / 2.0, MIN_HALF_SIZE)
-    return PrimitiveGeom("box", tuple(half), pos=tuple(centre), quat=tuple(quat))
+    return PrimitiveGeom("box", tuple(half), pos=as_vec3(centre), quat=as_quat(quat))
 
 
 def part_boxes(mesh: object, faces: np.ndarray, max_boxes: int) -> tuple[PrimitiveGeom, ...]:

@@ -196,6 +196,12 @@ class RetargetCfg:
     """"support": ObstacleLimit (witness + support-point rows, push-out recovery);
     "mink": mink.CollisionAvoidanceLimit (one witness row per pair, no recovery)."""
     collision_min_distance: float = 0.008
+    pressed_pairs: tuple[tuple[tuple[str, ...], str], ...] = ()
+    """(robot geom names, obstacle geom-name prefix) pairs kept ``collision_min_distance``
+    from the obstacle geoms' shrunk twins (``<geom>/pressed``, added to the scene by
+    ``objects.mjcf.pressed_twin_editor``) instead of from the geoms: the task contacts,
+    which then rest the twins' shrink closer, into the surface, so a body the reference
+    puts on a surface presses on it as a servo-held robot must to feel a force."""
     collision_detection_distance: float = 0.1
     collision_gain: float = 0.85
     max_recovery: float = 0.02

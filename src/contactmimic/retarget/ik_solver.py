@@ -46,17 +46,50 @@ def _initial_qpos(
         return None
 
     pelvis = kp("pelvis")
+    left_hip, right_hip = kp("left_hip"), kp("right_hip")
     if pelvis is not None:
         root = pelvis.copy()
     if "pelvis" in track.orientations:
         heading = mink.SO3(np.asarray(track.orientations["pelvis"][0], dtype=np.float64))
         quat = mink.SO3.from_z_radians(heading.compute_yaw_radians()).wxyz
-    elif kp("left_hip") is not None and kp("right_hip") is not None:
-        left = kp("left_hip") - kp("right_hip")  # the robot's +y axis
+    elif left_hip is not None and right_hip is not None:
+        left = left_hip - right_hip  # the robot's +y axis
         quat = mink.SO3.from_z_radians(np.arctan2(left[1], left[0]) - np.pi / 2).wxyz
     q[root_qadr : root_qadr + 3] = root
     q[root_qadr + 3 : root_qadr + 7] = quat
     return q
+
+
+PRESSED_SUFFIX = "/pressed"
+"""An obstacle geom ``X`` may have a twin ``X/pressed``: the same primitive shrunk by the
+press depth (``objects/mjcf.py::pressed_twin_editor``), used only as an obstacle."""
+
+
+def _pressed_pairs(model: mujoco.MjModel, pairs: list[tuple[int, int]],
+                   cfg: RetargetCfg) -> list[tuple[int, int]]:
+    """``pairs`` with each pressed (robot geom, obstacle geom) pair aimed at the obstacle's
+    shrunk twin instead, so the robot geom keeps ``collision_min_distance`` from the twin
+    and rests the press depth closer to the real surface (every distance stays positive:
+    the witness normals of penetrating geoms are unreliable)."""
+    if not cfg.pressed_pairs:
+        return pairs
+    twin: dict[tuple[int, int], int] = {}
+    for robot_names, prefix in cfg.pressed_pairs:
+        robot = [int(model.geom(n).id) for n in robot_names]
+        found = False
+        for g in range(model.ngeom):
+            name = model.geom(g).name or ""
+            if name.startswith(prefix) and not name.endswith(PRESSED_SUFFIX):
+                t = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name + PRESSED_SUFFIX)
+                if t < 0:
+                    raise ContactMimicError(
+                        f"RetargetCfg.pressed_pairs: geom {name} has no twin "
+                        f"{name}{PRESSED_SUFFIX}; compile the scene with pressed_twin_editor")
+                twin.update({(a, g): int(t) for a in robot})
+                found = True
+        if not found:
+            raise ContactMimicError(f"RetargetCfg.pressed_pairs: no geom is named {prefix}*")
+    return [(a, twin.get((a, b), b)) for a, b in pairs]
 
 
 def _posture_costs(model: mujoco.MjModel, cfg: RetargetCfg) -> np.ndarray:
@@ -100,11 +133,12 @@ class _Problem:
         jadr = joint_qpos_adr(model, cfg.joint_names)
         robot_set = set(int(b) for b in robot_bodies)
         frozen = [d for d in range(model.nv) if int(model.dof_bodyid[d]) not in robot_set]
-        robot_geoms = collision_geoms(model, robot_bodies)
+        robot_geoms = collision_geoms(model, robot_bodies.tolist())
         obstacles = _geom_ids(model, obstacle_geoms)
         for obj in objects:
             obstacles += object_geom_ids(model, obj)
-        obstacles = sorted(set(obstacles) - set(robot_geoms))
+        obstacles = sorted(g for g in set(obstacles) - set(robot_geoms)
+                           if not (model.geom(g).name or "").endswith(PRESSED_SUFFIX))
         self.object_poses = dict(object_poses or {})
         for body, poses in self.object_poses.items():
             if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body) < 0:
@@ -180,9 +214,10 @@ class _Problem:
                     joint_name=model.joint(root_jnt).name,
                 )
             )
+        pairs = _pressed_pairs(model, [(a, b) for a in robot_geoms for b in obstacles], cfg)
         self.obstacle = ObstacleLimit(
             model,
-            [(a, b) for a in robot_geoms for b in obstacles],
+            pairs,
             min_distance=cfg.collision_min_distance,
             detection_distance=cfg.collision_detection_distance,
             gain=cfg.collision_gain,
@@ -262,7 +297,8 @@ class _Problem:
                 if on:
                     step = np.linalg.norm(track.positions[t, k] - track.positions[t - 1, k])
                     z = z_all[self.foot_rows[f]]
-                    on = step < cfg.plant_speed and z.size > 0 and z.min() < cfg.plant_height
+                    on = bool(step < cfg.plant_speed and z.size > 0
+                              and z.min() < cfg.plant_height)
             if not on:
                 self.anchored.discard(f)
                 continue
@@ -282,13 +318,13 @@ class _Problem:
                 task.target = track.positions[t, k]
                 task.set_cost(task.base_cost * w)
                 tasks.append(task)
-        for k, (task, cost) in self.ori_tasks.items():
+        for k, (frame_task, cost) in self.ori_tasks.items():
             w = track.weight(t, k)
             if w > 0 and k not in skip:
-                task.set_orientation_cost(cost * w)
+                frame_task.set_orientation_cost(cost * w)
                 rot = mink.SO3(track.orientations[track.names[k]][t])
-                task.set_target(mink.SE3.from_rotation_and_translation(rot, np.zeros(3)))
-                tasks.append(task)
+                frame_task.set_target(mink.SE3.from_rotation_and_translation(rot, np.zeros(3)))
+                tasks.append(frame_task)
         if prev_q is not None:
             self.smooth.set_target(prev_q)
             self.root_smooth.set_target_from_configuration(self.configuration)
@@ -302,7 +338,7 @@ class _Problem:
         0 exact (hard) foot pins and all limits; 1 soft pins (FrameTasks); 2 soft pins
         without the obstacle and floor limits; 3 the frame stops where it is."""
         cfg, conf = self.cfg, self.configuration
-        pins = [self.pins[f] for f in pinned]
+        pins: list[mink.Task] = [self.pins[f] for f in pinned]
         level = 0 if cfg.plant_hard and pins else 1
         used = 0
         while used < n_iter and level < 3:

@@ -34,9 +34,10 @@ class FramePoint:
                 f"the model has no {ftype} {fname!r}; fix RetargetCfg.keypoint_frames"
             )
         self.type, self.name = ftype, fname
-        offset = np.asarray(frame[2] if len(frame) == 3 else (0.0, 0.0, 0.0), dtype=np.float64)
+        given = frame[2] if len(frame) == 3 else (0.0, 0.0, 0.0)
+        offset = np.asarray(given, dtype=np.float64)
         if offset.shape != (3,):
-            raise ContactMimicError(f"frame offset {frame[2]!r} must be 3 numbers (m)")
+            raise ContactMimicError(f"frame offset {given!r} must be 3 numbers (m)")
         self.offset = offset if np.any(offset) else None
         if ftype == "site":
             self.body = int(model.site_bodyid[self.id])

@@ -4,11 +4,12 @@ its sit-down / stand-up keyframes, and combining objects into one."""
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from mink import SO3
 
 from contactmimic.objects.library import make_chair
-from contactmimic.objects.parts import ObjectCfg
+from contactmimic.objects.parts import ObjectCfg, PrimitiveGeom, as_quat, as_vec3
 from contactmimic.retarget.authoring import Keyframe, Pose
 
 STAND = Pose()
@@ -27,8 +28,6 @@ def combine(name: str, *objects: ObjectCfg) -> ObjectCfg:
     names clash), so a clip with a chair and a table stays a one-object clip."""
     import numpy as np
 
-    from contactmimic.objects.parts import PrimitiveGeom
-
     names = [p for o in objects for p in o.part_names]
     parts: dict[str, tuple[PrimitiveGeom, ...]] = {}
     for obj in objects:
@@ -44,12 +43,12 @@ def combine(name: str, *objects: ObjectCfg) -> ObjectCfg:
             key = part if names.count(part) == 1 else f"{obj.name}_{part}"
             moved = []
             for g in geoms:
-                pos = tuple(float(v) for v in rot @ np.asarray(g.pos) + np.asarray(obj.pos))
+                pos = as_vec3(rot @ np.asarray(g.pos) + np.asarray(obj.pos))
                 gq = np.zeros(4)
                 import mujoco
 
                 mujoco.mju_mulQuat(gq, np.asarray(obj.quat), np.asarray(g.quat))
-                moved.append(PrimitiveGeom(g.type, g.size, pos=pos, quat=tuple(gq)))
+                moved.append(PrimitiveGeom(g.type, g.size, pos=pos, quat=as_quat(gq)))
             parts[key] = tuple(moved)
     return ObjectCfg(
         name=name,
@@ -98,7 +97,7 @@ SIT = Pose(
 )
 
 
-def g1_chair(x: float = CHAIR_X, depth: float = 0.40, **kw: float) -> ObjectCfg:
+def g1_chair(x: float = CHAIR_X, depth: float = 0.40, **kw: Any) -> ObjectCfg:
     return make_chair(seat_height=SEAT_H, seat_size=(depth, 0.42), pos=(x, 0.0, 0.0), **kw)
 
 

@@ -3,6 +3,7 @@ variant, with contact labels, diagnostics and the numbers of the clip table."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -10,20 +11,26 @@ import mujoco
 import numpy as np
 
 from contactmimic.motion.clip import MotionClip
-from contactmimic.objects.mjcf import object_editor
+from contactmimic.objects.mjcf import object_editor, pressed_twin_editor
 from contactmimic.objects.parts import ObjectCfg
 from contactmimic.objects.serialize import object_to_dict
 from contactmimic.retarget.authoring import MotionScript, SketchModel, min_jerk, script_track
 from contactmimic.retarget.ik import RetargetCfg, RetargetResult, qpos_to_clip, retarget
 from contactmimic.retarget.labels import extract_contact_labels, reference_contact_report
 from contactmimic.robots.g1 import constants as g1
-from contactmimic.sim.scene import SceneCfg, compile_scene
+from contactmimic.sim.scene import SceneCfg, SpecEditor, compile_scene
 
 CONTACT_GAP = 0.001
 """Distance the retargeter keeps between robot and object geoms: a contact rests 1 mm from
 the surface, inside the 1 cm label threshold, with no penetration, so a robot held on the
 reference settles onto it within a few tens of milliseconds (``eval/reference_score.py``);
 at 4 mm the seated thighs stayed off the seat."""
+
+PRESS_DEPTH = 0.003
+"""How much closer than ``CONTACT_GAP`` the task pairs (target bodies x target parts) may
+come: 2 mm into the part. A servo-held robot only feels a contact its reference presses
+into (a hand resting 1 mm off a vertical board or a free box feels nothing), while every
+other pair keeps the gap (a global -2 mm let unlabelled bodies sink up to 17 mm)."""
 
 SOURCE = "authored: tools/make_clips.py (keyframed sketch + IK retargeting; not HUMOTO data)"
 
@@ -72,21 +79,61 @@ def _solve(
     track: Any,
     poses: np.ndarray | None,
     sketch_q0: np.ndarray,
+    press: bool = True,
 ) -> tuple[mujoco.MjModel, RetargetResult]:
-    """Retarget ``track`` around ``obj``, starting from the sketch's first configuration."""
+    """Retarget ``track`` around ``obj``, starting from the sketch's first configuration;
+    ``press``: the task pairs rest ``PRESS_DEPTH`` closer (not for far variants, which keep
+    away from the inflated geometry). Returns the scene without the press twins (what the
+    labels and the clip are computed in) and the result, whose ``min_obstacle_distance``
+    is measured to the real surfaces."""
     m = _scene(obj)
+    editors: tuple[SpecEditor, ...] = (object_editor(obj),)
+    if press:
+        editors += (pressed_twin_editor(obj, script.target_parts, PRESS_DEPTH),)
+    solve_model = compile_scene(SceneCfg(editors=editors))
     init = sketch_q0 if poses is None else np.concatenate((sketch_q0, poses[0]))
     plant = planted_feet(track)
     res = retarget(
         track,
-        m,
-        RetargetCfg(collision_min_distance=CONTACT_GAP),
+        solve_model,
+        contact_retarget_cfg(obj, script.target_bodies, script.target_parts, press),
         objects=(obj,),
         object_poses={obj.name: poses} if poses is not None else None,
         init_qpos=init if init.shape[0] == m.nq else None,
         plant=plant,
     )
+    if press:
+        res.min_obstacle_distance = surface_distances(m, res.qpos, obj)
     return m, res
+
+
+def surface_distances(m: mujoco.MjModel, qpos: np.ndarray, obj: ObjectCfg) -> np.ndarray:
+    """(T,) the smallest signed distance between the robot's collision geoms and the
+    object's geoms per frame (negative: penetration), up to 0.1 m."""
+    from contactmimic.motion.fk import robot_body_ids
+    from contactmimic.retarget.ik_scene import collision_geoms, object_geom_ids
+    from contactmimic.retarget.ik_terms import ObstacleLimit
+
+    robot = collision_geoms(m, robot_body_ids(m, "pelvis").tolist())
+    pairs = [(a, b) for a in robot for b in object_geom_ids(m, obj)]
+    limit = ObstacleLimit(m, pairs)
+    d = mujoco.MjData(m)
+    out = np.empty(qpos.shape[0])
+    for t, q in enumerate(qpos):
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        out[t] = limit.min_distance_of(d, 0.1)
+    return out
+
+
+def contact_retarget_cfg(obj: ObjectCfg, target_bodies: Sequence[str],
+                         target_parts: Sequence[str], press: bool = True) -> RetargetCfg:
+    """The retargeting settings of a contact clip: ``CONTACT_GAP`` from every object geom,
+    the task pairs (their part's twins, ``pressed_twin_editor``) ``PRESS_DEPTH`` closer
+    when ``press``."""
+    pairs = tuple((tuple(g1.CONTACT_GEOMS[b]), f"{obj.name}/{p}/")
+                  for b in target_bodies for p in target_parts)
+    return RetargetCfg(collision_min_distance=CONTACT_GAP, pressed_pairs=pairs if press else ())
 
 
 def planted_feet(track: Any, settle_frames: int = 10, speed: float = 0.005) -> np.ndarray:
@@ -234,7 +281,7 @@ def author(script: MotionScript, sketch: SketchModel | None = None) -> AuthoredC
     part_idx = [parts.index(p) for p in script.target_parts]
     for delta in script.inflations_m:
         inflated = obj.inflated(list(script.target_parts), delta)
-        _, res_far = _solve(script, inflated, track, rest, sketch_q[0])
+        _, res_far = _solve(script, inflated, track, rest, sketch_q[0], press=False)
         labels_far = extract_contact_labels(m, res_far.qpos, obj, object_pose=rest)
         labels_far[np.ix_(range(labels_far.shape[0]), body_idx, part_idx)] = 0
         far_reports[far_key(delta)] = {

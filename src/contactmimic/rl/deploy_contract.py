@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING, Any
 import mujoco
 
 from contactmimic.mdp import contact_terms, observations, terminations
+from contactmimic.mdp.contact_command import ContactMotionCommand
+from contactmimic.mdp.motion_command import MotionCommand
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
@@ -70,7 +72,7 @@ def deploy_metadata(env: ManagerBasedRLEnv, task: str) -> dict[str, str]:
     from contactmimic.objects.mjcf import part_geom_ids
     from contactmimic.robots.g1 import constants as g1
 
-    cmd: Any = env.command_manager.get_term("motion")
+    cmd = env.command_manager.term_of("motion", MotionCommand)
     m = env.mj_model
     layout = env.observation_manager.describe()["actor"]
     group = env.cfg.observations["actor"]
@@ -101,8 +103,8 @@ def deploy_metadata(env: ManagerBasedRLEnv, task: str) -> dict[str, str]:
         "clip": str(cmd_clip_path(env)),
         "failure": _json(_failure(env)),
     }
-    if env.object is not None and hasattr(cmd, "task_mask"):
-        obj = env.object
+    if isinstance(cmd, ContactMotionCommand):
+        obj = cmd.object
         meta.update({
             "contact_bodies": _json(list(cmd.body_names)),
             "contact_parts": _json(list(cmd.part_names)),

@@ -15,6 +15,7 @@ import atexit
 import os
 import sys
 from dataclasses import dataclass
+from typing import Any
 
 from contactmimic.errors import ContactMimicError
 
@@ -115,7 +116,7 @@ def setup_distributed(distributed: bool, device: str | None) -> DistContext:
     else:
         device, backend = "cpu", "gloo"
     if not dist.is_initialized():
-        bind = {"device_id": torch.device(device)} if backend == "nccl" else {}
+        bind: dict[str, Any] = {"device_id": torch.device(device)} if backend == "nccl" else {}
         dist.init_process_group(backend=backend, rank=rank, world_size=world, **bind)
         atexit.register(_teardown)
     return DistContext(rank=rank, local_rank=local_rank, world_size=world, device=device,

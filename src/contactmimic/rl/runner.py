@@ -124,7 +124,10 @@ class ContactMimicRunner(OnPolicyRunner):
             process_env_step(*args, **kwargs)
             check()
 
-        logger.log, logger.process_env_step = log_and_check, process_and_check
+        # rsl-rl's learn() has no per-step or per-iteration callback: its logger's two calls
+        # are the only points inside the loop, so they are wrapped here, for this call only.
+        logger.log, logger.process_env_step = (  # type: ignore[method-assign]
+            log_and_check, process_and_check)
         try:
             check()
             super().learn(num_learning_iterations, init_at_random_ep_len)
@@ -135,7 +138,8 @@ class ContactMimicRunner(OnPolicyRunner):
                 self.save(str(path))
                 self.stopped_checkpoint = path
         finally:
-            logger.log, logger.process_env_step = log, process_env_step
+            logger.log, logger.process_env_step = (  # type: ignore[method-assign]
+                log, process_env_step)
 
     task_name: str | None = None
     """The registered task trained (set by the CLIs): saved, and checked on load."""

@@ -32,7 +32,7 @@ class RobotView:
         dev = sim.device
         self.joint_qpos_idx = torch.tensor(qadr, device=dev, dtype=torch.long)
         self.joint_dof_idx = torch.tensor(dadr, device=dev, dtype=torch.long)
-        self.root_body_id = self.body_ids([root_body])[0].item()
+        self.root_body_id = int(self.body_ids([root_body])[0])
         root_jnt = int(m.body_jntadr[self.root_body_id])
         if root_jnt < 0 or m.jnt_type[root_jnt] != mujoco.mjtJoint.mjJNT_FREE:
             raise ContactMimicError(f"root body '{root_body}' has no free joint")

@@ -5,14 +5,15 @@ red while their label is on) and a PNG timeline of its contact labels
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
 
-from contactmimic.cli.video import open_renderer
 from contactmimic.motion.clip import MotionClip
 from contactmimic.retarget.labels import runs
 from contactmimic.robots.g1 import constants as g1
+from contactmimic.utils.render import open_renderer
 from contactmimic.viewer.clip_viewer import build_model, set_frame
 
 HIGHLIGHT = np.array([0.9, 0.1, 0.1, 1.0], dtype=np.float32)
@@ -38,7 +39,9 @@ def render_video(clip: MotionClip, out: Path, width: int = 640, height: int = 48
     cam.distance, cam.azimuth, cam.elevation = 3.2, 140.0, -20.0
     command = clip.contact_command
     out.parent.mkdir(parents=True, exist_ok=True)
-    with imageio.get_writer(out, fps=clip.fps, codec="libx264", macro_block_size=16) as w:
+    # imageio types get_writer as its base class, which lacks the ffmpeg writer's calls
+    w: Any = imageio.get_writer(out, fps=clip.fps, codec="libx264", macro_block_size=16)
+    with w:
         for t in range(clip.num_frames):
             m.geom_rgba[:] = base_rgba
             for b, name in enumerate(clip.contact_body_names):

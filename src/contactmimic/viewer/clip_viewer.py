@@ -29,10 +29,10 @@ def clip_object(clip: MotionClip) -> Any:  # ObjectCfg | None
 
 def build_model(clip: MotionClip) -> tuple[mujoco.MjModel, Any]:
     """The robot and the clip's object (if any) in one MuJoCo model."""
-    from contactmimic.sim.scene import SceneCfg, compile_scene
+    from contactmimic.sim.scene import SceneCfg, SpecEditor, compile_scene
 
     obj = clip_object(clip)
-    editors = ()
+    editors: tuple[SpecEditor, ...] = ()
     if obj is not None:
         from contactmimic.objects.mjcf import object_editor
 

@@ -31,15 +31,15 @@ def indicator_html(session: PolicySession, state: WorldState) -> str:
     """One row per contact body: its mode, the command the policy sees (touch / free), the
     clip's label, and the actual contact with its force."""
     rows = []
-    for i, body in enumerate(session.contact_bodies):
-        on = bool(state.commanded[i] > 0.5)
-        clip_on = bool(state.clip_label[i] > 0.5)
-        touching = bool(state.touching[i])
+    arrays = (state.commanded, state.clip_label, state.touching, state.force)
+    for i, body in enumerate(session.contact_bodies):  # none for a tracking task
+        commanded, clip_label, touching, force = (_at(a, i) for a in arrays)
+        on, clip_on = commanded > 0.5, clip_label > 0.5
         command = ('<b style="color:#c89600">&#9679; touch</b>' if on
                    else '<span style="color:#888">&#9675; free</span>')
         mark = ('<span style="color:#d62728">&#9679;' if touching
                 else '<span style="color:#888">&#9675;')
-        actual = f"{mark} {state.force[i]:.0f} N</span>"
+        actual = f"{mark} {force:.0f} N</span>"
         rows.append(
             f'<tr data-body="{body}" data-command="{"touch" if on else "free"}">'
             f"<td>{short(body)}</td><td>{MODE_TEXT[session.modes[body]]}</td>"
@@ -48,6 +48,13 @@ def indicator_html(session: PolicySession, state: WorldState) -> str:
             "<th>contact</th></tr>")
     return (f'<table class="cm-contact-table" style="font-size:0.8em;width:100%">{head}'
             f'{"".join(rows)}</table>')
+
+
+def _at(values: np.ndarray | None, i: int) -> float:
+    """Entry ``i`` of a per-body array of a contact task's ``WorldState``."""
+    if values is None:
+        raise ValueError("a world state with contact bodies carries their arrays")
+    return float(values[i])
 
 
 class PolicyControls:

@@ -16,6 +16,8 @@ import torch
 
 from contactmimic.envs.episode_start import start_episodes
 from contactmimic.errors import ContactMimicError
+from contactmimic.mdp.contact_command import ContactMotionCommand
+from contactmimic.mdp.motion_command import MotionCommand
 from contactmimic.rl.policy_loader import PlaySettings, load_policy
 
 if TYPE_CHECKING:
@@ -56,10 +58,10 @@ class PolicySession:
             raise ContactMimicError("the viewer runs one world; build the env with num_envs=1")
         self.env = env
         self.policy = policy
-        self.command = env.command_manager.get_term("motion")
-        self.has_contacts = (
-            hasattr(self.command, "set_contact_override") and env.object is not None
-        )
+        self.command = env.command_manager.term_of("motion", MotionCommand)
+        self._contact = (self.command if isinstance(self.command, ContactMotionCommand)
+                         and env.object is not None else None)
+        self.has_contacts = self._contact is not None
         self.everyone = torch.ones(1, dtype=torch.bool, device=env.device)
         self.far = False
         self.removed = False
@@ -77,12 +79,19 @@ class PolicySession:
 
     # ------------------------------------------------------------------ contact bodies
     @property
+    def contact_term(self) -> ContactMotionCommand:
+        """The contact command (contact tasks only)."""
+        if self._contact is None:
+            raise ContactMimicError("this task has no contact command or object")
+        return self._contact
+
+    @property
     def contact_bodies(self) -> tuple[str, ...]:
         """The bodies a user can command: the task's bodies and every body the clip labels
         (in the command's body order); none for a tracking-only task."""
         if not self.has_contacts:
             return ()
-        cmd = self.command
+        cmd = self.contact_term
         labelled = cmd.ref_labels.amax(dim=(0, 2)) > 0
         task = cmd.task_mask.amax(dim=1) > 0
         keep = (labelled | task).tolist()
@@ -90,7 +99,9 @@ class PolicySession:
 
     @property
     def task_bodies(self) -> tuple[str, ...]:
-        return tuple(self.command.clip.metadata["target_bodies"]) if self.has_contacts else ()
+        if not self.has_contacts:
+            return ()
+        return tuple(self.contact_term.clip.metadata["target_bodies"])
 
     def modes_for(self, body: str) -> tuple[str, ...]:
         """The command forces the task labels (task bodies x task parts), so "on" exists for
@@ -107,7 +118,7 @@ class PolicySession:
                 f"contact mode {mode!r} is not available for {body}; choose from "
                 f"{', '.join(self.modes_for(body))}")
         value = None if mode == "clip" else float(mode == "on")
-        self.command.set_contact_override(value, [body])
+        self.contact_term.set_contact_override(value, [body])
         self.modes[body] = mode
 
     def set_all_contacts(self, mode: str) -> None:
@@ -123,14 +134,14 @@ class PolicySession:
     # ------------------------------------------------------------------ trajectory
     @property
     def has_far(self) -> bool:
-        return self.has_contacts and self.command.num_clips > 1
+        return self.has_contacts and self.contact_term.num_clips > 1
 
     def set_trajectory(self, far: bool, removed: bool) -> None:
         """Near or far keypoints and the object present or removed, from this time step on
         (the robot is not moved)."""
         if not self.has_contacts:
             raise ContactMimicError("this task has no object or far keypoints")
-        self.command.switch_trajectory(self.everyone, far, removed)
+        self.contact_term.switch_trajectory(self.everyone, far, removed)
         self.env.refresh_after_state_write(self.everyone)
         self.far, self.removed = far, removed
 
@@ -141,8 +152,9 @@ class PolicySession:
         cmd = self.command
 
         def place(worlds: torch.Tensor) -> None:
-            if self.has_contacts:
-                cmd.start_episode(worlds, 0, far=self.far, flip=False, removed=self.removed)
+            if self._contact is not None:
+                self._contact.start_episode(worlds, 0, far=self.far, flip=False,
+                                            removed=self.removed)
             else:
                 cmd.start_at(worlds, 0)
 
@@ -162,7 +174,7 @@ class PolicySession:
     @property
     def contact_command(self) -> np.ndarray:
         """(B,) the contact command of world 0 over ``contact_bodies``."""
-        cmd = self.command
+        cmd = self.contact_term
         idx = [cmd.body_names.index(b) for b in self.contact_bodies]
         return cmd.contact_command[0, idx].detach().cpu().numpy()
 
@@ -175,19 +187,20 @@ class PolicySession:
             time_step=int(cmd.time_steps[0]),
             num_frames=int(cmd.num_frames),
         )
-        if self.has_contacts:
-            idx = [cmd.body_names.index(b) for b in self.contact_bodies]
-            view = [env.object.contact_bodies.index(b) for b in self.contact_bodies]
-            force = env.object.force()[0, view].detach().cpu().numpy()
+        if self._contact is not None:
+            idx = [self._contact.body_names.index(b) for b in self.contact_bodies]
+            obj = self._contact.object
+            view = [obj.contact_bodies.index(b) for b in self.contact_bodies]
+            force = obj.force()[0, view].detach().cpu().numpy()
             out.commanded = self.contact_command
             out.clip_label = self._clip_labels()[idx]
             out.force = force.sum(-1)
-            out.touching = (force > CONTACT_THRESHOLD_N).any(-1)
+            out.touching = np.asarray((force > CONTACT_THRESHOLD_N).any(-1), dtype=bool)
         return out
 
     def _clip_labels(self) -> np.ndarray:
         """(B,) the command without any override (what "follow the clip" would give)."""
-        cmd = self.command
+        cmd = self.contact_term
         saved = cmd.override.clone()
         cmd.override.fill_(-1.0)
         try:
