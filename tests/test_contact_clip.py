@@ -284,10 +284,10 @@ def test_target_option_replaces_the_clip_target(imported: Path) -> None:
 
     cfg = make_contact_clip_env_cfg(str(imported), target="left_wrist_yaw:post,pelvis:post",
                                     mode="tp_fp")
-    params = cfg.commands["motion"].params
-    assert params["target_bodies"] == ["left_wrist_yaw_link", "pelvis"]
-    assert params["target_parts"] == ["post"]
-    assert params["far_clip_path"] == tuple(
+    motion = cfg.commands["motion"]
+    assert motion.target_bodies == ["left_wrist_yaw_link", "pelvis"]
+    assert motion.target_parts == ["post"]
+    assert motion.far_clip_path == tuple(
         str(imported.parent / f"reach_far_{mm}mm.npz") for mm in (50, 75, 100))
     assert cfg.rewards["contact_label_match"].params["mode"] == "tp_fp"
     with pytest.raises(ContactMimicError, match="no part 'seat'"):

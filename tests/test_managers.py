@@ -4,6 +4,7 @@ events, action mapping, command logs and term parameter validation."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from types import SimpleNamespace
 from typing import Any
 
@@ -11,14 +12,13 @@ import pytest
 import torch
 
 from contactmimic.errors import ContactMimicError
-from contactmimic.managers.action_manager import ActionManager, JointPositionAction
+from contactmimic.managers.action_manager import ActionManager, JointPositionActionCfg
 from contactmimic.managers.base import ResolvedTerm
 from contactmimic.managers.command_manager import CommandManager, CommandTerm
 from contactmimic.managers.event_manager import EventManager
 from contactmimic.managers.observation_manager import ObservationManager
 from contactmimic.managers.reward_manager import RewardManager
 from contactmimic.managers.term_cfg import (
-    ActionTermCfg,
     CommandTermCfg,
     EventTermCfg,
     ObservationGroupCfg,
@@ -258,7 +258,7 @@ def action_env() -> SimpleNamespace:
 def test_joint_position_action_offset_scale_and_reset() -> None:
     env = action_env()
     env.default_joint_pos[1] += 0.05  # a per-world calibration offset reaches the targets
-    cfg = ActionTermCfg(JointPositionAction, {"joint_names": ("a", "b"), "scale": (0.5, 2.0)})
+    cfg = JointPositionActionCfg(joint_names=("a", "b"), scale=(0.5, 2.0))
     am = ActionManager({"joint_pos": cfg}, env)
     assert am.total_dim == 2
     a = torch.tensor([[1.0, 1.0], [1.0, -1.0], [0.0, 0.0]])
@@ -275,16 +275,19 @@ def test_joint_position_action_offset_scale_and_reset() -> None:
 
 
 def test_joint_position_action_checks_joint_order() -> None:
-    cfg = ActionTermCfg(JointPositionAction, {"joint_names": ("b", "a"), "scale": 1.0})
+    cfg = JointPositionActionCfg(joint_names=("b", "a"), scale=1.0)
     with pytest.raises(ContactMimicError, match="joint_names must match"):
+        ActionManager({"joint_pos": cfg}, action_env())
+    cfg = JointPositionActionCfg(joint_names=("a", "b"), scale=(1.0, 2.0, 3.0))
+    with pytest.raises(ContactMimicError, match="scale has 3 values for 2 joints"):
         ActionManager({"joint_pos": cfg}, action_env())
 
 
 # commands ---------------------------------------------------------------------------
 class CounterCommand(CommandTerm):
-    def __init__(self, env: Any, start: float) -> None:
-        super().__init__(env)
-        self.value = torch.full((self.num_envs, 1), start)
+    def __init__(self, cfg: CounterCommandCfg, env: Any) -> None:
+        super().__init__(cfg, env)
+        self.value = torch.full((self.num_envs, 1), cfg.start)
         self.metrics["err"] = torch.zeros(self.num_envs)
         self.resampled: list[torch.Tensor] = []
 
@@ -301,9 +304,21 @@ class CounterCommand(CommandTerm):
         self.metrics["err"] += 0.5
 
 
+@dataclass(kw_only=True)
+class CounterCommandCfg(CommandTermCfg):
+    class_type: type[Any] = CounterCommand
+    start: float = 0.0
+
+    def validate(self) -> None:
+        if self.start < 0:
+            raise ContactMimicError(f"CounterCommandCfg.start is {self.start}; give 0 or more")
+
+
 def test_command_manager_updates_resamples_and_logs() -> None:
     env = fake_env()
-    cm = CommandManager({"count": CommandTermCfg(CounterCommand, {"start": 10.0})}, env)
+    with pytest.raises(ContactMimicError, match="start is -1"):  # validated at build
+        CommandManager({"count": CounterCommandCfg(start=-1.0)}, env)
+    cm = CommandManager({"count": CounterCommandCfg(start=10.0)}, env)
     cm.compute(0.02)
     cm.compute(0.02)
     assert torch.equal(cm.get_command("count"), torch.full((N, 1), 12.0))

@@ -102,7 +102,7 @@ def test_declared_model_fields_are_per_world(env) -> None:
 def _clip_with(path: Path, axis: str) -> Path:
     """A copy of the chair clip whose labels have ``axis`` (bodies or parts) reversed."""
     clip = load_clip(resolve_clip_path(get_task("Sit-And-Squat").env_cfg()
-                                       .commands["motion"].params["clip_path"]))
+                                       .commands["motion"].clip_path))
     if axis == "bodies":
         clip = dataclasses.replace(
             clip, contact_body_names=clip.contact_body_names[::-1],
@@ -118,10 +118,10 @@ def _clip_with(path: Path, axis: str) -> Path:
 @pytest.mark.parametrize("axis, names", [("bodies", "contact bodies"), ("parts", "object parts")])
 def test_clip_label_axes_must_match_the_entity(env, tmp_path: Path, axis: str, names: str
                                                ) -> None:
-    params = dict(env.cfg.commands["motion"].params)
-    params.update(clip_path=str(_clip_with(tmp_path, axis)), far_clip_path=None)
+    cfg = dataclasses.replace(env.cfg.commands["motion"],
+                              clip_path=str(_clip_with(tmp_path, axis)), far_clip_path=None)
     with pytest.raises(ClipFormatError) as err:
-        ContactMotionCommand(env, **params)
+        ContactMotionCommand(cfg, env)
     message = str(err.value)
     assert f"label {names}" in message and "chair_" in message and "\n" not in message
     ours = env.object.contact_bodies if axis == "bodies" else env.object.part_names

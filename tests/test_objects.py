@@ -4,6 +4,7 @@ analytic part distances against mj_geomDistance, and a free box resting on the f
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -307,3 +308,49 @@ def test_bad_configs_raise_clear_errors() -> None:
         make_box(mass=0.0)
     with pytest.raises(ContactMimicError, match="not in the model"):
         object_body_id(compile_scene(SceneCfg()), make_box())
+
+
+def test_an_object_kind_from_outside_is_registered_and_compiles(tmp_path: Path) -> None:
+    """``register_object`` adds a kind (a stool made in the test, as a user's package
+    would); a taken kind is one error; an installed package's entry point registers its
+    kind on the first lookup."""
+    import subprocess
+    import sys
+
+    from contactmimic.objects import object_maker, register_object
+
+    def make_stool(pos=(0.0, 0.0, 0.0)) -> ObjectCfg:
+        seat = PrimitiveGeom("cylinder", (0.18, 0.02), pos=(0.0, 0.0, 0.43))
+        leg = PrimitiveGeom("box", (0.02, 0.02, 0.2), pos=(0.0, 0.0, 0.2))
+        return ObjectCfg(name="stool", kind="stool", parts={"seat": (seat,), "legs": (leg,)},
+                         pos=pos)
+
+    register_object("stool", make_stool)
+    try:
+        register_object("stool", make_stool)  # the same maker again: no-op
+        stool = object_maker("stool")()
+        m = compile_scene(SceneCfg(editors=[object_editor(stool)]))
+        assert m.geom("stool/seat/0").size[0] == pytest.approx(0.18)
+        with pytest.raises(ContactMimicError, match="'chair' is registered already"):
+            register_object("chair", make_stool)
+        with pytest.raises(ContactMimicError, match="unknown object kind 'stol' \\(did you"):
+            object_maker("stol")
+    finally:
+        OBJECT_MAKERS.pop("stool", None)
+
+    (tmp_path / "my_cm_objects.py").write_text(
+        "from contactmimic.objects import make_box, register_object\n"
+        "def register():\n"
+        "    register_object('crate', lambda **kw: make_box(size=(0.5, 0.4, 0.3), **kw))\n")
+    dist = tmp_path / "my_cm_objects-0.1.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: my-cm-objects\nVersion: 0.1\n")
+    (dist / "entry_points.txt").write_text(
+        "[contactmimic.objects]\ncrates = my_cm_objects:register\n")
+    code = ("from contactmimic.objects import object_maker\n"
+            "print(object_maker('crate')().parts['surface'][0].size)\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env={**__import__("os").environ, "PYTHONPATH": str(tmp_path)},
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "(0.25, 0.2, 0.15)" in proc.stdout

@@ -3,6 +3,8 @@ in front of the robot no longer hides it (robot pixels counted by segmentation r
 
 from __future__ import annotations
 
+import dataclasses
+
 import mujoco
 import numpy as np
 import pytest
@@ -40,7 +42,7 @@ def whiteboard_env():
     spec = get_task("Wipe-Whiteboard")
     cfg = spec.env_cfg()
     cmd = cfg.commands["motion"]
-    cfg.commands["motion"] = type(cmd)(cmd.class_type, {**cmd.params, "p_remove": 0.0})
+    cfg.commands["motion"] = dataclasses.replace(cmd, p_remove=0.0)
     env = spec.make_env(cfg, num_envs=1, device="cpu")
     env.reset()
     return env

@@ -18,15 +18,14 @@ from contactmimic.envs.tracking_cfg import (
 )
 from contactmimic.errors import ClipFormatError
 from contactmimic.managers.term_cfg import (
-    CommandTermCfg,
     EventTermCfg,
     ObservationTermCfg,
     RewardTermCfg,
     UniformNoiseCfg,
 )
 from contactmimic.mdp import contact_terms, events
-from contactmimic.mdp.contact_command import ContactMotionCommand
-from contactmimic.mdp.motion_command import resolve_clip_path
+from contactmimic.mdp.contact_command import ContactMotionCommandCfg
+from contactmimic.mdp.motion_command import MotionCommandCfg, resolve_clip_path
 from contactmimic.motion.clip import load_clip_metadata
 from contactmimic.motion.far_variants import FAR_INFLATIONS_M, far_clip_stem
 from contactmimic.objects.serialize import object_from_dict
@@ -71,15 +70,13 @@ def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg
     cfg.object = obj
     aug = variant == "full"
     motion = cfg.commands["motion"]
-    cfg.commands["motion"] = CommandTermCfg(
-        ContactMotionCommand,
-        {
-            **motion.params,
-            "far_clip_path": m.far_clip,
-            "p_remove": m.p_remove if aug else 0.0,
-            "p_flip": m.p_flip if aug else 0.0,
-            "p_far": m.p_far if aug else 0.0,
-        },
+    assert isinstance(motion, MotionCommandCfg)  # the tracking recipe's
+    cfg.commands["motion"] = ContactMotionCommandCfg.of(
+        motion,
+        far_clip_path=m.far_clip,
+        p_remove=m.p_remove if aug else 0.0,
+        p_flip=m.p_flip if aug else 0.0,
+        p_far=m.p_far if aug else 0.0,
     )
     cfg.events["link_masses"] = EventTermCfg(
         events.randomize_body_mass, {"body_names": None, "scale_range": (0.9, 1.1)}, mode="startup"

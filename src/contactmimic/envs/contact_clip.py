@@ -7,6 +7,8 @@ and the command that makes a complete clip."""
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -15,8 +17,7 @@ import torch
 from contactmimic.envs.contact_cfg import MotionSettings, Variant, make_contact_env_cfg
 from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.errors import ClipFormatError, ContactMimicError
-from contactmimic.managers.term_cfg import CommandTermCfg
-from contactmimic.mdp.contact_command import ContactMotionCommand
+from contactmimic.mdp.contact_command import ContactMotionCommand, ContactMotionCommandCfg
 from contactmimic.mdp.motion_command import resolve_clip_path
 from contactmimic.motion.clip import MotionClip, load_clip
 from contactmimic.motion.far_variants import far_variant_paths
@@ -112,14 +113,9 @@ class ClipContactCommand(ContactMotionCommand):
     """The contact command with the target pairs of the command line: the clip's metadata
     (which evaluation and the viewer read) and the task mask are replaced by them."""
 
-    def __init__(
-        self,
-        env: ManagerBasedRLEnv,
-        target_bodies: list[str] | None = None,
-        target_parts: list[str] | None = None,
-        **params: Any,
-    ) -> None:
-        super().__init__(env, **params)
+    def __init__(self, cfg: ClipContactCommandCfg, env: ManagerBasedRLEnv) -> None:
+        super().__init__(cfg, env)
+        target_bodies, target_parts = cfg.target_bodies, cfg.target_parts
         if target_bodies is None or target_parts is None:
             return
         self.clip.metadata["target_bodies"] = list(target_bodies)
@@ -129,6 +125,15 @@ class ClipContactCommand(ContactMotionCommand):
             for p in target_parts:
                 mask[self.body_names.index(b), self.part_names.index(p)] = 1.0
         self.task_mask = mask
+
+
+@dataclass(kw_only=True)
+class ClipContactCommandCfg(ContactMotionCommandCfg):
+    """``ClipContactCommand``: the contact command with the target pairs given."""
+
+    class_type: type[Any] = ClipContactCommand
+    target_bodies: list[str] | None = None
+    target_parts: list[str] | None = None
 
 
 def make_contact_clip_env_cfg(
@@ -160,10 +165,11 @@ def make_contact_clip_env_cfg(
     )
     cfg = make_contact_env_cfg(settings, variant)
     motion = cfg.commands["motion"]
-    cfg.commands["motion"] = CommandTermCfg(
-        ClipContactCommand,
-        {**motion.params, "target_bodies": bodies, "target_parts": parts},
-    )
+    assert isinstance(motion, ContactMotionCommandCfg)  # make_contact_env_cfg's
+    fields = {f.name: getattr(motion, f.name) for f in dataclasses.fields(motion)
+              if f.name != "class_type"}
+    cfg.commands["motion"] = ClipContactCommandCfg(**fields, target_bodies=bodies,
+                                                   target_parts=parts)
     return cfg
 
 

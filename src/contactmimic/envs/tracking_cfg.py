@@ -8,10 +8,8 @@ import functools
 import math
 
 from contactmimic.envs.env_cfg import EnvCfg, RobotCfg
-from contactmimic.managers.action_manager import JointPositionAction
+from contactmimic.managers.action_manager import JointPositionActionCfg
 from contactmimic.managers.term_cfg import (
-    ActionTermCfg,
-    CommandTermCfg,
     EventTermCfg,
     ObservationGroupCfg,
     ObservationTermCfg,
@@ -20,7 +18,7 @@ from contactmimic.managers.term_cfg import (
     UniformNoiseCfg,
 )
 from contactmimic.mdp import events, observations, rewards, terminations
-from contactmimic.mdp.motion_command import MotionCommand
+from contactmimic.mdp.motion_command import MotionCommandCfg
 from contactmimic.robots.g1 import constants as g1
 from contactmimic.sim.contact_sensors import ContactPair
 from contactmimic.sim.scene import robot_model
@@ -125,35 +123,31 @@ def make_tracking_env_cfg(
             "critic": ObservationGroupCfg(critic_terms(), enable_corruption=False),
         },
         actions={
-            "joint_pos": ActionTermCfg(
-                JointPositionAction, {"joint_names": g1.JOINT_NAMES, "scale": g1.ACTION_SCALE}
-            )
+            "joint_pos": JointPositionActionCfg(
+                joint_names=g1.JOINT_NAMES, scale=g1.ACTION_SCALE)
         },
         commands={
-            "motion": CommandTermCfg(
-                MotionCommand,
-                {
-                    "clip_path": clip_path,
-                    "anchor_body": g1.ANCHOR_BODY,
-                    "body_names": g1.TRACKED_BODIES,
-                    "pose_range": {
-                        "x": (-0.05, 0.05),
-                        "y": (-0.05, 0.05),
-                        "z": (-0.01, 0.01),
-                        "roll": (-0.1, 0.1),
-                        "pitch": (-0.1, 0.1),
-                        "yaw": (-0.2, 0.2),
-                    },
-                    "velocity_range": {
-                        "x": (-0.5, 0.5),
-                        "y": (-0.5, 0.5),
-                        "z": (-0.2, 0.2),
-                        "roll": (-0.52, 0.52),
-                        "pitch": (-0.52, 0.52),
-                        "yaw": (-0.78, 0.78),
-                    },
-                    "joint_position_range": (-joint_reset_range, joint_reset_range),
+            "motion": MotionCommandCfg(
+                clip_path=clip_path,
+                anchor_body=g1.ANCHOR_BODY,
+                body_names=g1.TRACKED_BODIES,
+                pose_range={
+                    "x": (-0.05, 0.05),
+                    "y": (-0.05, 0.05),
+                    "z": (-0.01, 0.01),
+                    "roll": (-0.1, 0.1),
+                    "pitch": (-0.1, 0.1),
+                    "yaw": (-0.2, 0.2),
                 },
+                velocity_range={
+                    "x": (-0.5, 0.5),
+                    "y": (-0.5, 0.5),
+                    "z": (-0.2, 0.2),
+                    "roll": (-0.52, 0.52),
+                    "pitch": (-0.52, 0.52),
+                    "yaw": (-0.78, 0.78),
+                },
+                joint_position_range=(-joint_reset_range, joint_reset_range),
             )
         },
         rewards={

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import torch
 
@@ -17,17 +18,12 @@ if TYPE_CHECKING:
 class JointPositionAction:
     """target_j = offset_j + scale_j * a_j, sent to the position servos."""
 
-    def __init__(
-        self,
-        env: ManagerBasedRLEnv,
-        joint_names: Sequence[str],
-        scale: Sequence[float] | float,
-        offset: Sequence[float] | None = None,
-        use_default_offset: bool = True,
-    ) -> None:
+    def __init__(self, cfg: JointPositionActionCfg, env: ManagerBasedRLEnv) -> None:
+        self.cfg = cfg
         self.env = env
         robot = env.robot
-        names = list(joint_names)
+        names = list(cfg.joint_names)
+        scale, offset = cfg.scale, cfg.offset
         if names != list(robot.joint_names):
             raise ContactMimicError("JointPositionAction: joint_names must match the robot order")
         dev = env.device
@@ -35,7 +31,7 @@ class JointPositionAction:
         self.scale = torch.as_tensor(scale, device=dev, dtype=torch.float32).expand(self.dim)
         if offset is not None:
             self.offset = torch.as_tensor(offset, device=dev, dtype=torch.float32)
-        elif use_default_offset:
+        elif cfg.use_default_offset:
             # (N, dim) view, not a copy: per-world changes of env.default_joint_pos (the
             # start-up calibration-offset event) reach the servo targets.
             self.offset = env.default_joint_pos
@@ -55,9 +51,35 @@ class JointPositionAction:
         self.raw.masked_fill_(env_mask[:, None], 0.0)
 
 
+@dataclass(kw_only=True)
+class JointPositionActionCfg(ActionTermCfg):
+    """``JointPositionAction``: ``target = offset + scale * action`` per joint."""
+
+    class_type: type[Any] = JointPositionAction
+    joint_names: Sequence[str]
+    """In the robot's joint order."""
+    scale: Sequence[float] | float
+    """Per joint, or one for all."""
+    offset: Sequence[float] | None = None
+    """Per joint; None: the env's default joint positions (``use_default_offset``) or 0."""
+    use_default_offset: bool = True
+
+    def validate(self) -> None:
+        n = len(self.joint_names)
+        if not isinstance(self.scale, int | float) and len(self.scale) != n:
+            raise ContactMimicError(
+                f"JointPositionActionCfg.scale has {len(self.scale)} values for {n} joints; "
+                "give one per joint or a single number")
+        if self.offset is not None and len(self.offset) != n:
+            raise ContactMimicError(
+                f"JointPositionActionCfg.offset has {len(self.offset)} values for {n} joints")
+
+
 class ActionManager:
     def __init__(self, terms: dict[str, ActionTermCfg], env: ManagerBasedRLEnv) -> None:
-        self.terms = {n: cfg.class_type(env, **cfg.params) for n, cfg in terms.items()}
+        for cfg in terms.values():
+            cfg.validate()
+        self.terms = {n: cfg.class_type(cfg, env) for n, cfg in terms.items()}
         self.total_dim = sum(t.dim for t in self.terms.values())
         self.action = torch.zeros(env.num_envs, self.total_dim, device=env.device)
         self.prev_action = torch.zeros_like(self.action)

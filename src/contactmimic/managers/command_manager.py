@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
 import torch
 
@@ -24,7 +24,8 @@ class CommandTerm:
     worlds that ended, and ``post_reset()`` once every state write is in the simulator
     (what the next observation reads)."""
 
-    def __init__(self, env: ManagerBasedRLEnv, **params: Any) -> None:
+    def __init__(self, cfg: CommandTermCfg, env: ManagerBasedRLEnv) -> None:
+        self.cfg = cfg
         self.env = env
         self.num_envs = env.num_envs
         self.device = env.device
@@ -68,8 +69,10 @@ TermT = TypeVar("TermT", bound=CommandTerm)
 
 class CommandManager:
     def __init__(self, terms: dict[str, CommandTermCfg], env: ManagerBasedRLEnv) -> None:
+        for cfg in terms.values():
+            cfg.validate()
         self.terms: dict[str, CommandTerm] = {
-            name: cfg.class_type(env, **cfg.params) for name, cfg in terms.items()
+            name: cfg.class_type(cfg, env) for name, cfg in terms.items()
         }
 
     def get_term(self, name: str) -> CommandTerm:

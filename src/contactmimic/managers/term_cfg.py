@@ -61,13 +61,25 @@ class EventTermCfg(TermCfg):
     those its function declares (``@model_fields``). The env gives each one copy per world."""
 
 
-@dataclass
+@dataclass(kw_only=True)
 class CommandTermCfg:
-    class_type: type
-    params: dict[str, Any] = field(default_factory=dict)
+    """Base of a command term's typed config: the manager builds ``class_type(cfg, env)``.
+    A term's config subclasses it with its own fields and its class as the default
+    ``class_type`` (``mdp/motion_command.py::MotionCommandCfg``); ``validate`` runs at
+    build and names the first bad field."""
+
+    class_type: type[Any]
+
+    def validate(self) -> None:
+        """Raise ``ContactMimicError`` naming a field whose value cannot work."""
 
 
-@dataclass
+@dataclass(kw_only=True)
 class ActionTermCfg:
-    class_type: type
-    params: dict[str, Any] = field(default_factory=dict)
+    """Base of an action term's typed config, built as ``class_type(cfg, env)``
+    (``managers/action_manager.py::JointPositionActionCfg``)."""
+
+    class_type: type[Any]
+
+    def validate(self) -> None:
+        """Raise ``ContactMimicError`` naming a field whose value cannot work."""

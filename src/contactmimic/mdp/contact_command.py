@@ -18,14 +18,16 @@ not depend on a draw.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 
 from contactmimic.errors import ClipFormatError, ContactMimicError
-from contactmimic.mdp.motion_command import MotionCommand
+from contactmimic.mdp.motion_command import MotionCommand, MotionCommandCfg
 from contactmimic.motion.far_variants import EVAL_INFLATION_M
 
 if TYPE_CHECKING:
@@ -35,25 +37,18 @@ VARIANTS = ("near_on", "near_off", "far_off", "far_on", "removed")
 
 
 class ContactMotionCommand(MotionCommand):
-    def __init__(
-        self,
-        env: ManagerBasedRLEnv,
-        clip_path: str,
-        far_clip_path: str | Sequence[str] | None = None,
-        p_remove: float = 0.0,
-        p_flip: float = 0.0,
-        p_far: float = 0.0,
-        **motion: Any,
-    ) -> None:
-        """``far_clip_path``: one far clip or several (its variants, e.g. one per
+    def __init__(self, cfg: ContactMotionCommandCfg, env: ManagerBasedRLEnv) -> None:
+        """``cfg.far_clip_path``: one far clip or several (its variants, e.g. one per
         inflation); each episode with far keypoints follows one of them."""
+        far_clip_path, clip_path = cfg.far_clip_path, cfg.clip_path
+        p_remove, p_flip, p_far = cfg.p_remove, cfg.p_flip, cfg.p_far
         if far_clip_path is None:
             extra: tuple[str, ...] = ()
         elif isinstance(far_clip_path, str):
             extra = (far_clip_path,)
         else:
             extra = tuple(far_clip_path)
-        super().__init__(env, clip_path, extra_clip_paths=extra, **motion)
+        super().__init__(dataclasses.replace(cfg, extra_clip_paths=extra), env)
         clip = self.clip
         if clip.contact_labels is None or env.object is None:
             raise ClipFormatError(
@@ -241,3 +236,31 @@ class ContactMotionCommand(MotionCommand):
                 f"unknown contact bodies {unknown}; choose from {', '.join(self.body_names)}")
         idx = [self.body_names.index(b) for b in bodies]
         self.override[:, idx] = -1.0 if value is None else float(value)
+
+
+@dataclass(kw_only=True)
+class ContactMotionCommandCfg(MotionCommandCfg):
+    """``ContactMotionCommand``: the motion command's settings plus the far clips and the
+    per-episode augmentation probabilities (paper section 3.2)."""
+
+    class_type: type[Any] = ContactMotionCommand
+    far_clip_path: str | Sequence[str] | None = None
+    """The far (inflated-geometry) clip, or its variants; None: no far keypoints."""
+    p_remove: float = 0.0
+    p_flip: float = 0.0
+    p_far: float = 0.0
+
+    def validate(self) -> None:
+        super().validate()
+        for name in ("p_remove", "p_flip", "p_far"):
+            p = getattr(self, name)
+            if not 0.0 <= p <= 1.0:
+                raise ContactMimicError(
+                    f"ContactMotionCommandCfg.{name} is {p}; a probability is in [0, 1]")
+
+    @staticmethod
+    def of(motion: MotionCommandCfg, **contact: Any) -> ContactMotionCommandCfg:
+        """The contact command of a motion command's settings (a tracking recipe)."""
+        fields = {f.name: getattr(motion, f.name) for f in dataclasses.fields(MotionCommandCfg)
+                  if f.name != "class_type"}
+        return ContactMotionCommandCfg(**fields, **contact)

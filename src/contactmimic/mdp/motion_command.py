@@ -5,14 +5,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 
-from contactmimic.errors import ClipFormatError
+from contactmimic.errors import ClipFormatError, ContactMimicError
 from contactmimic.managers.command_manager import CommandTerm
+from contactmimic.managers.term_cfg import CommandTermCfg
 from contactmimic.motion.clip import load_clip
 from contactmimic.utils.math import (
     quat_apply,
@@ -50,23 +52,12 @@ def _range_tensors(
 class MotionCommand(CommandTerm):
     """Tracks a clip: ``command`` is the reference joint position and velocity (58)."""
 
-    def __init__(
-        self,
-        env: ManagerBasedRLEnv,
-        clip_path: str,
-        anchor_body: str,
-        body_names: Sequence[str],
-        pose_range: dict[str, tuple[float, float]] | None = None,
-        velocity_range: dict[str, tuple[float, float]] | None = None,
-        joint_position_range: tuple[float, float] = (-0.1, 0.1),
-        bin_duration_s: float = 1.0,
-        adaptive_alpha: float = 0.001,
-        adaptive_uniform_ratio: float = 0.1,
-        adaptive_kernel_size: int = 1,
-        adaptive_lambda: float = 0.8,
-        extra_clip_paths: Sequence[str] = (),
-    ) -> None:
-        super().__init__(env)
+    def __init__(self, cfg: MotionCommandCfg, env: ManagerBasedRLEnv) -> None:
+        super().__init__(cfg, env)
+        clip_path, anchor_body, body_names = cfg.clip_path, cfg.anchor_body, cfg.body_names
+        extra_clip_paths = cfg.extra_clip_paths
+        bin_duration_s, adaptive_lambda = cfg.bin_duration_s, cfg.adaptive_lambda
+        adaptive_kernel_size = cfg.adaptive_kernel_size
         clip = self._load(clip_path, env)
         extra = [self._load(p, env) for p in extra_clip_paths]
         for other, path in zip(extra, extra_clip_paths, strict=True):
@@ -110,9 +101,9 @@ class MotionCommand(CommandTerm):
             list(body_names).index(anchor_body) if (anchor_body in body_names) else None
         )
 
-        self.pose_range = pose_range or {}
-        self.velocity_range = velocity_range or {}
-        self.joint_position_range = joint_position_range
+        self.pose_range = dict(cfg.pose_range)
+        self.velocity_range = dict(cfg.velocity_range)
+        self.joint_position_range = cfg.joint_position_range
 
         n = self.num_envs
         self.time_steps = torch.zeros(n, dtype=torch.long, device=dev)
@@ -122,8 +113,8 @@ class MotionCommand(CommandTerm):
         frames_per_bin = max(1, round(bin_duration_s * clip.fps))
         self.num_bins = max(1, -(-(self.num_frames - 1) // frames_per_bin))
         self.bin_failed_count = torch.zeros(self.num_bins, device=dev)
-        self.adaptive_alpha = adaptive_alpha
-        self.adaptive_uniform_ratio = adaptive_uniform_ratio
+        self.adaptive_alpha = cfg.adaptive_alpha
+        self.adaptive_uniform_ratio = cfg.adaptive_uniform_ratio
         k = torch.tensor([adaptive_lambda**i for i in range(adaptive_kernel_size)], device=dev)
         self.kernel = k / k.sum()
 
@@ -371,3 +362,63 @@ class MotionCommand(CommandTerm):
     def post_reset(self) -> None:
         """Recompute the robot-relative reference once the reset states are in the sim."""
         self._refresh_relative()
+
+
+def _check_ranges(name: str, ranges: dict[str, tuple[float, float]]) -> None:
+    unknown = [k for k in ranges if k not in _AXES]
+    if unknown:
+        raise ContactMimicError(
+            f"MotionCommandCfg.{name} has axis {unknown[0]!r}; use {', '.join(_AXES)}")
+    for axis, (lo, hi) in ranges.items():
+        if lo > hi:
+            raise ContactMimicError(
+                f"MotionCommandCfg.{name}[{axis!r}] is ({lo}, {hi}); give (low, high)")
+
+
+@dataclass(kw_only=True)
+class MotionCommandCfg(CommandTermCfg):
+    """``MotionCommand``: the clip, the tracked bodies, reset noise and adaptive sampling
+    (BeyondMimic's settings by default)."""
+
+    class_type: type[Any] = MotionCommand
+    clip_path: str
+    """The clip (``data/humoto_clips/<stem>.npz``: relative to the working directory or the
+    repository, or absolute)."""
+    anchor_body: str
+    """The body the reference is expressed around (``torso_link``)."""
+    body_names: Sequence[str]
+    """The tracked bodies (keypoints), in observation order."""
+    pose_range: dict[str, tuple[float, float]] = field(default_factory=dict)
+    """Root pose noise at reset per axis (x, y, z m; roll, pitch, yaw rad)."""
+    velocity_range: dict[str, tuple[float, float]] = field(default_factory=dict)
+    """Root velocity noise at reset per axis."""
+    joint_position_range: tuple[float, float] = (-0.1, 0.1)
+    """Joint position noise at reset (rad)."""
+    bin_duration_s: float = 1.0
+    """Adaptive sampling: the clip is cut in bins of this length."""
+    adaptive_alpha: float = 0.001
+    adaptive_uniform_ratio: float = 0.1
+    adaptive_kernel_size: int = 1
+    adaptive_lambda: float = 0.8
+    extra_clip_paths: Sequence[str] = ()
+    """Variants of the same keypoint track stacked after the clip (the far clips)."""
+
+    def validate(self) -> None:
+        _check_ranges("pose_range", self.pose_range)
+        _check_ranges("velocity_range", self.velocity_range)
+        lo, hi = self.joint_position_range
+        if lo > hi:
+            raise ContactMimicError(
+                f"MotionCommandCfg.joint_position_range is ({lo}, {hi}); give (low, high)")
+        if self.bin_duration_s <= 0:
+            raise ContactMimicError(
+                f"MotionCommandCfg.bin_duration_s is {self.bin_duration_s}; give a positive time")
+        if not 0.0 <= self.adaptive_alpha <= 1.0 or not self.adaptive_uniform_ratio >= 0.0:
+            raise ContactMimicError(
+                "MotionCommandCfg.adaptive_alpha must be in [0, 1] and adaptive_uniform_ratio "
+                f">= 0 (got {self.adaptive_alpha}, {self.adaptive_uniform_ratio})")
+        if self.adaptive_kernel_size < 1:
+            raise ContactMimicError(
+                f"MotionCommandCfg.adaptive_kernel_size is {self.adaptive_kernel_size}; give 1+")
+        if not self.body_names:
+            raise ContactMimicError("MotionCommandCfg.body_names is empty; name the tracked bodies")

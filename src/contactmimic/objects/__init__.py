@@ -10,11 +10,14 @@ from contactmimic.objects.distance import (
     quat_rotate_inverse,
 )
 from contactmimic.objects.library import (
+    OBJECT_ENTRY_POINT_GROUP,
     OBJECT_MAKERS,
     make_box,
     make_chair,
     make_table,
     make_whiteboard,
+    object_maker,
+    register_object,
 )
 from contactmimic.objects.mjcf import (
     PARK_POS,
@@ -44,6 +47,7 @@ from contactmimic.objects.serialize import object_from_dict, object_to_dict
 __all__ = [
     "GEOM_TYPES",
     "IDENTITY_QUAT",
+    "OBJECT_ENTRY_POINT_GROUP",
     "OBJECT_MAKERS",
     "PARK_POS",
     "PART_COLORS",
@@ -63,11 +67,13 @@ __all__ = [
     "make_whiteboard",
     "object_body_id",
     "object_editor",
+    "object_maker",
     "object_from_dict",
     "object_mocap_id",
     "object_qpos_adr",
     "object_to_dict",
     "park_pos",
+    "register_object",
     "part_geom_ids",
     "part_surface_distance",
     "primitive_sdf",

@@ -8,7 +8,7 @@ See docs/objects.md for drawings of the frames.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from contactmimic.errors import ContactMimicError
 from contactmimic.objects.parts import IDENTITY_QUAT, ObjectCfg, PrimitiveGeom, as_quat, as_vec3
@@ -218,10 +218,55 @@ def make_box(
     )
 
 
-OBJECT_MAKERS = {
+OBJECT_MAKERS: dict[str, Callable[..., ObjectCfg]] = {
     "chair": make_chair,
     "table": make_table,
     "whiteboard": make_whiteboard,
     "box": make_box,
 }
-"""Object kind -> maker (each callable with no arguments for the default object)."""
+"""Object kind -> maker (each callable with no arguments for the default object); more
+kinds come from ``register_object`` and the ``contactmimic.objects`` entry-point group."""
+
+OBJECT_ENTRY_POINT_GROUP = "contactmimic.objects"
+"""Packages outside the checkout add object kinds through this entry-point group: each
+entry names a module (or a callable) that calls ``register_object`` when loaded, e.g.
+``[project.entry-points."contactmimic.objects"] my_objects = "my_pkg.objects"``."""
+
+_plugins_loaded = False
+
+
+def register_object(kind: str, maker: Callable[..., ObjectCfg]) -> Callable[..., ObjectCfg]:
+    """Add the object kind ``kind`` made by ``maker`` (called with no arguments for the
+    default object, keyword arguments for variants). Registering the same maker again is a
+    no-op; another maker under a taken kind is an error."""
+    if not kind or not callable(maker):
+        raise ContactMimicError(f"register_object({kind!r}, ...): give a kind name and a maker")
+    if kind in OBJECT_MAKERS and OBJECT_MAKERS[kind] is not maker:
+        raise ContactMimicError(
+            f"object kind '{kind}' is registered already (by {OBJECT_MAKERS[kind].__module__}."
+            f"{OBJECT_MAKERS[kind].__qualname__}); pick another kind name")
+    OBJECT_MAKERS[kind] = maker
+    return maker
+
+
+def object_maker(kind: str) -> Callable[..., ObjectCfg]:
+    """The maker of ``kind``: the library's, or one registered from outside (entry points
+    are loaded on the first call)."""
+    global _plugins_loaded
+    if not _plugins_loaded:
+        _plugins_loaded = True
+        from importlib.metadata import entry_points
+
+        for ep in entry_points(group=OBJECT_ENTRY_POINT_GROUP):
+            loaded = ep.load()
+            if callable(loaded):
+                loaded()
+    if kind not in OBJECT_MAKERS:
+        import difflib
+
+        close = difflib.get_close_matches(kind, list(OBJECT_MAKERS), n=3)
+        hint = f" (did you mean {', '.join(close)}?)" if close else ""
+        raise ContactMimicError(
+            f"unknown object kind '{kind}'{hint}; known: {', '.join(sorted(OBJECT_MAKERS))} "
+            "(add one with contactmimic.objects.register_object)")
+    return OBJECT_MAKERS[kind]

@@ -15,7 +15,7 @@ import mujoco
 
 from contactmimic.mdp import contact_terms, observations, terminations
 from contactmimic.mdp.contact_command import ContactMotionCommand
-from contactmimic.mdp.motion_command import MotionCommand
+from contactmimic.mdp.motion_command import MotionCommand, MotionCommandCfg
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
@@ -122,7 +122,8 @@ def deploy_metadata(env: ManagerBasedRLEnv, task: str) -> dict[str, str]:
 def cmd_clip_path(env: ManagerBasedRLEnv) -> str:
     """The main clip of the env's motion command, as the task names it (a path relative to
     the working directory or the repository, or absolute)."""
-    return str(env.cfg.commands["motion"].params["clip_path"])
+    motion = env.cfg.commands["motion"]
+    return str(motion.clip_path) if isinstance(motion, MotionCommandCfg) else ""
 
 
 def write_scene_xml(env: ManagerBasedRLEnv, path: Path) -> Path:
