@@ -24,12 +24,11 @@ from contactmimic.mdp import contact_math
 MOTIONS = ("Sit-And-Squat", "Sit-Front-Table", "Lean-Backrest-I", "Lean-Backrest-II",
            "Step-Foot-Chair", "Sit-On-Table", "Lean-Against-Table", "Kick-Chair",
            "Pick-Up-Box", "Wipe-Whiteboard")
-FRAMES = 12
+FRAMES = 16  # as the table of docs/contact_terms.md (tools/reference_scores.py)
 HELD_POSE_MISSES_ITS_CONTACT = {
     # A static hold of these references does not make their task contact: the contact
-    # needs the motion itself (a kick, a squeeze, a press against a vertical surface), or
-    # a lean whose back rests on the backrest only under the torso's own push. Their clips
-    # are to be re-authored so the labelled bodies press into the part.
+    # needs the motion itself (the kick's foot meets the free chair's legs while swinging).
+    # Its clip is to be re-authored so the held foot rests on a leg.
     "Kick-Chair": "the kick reaches the chair legs only in motion",
 }
 
