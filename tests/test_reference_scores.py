@@ -25,11 +25,9 @@ MOTIONS = ("Sit-And-Squat", "Sit-Front-Table", "Lean-Backrest-I", "Lean-Backrest
            "Step-Foot-Chair", "Sit-On-Table", "Lean-Against-Table", "Kick-Chair",
            "Pick-Up-Box", "Wipe-Whiteboard")
 FRAMES = 16  # as the table of docs/contact_terms.md (tools/reference_scores.py)
-HELD_POSE_MISSES_ITS_CONTACT = {
-    # A static hold of these references does not make their task contact: the contact
-    # needs the motion itself (the kick's foot meets the free chair's legs while swinging).
-    # Its clip is to be re-authored so the held foot rests on a leg.
-    "Kick-Chair": "the kick reaches the chair legs only in motion",
+HELD_POSE_MISSES_ITS_CONTACT: dict[str, str] = {
+    # Motions whose held reference does not make its task contact (none today), with the
+    # reason; a strict xfail, so a fixed clip fails the test until it leaves this list.
 }
 
 

@@ -42,7 +42,8 @@ class ReferenceScore:
     """Mean r_cd- (<= 0) of the reference pose: the share of unlabelled pairs whose body
     origin is closer than delta to the part."""
     flipped_frames: int
-    """Frames with a task label on (where the flip changes the command)."""
+    """Distinct frames with a task label on that the flip was judged on (evenly spread
+    over the clip's task contact; 0: the clip has none)."""
     flipped_label_match: float
     """Mean r_lm over the task pairs on those frames with the task labels flipped off."""
     on_label_match: float
@@ -117,16 +118,23 @@ def settle(env: Any, steps: int = SETTLE_STEPS) -> None:
 
 def score_reference(env: Any, task: str) -> ReferenceScore:
     """Score the near reference of ``env``'s clip on its contact rewards. ``env`` is the
-    task's env (no pushes, no terminations) with an even number of worlds: the first half
-    hold evenly spread frames with the clip's labels, the second half the same frames with
-    the task labels flipped."""
+    task's env (no pushes, no terminations) with 3 n worlds (``reference_env``): the first
+    n hold n evenly spread frames of the clip with its labels (label match, keep-away
+    penalty), the next n hold n evenly spread frames of those with a task label on, with
+    the labels on, and the last n the same frames with the task labels flipped (the flip
+    is judged where it changes the command, however short the task contact is)."""
     cmd = env.command_manager.term_of("motion", ContactMotionCommand)
-    n = env.num_envs // 2
+    n = env.num_envs // 3
     frames = np.linspace(0, cmd.num_frames - 1, n).round().astype(int)
-    flip = np.repeat([False, True], n)
+    task_on = ((cmd.orig_labels * cmd.task_mask).flatten(1).amax(1) > 0).cpu().numpy()
+    on_frames = np.flatnonzero(task_on)
+    k = len(on_frames)
+    task_frames = on_frames[np.linspace(0, k - 1, n).round().astype(int)] if k else frames
+    flip = np.repeat([False, False, True], n)
     mode, fp_weight, delta, kind = _reward_params(env, task)
     # the distance term is a function of the pose: scored on the reference pose itself
-    hold_on_reference(env, np.tile(frames, 2), flip, settle_steps=0)
+    hold_on_reference(env, np.concatenate((frames, task_frames, task_frames)), flip,
+                      settle_steps=0)
     penalty = contact_math.distance_penalty(cmd.target_labels, env.object.distance(kind), delta)
     # contact needs force: a pair is in contact if it touches in any step of the hold
     actual = touched_while_held(env)
@@ -136,20 +144,17 @@ def score_reference(env: Any, task: str) -> ReferenceScore:
     # one false positive among ~40 true negatives hardly moves a balanced accuracy
     task_lm = contact_math.label_match(target, actual, mode=mode, fp_weight=fp_weight,
                                        valid=cmd.task_mask > 0)
-    task_on = (cmd.orig_labels[torch.as_tensor(frames, device=env.device)]
-               * cmd.task_mask).flatten(1).amax(1) > 0
-    on, off = task_lm[:n], task_lm[n:]
-    k = int(task_on.sum())
+    on, off = task_lm[n:2 * n], task_lm[2 * n:]
     return ReferenceScore(
         task=task, frames=n,
         label_match=float(lm[:n].mean()), distance_penalty=float(penalty[:n].mean()),
-        flipped_frames=k,
-        flipped_label_match=float(off[task_on].mean()) if k else float("nan"),
-        on_label_match=float(on[task_on].mean()) if k else float("nan"))
+        flipped_frames=len(np.unique(task_frames)) if k else 0,
+        flipped_label_match=float(off.mean()) if k else float("nan"),
+        on_label_match=float(on.mean()) if k else float("nan"))
 
 
 def reference_env(task: str, frames: int = 16, device: str = "cpu", **options: Any) -> Any:
-    """The task's env for ``score_reference``: 2 x ``frames`` worlds, no pushes, no
+    """The task's env for ``score_reference``: 3 x ``frames`` worlds, no pushes, no
     terminations (a held robot must not be reset)."""
     from contactmimic.registry import get_task
 
@@ -157,4 +162,4 @@ def reference_env(task: str, frames: int = 16, device: str = "cpu", **options: A
     cfg = spec.env_cfg(**options)
     cfg.events = {k: v for k, v in cfg.events.items() if v.mode != "interval"}
     cfg.terminations = {}
-    return spec.make_env(cfg, num_envs=2 * frames, device=device)
+    return spec.make_env(cfg, num_envs=3 * frames, device=device)
