@@ -5,8 +5,6 @@ friction perturbations and contact forces do what they say."""
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import subprocess
 import sys
@@ -17,6 +15,7 @@ import mujoco
 import numpy as np
 import pytest
 import torch
+from policy_helpers import perturbed_actor
 
 from contactmimic.deploy.contract import DeployContractError, parse_contract
 from contactmimic.deploy.episode import OnnxPolicy, schedule_labels
@@ -28,7 +27,6 @@ from contactmimic.motion.clip import load_clip
 from contactmimic.registry import get_task
 from contactmimic.rl.deploy_contract import deploy_metadata, write_scene_xml
 from contactmimic.rl.export import export_onnx
-from contactmimic.rl.runner import ContactMimicRunner
 
 REPO = Path(__file__).resolve().parents[1]
 CONTACT_TASK = "Sit-And-Squat"
@@ -57,19 +55,8 @@ def contact_env() -> Iterator[ManagerBasedRLEnv]:
 def exported(contact_env: ManagerBasedRLEnv, tmp_path_factory: pytest.TempPathFactory
              ) -> tuple[Path, object]:
     """A Sit-And-Squat actor with non-trivial weights and normaliser, exported."""
-    torch.manual_seed(2)
-    with contextlib.redirect_stdout(io.StringIO()):
-        runner = ContactMimicRunner(contact_env, get_task(CONTACT_TASK).runner_cfg().to_rsl_rl(),
-                                    log_dir=None, device="cpu")
-    actor = runner.alg.get_policy()
-    obs = contact_env.get_observations()
-    actor.train()
-    for _ in range(3):
-        actor.update_normalization(obs.apply(lambda t: t * 2.0 + 0.5))
-    with torch.no_grad():
-        for p in actor.mlp.parameters():
-            p.add_(torch.randn_like(p) * 0.05)
-    actor.eval()
+    actor = perturbed_actor(contact_env, CONTACT_TASK, seed=2, obs_scale=2.0, obs_shift=0.5,
+                            weight_noise=0.05)
     folder = tmp_path_factory.mktemp("deploy_policy")
     export_onnx(actor, contact_env, CONTACT_TASK, folder / "policy.onnx")
     return folder, actor

@@ -8,11 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from policy_helpers import perturbed_actor
 
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
-from contactmimic.registry import get_task
 from contactmimic.rl.export import export_onnx
-from contactmimic.rl.runner import ContactMimicRunner
 
 TASK = "Track-Stand-Squat"
 
@@ -24,20 +23,9 @@ def test_onnx_actions_match_the_torch_policy(tracking_env: ManagerBasedRLEnv,
     import onnx
     from onnx.reference import ReferenceEvaluator
 
-    torch.manual_seed(1)
-    runner = ContactMimicRunner(tracking_env, get_task(TASK).runner_cfg().to_rsl_rl(),
-                                log_dir=None, device="cpu")
-    actor = runner.alg.get_policy()
+    actor = perturbed_actor(tracking_env, TASK, seed=1, obs_scale=3.0, obs_shift=1.0,
+                            weight_noise=0.1)
     obs = tracking_env.get_observations()
-    # Non-trivial normaliser statistics and weights, so a graph that drops the
-    # normaliser or a layer gives other actions.
-    actor.train()
-    for _ in range(3):
-        actor.update_normalization(obs.apply(lambda t: t * 3.0 + 1.0))
-    with torch.no_grad():
-        for p in actor.mlp.parameters():
-            p.add_(torch.randn_like(p) * 0.1)
-    actor.eval()
     path = export_onnx(actor, tracking_env, TASK, tmp_path / "policy.onnx")
 
     with torch.no_grad():

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from policy_helpers import fake_distribution
 
 from contactmimic.registry import get_task
 from contactmimic.robots.g1 import constants as g1
@@ -112,11 +113,8 @@ def test_task_from_an_installed_package_is_listed(tmp_path: Path) -> None:
         " 'a task from an installed package'))\n"
         "def more():\n"
         "    register_task(TaskSpec('Track-From-Function', lambda: None, lambda: None, 'x'))\n")
-    dist = tmp_path / "my_cm_tasks-0.1.dist-info"
-    dist.mkdir()
-    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: my-cm-tasks\nVersion: 0.1\n")
-    (dist / "entry_points.txt").write_text(
-        "[contactmimic.tasks]\nmine = my_cm_tasks\nmore = my_cm_tasks:more\n")
+    fake_distribution(tmp_path, "my-cm-tasks",
+                      "[contactmimic.tasks]\nmine = my_cm_tasks\nmore = my_cm_tasks:more\n")
     env = dict(os.environ, PYTHONPATH=str(tmp_path))
     proc = subprocess.run([sys.executable, "-m", "contactmimic.cli.train", "--list"],
                           cwd=REPO, env=env, capture_output=True, text=True, timeout=300)

@@ -317,6 +317,8 @@ def test_an_object_kind_from_outside_is_registered_and_compiles(tmp_path: Path) 
     import subprocess
     import sys
 
+    from policy_helpers import fake_distribution
+
     from contactmimic.objects import object_maker, register_object
 
     def make_stool(pos=(0.0, 0.0, 0.0)) -> ObjectCfg:
@@ -342,11 +344,8 @@ def test_an_object_kind_from_outside_is_registered_and_compiles(tmp_path: Path) 
         "from contactmimic.objects import make_box, register_object\n"
         "def register():\n"
         "    register_object('crate', lambda **kw: make_box(size=(0.5, 0.4, 0.3), **kw))\n")
-    dist = tmp_path / "my_cm_objects-0.1.dist-info"
-    dist.mkdir()
-    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: my-cm-objects\nVersion: 0.1\n")
-    (dist / "entry_points.txt").write_text(
-        "[contactmimic.objects]\ncrates = my_cm_objects:register\n")
+    fake_distribution(tmp_path, "my-cm-objects",
+                      "[contactmimic.objects]\ncrates = my_cm_objects:register\n")
     code = ("from contactmimic.objects import object_maker\n"
             "print(object_maker('crate')().parts['surface'][0].size)\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

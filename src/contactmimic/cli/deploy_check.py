@@ -69,15 +69,20 @@ def perturbations(args: Any) -> list[Any]:
 
 def main() -> int:
     args = build_parser().parse_args()
-    from contactmimic.deploy.check import DeployCheck, eval_results, report_table, resolve_files
+    from contactmimic.deploy.check import (
+        DeployCheck,
+        eval_results,
+        report_table,
+        resolve_files,
+        resolve_onnx,
+    )
     from contactmimic.deploy.episode import LabelSchedule, OnnxPolicy, parse_toggle
     from contactmimic.utils.progress import progress_bar
 
-    def clip_of(onnx: Path) -> str:
-        return OnnxPolicy(onnx).metadata.get("clip", "")
-
-    files = resolve_files(args.policy, args.onnx, args.clip, args.scene, clip_of)
-    check = DeployCheck.load(files, args.pd_rate)
+    onnx = resolve_onnx(args.policy, args.onnx)
+    policy = OnnxPolicy(onnx)
+    files = resolve_files(onnx, args.clip, args.scene, policy.metadata.get("clip", ""))
+    check = DeployCheck.load(files, policy, args.pd_rate)
     toggles = tuple(parse_toggle(t) for t in args.toggle)
     if check.contract.contact is None:
         if args.contact or toggles:

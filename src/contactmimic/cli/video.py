@@ -15,6 +15,7 @@ from contactmimic.utils.render import (  # noqa: F401  (re-exported for the vide
     open_renderer,
     side_azimuth,
     tracking_camera,
+    write_mp4,
 )
 
 if TYPE_CHECKING:
@@ -82,16 +83,7 @@ class VideoRecorder:
         scn.ngeom += 1
 
     def save(self, fps: float) -> Path:
-        import imageio.v2 as imageio
-
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        # imageio types get_writer as its base class, which lacks the ffmpeg writer's calls
-        writer: Any = imageio.get_writer(self.path, fps=fps, codec="libx264", quality=7,
-                                         macro_block_size=16)
-        with writer:
-            for frame in self.frames:
-                writer.append_data(frame)
-        return self.path
+        return write_mp4(self.path, self.frames, fps)
 
 
 def reference_markers(env: ManagerBasedRLEnv,

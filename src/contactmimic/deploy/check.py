@@ -25,7 +25,7 @@ from contactmimic.deploy.observation import ObservationBuilder
 from contactmimic.deploy.plant import DeployPlant, Perturbation
 from contactmimic.errors import ContactMimicError
 from contactmimic.eval.metrics import summarize
-from contactmimic.motion.clip import MotionClip, load_clip
+from contactmimic.motion.clip import MotionClip, load_clip, resolve_clip_path
 
 METRICS = (
     ("contact_bodies", "contact bodies"),
@@ -43,10 +43,8 @@ class PolicyFiles:
     clip: Path
 
 
-def resolve_files(policy_dir: Path | None, onnx: Path | None, clip: Path | None,
-                  scene: Path | None, contract_clip: Callable[[Path], str]) -> PolicyFiles:
-    """``--policy DIR`` (policy.onnx, scene.xml and the clip the metadata names) or
-    ``--onnx FILE`` (scene.xml beside it unless ``--scene``) with ``--clip``."""
+def resolve_onnx(policy_dir: Path | None, onnx: Path | None) -> Path:
+    """``--policy DIR``'s policy.onnx, or ``--onnx FILE``."""
     if policy_dir is not None:
         onnx = policy_dir / "policy.onnx"
         if not onnx.is_file():
@@ -55,13 +53,20 @@ def resolve_files(policy_dir: Path | None, onnx: Path | None, clip: Path | None,
     if onnx is None or not onnx.is_file():
         raise ContactMimicError(f"ONNX file {onnx} not found; pass --policy policies/<Task> "
                                 "or --onnx FILE")
+    return onnx
+
+
+def resolve_files(onnx: Path, clip: Path | None, scene: Path | None,
+                  contract_clip: str) -> PolicyFiles:
+    """The files beside ``onnx``: scene.xml (unless ``scene``) and the clip the metadata
+    names (``contract_clip``; unless ``clip``)."""
     scene = scene or onnx.parent / "scene.xml"
     if not scene.is_file():
         raise ContactMimicError(f"scene {scene} not found; re-export the policy (the export "
                                 "writes scene.xml beside policy.onnx) or pass --scene")
     if clip is None:
-        named = Path(contract_clip(onnx))
-        tries = [named, onnx.parent / named, Path(__file__).resolve().parents[3] / named]
+        named = Path(contract_clip)
+        tries = [named, onnx.parent / named, resolve_clip_path(named)]
         clip = next((p for p in tries if p.is_file()), None)
         if clip is None:
             raise ContactMimicError(f"the policy's clip {named} was not found (here, beside the "
@@ -83,8 +88,9 @@ class DeployCheck:
     pd_rate_hz: float = 1000.0
 
     @staticmethod
-    def load(files: PolicyFiles, pd_rate_hz: float = 1000.0) -> DeployCheck:
-        policy = OnnxPolicy(files.onnx)
+    def load(files: PolicyFiles, policy: OnnxPolicy, pd_rate_hz: float = 1000.0
+             ) -> DeployCheck:
+        """``policy`` is ``files.onnx`` under onnxruntime."""
         contract = parse_contract(policy.metadata)
         check_policy_fits(contract, int(policy.session.get_inputs()[0].shape[-1]))
         clip = load_clip(files.clip, expected_joint_names=contract.joint_names)

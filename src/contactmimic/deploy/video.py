@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 import mujoco
 import numpy as np
 
 from contactmimic.deploy.plant import DeployPlant
-from contactmimic.utils.render import open_renderer, side_azimuth, tracking_camera
+from contactmimic.utils.render import open_renderer, side_azimuth, tracking_camera, write_mp4
 
 
 class PlantVideo:
@@ -34,14 +33,5 @@ class PlantVideo:
         self.frames.append(self.renderer.render().copy())
 
     def save(self, fps: float) -> Path:
-        import imageio.v2 as imageio
-
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        # imageio types get_writer as its base class, which lacks the ffmpeg writer's calls
-        writer: Any = imageio.get_writer(self.path, fps=fps, codec="libx264", quality=7,
-                                         macro_block_size=16)
-        with writer:
-            for frame in self.frames:
-                writer.append_data(frame)
         self.renderer.close()
-        return self.path
+        return write_mp4(self.path, self.frames, fps)

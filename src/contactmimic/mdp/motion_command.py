@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -15,7 +14,7 @@ import torch
 from contactmimic.errors import ClipFormatError, ContactMimicError
 from contactmimic.managers.command_manager import CommandTerm
 from contactmimic.managers.term_cfg import CommandTermCfg
-from contactmimic.motion.clip import load_clip
+from contactmimic.motion.clip import load_clip, resolve_clip_path
 from contactmimic.utils.math import (
     quat_apply,
     quat_conj,
@@ -27,15 +26,6 @@ from contactmimic.utils.math import (
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
-
-
-def resolve_clip_path(path: str | Path) -> Path:
-    """Absolute path as given, or relative to the working directory, or to the repository."""
-    p = Path(path)
-    if p.is_absolute() or p.exists():
-        return p
-    repo = Path(__file__).resolve().parents[3]
-    return repo / p
 
 
 _AXES = ("x", "y", "z", "roll", "pitch", "yaw")

@@ -42,6 +42,15 @@ REQUIRED_KEYS = ("fps", "metadata", "object_name", *_NAME_KEYS, *_FLOAT_KEYS)
 OPTIONAL_KEYS = ("object_pose", "contact_labels")
 
 
+
+def resolve_clip_path(path: str | Path) -> Path:
+    """Absolute path as given, or relative to the working directory, or to the repository."""
+    p = Path(path)
+    if p.is_absolute() or p.exists():
+        return p
+    repo = Path(__file__).resolve().parents[3]
+    return repo / p
+
 @dataclass
 class MotionClip:
     """A reference motion; arrays are frame-major (T, ...), see ``docs/data.md``."""

@@ -4,6 +4,9 @@ missing) and the side-on camera placement of videos (``cli/video.py``, the deplo
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -57,3 +60,18 @@ def tracking_camera(body_id: int, distance: float = 3.0,
     cam.elevation = elevation
     cam.azimuth = DEFAULT_AZIMUTH
     return cam
+
+
+def write_mp4(path: Path, frames: Iterable[np.ndarray], fps: float) -> Path:
+    """``frames`` (H, W, 3 uint8) as an H.264 MP4 at ``fps`` (imageio-ffmpeg)."""
+    import imageio.v2 as imageio
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # imageio types get_writer as its base class, which lacks the ffmpeg writer's calls
+    writer: Any = imageio.get_writer(path, fps=fps, codec="libx264", quality=7,
+                                     macro_block_size=16)
+    with writer:
+        for frame in frames:
+            writer.append_data(frame)
+    return path
