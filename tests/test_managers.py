@@ -391,3 +391,24 @@ def test_class_terms_are_built_once_and_reset() -> None:
     impl = rm.terms[0].impl
     assert isinstance(impl, StatefulTerm) and torch.equal(impl.resets[0], mask(0, 0, 1))
     assert torch.equal(rm.compute(1.0), torch.tensor([3.0, 3.0, 1.0]))
+
+
+def test_motion_command_configs_name_the_bad_field() -> None:
+    from contactmimic.mdp.contact_command import ContactMotionCommandCfg
+
+    base = {"clip_path": "c.npz", "anchor_body": "torso_link", "body_names": ("pelvis",)}
+    ContactMotionCommandCfg(**base, p_flip=0.2).validate()
+    cases = [
+        ({"p_flip": 1.5}, "ContactMotionCommandCfg.p_flip is 1.5"),
+        ({"p_remove": -0.1}, "ContactMotionCommandCfg.p_remove is -0.1"),
+        ({"pose_range": {"height": (0.0, 1.0)}}, "pose_range has axis 'height'"),
+        ({"velocity_range": {"x": (0.5, -0.5)}}, "velocity_range['x'] is (0.5, -0.5)"),
+        ({"joint_position_range": (0.1, -0.1)}, "joint_position_range is (0.1, -0.1)"),
+        ({"bin_duration_s": 0.0}, "bin_duration_s is 0.0"),
+        ({"body_names": ()}, "body_names is empty"),
+    ]
+    for change, message in cases:
+        cfg = ContactMotionCommandCfg(**{**base, **change})
+        with pytest.raises(ContactMimicError) as err:
+            cfg.validate()
+        assert message in str(err.value) and "\n" not in str(err.value), (change, err.value)
