@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import torch
 
+from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.errors import ContactMimicError
 from contactmimic.registry import get_task
@@ -21,11 +22,18 @@ from contactmimic.sim.contact_sensors import (
     contact_sensor_force,
 )
 from contactmimic.sim.object_contacts import object_contact_pairs, object_slot_name
+from contactmimic.sim.scene import robot_model
 from contactmimic.sim.simulator import SimCfg, Simulator
 
 PELVIS, SEAT = 0, 0  # CONTACT_BODIES[0] is the pelvis; the chair's first part is the seat
 FEET = ("left_ankle_roll_link", "right_ankle_roll_link")
 ATOL = 1e-3  # N: the same contacts summed in another order
+
+
+def object_sensor_pairs(cfg: EnvCfg) -> tuple[ContactPair, ...]:
+    assert cfg.object is not None
+    return object_contact_pairs(robot_model(), cfg.object, cfg.robot.contact_bodies,
+                                cfg.robot.contact_geoms)
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +45,7 @@ def sensed_env() -> ManagerBasedRLEnv:
     cfg.terminations = {}
     feet = tuple(ContactPair(name=f"{b}/floor", body=b, other="floor") for b in FEET)
     cfg.contact_pairs = (*cfg.contact_pairs, *feet)
-    sensors = contact_sensor_editor((*cfg.contact_pairs, *object_contact_pairs(cfg.object)))
+    sensors = contact_sensor_editor((*cfg.contact_pairs, *object_sensor_pairs(cfg)))
     cfg.scene = dataclasses.replace(cfg.scene, editors=(*cfg.scene.editors, sensors))
     return ManagerBasedRLEnv(cfg, num_envs=2, device="cpu")
 
@@ -79,7 +87,7 @@ def test_reduction_matches_the_contact_sensors(sensed_env) -> None:
 
     # object slots: the vector sum of each slot's sensors (one per geom owner and part geom)
     obj, view = env.cfg.object, env.object
-    sensor_pairs = object_contact_pairs(obj)
+    sensor_pairs = object_sensor_pairs(env.cfg)
     per_pair = contact_sensor_force(env.mj_model, env.sim.sensordata, sensor_pairs)
     expected = torch.zeros(env.num_envs, len(view.contact_bodies), len(view.part_names), 3)
     single = torch.zeros(len(view.contact_bodies), len(view.part_names), dtype=torch.long)

@@ -14,17 +14,11 @@ from contactmimic.managers.term_cfg import (
 )
 from contactmimic.objects.parts import ObjectCfg
 from contactmimic.sim.contact_sensors import ContactPair
+from contactmimic.sim.robot import RobotCfg
 from contactmimic.sim.scene import SceneCfg
 from contactmimic.sim.simulator import SimCfg
 
-
-@dataclass
-class RobotCfg:
-    joint_names: tuple[str, ...]
-    root_body: str
-    default_joint_pos: tuple[float, ...]
-    default_root_height: float
-    soft_joint_limit_factor: float = 0.9
+__all__ = ["EnvCfg", "ManagerClassesCfg", "RobotCfg"]
 
 
 @dataclass

@@ -53,7 +53,8 @@ def env_contact_slots(mjm: mujoco.MjModel, cfg: EnvCfg) -> list[ContactSlot]:
     if cfg.object is not None:
         from contactmimic.sim.object_contacts import object_contact_slots
 
-        slots += object_contact_slots(mjm, cfg.object)
+        slots += object_contact_slots(
+            mjm, cfg.object, cfg.robot.contact_bodies, cfg.robot.contact_geoms)
     return slots
 
 
@@ -75,7 +76,8 @@ class ManagerBasedRLEnv(VecEnv):
         self.object: ObjectView | None = None
         """The task's object entity (pose, parking, contacts with the robot), if any."""
         if cfg.object is not None:
-            self.object = ObjectView(self.sim, self.contact_forces, cfg.object)
+            self.object = ObjectView(self.sim, self.contact_forces, cfg.object,
+                                     cfg.robot.contact_bodies, cfg.robot.contact_geoms)
         self.step_dt = self.sim.control_dt
         self.max_episode_length_s = cfg.episode_length_s
         self.max_episode_length = round(cfg.episode_length_s / self.step_dt)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import functools
 import math
 
-from contactmimic.envs.env_cfg import EnvCfg, RobotCfg
+from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.managers.action_manager import JointPositionActionCfg
 from contactmimic.managers.term_cfg import (
     EventTermCfg,
@@ -20,6 +20,7 @@ from contactmimic.managers.term_cfg import (
 from contactmimic.mdp import events, observations, rewards, terminations
 from contactmimic.mdp.motion_command import MotionCommandCfg
 from contactmimic.robots.g1 import constants as g1
+from contactmimic.robots.g1 import robot_cfg as g1_robot_cfg
 from contactmimic.sim.contact_sensors import ContactPair
 from contactmimic.sim.scene import robot_model
 from contactmimic.sim.simulator import SimCfg
@@ -109,12 +110,7 @@ def make_tracking_env_cfg(
     floor_pairs = floor_contact_pairs()
     actor_terms = beyondmimic_actor_terms() if actor == "beyondmimic" else paper_actor_terms()
     return EnvCfg(
-        robot=RobotCfg(
-            joint_names=g1.JOINT_NAMES,
-            root_body="pelvis",
-            default_joint_pos=g1.DEFAULT_JOINT_POS,
-            default_root_height=g1.DEFAULT_ROOT_HEIGHT,
-        ),
+        robot=g1_robot_cfg(),
         sim=SimCfg(decimation=4),
         episode_length_s=episode_length_s,
         contact_pairs=floor_pairs,

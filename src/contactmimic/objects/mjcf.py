@@ -24,8 +24,7 @@ import numpy as np
 
 from contactmimic.errors import ContactMimicError
 from contactmimic.objects.parts import GeomType, ObjectCfg, Vec3, as_quat, as_vec3
-from contactmimic.robots.g1 import constants as g1
-from contactmimic.sim.scene import SpecEditor
+from contactmimic.sim.scene import ENV_CONAFFINITY, ENV_CONTYPE, SpecEditor
 
 PARK_POS: Vec3 = (0.0, 0.0, -10.0)
 """Where a removed *fixed* (mocap) object is parked: out of reach, 10 m under the floor
@@ -95,8 +94,8 @@ def object_editor(
                     pos=list(g.pos),
                     quat=list(g.quat),
                     friction=[obj.friction, 0.005, 0.0001],
-                    contype=g1.COLLISION_ENV_CONTYPE,
-                    conaffinity=g1.COLLISION_ENV_CONAFFINITY,
+                    contype=ENV_CONTYPE,
+                    conaffinity=ENV_CONAFFINITY,
                     condim=3,
                     group=0,
                     rgba=rgba,

@@ -3,7 +3,7 @@ reduction sums for each (b, p). The object entity (``sim/object_view.py::ObjectV
 reads their forces.
 
 Forces come from the env's contact reduction (``contact_reduction.py``): one slot per
-(contact-capable body b, part p), side A the robot geoms of b (``g1.CONTACT_GEOMS[b]``),
+(contact-capable body b, part p), side A the robot geoms of b (``RobotCfg.contact_geoms[b]``),
 side B the part's geoms, so |F|(b, p) is the magnitude of the net force between b and p
 (MuJoCo's netforce semantic: opposing contacts cancel).
 """
@@ -16,10 +16,8 @@ import mujoco
 
 from contactmimic.objects.mjcf import geom_name, part_geom_ids
 from contactmimic.objects.parts import ObjectCfg
-from contactmimic.robots.g1 import constants as g1
 from contactmimic.sim.contact_reduction import ContactSlot, geom_ids
 from contactmimic.sim.contact_sensors import ContactPair
-from contactmimic.sim.scene import robot_model
 
 
 def object_slot_name(obj: ObjectCfg, body: str, part: str) -> str:
@@ -29,8 +27,8 @@ def object_slot_name(obj: ObjectCfg, body: str, part: str) -> str:
 def object_contact_slots(
     mjm: mujoco.MjModel,
     obj: ObjectCfg,
-    contact_bodies: Sequence[str] = g1.CONTACT_BODIES,
-    body_geoms: Mapping[str, Sequence[str]] = g1.CONTACT_GEOMS,
+    contact_bodies: Sequence[str],
+    body_geoms: Mapping[str, Sequence[str]],
 ) -> list[ContactSlot]:
     """One reduction slot per (contact-capable body, part), bodies major."""
     parts = part_geom_ids(mjm, obj)
@@ -45,22 +43,23 @@ def object_contact_slots(
     ]
 
 
-def _geom_owner(geom: str) -> str:
-    m = robot_model()
-    return m.body(int(m.geom_bodyid[m.geom(geom).id])).name
-
-
 def object_contact_pairs(
+    robot: mujoco.MjModel,
     obj: ObjectCfg,
-    contact_bodies: Sequence[str] = g1.CONTACT_BODIES,
-    body_geoms: Mapping[str, Sequence[str]] = g1.CONTACT_GEOMS,
+    contact_bodies: Sequence[str],
+    body_geoms: Mapping[str, Sequence[str]],
 ) -> tuple[ContactPair, ...]:
     """The MuJoCo contact sensors the object's contacts used to be read from: one per
-    (robot body owning a geom of b, geom of part p). Only for comparisons with the
-    reduction (``contact_sensor_editor``; the env's scene has no contact sensors)."""
+    (robot body owning a geom of b, geom of part p); ``robot`` is a model holding the
+    robot (for the geoms' owners). Only for comparisons with the reduction
+    (``contact_sensor_editor``; the env's scene has no contact sensors)."""
+
+    def owner_of(geom: str) -> str:
+        return robot.body(int(robot.geom_bodyid[robot.geom(geom).id])).name
+
     pairs = []
     for b in contact_bodies:
-        owners = sorted({_geom_owner(g) for g in body_geoms[b]})
+        owners = sorted({owner_of(g) for g in body_geoms[b]})
         for owner in owners:
             for part, geoms in obj.parts.items():
                 for i in range(len(geoms)):

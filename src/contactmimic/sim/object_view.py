@@ -14,7 +14,7 @@ read and move the object only through it, never through simulator addresses. Wri
 ``torch.where`` over a boolean world mask into the simulator's persistent arrays, so they
 need no host sync and can be captured in a CUDA graph.
 
-Contact axes: rows are the robot's contact bodies (``g1.CONTACT_BODIES`` by default), columns
+Contact axes: rows are the robot's contact bodies (``RobotCfg.contact_bodies``), columns
 the object's parts in definition order. A clip's labels must use the same axes;
 ``check_label_axes`` says which one differs.
 """
@@ -36,7 +36,6 @@ from contactmimic.objects.mjcf import (
     park_pos,
 )
 from contactmimic.objects.parts import ObjectCfg
-from contactmimic.robots.g1 import constants as g1
 from contactmimic.sim.body_part_distance import BodyPartDistance
 from contactmimic.sim.contact_reduction import GeomPairForceReducer
 from contactmimic.sim.object_contacts import object_slot_name
@@ -56,8 +55,8 @@ class ObjectView:
         sim: Simulator,
         forces: GeomPairForceReducer,
         obj: ObjectCfg,
-        contact_bodies: Sequence[str] = g1.CONTACT_BODIES,
-        body_geoms: Mapping[str, Sequence[str]] = g1.CONTACT_GEOMS,
+        contact_bodies: Sequence[str],
+        body_geoms: Mapping[str, Sequence[str]],
     ) -> None:
         m = sim.mj_model
         self.sim = sim
@@ -176,7 +175,8 @@ class ObjectView:
         """Raise one ``ClipFormatError`` line when labels of ``source`` (a clip) do not
         share this object's axes: its contact bodies (rows) and its parts (columns)."""
         for axis, theirs, ours, owner in (
-            ("contact bodies", tuple(body_names), self.contact_bodies, "the robot (robots/g1)"),
+            ("contact bodies", tuple(body_names), self.contact_bodies,
+             "the robot (RobotCfg.contact_bodies)"),
             ("object parts", tuple(part_names), self.part_names, f"object '{self.name}'"),
         ):
             if theirs != ours:

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 
 import mujoco
 import torch
@@ -12,6 +13,30 @@ from contactmimic.sim.simulator import Simulator
 from contactmimic.utils.math import quat_apply_inverse
 
 _GRAVITY_W = (0.0, 0.0, -1.0)
+
+
+@dataclass
+class RobotCfg:
+    """A floating-base robot: its joints, default pose and the bodies that make contact.
+    The robot package (``robots/g1``) gives its own (``robot_cfg()``); the scene's MJCF is
+    ``SceneCfg.robot_mjcf``."""
+
+    joint_names: tuple[str, ...]
+    root_body: str
+    default_joint_pos: tuple[float, ...]
+    default_root_height: float
+    soft_joint_limit_factor: float = 0.9
+    contact_bodies: tuple[str, ...] = ()
+    """The contact-capable bodies B: the rows of every (body, part) contact array."""
+    contact_geoms: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    """Per contact body, the collision geoms whose contacts count as that body's."""
+
+    def __post_init__(self) -> None:
+        missing = [b for b in self.contact_bodies if not self.contact_geoms.get(b)]
+        if missing:
+            raise ContactMimicError(
+                f"RobotCfg: contact bodies {missing} have no collision geoms; list them in "
+                "RobotCfg.contact_geoms")
 
 
 class RobotView:

@@ -11,6 +11,12 @@ import mujoco
 
 from contactmimic.errors import ContactMimicError
 
+ENV_CONTYPE = 1
+ENV_CONAFFINITY = 1
+"""Collision bits of everything that is not the robot (floor, terrain, objects): it
+collides with the robot's geoms (a robot's MJCF gives them contype 1, conaffinity 0, so
+the robot does not collide with itself) and with each other."""
+
 SpecEditor = Callable[[mujoco.MjSpec], None]
 """A function that adds things (an object, sensors) to the scene spec in place."""
 
@@ -20,7 +26,7 @@ class SceneCfg:
     """What goes into the simulated scene."""
 
     robot_mjcf: Path | None = None
-    """MJCF of the robot; None means the shipped G1 (robots/g1/g1.xml)."""
+    """MJCF of the robot; None means the default robot (``contactmimic.robots``: the G1)."""
     timestep: float = 0.005
     floor_friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
     solver_iterations: int = 10
@@ -31,14 +37,15 @@ class SceneCfg:
 
 @functools.cache
 def robot_model() -> mujoco.MjModel:
-    """The shipped G1 alone (compiled once): for name and geometry lookups at config time."""
+    """The default robot alone (compiled once): for name and geometry lookups at config
+    time."""
     return mujoco.MjModel.from_xml_path(str(default_robot_mjcf()))
 
 
 def default_robot_mjcf() -> Path:
-    from contactmimic.robots.g1 import constants as g1
+    from contactmimic.robots import default_robot_mjcf as default
 
-    return Path(g1.MJCF_PATH)
+    return default()
 
 
 def build_scene_spec(cfg: SceneCfg) -> mujoco.MjSpec:
@@ -71,8 +78,8 @@ def build_scene_spec(cfg: SceneCfg) -> mujoco.MjSpec:
         size=[0.0, 0.0, 0.05],
         friction=list(cfg.floor_friction),
         material="floor_mat",
-        contype=1,
-        conaffinity=1,
+        contype=ENV_CONTYPE,
+        conaffinity=ENV_CONAFFINITY,
         condim=3,
     )
     world.add_light(
