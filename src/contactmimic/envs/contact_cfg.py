@@ -67,7 +67,7 @@ def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg
         actor="beyondmimic" if variant == "keypoint_only" else "paper",
         joint_reset_range=0.35,
     )
-    cfg.object = obj
+    cfg.scene.objects = {obj.name: obj}
     aug = variant == "full"
     motion = cfg.commands["motion"]
     assert isinstance(motion, MotionCommandCfg)  # the tracking recipe's

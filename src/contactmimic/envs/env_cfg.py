@@ -52,9 +52,6 @@ class EnvCfg:
     contact_pairs: tuple[ContactPair, ...] = ()
     """(body, geom/body) pairs whose net contact force is reduced from the contact buffer
     each step, readable as ``env.contacts``."""
-    object: ObjectCfg | None = None
-    """The task's object: added to the scene, with (body, part) contact forces readable as
-    ``env.object``."""
     observations: dict[str, ObservationGroupCfg] = field(default_factory=dict)
     actions: dict[str, ActionTermCfg] = field(default_factory=dict)
     commands: dict[str, CommandTermCfg] = field(default_factory=dict)
@@ -70,3 +67,9 @@ class EnvCfg:
     capture_step_graph: bool = False
     """On CUDA, replay the whole env step as one CUDA graph (after 3 eager steps).
     Experimental: off by default until verified on a GPU (docs/benchmarks.md)."""
+
+    @property
+    def object(self) -> ObjectCfg | None:
+        """The scene's first object (the one of a one-object task), None without objects;
+        all of them are ``scene.objects``."""
+        return next(iter(self.scene.objects.values()), None)

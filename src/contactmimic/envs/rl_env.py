@@ -30,6 +30,7 @@ from contactmimic.managers.term_cfg import TerminationTermCfg
 from contactmimic.managers.termination_manager import TerminationManager
 from contactmimic.sim.contact_reduction import ContactSlot, attach_reducer
 from contactmimic.sim.contact_sensors import ContactSensorView, contact_pair_slots
+from contactmimic.sim.entities import Scene
 from contactmimic.sim.object_view import ObjectView
 from contactmimic.sim.robot import RobotView
 from contactmimic.sim.scene import SceneCfg, compile_scene
@@ -37,24 +38,19 @@ from contactmimic.sim.simulator import SimCfg, Simulator, resolve_device
 
 
 def env_scene(cfg: EnvCfg) -> SceneCfg:
-    """The scene an env of ``cfg`` simulates: the task's scene plus its object, if any."""
-    if cfg.object is None:
-        return cfg.scene
-    from contactmimic.objects.mjcf import object_editor
-
-    editors = (*cfg.scene.editors, object_editor(cfg.object))
-    return dataclasses.replace(cfg.scene, editors=editors)
+    """The scene an env of ``cfg`` simulates (the robot, the floor, its objects)."""
+    return cfg.scene
 
 
 def env_contact_slots(mjm: mujoco.MjModel, cfg: EnvCfg) -> list[ContactSlot]:
     """The contact reduction's slots of an env of ``cfg``: its contact pairs, then one per
-    (contact body, object part) when it has an object."""
-    slots = contact_pair_slots(mjm, cfg.contact_pairs)
-    if cfg.object is not None:
-        from contactmimic.sim.object_contacts import object_contact_slots
+    (contact body, part) of each object, objects in scene order."""
+    from contactmimic.sim.object_contacts import object_contact_slots
 
+    slots = contact_pair_slots(mjm, cfg.contact_pairs)
+    for obj in cfg.scene.objects.values():
         slots += object_contact_slots(
-            mjm, cfg.object, cfg.robot.contact_bodies, cfg.robot.contact_geoms)
+            mjm, obj, cfg.robot.contact_bodies, cfg.robot.contact_geoms)
     return slots
 
 
@@ -68,16 +64,15 @@ class ManagerBasedRLEnv(VecEnv):
         self.mj_model = compile_scene(env_scene(cfg))
         cfg.sim.decimation = max(1, cfg.sim.decimation)
         self.sim = Simulator(self.mj_model, num_envs, self.device, self._sim_cfg())
-        self.robot = RobotView(self.sim, cfg.robot.joint_names, cfg.robot.root_body)
         # One reduction of the contact buffer per step serves the pair and object views.
         slots = env_contact_slots(self.mj_model, cfg)
         self.contact_forces = attach_reducer(self.sim, slots)
         self.contacts = ContactSensorView(self.contact_forces, cfg.contact_pairs)
-        self.object: ObjectView | None = None
-        """The task's object entity (pose, parking, contacts with the robot), if any."""
-        if cfg.object is not None:
-            self.object = ObjectView(self.sim, self.contact_forces, cfg.object,
-                                     cfg.robot.contact_bodies, cfg.robot.contact_geoms)
+        self.scene = Scene(self.sim, self.contact_forces, cfg.robot, cfg.scene.objects)
+        """The entities: ``scene.robot``, ``scene["<object>"]``, ``scene.contacts``."""
+        self.robot: RobotView = self.scene.robot
+        self.object: ObjectView | None = next(iter(self.scene.objects.values()), None)
+        """The scene's first object entity (the one of a one-object task), if any."""
         self.step_dt = self.sim.control_dt
         self.max_episode_length_s = cfg.episode_length_s
         self.max_episode_length = round(cfg.episode_length_s / self.step_dt)

@@ -50,16 +50,31 @@ class ContactMotionCommand(MotionCommand):
             extra = tuple(far_clip_path)
         super().__init__(dataclasses.replace(cfg, extra_clip_paths=extra), env)
         clip = self.clip
-        if clip.contact_labels is None or env.object is None:
+        contacts = env.scene.contacts
+        if clip.contact_labels is None or contacts is None:
             raise ClipFormatError(
                 f"clip {clip_path} has no contact labels or the task no object "
-                "(EnvCfg.object); contact tasks need a clip from tools/make_clips.py"
+                "(SceneCfg.objects); contact tasks need a clip from tools/make_clips.py"
             )
-        self.object = env.object
-        """The object entity (``sim/object_view.py``): pose, parking, contacts."""
+        self.contacts = contacts
+        """The robot's contacts with the scene's objects (``sim/entities.py``): the label
+        axes, |F|(b, p), d(b, p)."""
+        name = clip.object_name if clip.object_name in env.scene else next(iter(env.scene))
+        self.object = env.scene[name]
+        """The entity the clip moves (``object_name``; the others stand where the scene
+        puts them): pose, parking."""
+        self.others = tuple(o for o in env.scene.objects.values() if o is not self.object)
+        removable = cfg.remove_objects
+        if removable is None:
+            removable = tuple(env.scene)
+        for r in removable:
+            env.scene[r]
+        self.removable = tuple(removable)
+        """The objects the removal augmentation parks (their labels then read 0)."""
+        self.removal_columns = contacts.part_mask(self.removable).float()
         dev = self.device
         for c, path in zip(self.clips, (clip_path, *extra), strict=True):
-            self.object.check_label_axes(c.contact_body_names, c.object_part_names, f"clip {path}")
+            contacts.check_label_axes(c.contact_body_names, c.object_part_names, f"clip {path}")
         parts = list(clip.object_part_names)
         self.part_names = tuple(parts)
         self.body_names = tuple(clip.contact_body_names)
@@ -80,6 +95,7 @@ class ContactMotionCommand(MotionCommand):
         """The clip index of the far variant that evaluation and the viewer follow."""
         n = self.num_envs
         self.removed = torch.zeros(n, dtype=torch.bool, device=dev)
+        self._never = torch.zeros(n, dtype=torch.bool, device=dev)
         self.flip = torch.zeros(n, dtype=torch.bool, device=dev)
         self.override = torch.full((n, len(self.body_names)), -1.0, device=dev)
         """Test-time per-body command override: -1 follow the clip, 0 off, 1 on."""
@@ -121,7 +137,7 @@ class ContactMotionCommand(MotionCommand):
         on = (self.clip_index == 0) ^ self.flip  # task labels on: near xor flip
         task = self.orig_labels[self.time_steps] * self.task_mask * on[:, None, None].float()
         out = labels * (1.0 - self.task_mask) + task
-        out = out * (~self.removed)[:, None, None].float()
+        out = out * (1.0 - self.removed[:, None, None].float() * self.removal_columns)
         keep = self.override < 0  # (N, B)
         forced = self.override.clamp(min=0.0)[:, :, None] * self.task_mask[None]
         return torch.where(keep[:, :, None], out, forced.expand_as(out))
@@ -139,7 +155,12 @@ class ContactMotionCommand(MotionCommand):
     def _write_object(self, env_mask: torch.Tensor) -> None:
         """Object state of the worlds in ``env_mask``: the pose the followed trajectory has
         at the current frame (at rest), or parked when removed."""
-        self.object.write_pose_or_park(env_mask, self.ref_object_pose[self.frame], self.removed)
+        parked = self.removed if self.object.name in self.removable else self._never
+        self.object.write_pose_or_park(env_mask, self.ref_object_pose[self.frame], parked)
+        for other in self.others:
+            parked = self.removed if other.name in self.removable else self._never
+            other.write_pose_or_park(env_mask, other.default_pose.expand(self.num_envs, 7),
+                                     parked)
 
     # ------------------------------------------------------------------ resets
     def _resample(self, env_mask: torch.Tensor) -> None:
@@ -249,6 +270,8 @@ class ContactMotionCommandCfg(MotionCommandCfg):
     p_remove: float = 0.0
     p_flip: float = 0.0
     p_far: float = 0.0
+    remove_objects: tuple[str, ...] | None = None
+    """The objects the removal augmentation parks (None: all of the scene's)."""
 
     def validate(self) -> None:
         super().validate()

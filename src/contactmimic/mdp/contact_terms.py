@@ -1,5 +1,6 @@
 """Contact-aware observation and reward terms (paper section 3.1). They read the command's
-commanded labels c̄[b, p] and the env's object entity (|F|(b, p), d(b, p))."""
+commanded labels c̄[b, p] and the robot's contacts with the scene's objects
+(``env.scene.contacts``: |F|(b, p), d(b, p) over the parts of every object)."""
 
 from __future__ import annotations
 
@@ -14,18 +15,20 @@ from contactmimic.utils.math import matrix_first_two_columns, subtract_frame
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
-    from contactmimic.sim.object_view import DistanceKind, ObjectView
+    from contactmimic.sim.entities import SceneContacts
+    from contactmimic.sim.object_view import DistanceKind
 
 
 def _cmd(env: ManagerBasedRLEnv, command_name: str) -> ContactMotionCommand:
     return cast(ContactMotionCommand, env.command_manager.get_term(command_name))
 
 
-def _object(env: ManagerBasedRLEnv) -> ObjectView:
-    if env.object is None:
+def _object(env: ManagerBasedRLEnv) -> SceneContacts:
+    if env.scene.contacts is None:
         raise ContactMimicError(
-            "contact terms need a task with an object; set EnvCfg.object (make_contact_env_cfg)")
-    return env.object
+            "contact terms need a task with an object; add one to SceneCfg.objects "
+            "(make_contact_env_cfg)")
+    return env.scene.contacts
 
 
 def actual_contact(env: ManagerBasedRLEnv, threshold: float = 1.0) -> torch.Tensor:

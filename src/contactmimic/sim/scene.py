@@ -1,4 +1,4 @@
-"""Scene assembly with ``mujoco.MjSpec``: robot + ground (+ objects added by later tasks)."""
+"""Scene assembly with ``mujoco.MjSpec``: robot + ground + the named objects (+ editors)."""
 
 from __future__ import annotations
 
@@ -6,10 +6,14 @@ import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import mujoco
 
 from contactmimic.errors import ContactMimicError
+
+if TYPE_CHECKING:
+    from contactmimic.objects.parts import ObjectCfg
 
 ENV_CONTYPE = 1
 ENV_CONAFFINITY = 1
@@ -32,7 +36,10 @@ class SceneCfg:
     solver_iterations: int = 10
     solver_ls_iterations: int = 20
     editors: Sequence[SpecEditor] = field(default_factory=tuple)
-    """Applied in order after the robot and the floor are in the spec (objects, sensors)."""
+    """Applied in order after the robot and the floor are in the spec (sensors, props)."""
+    objects: dict[str, ObjectCfg] = field(default_factory=dict)
+    """The scene's objects by name (``ObjectCfg.name``), added after the editors; the env
+    makes each an entity (``env.scene["box"]``)."""
 
 
 @functools.cache
@@ -87,6 +94,15 @@ def build_scene_spec(cfg: SceneCfg) -> mujoco.MjSpec:
     )
     for edit in cfg.editors:
         edit(spec)
+    if cfg.objects:
+        from contactmimic.objects.mjcf import object_editor
+
+        for name, obj in cfg.objects.items():
+            if name != obj.name:
+                raise ContactMimicError(
+                    f"SceneCfg.objects['{name}'] is the object named '{obj.name}'; key each "
+                    f"object by its name ({{'{obj.name}': obj}})")
+            object_editor(obj)(spec)
     return spec
 
 
