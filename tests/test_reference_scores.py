@@ -23,7 +23,7 @@ from contactmimic.mdp import contact_math
 
 MOTIONS = ("Sit-And-Squat", "Sit-Front-Table", "Lean-Backrest-I", "Lean-Backrest-II",
            "Step-Foot-Chair", "Sit-On-Table", "Lean-Against-Table", "Kick-Chair",
-           "Pick-Up-Box", "Wipe-Whiteboard")
+           "Pick-Up-Box", "Wipe-Whiteboard", "Pick-Box-From-Table")
 FRAMES = 16  # as the table of docs/contact_terms.md (tools/reference_scores.py)
 HELD_POSE_MISSES_ITS_CONTACT: dict[str, str] = {
     # Motions whose held reference does not make its task contact (none today), with the

@@ -14,13 +14,13 @@ from contactmimic.registry import get_task, list_tasks
 TASKS = [t.name for t in list_tasks() if not t.options]  # Contact-Clip: tests/test_contact_clip.py
 
 
-def test_thirty_contact_tasks_are_registered() -> None:
+def test_thirty_three_contact_tasks_are_registered() -> None:
     contact = [t for t in TASKS if t != "Track-Stand-Squat"]
-    assert len(contact) == 30
+    assert len(contact) == 33  # the paper's ten motions and Pick-Box-From-Table, 3 ids each
     assert {t.name for t in list_tasks() if t.options} == {
         "Contact-Clip", "Contact-Clip-Keypoint-Only", "Contact-Clip-No-Aug"}
     for suffix in ("-Keypoint-Only", "-No-Aug"):
-        assert sum(t.endswith(suffix) for t in contact) == 10
+        assert sum(t.endswith(suffix) for t in contact) == 11
 
 
 @pytest.mark.parametrize("task", TASKS)

@@ -49,9 +49,10 @@ def table(reports: dict[str, dict]) -> str:
         infl_s = " / ".join(f"{100 * d:g}" for d in infl) or "-"
         clr_s = " / ".join(f"{f['far_min_clearance_to_target_m']:.3f}" for f in fars) or "-"
         pen = max([r["max_penetration_m"]] + [f["far_max_penetration_m"] for f in fars])
+        others = "".join(f" + {o} (fixed)" for o in r.get("objects", []) if o != r["object"])
         rows.append(
             f"| {name} | `{snake(name)}.npz`{far} | {r['duration_s']:.1f} | {r['frames']} | "
-            f"{r['object']} ({'fixed' if r['fixed'] else 'free'}) | {pair} | "
+            f"{r['object']} ({'fixed' if r['fixed'] else 'free'}){others} | {pair} | "
             f"{r['ref_contact_bodies']:.2f} | {r['ref_target_bodies']:.2f} | {bodies} | "
             f"{infl_s} | {clr_s} | {pen:.3f} | {100 * r['supported_fraction']:.0f}% |"
         )

@@ -101,11 +101,12 @@ def contact_markers(env: ManagerBasedRLEnv,
     """World 0 of a contact task: a yellow sphere above each body whose contact is commanded,
     a red one on each body actually touching the object (|F| > 1 N)."""
     term = env.command_manager.terms.get(command_name)
-    if env.object is None or term is None or not hasattr(term, "contact_command"):
+    contacts = env.scene.contacts
+    if contacts is None or term is None or not hasattr(term, "contact_command"):
         return []
-    pos = env.robot.body_pos_w(env.object.contact_body_ids)[0].detach().cpu().numpy()
+    pos = env.robot.body_pos_w(contacts.contact_body_ids)[0].detach().cpu().numpy()
     commanded = term.contact_command[0].detach().cpu().numpy() > 0.5
-    actual = env.object.in_contact()[0].any(-1).detach().cpu().numpy()
+    actual = contacts.in_contact()[0].any(-1).detach().cpu().numpy()
     out = [(p + np.array([0.0, 0.0, 0.12]), (1.0, 0.85, 0.1, 0.9))
            for p, c in zip(pos, commanded, strict=True) if c]
     out += [(p, (0.95, 0.1, 0.1, 0.9)) for p, a in zip(pos, actual, strict=True) if a]

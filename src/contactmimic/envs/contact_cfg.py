@@ -28,7 +28,7 @@ from contactmimic.mdp.contact_command import ContactMotionCommandCfg
 from contactmimic.mdp.motion_command import MotionCommandCfg, resolve_clip_path
 from contactmimic.motion.clip import load_clip_metadata
 from contactmimic.motion.far_variants import FAR_INFLATIONS_M, far_clip_stem
-from contactmimic.objects.serialize import object_from_dict
+from contactmimic.objects.serialize import scene_objects_from_metadata
 
 Variant = Literal["full", "keypoint_only", "no_aug"]
 
@@ -56,18 +56,20 @@ def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg
     or rewards, contact clip only); ``no_aug``: contact obs and rewards, no augmentation."""
     # Only the object description: the env loads the clip itself, once (the command).
     meta = load_clip_metadata(resolve_clip_path(m.clip))
-    if "object" not in meta:
+    objects = scene_objects_from_metadata(meta)
+    if not objects:
         raise ClipFormatError(
             f"clip {m.clip} describes no object; contact tasks need a clip from "
             "tools/make_clips.py")
-    obj = object_from_dict(meta["object"])
+    moving_name = (meta.get("object") or {}).get("name")
+    moving = next((o for o in objects if o.name == moving_name), objects[0])
     cfg = make_tracking_env_cfg(
         m.clip,
         episode_length_s=15.0,
         actor="beyondmimic" if variant == "keypoint_only" else "paper",
         joint_reset_range=0.35,
     )
-    cfg.scene.objects = {obj.name: obj}
+    cfg.scene.objects = {obj.name: obj for obj in objects}
     aug = variant == "full"
     motion = cfg.commands["motion"]
     assert isinstance(motion, MotionCommandCfg)  # the tracking recipe's
@@ -88,16 +90,18 @@ def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg
         events.randomize_geom_friction,
         {
             "geom_names": [
-                f"{obj.name}/{p}/{i}" for p, g in obj.parts.items() for i in range(len(g))
+                f"{obj.name}/{p}/{i}"
+                for obj in objects for p, g in obj.parts.items() for i in range(len(g))
             ],
             "static_range": (0.4, 1.2),
         },
         mode="startup",
     )
-    if not obj.fixed:
+    free = [obj.name for obj in objects if not obj.fixed]
+    if free:
         cfg.events["object_mass"] = EventTermCfg(
             events.randomize_body_mass,
-            {"body_names": [obj.name], "scale_range": (0.7, 1.3)},
+            {"body_names": free, "scale_range": (0.7, 1.3)},
             mode="startup",
         )
     if variant == "keypoint_only":
@@ -111,7 +115,7 @@ def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg
     critic = critic_terms()
     critic["contact_command"] = ObservationTermCfg(contact_terms.contact_command, CMD)
     critic["actual_contact"] = ObservationTermCfg(contact_terms.actual_contact_state)
-    if not obj.fixed:
+    if not moving.fixed:  # the state of the object the clip moves
         critic["object_pose_b"] = ObservationTermCfg(contact_terms.object_pose_b, CMD)
     cfg.observations["critic"].terms = critic
     cfg.rewards["contact_label_match"] = RewardTermCfg(

@@ -22,7 +22,8 @@ from contactmimic.mdp.motion_command import resolve_clip_path
 from contactmimic.motion.clip import MotionClip, load_clip
 from contactmimic.motion.far_variants import far_variant_paths
 from contactmimic.motion.targets import parse_target_pairs
-from contactmimic.objects.serialize import object_from_dict
+from contactmimic.objects.parts import qualified_part_names
+from contactmimic.objects.serialize import scene_objects_from_metadata
 from contactmimic.robots.g1 import constants as g1
 
 if TYPE_CHECKING:
@@ -70,14 +71,13 @@ def check_contact_clip(path: str | Path) -> MotionClip:
     if not clip.object_name or "object" not in clip.metadata:
         raise _incomplete(p, "has no object (metadata 'object', the object's geometry)")
     try:
-        obj = object_from_dict(clip.metadata["object"])
+        objects = scene_objects_from_metadata(clip.metadata)
     except ContactMimicError as exc:
         raise _incomplete(p, f"has a malformed object description ({exc})") from exc
-    if list(clip.object_part_names) != list(obj.part_names):
+    parts = list(qualified_part_names(objects))
+    if list(clip.object_part_names) != parts:
         raise _incomplete(
-            p, f"names parts {list(clip.object_part_names)} but its object has "
-            f"{list(obj.part_names)}"
-        )
+            p, f"names parts {list(clip.object_part_names)} but its objects have {parts}")
     missing = [k for k in ("target_bodies", "target_parts") if k not in clip.metadata]
     if missing:
         raise _incomplete(p, f"has no {' / '.join(missing)} in its metadata")

@@ -68,7 +68,7 @@ class ProbeRecorder:
         cmd = env.command_manager.term_of("motion", ContactMotionCommand)
         keep = alive.cpu().numpy()
         mask = cmd.task_mask.bool()
-        touching = cmd.object.in_contact()[:, mask].any(-1)
+        touching = cmd.contacts.in_contact()[:, mask].any(-1)
         label = (cmd.target_labels[:, mask] > 0.5).any(-1)
         self.rows["x"].append(obs["actor"].detach().cpu().numpy()[keep])
         if self._last is None:

@@ -103,10 +103,10 @@ def touched_while_held(env: Any, steps: int = SETTLE_STEPS) -> torch.Tensor:
     """(N, B, P) the pairs in contact (|F| > 1 N) after any of ``steps`` control steps of
     holding: a contact the reference presses into touches in the first step (and may push
     the held robot off it), one that rests a millimetre off comes down onto it later."""
-    touched = torch.zeros_like(env.object.in_contact())
+    touched = torch.zeros_like(env.scene.contacts.in_contact())
     for _ in range(steps):
         env.sim.step()
-        touched |= env.object.in_contact()
+        touched |= env.scene.contacts.in_contact()
     return touched
 
 
@@ -135,7 +135,8 @@ def score_reference(env: Any, task: str) -> ReferenceScore:
     # the distance term is a function of the pose: scored on the reference pose itself
     hold_on_reference(env, np.concatenate((frames, task_frames, task_frames)), flip,
                       settle_steps=0)
-    penalty = contact_math.distance_penalty(cmd.target_labels, env.object.distance(kind), delta)
+    distance = cmd.contacts.distance(kind)
+    penalty = contact_math.distance_penalty(cmd.target_labels, distance, delta)
     # contact needs force: a pair is in contact if it touches in any step of the hold
     actual = touched_while_held(env)
     target = cmd.target_labels

@@ -74,7 +74,7 @@ def run_set(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], name:
             tracked = cmd.frame.clone()  # the frame this step's rewards score
             obs, _, dones, extras = env.step(actions)
             rec["alive"].append(alive.clone())
-            rec["force"].append(cmd.object.force())
+            rec["force"].append(cmd.contacts.force())
             rec["body"].append(cmd.robot_body_pos_w.clone())
             rec["ref"].append(cmd.reference_around_robot(tracked)[0])
             rec["tau"].append(env.robot.applied_torque[:, jidx].clone())

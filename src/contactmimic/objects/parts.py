@@ -222,3 +222,11 @@ class ObjectCfg:
     def with_pose(self, pos: Sequence[float], quat: Sequence[float] = IDENTITY_QUAT) -> ObjectCfg:
         """A copy placed at world pose ``pos``/``quat``."""
         return replace(self, pos=as_vec3(pos, "object pos"), quat=as_quat(quat, "object quat"))
+
+
+def qualified_part_names(objects: Sequence[ObjectCfg]) -> tuple[str, ...]:
+    """The (body, part) columns of a scene of ``objects``: the part names of a single
+    object, ``entity/part`` for several."""
+    if len(objects) == 1:
+        return tuple(objects[0].part_names)
+    return tuple(f"{o.name}/{p}" for o in objects for p in o.part_names)

@@ -73,6 +73,10 @@ class MotionScript:
     """Inflations of the target parts, one far variant each (paper appendix C: 5-10 cm);
     empty: no inflated variant."""
     fps: float = 50.0
+    object_heights: tuple[tuple[float, float], ...] = ()
+    """(time, height) keyframes of a free target object's origin, min-jerk between them
+    (the hands carry it); empty: the object stays where it is placed. Only the target may
+    be free; the other objects of ``objects`` stand still."""
 
     @property
     def duration(self) -> float:

@@ -1,4 +1,5 @@
-"""The ten authored motions of the paper (facts table), as keyframed sketches.
+"""The ten authored motions of the paper (facts table) and Pick-Box-From-Table (a box on a
+table: two entities), as keyframed sketches.
 
 Sizes are G1-scale (the G1 is ~1.3 m tall: seats ~0.35 m, tables ~0.55 m). The robot
 starts at the origin facing +x; objects are placed relative to it. Foot targets pin the
@@ -23,6 +24,7 @@ from contactmimic.retarget.motions_chair import (
 from contactmimic.retarget.motions_table import (
     box_pose_schedule,
     lean_against_table,
+    pick_box_from_table,
     pick_up_box,
     sit_front_table,
     sit_on_table,
@@ -42,4 +44,5 @@ MOTIONS: dict[str, Callable[[], MotionScript]] = {
     "Sit-And-Squat": sit_and_squat,
     "Kick-Chair": kick_chair,
     "Pick-Up-Box": pick_up_box,
+    "Pick-Box-From-Table": pick_box_from_table,
 }

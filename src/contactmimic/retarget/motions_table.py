@@ -1,5 +1,5 @@
 """Authored table, whiteboard and box motions: Sit-Front-Table, Sit-On-Table,
-Lean-Against-Table, Wipe-Whiteboard, Pick-Up-Box."""
+Lean-Against-Table, Wipe-Whiteboard, Pick-Up-Box, Pick-Box-From-Table."""
 
 from __future__ import annotations
 
@@ -228,6 +228,43 @@ def pick_up_box() -> MotionScript:
         "box",
         ("surface",),
         ("left_wrist_yaw_link", "right_wrist_yaw_link"),
+    )
+
+
+def pick_box_from_table() -> MotionScript:
+    """Two entities: a free box on a fixed table. Reach, take the box between the hands,
+    lift it 20 cm off the top, hold it."""
+    size = (0.20, 0.28, 0.20)
+    top_z = TABLE_H
+    table = make_table(height=top_z, top_size=(0.5, 0.8), pos=(0.55, 0.0, 0.0))
+    box_x, box_z, lift_z = 0.40, top_z + size[2] / 2, top_z + size[2] / 2 + 0.20
+    box = make_box(size=size, mass=1.0, pos=(box_x, 0.0, box_z))
+    half_w = size[1] / 2
+    reach = Pose(joints={"shoulder_pitch": -0.75, "elbow": -0.1, "waist_pitch": 0.2})
+    lift = Pose(joints={"shoulder_pitch": -1.05, "elbow": -0.05, "waist_pitch": 0.1})
+
+    def hands(z: float, gap: float = 0.01) -> dict[str, tuple[float, float, float]]:
+        return feet_with(left_hand=(box_x, half_w + gap, z), right_hand=(box_x, -half_w - gap, z))
+
+    kfs = (
+        Keyframe(0.0, STAND, FEET),
+        Keyframe(0.8, STAND, FEET),
+        Keyframe(2.0, reach, hands(box_z + 0.02, gap=0.08)),
+        Keyframe(2.6, reach, hands(box_z)),
+        Keyframe(3.0, reach, hands(box_z)),
+        Keyframe(4.4, lift, hands(lift_z)),
+        Keyframe(6.0, lift, hands(lift_z)),
+    )
+    return MotionScript(
+        "Pick-Box-From-Table",
+        "reach to the box on the table, take it between both hands, lift it off the top, "
+        "hold it",
+        kfs,
+        (table, box),
+        "box",
+        ("surface",),
+        ("left_wrist_yaw_link", "right_wrist_yaw_link"),
+        object_heights=((0.0, box_z), (3.0, box_z), (4.4, lift_z), (6.0, lift_z)),
     )
 
 

@@ -10,10 +10,11 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from contactmimic.errors import ContactMimicError
 from contactmimic.motion.clip import MotionClip
 from contactmimic.objects.mjcf import object_editor, pressed_twin_editor
-from contactmimic.objects.parts import ObjectCfg
-from contactmimic.objects.serialize import object_to_dict
+from contactmimic.objects.parts import ObjectCfg, qualified_part_names
+from contactmimic.objects.serialize import scene_objects_metadata
 from contactmimic.retarget.authoring import MotionScript, SketchModel, min_jerk, script_track
 from contactmimic.retarget.ik import RetargetCfg, RetargetResult, qpos_to_clip, retarget
 from contactmimic.retarget.labels import extract_contact_labels, reference_contact_report
@@ -43,18 +44,38 @@ class AuthoredClips:
     report: dict[str, Any] = field(default_factory=dict)
 
 
-def _scene(obj: ObjectCfg) -> mujoco.MjModel:
-    return compile_scene(SceneCfg(editors=(object_editor(obj),)))
+def _scene(objects: Sequence[ObjectCfg]) -> mujoco.MjModel:
+    return compile_scene(SceneCfg(editors=tuple(object_editor(o) for o in objects)))
+
+
+def _column(script: MotionScript, part: str) -> str:
+    """The label column of a part of the target object: ``entity/part`` in a scene of
+    several objects (``objects.parts.qualified_part_names``)."""
+    return part if len(script.objects) == 1 else f"{script.target_object}/{part}"
+
+
+def _labels(m: mujoco.MjModel, qpos: np.ndarray, script: MotionScript,
+            poses: np.ndarray | None) -> np.ndarray:
+    """(T, B, P) labels against every object of the scene, columns in scene order;
+    ``poses`` is the target object's track (the others stand still)."""
+    return np.concatenate([
+        extract_contact_labels(m, qpos, o, object_pose=poses if o.name == script.target_object
+                               else None)
+        for o in script.objects], axis=-1)
 
 
 def object_poses(script: MotionScript, num_frames: int) -> np.ndarray | None:
-    """(T, 7) pose of a free target object (None for fixed ones): the box of Pick-Up-Box
-    rides with the hands; other free objects stay where they are placed."""
+    """(T, 7) pose of a free target object (None for fixed ones): it rides with the hands
+    along ``script.object_heights`` (the box of Pick-Up-Box too); else it stays where it is
+    placed."""
     obj = script.object()
     if obj.fixed:
         return None
     poses = np.tile(np.array([*obj.pos, *obj.quat]), (num_frames, 1))
-    if script.name == "Pick-Up-Box":
+    if script.object_heights:
+        times = np.arange(num_frames) / script.fps
+        poses[:, 2] = _min_jerk_track(list(script.object_heights), times)
+    elif script.name == "Pick-Up-Box":
         from contactmimic.retarget.motions import box_pose_schedule
 
         sched = box_pose_schedule(script)
@@ -73,6 +94,17 @@ def object_poses(script: MotionScript, num_frames: int) -> np.ndarray | None:
     return poses
 
 
+def _min_jerk_track(keys: list[tuple[float, float]], times: np.ndarray) -> np.ndarray:
+    """(T,) values of (time, value) keyframes at ``times``, min-jerk between keyframes."""
+    out = np.empty(times.shape[0])
+    starts = [k[0] for k in keys]
+    for i, t in enumerate(times):
+        j = max(0, min(int(np.searchsorted(starts, t, side="right")) - 1, len(keys) - 2))
+        (t0, z0), (t1, z1) = keys[j], keys[j + 1]
+        out[i] = z0 + float(min_jerk(np.array((t - t0) / (t1 - t0)))) * (z1 - z0)
+    return out
+
+
 def _solve(
     script: MotionScript,
     obj: ObjectCfg,
@@ -81,13 +113,15 @@ def _solve(
     sketch_q0: np.ndarray,
     press: bool = True,
 ) -> tuple[mujoco.MjModel, RetargetResult]:
-    """Retarget ``track`` around ``obj``, starting from the sketch's first configuration;
+    """Retarget ``track`` around the scene's objects with ``obj`` as the target (the
+    script's, or its inflated twin), starting from the sketch's first configuration;
     ``press``: the task pairs rest ``PRESS_DEPTH`` closer (not for far variants, which keep
     away from the inflated geometry). Returns the scene without the press twins (what the
     labels and the clip are computed in) and the result, whose ``min_obstacle_distance``
     is measured to the real surfaces."""
-    m = _scene(obj)
-    editors: tuple[SpecEditor, ...] = (object_editor(obj),)
+    objects = tuple(obj if o.name == obj.name else o for o in script.objects)
+    m = _scene(objects)
+    editors: tuple[SpecEditor, ...] = tuple(object_editor(o) for o in objects)
     if press:
         editors += (pressed_twin_editor(obj, script.target_parts, PRESS_DEPTH),)
     solve_model = compile_scene(SceneCfg(editors=editors))
@@ -97,25 +131,27 @@ def _solve(
         track,
         solve_model,
         contact_retarget_cfg(obj, script.target_bodies, script.target_parts, press),
-        objects=(obj,),
+        objects=objects,
         object_poses={obj.name: poses} if poses is not None else None,
         init_qpos=init if init.shape[0] == m.nq else None,
         plant=plant,
     )
     if press:
-        res.min_obstacle_distance = surface_distances(m, res.qpos, obj)
+        res.min_obstacle_distance = surface_distances(m, res.qpos, objects)
     return m, res
 
 
-def surface_distances(m: mujoco.MjModel, qpos: np.ndarray, obj: ObjectCfg) -> np.ndarray:
+def surface_distances(m: mujoco.MjModel, qpos: np.ndarray,
+                      obj: ObjectCfg | Sequence[ObjectCfg]) -> np.ndarray:
     """(T,) the smallest signed distance between the robot's collision geoms and the
-    object's geoms per frame (negative: penetration), up to 0.1 m."""
+    geoms of the object (or objects) per frame (negative: penetration), up to 0.1 m."""
     from contactmimic.motion.fk import robot_body_ids
     from contactmimic.retarget.ik_scene import collision_geoms, object_geom_ids
     from contactmimic.retarget.ik_terms import ObstacleLimit
 
+    objects = (obj,) if isinstance(obj, ObjectCfg) else tuple(obj)
     robot = collision_geoms(m, robot_body_ids(m, "pelvis").tolist())
-    pairs = [(a, b) for a in robot for b in object_geom_ids(m, obj)]
+    pairs = [(a, b) for a in robot for o in objects for b in object_geom_ids(m, o)]
     limit = ObstacleLimit(m, pairs)
     d = mujoco.MjData(m)
     out = np.empty(qpos.shape[0])
@@ -228,16 +264,23 @@ def author(script: MotionScript, sketch: SketchModel | None = None) -> AuthoredC
     track, sketch_q = script_track(script, sketch)
     obj = script.object()
     poses = object_poses(script, track.num_frames)
+    others = [o for o in script.objects if o.name != obj.name]
+    if any(not o.fixed for o in others):
+        raise ContactMimicError(
+            f"motion {script.name}: only the target object '{obj.name}' may be free (the clip "
+            "stores one object track); make the others fixed")
     m, res = _solve(script, obj, track, poses, sketch_q[0])
-    labels = extract_contact_labels(m, res.qpos, obj, object_pose=poses)
-    parts = obj.part_names
+    labels = _labels(m, res.qpos, script, poses)
+    parts = qualified_part_names(script.objects)
+    target_cols = [_column(script, p) for p in script.target_parts]
     target = reference_contact_report(
-        labels, g1.CONTACT_BODIES, parts, script.target_parts, script.target_bodies
+        labels, g1.CONTACT_BODIES, parts, target_cols, script.target_bodies
     )
-    on_part = reference_contact_report(labels, g1.CONTACT_BODIES, parts, script.target_parts)
+    on_part = reference_contact_report(labels, g1.CONTACT_BODIES, parts, target_cols)
     report: dict[str, Any] = {
         "name": script.name,
         "object": obj.name,
+        **({"objects": [o.name for o in script.objects]} if others else {}),
         "fixed": obj.fixed,
         "frames": track.num_frames,
         "duration_s": (track.num_frames - 1) / script.fps,
@@ -258,8 +301,8 @@ def author(script: MotionScript, sketch: SketchModel | None = None) -> AuthoredC
         "variant": "original",
         "inflation_m": 0.0,
         "description": script.description,
-        "object": object_to_dict(obj),
-        "target_parts": list(script.target_parts),
+        **scene_objects_metadata(script.objects, obj),
+        "target_parts": target_cols,
         "target_bodies": list(script.target_bodies),
     }
     original = qpos_to_clip(
@@ -278,16 +321,18 @@ def author(script: MotionScript, sketch: SketchModel | None = None) -> AuthoredC
     # starts: the far pass is solved around it at rest and stores that (constant) track.
     rest = None if poses is None else np.repeat(poses[:1], track.num_frames, axis=0)
     body_idx = [g1.CONTACT_BODIES.index(b) for b in script.target_bodies]
-    part_idx = [parts.index(p) for p in script.target_parts]
+    part_idx = [parts.index(c) for c in target_cols]
+    own = [i for i, c in enumerate(parts) if len(others) == 0 or c.startswith(f"{obj.name}/")]
     for delta in script.inflations_m:
         inflated = obj.inflated(list(script.target_parts), delta)
         _, res_far = _solve(script, inflated, track, rest, sketch_q[0], press=False)
-        labels_far = extract_contact_labels(m, res_far.qpos, obj, object_pose=rest)
+        labels_far = _labels(m, res_far.qpos, script, rest)
         labels_far[np.ix_(range(labels_far.shape[0]), body_idx, part_idx)] = 0
         far_reports[far_key(delta)] = {
             "inflation_m": delta,
             **_shift_report(m, res.qpos, res_far.qpos, labels, body_idx, part_idx),
-            **_far_report(m, res.qpos, res_far.qpos, obj, script, (poses, rest), labels),
+            **_far_report(m, res.qpos, res_far.qpos, obj, script, (poses, rest),
+                          labels[..., own]),
             "far_max_penetration_m": float(max(0.0, -res_far.min_obstacle_distance.min())),
         }
         far[delta] = qpos_to_clip(

@@ -105,14 +105,18 @@ def deploy_metadata(env: ManagerBasedRLEnv, task: str) -> dict[str, str]:
     }
     if isinstance(cmd, ContactMotionCommand):
         obj = cmd.object
+        several = len(env.scene) > 1
+        part_geoms = {f"{o.name}/{p}" if several else p: [m.geom(int(i)).name for i in ids]
+                      for o in env.scene.objects.values()
+                      for p, ids in part_geom_ids(m, o.cfg).items()}
+        geoms = env.cfg.robot.contact_geoms
         meta.update({
             "contact_bodies": _json(list(cmd.body_names)),
             "contact_parts": _json(list(cmd.part_names)),
             "target_bodies": _json(list(cmd.clip.metadata["target_bodies"])),
             "target_parts": _json(list(cmd.clip.metadata["target_parts"])),
-            "contact_geoms": _json({b: list(g1.CONTACT_GEOMS[b]) for b in cmd.body_names}),
-            "part_geoms": _json({p: [m.geom(int(i)).name for i in ids]
-                                 for p, ids in part_geom_ids(m, obj.cfg).items()}),
+            "contact_geoms": _json({b: list(geoms[b]) for b in cmd.body_names}),
+            "part_geoms": _json(part_geoms),
             "contact_threshold_N": "1.0",
             "object_body": obj.name,
         })

@@ -16,19 +16,11 @@ from collections.abc import Iterator, Mapping, Sequence
 import torch
 
 from contactmimic.errors import ClipFormatError, ContactMimicError
-from contactmimic.objects.parts import ObjectCfg
+from contactmimic.objects.parts import ObjectCfg, qualified_part_names
 from contactmimic.sim.contact_reduction import GeomPairForceReducer
 from contactmimic.sim.object_view import DistanceKind, ObjectView
 from contactmimic.sim.robot import RobotCfg, RobotView
 from contactmimic.sim.simulator import Simulator
-
-
-def qualified_part_names(objects: Sequence[ObjectCfg]) -> tuple[str, ...]:
-    """The (body, part) columns of a scene of ``objects``: the part names of a single
-    object, ``entity/part`` for several."""
-    if len(objects) == 1:
-        return tuple(objects[0].part_names)
-    return tuple(f"{o.name}/{p}" for o in objects for p in o.part_names)
 
 
 class SceneContacts:

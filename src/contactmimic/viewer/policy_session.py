@@ -60,7 +60,7 @@ class PolicySession:
         self.policy = policy
         self.command = env.command_manager.term_of("motion", MotionCommand)
         self._contact = (self.command if isinstance(self.command, ContactMotionCommand)
-                         and env.object is not None else None)
+                         and env.scene.contacts is not None else None)
         self.has_contacts = self._contact is not None
         self.everyone = torch.ones(1, dtype=torch.bool, device=env.device)
         self.far = False
@@ -189,9 +189,9 @@ class PolicySession:
         )
         if self._contact is not None:
             idx = [self._contact.body_names.index(b) for b in self.contact_bodies]
-            obj = self._contact.object
-            view = [obj.contact_bodies.index(b) for b in self.contact_bodies]
-            force = obj.force()[0, view].detach().cpu().numpy()
+            contacts = self._contact.contacts
+            view = [contacts.contact_bodies.index(b) for b in self.contact_bodies]
+            force = contacts.force()[0, view].detach().cpu().numpy()
             out.commanded = self.contact_command
             out.clip_label = self._clip_labels()[idx]
             out.force = force.sum(-1)
