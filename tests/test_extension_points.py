@@ -101,6 +101,32 @@ def test_custom_manager_term_and_env_run_with_hand_checked_values(doc_namespace:
     cmd.set_contact_override(None)
 
 
+def test_an_object_kind_from_outside_is_a_second_entity_with_hand_checked_distance(
+    doc_namespace: dict,
+) -> None:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
+    from contactmimic.objects import object_maker
+
+    assert object_maker("ottoman") is doc_namespace["make_ottoman"]
+    cfg = doc_namespace["stand_squat_beside_an_ottoman"]()
+    env = ManagerBasedRLEnv(cfg, num_envs=2, device="cpu")
+    ottoman = env.scene["ottoman"]
+    assert ottoman.fixed and ottoman.part_names == ("seat",)
+    assert torch.allclose(ottoman.pos_w, torch.tensor([0.5, 0.4, 0.0]).expand(2, 3))
+    contacts = env.scene.contacts
+    assert contacts.part_names == ("seat",)
+    # d(pelvis, seat) by hand: the pelvis origin is above and beside the cylinder (r 0.17,
+    # top 0.45 m), so its distance is to the top rim: radial and vertical gaps combined
+    pelvis = contacts.contact_bodies.index("pelvis")
+    p = env.sim.xpos[:, env.robot.body_ids(["pelvis"])[0]]
+    radial = torch.linalg.norm(p[:, :2] - torch.tensor([0.5, 0.4]), dim=-1) - 0.17
+    above = p[:, 2] - 0.45
+    assert (radial > 0).all() and (above > 0).all()
+    expected = torch.sqrt(radial**2 + above**2)
+    assert torch.allclose(contacts.distance()[:, pelvis, 0], expected, atol=1e-5)
+    env.close()
+
+
 def test_task_from_an_installed_package_is_listed(tmp_path: Path) -> None:
     """A distribution on the path declaring the entry-point group: cm-train --list shows
     its task (and a second one registered by a function entry)."""
