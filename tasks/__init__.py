@@ -1,1 +1,4 @@
-"""Registered tasks: one small module per task, discovered by name."""
+"""Registered tasks, one folder per task family: ``tracking/`` (keypoint tracking) and
+``contact/`` (contact-conditioned tracking), each with its env recipe (``recipe.py``), its
+task-specific commands and one small module per motion. The registry imports every module
+of every family (generic terms live in ``contactmimic.mdp``)."""

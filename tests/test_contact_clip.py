@@ -279,8 +279,8 @@ def test_contact_clip_options_are_checked() -> None:
 
 
 def test_target_option_replaces_the_clip_target(imported: Path) -> None:
-    from contactmimic.envs.contact_clip import make_contact_clip_env_cfg
     from contactmimic.errors import ContactMimicError
+    from contactmimic.tasks.contact.clip_command import make_contact_clip_env_cfg
 
     cfg = make_contact_clip_env_cfg(str(imported), target="left_wrist_yaw:post,pelvis:post",
                                     mode="tp_fp")
@@ -298,8 +298,8 @@ def test_target_option_reaches_the_command(imported: Path) -> None:
     """In the env, --target sets the command's task mask and the metadata eval reads."""
     import torch
 
-    from contactmimic.envs.contact_clip import make_contact_clip_env_cfg
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
+    from contactmimic.tasks.contact.clip_command import make_contact_clip_env_cfg
 
     cfg = make_contact_clip_env_cfg(str(imported), target="left_wrist_yaw:post")
     env = ManagerBasedRLEnv(cfg, num_envs=1, device="cpu")

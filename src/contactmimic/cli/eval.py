@@ -65,7 +65,7 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
                          configure=lambda cfg: _require_contact_task(cfg, task))
     spec, env, run = loaded.spec, loaded.env, loaded.run
     cmd = env.command_manager.term_of("motion", ContactMotionCommand)
-    from contactmimic.envs.contact_clip import key_joint_for
+    from contactmimic.tasks.contact.clip_command import key_joint_for
 
     key_joint = spec.info.get("key_joint") or key_joint_for(
         list(cmd.clip.metadata.get("target_bodies", [])))

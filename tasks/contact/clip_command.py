@@ -14,7 +14,6 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import torch
 
-from contactmimic.envs.contact_cfg import MotionSettings, Variant, make_contact_env_cfg
 from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.errors import ClipFormatError, ContactMimicError
 from contactmimic.mdp.contact_command import ContactMotionCommand, ContactMotionCommandCfg
@@ -25,6 +24,7 @@ from contactmimic.motion.targets import parse_target_pairs
 from contactmimic.objects.parts import qualified_part_names
 from contactmimic.objects.serialize import scene_objects_from_metadata
 from contactmimic.robots.g1 import constants as g1
+from contactmimic.tasks.contact.recipe import MotionSettings, Variant, make_contact_env_cfg
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv

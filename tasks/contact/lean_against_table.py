@@ -2,7 +2,7 @@
 Against-Table, Lean-Against-Table-Keypoint-Only and Lean-Against-Table-No-Aug.
 """
 
-from contactmimic.envs.contact_cfg import (
+from contactmimic.tasks.contact.recipe import (
     MotionSettings,
     clip_path,
     far_clips,

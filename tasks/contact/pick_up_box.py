@@ -2,7 +2,7 @@
 Box-Keypoint-Only and Pick-Up-Box-No-Aug.
 """
 
-from contactmimic.envs.contact_cfg import (
+from contactmimic.tasks.contact.recipe import (
     MotionSettings,
     clip_path,
     far_clips,

@@ -2,7 +2,7 @@
 Table, Sit-On-Table-Keypoint-Only and Sit-On-Table-No-Aug.
 """
 
-from contactmimic.envs.contact_cfg import (
+from contactmimic.tasks.contact.recipe import (
     MotionSettings,
     clip_path,
     far_clips,

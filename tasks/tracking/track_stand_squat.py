@@ -1,8 +1,8 @@
 """Track-Stand-Squat: BeyondMimic keypoint tracking of the authored stand/squat clip."""
 
-from contactmimic.envs.tracking_cfg import make_tracking_env_cfg
 from contactmimic.registry import TaskSpec, register_task
 from contactmimic.rl.runner_cfg import RunnerCfg
+from contactmimic.tasks.tracking.recipe import make_tracking_env_cfg
 
 CLIP = "data/humoto_clips/stand_squat.npz"
 

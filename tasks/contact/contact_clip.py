@@ -6,10 +6,10 @@ clip's metadata (docs/tasks.md), the options are recorded in the run for cm-play
 
 import functools
 
-from contactmimic.envs.contact_cfg import VARIANTS
-from contactmimic.envs.contact_clip import make_contact_clip_env_cfg
 from contactmimic.registry import TaskSpec, register_task
 from contactmimic.rl.runner_cfg import RunnerCfg
+from contactmimic.tasks.contact.clip_command import make_contact_clip_env_cfg
+from contactmimic.tasks.contact.recipe import VARIANTS
 
 for _suffix, (_variant, _what) in VARIANTS.items():
     register_task(

@@ -9,13 +9,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 from contactmimic.envs.env_cfg import EnvCfg
-from contactmimic.envs.tracking_cfg import (
-    CMD,
-    critic_terms,
-    floor_contact_pairs,
-    make_tracking_env_cfg,
-    paper_actor_terms,
-)
 from contactmimic.errors import ClipFormatError
 from contactmimic.managers.term_cfg import (
     EventTermCfg,
@@ -29,6 +22,13 @@ from contactmimic.mdp.motion_command import MotionCommandCfg, resolve_clip_path
 from contactmimic.motion.clip import load_clip_metadata
 from contactmimic.motion.far_variants import FAR_INFLATIONS_M, far_clip_stem
 from contactmimic.objects.serialize import scene_objects_from_metadata
+from contactmimic.tasks.tracking.recipe import (
+    CMD,
+    critic_terms,
+    floor_contact_pairs,
+    make_tracking_env_cfg,
+    paper_actor_terms,
+)
 
 Variant = Literal["full", "keypoint_only", "no_aug"]
 

@@ -2,7 +2,7 @@
 Backrest-II-Keypoint-Only and Lean-Backrest-II-No-Aug.
 """
 
-from contactmimic.envs.contact_cfg import (
+from contactmimic.tasks.contact.recipe import (
     MotionSettings,
     clip_path,
     far_clips,
