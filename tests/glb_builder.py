@@ -195,12 +195,18 @@ def _skinned_t_pose(b: GlbBuilder) -> dict[str, int]:
     return ids
 
 
+CRATE_AT = (50.0, 0.0, 30.0)
+CRATE = ((10.0, 10.0, 10.0), (0.0, 10.0, 0.0))  # half-sizes, centre: on the floor
+
+
 def reach_sequence(with_object: bool = True, object_name: str = "Stand",
-                   slide_cm: float = 0.0) -> bytes:
+                   slide_cm: float = 0.0, crate: bool = False) -> bytes:
     """A human stands and lowers the right hand onto the top of a stand beside it: the stand
     is an animated mesh node with two primitives, the top (primitive 0) and the post
     (primitive 1); its keys are constant (it is fixed) unless ``slide_cm`` slides it along
-    glTF z over the sequence; with ``with_object=False`` it is left out."""
+    glTF z over the sequence; with ``with_object=False`` it is left out. ``crate``: a second,
+    static object (a mesh node with no animation, one primitive) on the floor at the
+    human's front left, which nothing touches."""
     b = GlbBuilder()
     ids = _skinned_t_pose(b)
     n = 37
@@ -215,6 +221,8 @@ def reach_sequence(with_object: bool = True, object_name: str = "Stand",
         node = b.node(object_name, translation=STAND_AT, mesh=stand)
         keys = np.array([STAND_AT, np.add(STAND_AT, (0.0, 0.0, slide_cm))])
         channels.append((node, "translation", times[[0, -1]], keys, "LINEAR"))
+    if crate:
+        b.node("Crate", translation=CRATE_AT, mesh=b.mesh("CrateMesh", [_box(*CRATE)]))
     b.animation(channels)
     return b.to_bytes()
 

@@ -237,6 +237,50 @@ def test_a_moving_object_is_free_keeps_its_track_and_trains(tmp_path: Path) -> N
     assert proc.returncode == 0, proc.stderr
 
 
+def test_other_objects_join_the_scene_fixed_and_the_robot_keeps_out_of_them(
+    tmp_path: Path,
+) -> None:
+    """--with-objects Crate: a static second object (no animation in the file) enters the
+    clip's scene fixed where it stands, fitted from its own part-map entry; the labels cover
+    both objects as entity/part, the hand's contact is on Stand/top, nothing touches the
+    crate, and Contact-Clip builds the two entities from the clip."""
+    from contactmimic.registry import get_task
+
+    (tmp_path / "two.glb").write_bytes(reach_sequence(crate=True))
+    (tmp_path / "map.json").write_text(json.dumps({**PART_MAP, "Crate": {"body": [0]}}))
+    out = tmp_path / "my" / "two.npz"
+    proc = import_tool(str(tmp_path / "two.glb"), "--part-map", str(tmp_path / "map.json"),
+                       "--object", "Stand", "--with-objects", "Crate", "--far-cm", "",
+                       "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    clip = load_clip(out, expected_joint_names=g1.JOINT_NAMES)
+    assert clip.object_name == "Stand"
+    assert clip.object_part_names == ("Stand/top", "Stand/post", "Crate/body")
+    assert clip.metadata["target_parts"] == ["Stand/top"]
+    crate = object_from_dict(clip.metadata["objects"][1])
+    assert crate.name == "Crate" and crate.fixed
+    np.testing.assert_allclose(crate.pos, (0.30 * SCALE, 0.50 * SCALE, 0.0), atol=1e-3)
+    hand = g1.CONTACT_BODIES.index("right_wrist_yaw_link")
+    assert clip.contact_labels[-10:, hand, 0].all()
+    assert not clip.contact_labels[..., 2].any()  # nothing touches the crate
+    report = json.loads((out.parent / "two_report.json").read_text())
+    assert report["objects"] == ["Stand", "Crate"] and report["max_penetration_m"] <= 0.005
+    spec = get_task("Contact-Clip")
+    env = spec.make_env(spec.env_cfg(clip=str(out)), num_envs=1, device="cpu")
+    assert list(env.scene) == ["Stand", "Crate"]
+    assert env.scene.contacts.part_names == clip.object_part_names
+    env.close()
+
+
+def test_with_objects_naming_an_unknown_or_the_target_object_is_one_line(tmp_path: Path) -> None:
+    (tmp_path / "two.glb").write_bytes(reach_sequence(crate=True))
+    base = [str(tmp_path / "two.glb"), "--object", "Stand", "--out", str(tmp_path / "o.npz")]
+    line = _tool_error(import_tool(*base, "--with-objects", "Shelf"))
+    assert "no animated object node 'Shelf' (--with-objects)" in line
+    line = _tool_error(import_tool(*base, "--with-objects", "Stand,Crate"))
+    assert "--with-objects names the target object 'Stand'" in line
+
+
 # ----------------------------------------------------------------------------- bad inputs
 def _tool_error(proc: subprocess.CompletedProcess) -> str:
     assert proc.returncode == 1, proc.stderr

@@ -3,7 +3,8 @@ variants, the label timeline and a report; or as a keypoint track.
 
     python tools/import_humoto.py SEQ.glb --part-map map.json --out data/my/NAME.npz \
         [--target body:part,...] [--density KG_M3] [--fixed | --free] [--far-cm 5,7.5,10]
-        [--unit cm] [--fps-out 50] [--object NODE] [--scale-to-robot LEG_M | --no-scale]
+        [--unit cm] [--fps-out 50] [--object NODE] [--with-objects NODE,...|all]
+        [--scale-to-robot LEG_M | --no-scale]
         [--max-frames N] [--body-only]
     python tools/import_humoto.py SEQ.glb --keypoints-only OUT.npz
 
@@ -17,7 +18,10 @@ re-retargets around the inflated target parts for each far variant and writes NA
 NAME_far_50mm.npz, NAME_far_75mm.npz, NAME_far_100mm.npz (5, 7.5, 10 cm), NAME_timeline.png and
 NAME_report.md/.json. The clip trains with `cm-train --task Contact-Clip --clip NAME.npz`.
 --body-only retargets the bare body (no object, no labels); --keypoints-only writes the
-keypoint track and does not retarget. docs/humoto.md describes the conventions.
+keypoint track and does not retarget. --with-objects puts other objects of the sequence into
+the clip's scene beside the target, fixed where they stand, each fitted from its own part-map
+entry: retargeting keeps the robot out of all of them and the labels cover their parts
+(``entity/part``). docs/humoto.md describes the conventions.
 """
 
 from __future__ import annotations
@@ -37,6 +41,8 @@ from contactmimic.retarget import humoto
 REPO = Path(__file__).resolve().parents[1]
 
 KEYPOINTS_FORMAT = "contactmimic-keypoints/1"
+STILL_M = 0.01
+"""An object imported beside the target (``--with-objects``) moves less than this."""
 
 
 def choose_object(
@@ -101,22 +107,27 @@ def import_sequence(args: argparse.Namespace) -> dict[str, Any]:
     part_names: tuple[str, ...] = ()
     faces: dict[str, np.ndarray] = {}
     mesh = None
+    part_map = humoto.load_part_map(args.part_map) if args.part_map is not None else None
     if name is not None:
-        parts = None
-        if args.part_map is not None:
-            part_map = humoto.load_part_map(args.part_map)
-            if name not in part_map:
-                raise ContactMimicError(
-                    f"part map {args.part_map} names no faces of object {name!r} (it lists "
-                    f"{sorted(part_map)}); add \"{name}\": {{part: [primitive or [start, stop)]}}"
-                    " or leave --part-map out for one part"
-                )
-            parts = part_map[name]
-        mesh = humoto.object_mesh(gltf, name, unit=kp.unit, reference=globals_[name][0])
-        faces = humoto.part_faces(mesh, parts, f"part map {args.part_map}")
+        mesh, faces = object_parts(gltf, name, part_map, args, kp.unit, globals_)
         part_names = tuple(faces)
+    extras = []
+    scene_tracks = dict(tracks)
+    if args.with_objects:  # objects beside the target may have no animation at all
+        scene_tracks = humoto.object_tracks(gltf, fps_in, unit=kp.unit, animation=args.animation,
+                                            include_static=True, globals_=globals_)
+        if kp.scale != 1.0:
+            for pose in scene_tracks.values():
+                pose[:, :3] = humoto.scale_about(pose[:, :3], kp.scale, kp.scale_centre)
+    others = other_objects(scene_tracks, name, args.with_objects, where)
+    for other in others:
+        if not args.body_only:
+            o_mesh, o_faces = object_parts(gltf, other, part_map, args, kp.unit, globals_)
+            extras.append({"name": other, "mesh": o_mesh, "faces": o_faces})
     kp_out = kp.resampled(args.fps_out)
     tracks_out = {n: humoto.resample_poses(p, fps_in, args.fps_out) for n, p in tracks.items()}
+    tracks_out.update({n: humoto.resample_poses(scene_tracks[n], fps_in, args.fps_out)
+                       for n in others if n not in tracks_out})
     info = {
         "file": gltf.path.name,
         "animation": anim.name,
@@ -130,7 +141,51 @@ def import_sequence(args: argparse.Namespace) -> dict[str, Any]:
         "keypoint_joints": dict(zip(kp.names, kp.joints, strict=True)),
     }
     return {"kp": kp_out, "tracks": tracks_out, "object": name, "parts": part_names,
-            "faces": faces, "mesh": mesh, "info": info}
+            "faces": faces, "mesh": mesh, "info": info, "others": extras}
+
+
+def object_parts(gltf: Any, name: str, part_map: dict[str, Any] | None,
+                 args: argparse.Namespace, unit: str,
+                 globals_: dict[str, np.ndarray]) -> tuple[Any, dict[str, np.ndarray]]:
+    """The mesh of object ``name`` and its faces per part (the part map's entry for it, or
+    one part without a map)."""
+    parts = None
+    if part_map is not None:
+        if name not in part_map:
+            raise ContactMimicError(
+                f"part map {args.part_map} names no faces of object {name!r} (it lists "
+                f"{sorted(part_map)}); add \"{name}\": {{part: [primitive or [start, stop)]}}"
+                " or leave --part-map out for one part"
+            )
+        parts = part_map[name]
+    mesh = humoto.object_mesh(gltf, name, unit=unit, reference=globals_[name][0])
+    return mesh, humoto.part_faces(mesh, parts, f"part map {args.part_map}")
+
+
+def other_objects(tracks: dict[str, np.ndarray], target: str | None, wanted: str | None,
+                  where: str) -> list[str]:
+    """The objects imported beside the target (``--with-objects A,B`` or ``all``), in the
+    file's order; each must stand still (the clip moves only its target)."""
+    if not wanted:
+        return []
+    names = [n for n in tracks if n != target] if wanted == "all" else [
+        n.strip() for n in wanted.split(",") if n.strip()]
+    unknown = [n for n in names if n not in tracks]
+    if unknown:
+        raise ContactMimicError(
+            f"{where} has no animated object node {unknown[0]!r} (--with-objects); it has "
+            f"{sorted(tracks)}")
+    if target in names:
+        raise ContactMimicError(
+            f"--with-objects names the target object {target!r}; list only the others")
+    for n in names:
+        moved = float(np.linalg.norm(tracks[n][:, :3] - tracks[n][:1, :3], axis=-1).max())
+        if moved > STILL_M:
+            raise ContactMimicError(
+                f"object {n!r} moves {100 * moved:.1f} cm in the sequence; a clip moves only its "
+                "target object (--object), so leave it out of --with-objects or make it the "
+                "target")
+    return names
 
 
 def write_keypoints(path: Path, data: dict[str, Any]) -> Path:
@@ -237,6 +292,14 @@ def write_contact_clips(path: Path, data: dict[str, Any], args: argparse.Namespa
         cfg=fit,
         where=f"object {name!r} of {data['info']['file']}",
     )
+    others = []
+    for extra in data.get("others", []):
+        still = data["tracks"][extra["name"]][:T]
+        others.append(object_from_mesh(
+            extra["mesh"], extra["faces"], still, name=extra["name"],
+            scale=data["info"]["scale_to_robot"],
+            cfg=FitCfg(density=args.density, max_boxes=args.max_boxes, fixed=True),
+            where=f"object {extra['name']!r} of {data['info']['file']}"))
     target = None
     if args.target is not None:
         target = parse_target_pairs(args.target, g1.CONTACT_BODIES, obj.part_names)
@@ -258,6 +321,7 @@ def write_contact_clips(path: Path, data: dict[str, Any], args: argparse.Namespa
         stem=path.stem,
         target=target,
         inflations=args.far_cm,
+        others=others,
     )
     bar.update(1)
     bar.set_postfix_str("writing the clips")
@@ -325,6 +389,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="animation index or name (default: all animations of distinct nodes merged)",
     )
     p.add_argument("--object", default=None, help="object node (default: the only or nearest)")
+    p.add_argument("--with-objects", default=None, metavar="NODE,...|all",
+                   help="other objects of the sequence to put in the clip's scene, fixed where "
+                   "they stand (each with its part-map entry); the labels then cover their "
+                   "parts too, as entity/part")
     p.add_argument(
         "--scale-to-robot",
         type=float,

@@ -18,8 +18,8 @@ from contactmimic.motion.clip import MotionClip
 from contactmimic.motion.far_variants import far_clip_stem
 from contactmimic.motion.targets import default_target_pairs, format_target_pairs
 from contactmimic.objects.mjcf import object_editor
-from contactmimic.objects.parts import ObjectCfg
-from contactmimic.objects.serialize import object_to_dict
+from contactmimic.objects.parts import ObjectCfg, qualified_part_names
+from contactmimic.objects.serialize import scene_objects_metadata
 from contactmimic.retarget.ik import RetargetCfg, RetargetResult, qpos_to_clip, retarget
 from contactmimic.retarget.labels import contact_distances, extract_contact_labels
 from contactmimic.retarget.pipeline import CONTACT_GAP, support_check
@@ -44,17 +44,28 @@ class ImportedClips:
     report: dict[str, Any] = field(default_factory=dict)
 
 
-def _solve(track: Any, obj: ObjectCfg, poses: np.ndarray | None) -> tuple[mujoco.MjModel,
-                                                                           RetargetResult]:
-    m = compile_scene(SceneCfg(editors=(object_editor(obj),)))
+def _solve(track: Any, obj: ObjectCfg, poses: np.ndarray | None,
+           others: Sequence[ObjectCfg] = ()) -> tuple[mujoco.MjModel, RetargetResult]:
+    """Retarget around the target ``obj`` (moving along ``poses`` when free) and the fixed
+    ``others``, keeping the robot out of all of them."""
+    objects = (obj, *others)
+    m = compile_scene(SceneCfg(editors=tuple(object_editor(o) for o in objects)))
     res = retarget(
         track,
         m,
         RetargetCfg(collision_min_distance=CONTACT_GAP),
-        objects=(obj,),
+        objects=objects,
         object_poses={obj.name: poses} if poses is not None else None,
     )
     return m, res
+
+
+def _labels(m: mujoco.MjModel, qpos: np.ndarray, obj: ObjectCfg, poses: np.ndarray | None,
+            others: Sequence[ObjectCfg]) -> np.ndarray:
+    """(T, B, P) labels against the target and the others, columns in scene order."""
+    return np.concatenate(
+        [extract_contact_labels(m, qpos, obj, object_pose=poses)]
+        + [extract_contact_labels(m, qpos, o) for o in others], axis=-1)
 
 
 def _penetration(res: RetargetResult) -> float:
@@ -70,25 +81,35 @@ def build_clips(
     stem: str,
     target: tuple[list[str], list[str]] | None = None,
     inflations: Sequence[float] = FAR_INFLATIONS_M,
+    others: Sequence[ObjectCfg] = (),
 ) -> ImportedClips:
     """Retarget ``track`` around ``obj`` (``poses`` (T, 7) for a free object, None for a fixed
-    one), label it, and make one far clip per inflation. ``target`` (bodies, parts) defaults to
-    every pair labelled in >= 5% of the frames; the far clips inflate its parts."""
-    parts = obj.part_names
-    m, res = _solve(track, obj, poses)
-    labels = extract_contact_labels(m, res.qpos, obj, object_pose=poses)
+    one) and the fixed ``others`` (the rest of the scene), label it against all of them, and
+    make one far clip per inflation. ``target`` (bodies, parts of ``obj``) defaults to every
+    pair with ``obj`` labelled in >= 5% of the frames; the far clips inflate its parts. With
+    others the label columns are ``entity/part`` (``objects.parts.qualified_part_names``)."""
+    if any(not o.fixed for o in others):
+        raise ContactMimicError(
+            "the other objects of a clip stand still (the clip stores one object track); "
+            "import them as fixed")
+    own = obj.part_names
+    scene = (obj, *others)
+    parts = qualified_part_names(scene)
+    m, res = _solve(track, obj, poses, others)
+    labels = _labels(m, res.qpos, obj, poses, others)
     if target is None:
-        target = default_target_pairs(labels, g1.CONTACT_BODIES, parts)
+        target = default_target_pairs(labels[..., : len(own)], g1.CONTACT_BODIES, own)
         if not target[0]:
             raise ContactMimicError(
                 f"no robot body comes within 1 cm of object {obj.name!r} in >= 5% of the "
                 "retargeted frames, so there is no contact to condition on; name the contact "
-                "with --target body:part (e.g. right_wrist_yaw:" + parts[0] + ") or check "
+                "with --target body:part (e.g. right_wrist_yaw:" + own[0] + ") or check "
                 "--object and the part map"
             )
     bodies, tparts = target
     body_idx = [g1.CONTACT_BODIES.index(b) for b in bodies]
-    part_idx = [parts.index(p) for p in tparts]
+    part_idx = [own.index(p) for p in tparts]  # the target's columns come first
+    columns = [parts[i] for i in part_idx]
     far_names = {f"{d:g}": far_clip_name(stem, d) for d in inflations}
     summary = {k: (v if np.isfinite(v) else None) for k, v in res.summary().items()}
     meta = {
@@ -97,8 +118,8 @@ def build_clips(
         "name": stem,
         "variant": "original",
         "inflation_m": 0.0,
-        "object": object_to_dict(obj),
-        "target_parts": list(tparts),
+        **scene_objects_metadata(scene, obj),
+        "target_parts": columns,
         "target_bodies": list(bodies),
         "mode": "balanced",
         "far_variants": far_names,
@@ -110,6 +131,7 @@ def build_clips(
     report: dict[str, Any] = {
         "name": stem,
         "object": obj.name,
+        **({"objects": [o.name for o in scene]} if others else {}),
         "fixed": obj.fixed,
         "mass_kg": obj.mass,
         "frames": int(track.num_frames),
@@ -131,8 +153,8 @@ def build_clips(
     fars: dict[float, MotionClip] = {}
     d0 = contact_distances(m, res.qpos, obj, object_pose=poses, distmax=1.0)
     for delta in inflations:
-        _, res_far = _solve(track, obj.inflated(list(tparts), delta), poses)
-        lab = extract_contact_labels(m, res_far.qpos, obj, object_pose=poses)
+        _, res_far = _solve(track, obj.inflated(list(tparts), delta), poses, others)
+        lab = _labels(m, res_far.qpos, obj, poses, others)
         lab[np.ix_(range(lab.shape[0]), body_idx, part_idx)] = 0
         d1 = contact_distances(m, res_far.qpos, obj, object_pose=poses, distmax=1.0)
         clear = d1[:, body_idx][:, :, part_idx]
