@@ -15,7 +15,7 @@ from contactmimic.motion.clip import MotionClip as Clip
 from contactmimic.motion.clip import load_clip
 from contactmimic.motion.far_variants import FAR_INFLATIONS_M, far_clip_stem
 from contactmimic.objects.mjcf import object_mocap_id, object_qpos_adr
-from contactmimic.objects.serialize import object_from_dict
+from contactmimic.objects.serialize import object_from_dict, scene_objects_from_metadata
 from contactmimic.registry import get_task
 from contactmimic.retarget.labels import DEFAULT_APPROACH, contact_distances, origin_distances
 from contactmimic.robots.g1 import constants as g1
@@ -35,6 +35,7 @@ MOTIONS = {  # task -> (clip, has far variants)
     "Kick-Chair": ("kick_chair", True),
     "Pick-Up-Box": ("pick_up_box", True),
     "Wipe-Whiteboard": ("wipe_whiteboard", True),
+    "Pick-Box-From-Table": ("pick_box_from_table", True),
 }
 FRAMES = 24  # frames per clip evaluated (worlds of one simulator)
 
@@ -58,13 +59,16 @@ def _frames(clip: Clip) -> np.ndarray:
 
 
 def _device_distance(task: str, clip: Clip, frames: np.ndarray) -> tuple[np.ndarray, Simulator]:
-    """d(b, p) of ``frames`` of ``clip``, one world per frame, from the warp kernel."""
+    """d(b, p) of ``frames`` of ``clip``, one world per frame, from the warp kernel; the
+    columns of every object of the clip's scene side by side, as its labels."""
     mjm = _scene(task)
     obj = object_from_dict(clip.metadata["object"])
     sim = Simulator(mjm, len(frames), "cpu", SimCfg())
     robot = RobotView(sim, g1.JOINT_NAMES, "pelvis")
-    dist = BodyPartDistance(sim, obj, clip.contact_body_names, g1.CONTACT_GEOMS)
-    sim.add_kinematics_hook(dist.compute)
+    dists = [BodyPartDistance(sim, o, clip.contact_body_names, g1.CONTACT_GEOMS)
+             for o in scene_objects_from_metadata(clip.metadata)]
+    for dist in dists:
+        sim.add_kinematics_hook(dist.compute)
     every = torch.ones(len(frames), dtype=torch.bool)
     t = torch.as_tensor(frames)
     f32 = lambda a: torch.as_tensor(a[t], dtype=torch.float32)  # noqa: E731
@@ -82,16 +86,18 @@ def _device_distance(task: str, clip: Clip, frames: np.ndarray) -> tuple[np.ndar
         a = object_qpos_adr(mjm, obj)
         sim.qpos[:, a : a + 7] = pose
     sim.forward_kinematics()
-    return dist.value.numpy().copy(), sim
+    return np.concatenate([dist.value.numpy() for dist in dists], axis=-1), sim
 
 
 def _host_distance(task: str, clip: Clip, sim: Simulator, distmax: float) -> np.ndarray:
-    obj = object_from_dict(clip.metadata["object"])
     qpos = sim.qpos.numpy().astype(np.float64)
     frames_pose = np.concatenate([sim.mocap_pos.numpy(), sim.mocap_quat.numpy()], -1)
-    pose = frames_pose[:, object_mocap_id(_scene(task), obj)] if obj.fixed else None
-    return contact_distances(_scene(task), qpos, obj, clip.contact_body_names,
-                             g1.CONTACT_GEOMS, object_pose=pose, distmax=distmax)
+    out = []
+    for obj in scene_objects_from_metadata(clip.metadata):
+        pose = frames_pose[:, object_mocap_id(_scene(task), obj)] if obj.fixed else None
+        out.append(contact_distances(_scene(task), qpos, obj, clip.contact_body_names,
+                                     g1.CONTACT_GEOMS, object_pose=pose, distmax=distmax))
+    return np.concatenate(out, axis=-1)
 
 
 @pytest.mark.parametrize("task", list(MOTIONS))
@@ -108,13 +114,15 @@ def test_distance_matches_mujoco_and_labels(task: str) -> None:
     # release of a contact: the body origin within the reward's delta (5 cm) of the part
     labels = clip.contact_labels[frames].astype(bool)
     assert labels.any()
-    obj = object_from_dict(clip.metadata["object"])
     qpos = sim.qpos.numpy().astype(np.float64)
-    pose = None
-    if obj.fixed:
-        k = object_mocap_id(_scene(task), obj)
-        pose = np.concatenate([sim.mocap_pos.numpy()[:, k], sim.mocap_quat.numpy()[:, k]], -1)
-    origin = origin_distances(_scene(task), qpos, obj, clip.contact_body_names, pose)
+    origins = []
+    for obj in scene_objects_from_metadata(clip.metadata):
+        pose = None
+        if obj.fixed:
+            k = object_mocap_id(_scene(task), obj)
+            pose = np.concatenate([sim.mocap_pos.numpy()[:, k], sim.mocap_quat.numpy()[:, k]], -1)
+        origins.append(origin_distances(_scene(task), qpos, obj, clip.contact_body_names, pose))
+    origin = np.concatenate(origins, axis=-1)
     ok = (d <= 0.01 + 1e-3) | (origin < DEFAULT_APPROACH)
     assert ok[labels].all(), (d[labels & ~ok], origin[labels & ~ok])
     assert (d[labels] <= 0.01 + 1e-3).mean() > 0.8  # most labelled pairs touch

@@ -16,7 +16,7 @@ from contactmimic.motion.clip import MotionClip, load_clip
 from contactmimic.motion.far_variants import far_clip_stem
 from contactmimic.motion.fk import clip_frame_qpos
 from contactmimic.objects.mjcf import object_editor, set_object_pose
-from contactmimic.objects.serialize import object_from_dict
+from contactmimic.objects.serialize import object_from_dict, scene_objects_from_metadata
 from contactmimic.retarget.motions import MOTIONS
 from contactmimic.retarget.pipeline import far_key
 from contactmimic.robots.g1 import constants as g1
@@ -39,11 +39,14 @@ def task_labels(clip: MotionClip) -> np.ndarray:
 
 
 def min_robot_object_distance(clip: MotionClip, stride: int = 5) -> float:
+    """The smallest robot-object distance over the clip, against every object of its scene."""
     obj = object_from_dict(clip.metadata["object"])
-    m = compile_scene(SceneCfg(editors=(object_editor(obj),)))
+    objects = scene_objects_from_metadata(clip.metadata)
+    m = compile_scene(SceneCfg(editors=tuple(object_editor(o) for o in objects)))
     d = mujoco.MjData(m)
     robot = [g for g in range(m.ngeom) if m.geom_group[g] == g1.COLLISION_GROUP]
-    objg = [g for g in range(m.ngeom) if m.geom(g).name.startswith(f"{obj.name}/")]
+    objg = [g for g in range(m.ngeom)
+            if any(m.geom(g).name.startswith(f"{o.name}/") for o in objects)]
     worst = np.inf
     for t in range(0, clip.num_frames, stride):
         clip_frame_qpos(m, clip, t, d.qpos)
@@ -120,5 +123,5 @@ def test_leaning_back_rests_chest_and_both_upper_arms_on_the_backrest(name: str)
 
 def test_seated_at_the_table_rests_both_hands_on_the_top_most_of_the_clip() -> None:
     clip = load_clip(CLIPS / "sit_front_table.npz")
-    hands = seated_on(clip, ["left_wrist_yaw_link", "right_wrist_yaw_link"], "top")
+    hands = seated_on(clip, ["left_wrist_yaw_link", "right_wrist_yaw_link"], "table/top")
     assert hands.mean() > 0.5

@@ -9,7 +9,7 @@ from typing import Any
 from mink import SO3
 
 from contactmimic.objects.library import make_chair
-from contactmimic.objects.parts import ObjectCfg, PrimitiveGeom, as_quat, as_vec3
+from contactmimic.objects.parts import ObjectCfg
 from contactmimic.retarget.authoring import Keyframe, Pose
 
 STAND = Pose()
@@ -21,42 +21,6 @@ def yaw_quat(deg: float) -> tuple[float, float, float, float]:
     """An object's heading: ``deg`` degrees about z, as a wxyz tuple for its config."""
     w, x, y, z = SO3.from_z_radians(math.radians(deg)).wxyz
     return (float(w), float(x), float(y), float(z))
-
-
-def combine(name: str, *objects: ObjectCfg) -> ObjectCfg:
-    """One fixed object made of several (parts prefixed with each object's name where
-    names clash), so a clip with a chair and a table stays a one-object clip."""
-    import numpy as np
-
-    names = [p for o in objects for p in o.part_names]
-    parts: dict[str, tuple[PrimitiveGeom, ...]] = {}
-    for obj in objects:
-        w, x, y, z = obj.quat
-        rot = np.array(
-            [
-                [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-            ]
-        )
-        for part, geoms in obj.parts.items():
-            key = part if names.count(part) == 1 else f"{obj.name}_{part}"
-            moved = []
-            for g in geoms:
-                pos = as_vec3(rot @ np.asarray(g.pos) + np.asarray(obj.pos))
-                gq = np.zeros(4)
-                import mujoco
-
-                mujoco.mju_mulQuat(gq, np.asarray(obj.quat), np.asarray(g.quat))
-                moved.append(PrimitiveGeom(g.type, g.size, pos=pos, quat=as_quat(gq)))
-            parts[key] = tuple(moved)
-    return ObjectCfg(
-        name=name,
-        kind="+".join(o.kind for o in objects),
-        parts=parts,
-        fixed=True,
-        friction=objects[0].friction,
-    )
 
 
 def feet_with(**override: tuple[float, float, float]) -> dict[str, tuple[float, float, float]]:

@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from contactmimic.retarget.authoring import MotionScript
-from contactmimic.retarget.motion_common import FEET, STAND, combine
+from contactmimic.retarget.motion_common import FEET, STAND
 from contactmimic.retarget.motions_chair import (
     kick_chair,
     lean_backrest_1,
@@ -31,7 +31,7 @@ from contactmimic.retarget.motions_table import (
     wipe_whiteboard,
 )
 
-__all__ = ["FEET", "MOTIONS", "STAND", "box_pose_schedule", "combine"]
+__all__ = ["FEET", "MOTIONS", "STAND", "box_pose_schedule"]
 
 MOTIONS: dict[str, Callable[[], MotionScript]] = {
     "Wipe-Whiteboard": wipe_whiteboard,

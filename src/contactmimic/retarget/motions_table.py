@@ -12,7 +12,6 @@ from contactmimic.retarget.motion_common import (
     SIT,
     STAND,
     TABLE_H,
-    combine,
     feet_with,
     g1_chair,
     seated,
@@ -27,7 +26,6 @@ def sit_front_table() -> MotionScript:
     # reachable from the seat
     height = TABLE_H + 0.07
     table = make_table(height=height, top_size=(0.6, 1.0), pos=(0.33, 0.0, 0.0))
-    scene = combine("chair_table", g1_chair(), table)
     seat = seated(PELVIS_ON_SEAT)
     reach = Pose(
         joints={**SIT.joints, "waist_pitch": 0.35, "shoulder_pitch": -1.0, "elbow": -0.3},
@@ -58,8 +56,8 @@ def sit_front_table() -> MotionScript:
         "seated at the table (pelvis and thighs on the seat): hands from the lap onto the "
         "top, rest them there, back to the lap",
         kfs,
-        (scene,),
-        "chair_table",
+        (g1_chair(), table),  # two entities: the chair it sits on, the table it reaches
+        "table",
         ("top",),
         ("left_wrist_yaw_link", "right_wrist_yaw_link"),
     )
