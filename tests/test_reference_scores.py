@@ -59,13 +59,14 @@ def test_held_pose_makes_its_labelled_contact_and_the_geometry_gap_would_penalis
     distance: the geometry option would penalise the reference itself."""
     env = reference_env("Sit-Front-Table", 4)
     cmd = env.command_manager.get_term("motion")
-    pelvis, seat = cmd.body_names.index("pelvis"), cmd.part_names.index("seat")
+    pelvis, seat = cmd.body_names.index("pelvis"), cmd.part_names.index("chair/seat")
     seated = np.flatnonzero(cmd.clip.contact_labels[:, pelvis, seat])
     frames = np.full(env.num_envs, seated[len(seated) // 2])
     hold_on_reference(env, frames, np.zeros(env.num_envs, dtype=bool))
-    assert (env.object.force()[:, pelvis, seat] > 1.0).all()
+    contacts = env.scene.contacts  # the chair's and the table's parts side by side
+    assert (contacts.force()[:, pelvis, seat] > 1.0).all()
     target = cmd.target_labels
-    origin = contact_math.distance_penalty(target, env.object.distance("origin"))
-    geometry = contact_math.distance_penalty(target, env.object.distance("geometry"))
+    origin = contact_math.distance_penalty(target, contacts.distance("origin"))
+    geometry = contact_math.distance_penalty(target, contacts.distance("geometry"))
     assert torch.equal(origin, torch.zeros_like(origin))
     assert (geometry < 0.0).all()
