@@ -190,13 +190,14 @@ def test_sigint_stops_learning_and_saves_the_last_iteration(
         return step(actions)
 
     env.step = step_then_signal  # type: ignore[method-assign]
+    before = signal.getsignal(signal.SIGINT)  # SIG_IGN when the suite runs in the background
     try:
         with stop_on_signals(runner):
             runner.learn(num_learning_iterations=5)
     finally:
         del env.step
         env.reset()
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back
+    assert signal.getsignal(signal.SIGINT) is before  # put back
     assert len(steps) == 3 and runner.stop_reason == "SIGINT"
     assert runner.stopped_checkpoint == tmp_path / "model_0.pt"
     saved = runner_module.read_checkpoint(tmp_path / "model_0.pt")

@@ -22,7 +22,7 @@ from contactmimic.mdp.motion_command import MotionCommandCfg
 from contactmimic.robots.g1 import constants as g1
 from contactmimic.robots.g1 import robot_cfg as g1_robot_cfg
 from contactmimic.sim.contact_sensors import ContactPair
-from contactmimic.sim.scene import robot_model
+from contactmimic.sim.scene import SceneCfg, robot_model
 from contactmimic.sim.simulator import SimCfg
 
 CMD = {"command_name": "motion"}
@@ -110,7 +110,7 @@ def make_tracking_env_cfg(
     floor_pairs = floor_contact_pairs()
     actor_terms = beyondmimic_actor_terms() if actor == "beyondmimic" else paper_actor_terms()
     return EnvCfg(
-        robot=g1_robot_cfg(),
+        scene=SceneCfg(robot=g1_robot_cfg()),
         sim=SimCfg(decimation=4),
         episode_length_s=episode_length_s,
         contact_pairs=floor_pairs,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from contactmimic.errors import ContactMimicError
 from contactmimic.managers.term_cfg import (
     ActionTermCfg,
     CommandTermCfg,
@@ -45,8 +46,8 @@ def _manager(module: str, name: str) -> type:
 
 @dataclass
 class EnvCfg:
-    robot: RobotCfg
     scene: SceneCfg = field(default_factory=SceneCfg)
+    """The robot (``scene.robot``) and the named objects (``scene.objects``)."""
     sim: SimCfg = field(default_factory=SimCfg)
     episode_length_s: float = 10.0
     contact_pairs: tuple[ContactPair, ...] = ()
@@ -67,6 +68,15 @@ class EnvCfg:
     capture_step_graph: bool = False
     """On CUDA, replay the whole env step as one CUDA graph (after 3 eager steps).
     Experimental: off by default until verified on a GPU (docs/benchmarks.md)."""
+
+    @property
+    def robot(self) -> RobotCfg:
+        """The scene's robot (``scene.robot``)."""
+        if self.scene.robot is None:
+            raise ContactMimicError(
+                "the env config has no robot; set EnvCfg.scene.robot (e.g. "
+                "contactmimic.robots.g1.robot_cfg())")
+        return self.scene.robot
 
     @property
     def object(self) -> ObjectCfg | None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import mujoco
 import torch
@@ -17,9 +18,9 @@ _GRAVITY_W = (0.0, 0.0, -1.0)
 
 @dataclass
 class RobotCfg:
-    """A floating-base robot: its joints, default pose and the bodies that make contact.
-    The robot package (``robots/g1``) gives its own (``robot_cfg()``); the scene's MJCF is
-    ``SceneCfg.robot_mjcf``."""
+    """A floating-base robot: its MJCF, joints, default pose and the bodies that make
+    contact; the scene's ``SceneCfg.robot``. The robot package (``robots/g1``) gives its
+    own (``robot_cfg()``)."""
 
     joint_names: tuple[str, ...]
     root_body: str
@@ -30,6 +31,8 @@ class RobotCfg:
     """The contact-capable bodies B: the rows of every (body, part) contact array."""
     contact_geoms: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     """Per contact body, the collision geoms whose contacts count as that body's."""
+    mjcf: Path | None = None
+    """The robot's MJCF; None: the default robot's (``contactmimic.robots``)."""
 
     def __post_init__(self) -> None:
         missing = [b for b in self.contact_bodies if not self.contact_geoms.get(b)]

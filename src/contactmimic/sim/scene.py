@@ -14,6 +14,7 @@ from contactmimic.errors import ContactMimicError
 
 if TYPE_CHECKING:
     from contactmimic.objects.parts import ObjectCfg
+    from contactmimic.sim.robot import RobotCfg
 
 ENV_CONTYPE = 1
 ENV_CONAFFINITY = 1
@@ -27,10 +28,12 @@ SpecEditor = Callable[[mujoco.MjSpec], None]
 
 @dataclass
 class SceneCfg:
-    """What goes into the simulated scene."""
+    """What goes into the simulated scene: the robot, the floor, the named objects."""
 
-    robot_mjcf: Path | None = None
-    """MJCF of the robot; None means the default robot (``contactmimic.robots``: the G1)."""
+    robot: RobotCfg | None = None
+    """The robot entity (its MJCF, joints, contact bodies; ``robots/g1::robot_cfg()``). An
+    env needs one; None compiles the default robot's MJCF (``contactmimic.robots``: the G1)
+    for tools that only need the model."""
     timestep: float = 0.005
     floor_friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
     solver_iterations: int = 10
@@ -57,10 +60,11 @@ def default_robot_mjcf() -> Path:
 
 def build_scene_spec(cfg: SceneCfg) -> mujoco.MjSpec:
     """Robot + floor + light (+ editors) as an editable spec."""
-    path = Path(cfg.robot_mjcf) if cfg.robot_mjcf is not None else default_robot_mjcf()
+    mjcf = cfg.robot.mjcf if cfg.robot is not None else None
+    path = Path(mjcf) if mjcf is not None else default_robot_mjcf()
     if not path.is_file():
         raise ContactMimicError(
-            f"robot model {path} not found; pass an existing MJCF path in SceneCfg.robot_mjcf"
+            f"robot model {path} not found; pass an existing MJCF path in RobotCfg.mjcf"
         )
     spec = mujoco.MjSpec.from_file(str(path))
     spec.option.timestep = cfg.timestep
