@@ -58,3 +58,17 @@ def test_mpjpe_torque_displacement_failure_by_hand() -> None:
     assert s["failure_rate"]["mean"] == 0.5
     assert s["contact_bodies"]["mean"] == pytest.approx(0.75)
     assert s["contact_bodies"]["std"] == pytest.approx(0.75)
+
+
+def test_displacement_of_several_free_objects_is_the_largest() -> None:
+    """(T, E, K, 3) positions of K = 2 free objects: per episode the largest displacement
+    (episode 0: the first moves 0.3 m, the second 0.6 m; episode 1: 0.5 m and 0 before its
+    failure)."""
+    import dataclasses
+
+    r = rollout()
+    second = np.zeros_like(r.object_pos)
+    second[:, 0, 2] = [0.0, 0.2, 0.4, 0.6]
+    both = np.stack([r.object_pos, second], axis=2)
+    assert object_displacement(dataclasses.replace(r, object_pos=both)) == pytest.approx(
+        [0.6, 0.5])

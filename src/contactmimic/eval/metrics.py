@@ -21,7 +21,8 @@ class Rollout:
     ref_body_pos: np.ndarray  # (T, E, K, 3) reference bodies (re-expressed around the robot)
     pelvis_index: int  # row of the pelvis in the K tracked bodies
     key_torque: np.ndarray  # (T, E) N m at the task's key joint
-    object_pos: np.ndarray | None = None  # (T, E, 3) free objects
+    object_pos: np.ndarray | None = None
+    """(T, E, 3) the free object, or (T, E, K, 3) each of K free objects; None: none."""
     threshold: float = 1.0
 
 
@@ -67,12 +68,14 @@ def mpjpe_cm(r: Rollout) -> np.ndarray:
 
 
 def object_displacement(r: Rollout) -> np.ndarray:
-    """(E,) distance between the object's first and last position of the episode (m)."""
+    """(E,) distance between the free object's first and last position of the episode (m);
+    with several free objects, the largest of their displacements."""
     if r.object_pos is None:
         return np.full(r.alive.shape[1], np.nan)
+    pos = r.object_pos if r.object_pos.ndim == 4 else r.object_pos[:, :, None]
     last = np.maximum(r.alive.sum(0) - 1, 0)
-    end = r.object_pos[last, np.arange(r.alive.shape[1])]
-    return np.linalg.norm(end - r.object_pos[0], axis=-1)
+    end = pos[last, np.arange(r.alive.shape[1])]  # (E, K, 3)
+    return np.linalg.norm(end - pos[0], axis=-1).max(axis=-1)
 
 
 METRICS = {

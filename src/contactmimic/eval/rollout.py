@@ -64,6 +64,7 @@ def run_set(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], name:
     parts = tuple(cmd.part_names.index(p) for p in cmd.clip.metadata["target_parts"])
     alive = torch.ones(env.num_envs, dtype=torch.bool, device=env.device)
     failed = torch.zeros_like(alive)
+    free = env.scene.free_objects  # object displacement: every object contact can move
     rec: dict[str, list[torch.Tensor]] = {k: [] for k in
                                           ("alive", "force", "body", "ref", "tau", "obj")}
     with torch.inference_mode():
@@ -78,7 +79,8 @@ def run_set(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], name:
             rec["body"].append(cmd.robot_body_pos_w.clone())
             rec["ref"].append(cmd.reference_around_robot(tracked)[0])
             rec["tau"].append(env.robot.applied_torque[:, jidx].clone())
-            rec["obj"].append(cmd.object_pose_w[0].clone())
+            if free:
+                rec["obj"].append(torch.stack([o.pos_w for o in free], dim=1))  # (N, K, 3)
             failed |= alive & dones & ~extras["time_outs"]
             alive &= ~dones
             if progress is not None:
@@ -92,4 +94,4 @@ def run_set(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], name:
     return Rollout(dt=env.step_dt, alive=stack("alive"), failed=failed.cpu().numpy(),
                    force=stack("force"), target_parts=parts, body_pos=stack("body"),
                    ref_body_pos=stack("ref"), pelvis_index=pelvis, key_torque=stack("tau"),
-                   object_pos=None if cmd.object.fixed else stack("obj"))
+                   object_pos=stack("obj") if free else None)
