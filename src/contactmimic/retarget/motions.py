@@ -22,7 +22,6 @@ from contactmimic.retarget.motions_chair import (
     step_foot_chair,
 )
 from contactmimic.retarget.motions_table import (
-    box_pose_schedule,
     lean_against_table,
     pick_box_from_table,
     pick_up_box,
@@ -31,7 +30,7 @@ from contactmimic.retarget.motions_table import (
     wipe_whiteboard,
 )
 
-__all__ = ["FEET", "MOTIONS", "STAND", "box_pose_schedule"]
+__all__ = ["FEET", "MOTIONS", "STAND"]
 
 MOTIONS: dict[str, Callable[[], MotionScript]] = {
     "Wipe-Whiteboard": wipe_whiteboard,

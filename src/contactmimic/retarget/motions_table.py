@@ -226,6 +226,8 @@ def pick_up_box() -> MotionScript:
         "box",
         ("surface",),
         ("left_wrist_yaw_link", "right_wrist_yaw_link"),
+        # on the floor until grasped, carried with the hands from 3.2 s to 4.8 s, then held
+        object_heights=((0.0, size / 2), (3.2, size / 2), (4.8, lift_z), (6.6, lift_z)),
     )
 
 
@@ -264,10 +266,3 @@ def pick_box_from_table() -> MotionScript:
         ("left_wrist_yaw_link", "right_wrist_yaw_link"),
         object_heights=((0.0, box_z), (3.0, box_z), (4.4, lift_z), (6.0, lift_z)),
     )
-
-
-def box_pose_schedule(script: MotionScript) -> list[tuple[float, float]]:
-    """(time, box centre height) keyframes of Pick-Up-Box: on the floor until grasped,
-    carried with the hands from 3.2 s to 4.8 s, then held."""
-    size = script.object().parts["surface"][0].size[2]
-    return [(0.0, size), (3.2, size), (4.8, 0.55), (script.duration, 0.55)]

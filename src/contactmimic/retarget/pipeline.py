@@ -66,8 +66,8 @@ def _labels(m: mujoco.MjModel, qpos: np.ndarray, script: MotionScript,
 
 def object_poses(script: MotionScript, num_frames: int) -> np.ndarray | None:
     """(T, 7) pose of a free target object (None for fixed ones): it rides with the hands
-    along ``script.object_heights`` (the box of Pick-Up-Box too); else it stays where it is
-    placed."""
+    along ``script.object_heights`` (the boxes of Pick-Up-Box and Pick-Box-From-Table);
+    else it stays where it is placed."""
     obj = script.object()
     if obj.fixed:
         return None
@@ -75,22 +75,6 @@ def object_poses(script: MotionScript, num_frames: int) -> np.ndarray | None:
     if script.object_heights:
         times = np.arange(num_frames) / script.fps
         poses[:, 2] = _min_jerk_track(list(script.object_heights), times)
-    elif script.name == "Pick-Up-Box":
-        from contactmimic.retarget.motions import box_pose_schedule
-
-        sched = box_pose_schedule(script)
-        times = np.arange(num_frames) / script.fps
-        z = np.empty(num_frames)
-        for i, t in enumerate(times):
-            j = max(
-                0,
-                min(
-                    int(np.searchsorted([s[0] for s in sched], t, side="right")) - 1, len(sched) - 2
-                ),
-            )
-            (t0, z0), (t1, z1) = sched[j], sched[j + 1]
-            z[i] = z0 + float(min_jerk(np.array((t - t0) / (t1 - t0)))) * (z1 - z0)
-        poses[:, 2] = z - obj.parts["surface"][0].size[2] + obj.pos[2]
     return poses
 
 
