@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 import torch
 
-from contactmimic.envs.rl_env import env_scene
 from contactmimic.motion.clip import MotionClip as Clip
 from contactmimic.motion.clip import load_clip
 from contactmimic.motion.far_variants import FAR_INFLATIONS_M, far_clip_stem
@@ -42,7 +41,7 @@ FRAMES = 24  # frames per clip evaluated (worlds of one simulator)
 
 @cache
 def _scene(task: str) -> mujoco.MjModel:
-    return compile_scene(env_scene(get_task(task).env_cfg()))
+    return compile_scene(get_task(task).env_cfg().scene)
 
 
 def _clip(stem: str) -> Clip:

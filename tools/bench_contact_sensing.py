@@ -23,7 +23,7 @@ from pathlib import Path
 from contactmimic.bench.timing import device_name, timed
 from contactmimic.cli.args import Parser, count
 from contactmimic.cli.common import default_warp_cache
-from contactmimic.envs.rl_env import env_contact_slots, env_scene
+from contactmimic.envs.rl_env import env_contact_slots
 from contactmimic.registry import get_task
 from contactmimic.sim.contact_reduction import attach_reducer
 from contactmimic.sim.contact_sensors import contact_sensor_editor
@@ -44,7 +44,7 @@ def main() -> None:
 
     device = resolve_device(args.device)
     cfg = get_task(args.task).env_cfg()
-    scene = env_scene(cfg)
+    scene = cfg.scene
     pairs = tuple(cfg.contact_pairs)
     if cfg.object is not None:
         from contactmimic.sim.object_contacts import object_contact_pairs

@@ -33,13 +33,8 @@ from contactmimic.sim.contact_sensors import ContactSensorView, contact_pair_slo
 from contactmimic.sim.entities import Scene
 from contactmimic.sim.object_view import ObjectView
 from contactmimic.sim.robot import RobotView
-from contactmimic.sim.scene import SceneCfg, compile_scene
+from contactmimic.sim.scene import compile_scene
 from contactmimic.sim.simulator import SimCfg, Simulator, resolve_device
-
-
-def env_scene(cfg: EnvCfg) -> SceneCfg:
-    """The scene an env of ``cfg`` simulates (the robot, the floor, its objects)."""
-    return cfg.scene
 
 
 def env_contact_slots(mjm: mujoco.MjModel, cfg: EnvCfg) -> list[ContactSlot]:
@@ -61,7 +56,7 @@ class ManagerBasedRLEnv(VecEnv):
         self.device = resolve_device(device)
         torch.manual_seed(cfg.seed)
 
-        self.mj_model = compile_scene(env_scene(cfg))
+        self.mj_model = compile_scene(cfg.scene)
         cfg.sim.decimation = max(1, cfg.sim.decimation)
         self.sim = Simulator(self.mj_model, num_envs, self.device, self._sim_cfg())
         # One reduction of the contact buffer per step serves the pair and object views.

@@ -133,10 +133,9 @@ def cmd_clip_path(env: ManagerBasedRLEnv) -> str:
 def write_scene_xml(env: ManagerBasedRLEnv, path: Path) -> Path:
     """The env's scene (robot, floor, object at its compiled pose, nominal physics: no
     start-up randomisation) as one self-contained MJCF file."""
-    from contactmimic.envs.rl_env import env_scene
     from contactmimic.sim.scene import build_scene_spec
 
-    spec = build_scene_spec(env_scene(env.cfg))
+    spec = build_scene_spec(env.cfg.scene)
     spec.compile()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

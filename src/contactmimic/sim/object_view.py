@@ -15,8 +15,8 @@ read and move the object only through it, never through simulator addresses. Wri
 need no host sync and can be captured in a CUDA graph.
 
 Contact axes: rows are the robot's contact bodies (``RobotCfg.contact_bodies``), columns
-the object's parts in definition order. A clip's labels must use the same axes;
-``check_label_axes`` says which one differs.
+the object's parts in definition order; ``sim/entities.py::SceneContacts`` lays the objects
+of a scene side by side and checks a clip's label axes against them.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from typing import Literal
 
 import torch
 
-from contactmimic.errors import ClipFormatError, ContactMimicError
+from contactmimic.errors import ContactMimicError
 from contactmimic.objects.distance import build_part_geometry
 from contactmimic.objects.mjcf import (
     free_joint_name,
@@ -168,19 +168,3 @@ class ObjectView:
             return self._geometry_distance.value
         raise ContactMimicError(
             f"unknown distance kind '{kind}'; use one of {', '.join(DISTANCE_KINDS)}")
-
-    def check_label_axes(
-        self, body_names: Sequence[str], part_names: Sequence[str], source: str
-    ) -> None:
-        """Raise one ``ClipFormatError`` line when labels of ``source`` (a clip) do not
-        share this object's axes: its contact bodies (rows) and its parts (columns)."""
-        for axis, theirs, ours, owner in (
-            ("contact bodies", tuple(body_names), self.contact_bodies,
-             "the robot (RobotCfg.contact_bodies)"),
-            ("object parts", tuple(part_names), self.part_names, f"object '{self.name}'"),
-        ):
-            if theirs != ours:
-                raise ClipFormatError(
-                    f"{source}: label {axis} {list(theirs)} do not match those of {owner} "
-                    f"{list(ours)}; regenerate the clip (tools/make_clips.py) for this robot "
-                    "and object")
