@@ -237,6 +237,15 @@ def test_shipped_policy_plays_and_evaluates(contact_run: Path, tmp_path: Path) -
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     result = json.loads((tmp_path / "eval" / "results.json").read_text())
     assert result["obs_noise"] is False and result["trained"]["iterations"] == 2
+    page = tmp_path / "docs" / "results.md"  # the results page over every shipped folder
+    proc = run("contactmimic.cli.eval", "--all", str(tmp_path / "policies"), "--episodes", "2",
+               "--max-steps", "10", "--device", "cpu", "--results-md", str(page))
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    text = page.read_text()
+    assert "## Sit-And-Squat\n" in text and "2 PPO iterations" in text
+    assert "The paper:" in text and "| near + on | 0.53 ± 0.51 | 1.28 |" in text
+    assert "### Contact control" in text and "### Against the paper's direction" in text
+    assert (out / "eval" / "results.json").is_file()
     line = one_error_line(run("contactmimic.cli.play", "--policy", str(tmp_path / "nowhere")))
     assert "no policy.pt there" in line
 
