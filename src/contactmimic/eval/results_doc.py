@@ -192,7 +192,8 @@ def results_page(results: list[Result], md_path: Path) -> str:
         kp, na = by_task.get(f"{motion}-Keypoint-Only"), by_task.get(f"{motion}-No-Aug")
         t = ours["trained"]
         text += (f"## {motion}\n\nCheckpoint `{Path(ours['checkpoint']).name}`: "
-                 f"{t['iterations']} PPO iterations, {t['num_envs']} envs on {t['device']}; "
+                 f"{t['iterations']} PPO iteration{'' if t['iterations'] == 1 else 's'}, "
+                 f"{t['num_envs']} envs on {t['device']}; "
                  f"{ours['episodes']} episodes per set.\n\n{controllability_table(ours)}\n\n")
         if p:
             text += f"The paper:\n\n{paper_table(p)}\n\n"
