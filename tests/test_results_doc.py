@@ -40,7 +40,7 @@ def test_paper_figures_are_the_appendix_ones() -> None:
     assert (p.sets["near_on"].impulse[0], p.sets["near_off"].impulse[0]) == (2.18, 0.05)
     assert p.sets["far_on"].contact_bodies[0] == 0.81 and p.sets["near_on"].ref == 1.28
     assert p.ours_mpjpe == (5.6, 1.6) and p.beyondmimic["contact_bodies"] == (0.12, 0.24)
-    assert p.no_aug["near_off/contact_bodies"] == (0.46, 0.46)
+    assert p.no_aug["near_off"].contact_bodies == (0.46, 0.46)
     assert PAPER["Pick-Up-Box"].key == "displacement"
     assert len(PAPER) == 10 and all(set(m.sets) == set(SETS) for m in PAPER.values())
     assert paper_motion("Sit-And-Squat-No-Aug") is p

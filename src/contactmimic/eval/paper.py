@@ -18,12 +18,18 @@ Stat = tuple[float, float]
 
 
 @dataclass(frozen=True)
-class PaperSet:
-    """One row of the controllability table."""
+class PaperContact:
+    """Contact bodies and impulse per step of one trajectory set."""
 
     contact_bodies: Stat
-    ref: float
     impulse: Stat
+
+
+@dataclass(frozen=True)
+class PaperSet(PaperContact):
+    """One row of the controllability table."""
+
+    ref: float
     key: Stat  # key-joint torque (N m), or object displacement (m) for free objects
 
 
@@ -33,17 +39,20 @@ class PaperMotion:
     key: str  # the paper's key joint ("hip", "waist pitch", ...) or "displacement"
     beyondmimic: dict[str, Stat | None]  # near + on: contact_bodies, impulse, disp, mpjpe
     ours_mpjpe: Stat
-    no_aug: dict[str, Stat]  # near_on / near_off contact bodies and impulse
+    no_aug: dict[str, PaperContact]  # near_on and near_off of the No-Aug ablation
 
 
 def _sets(*rows: tuple[Stat, float, Stat, Stat]) -> dict[str, PaperSet]:
-    names = ("near_on", "far_off", "near_off", "far_on")  # the paper's T_A..T_D order
-    return {n: PaperSet(*row) for n, row in zip(names, rows, strict=True)}
+    """Rows as the paper prints them: (contact bodies, Ref, impulse, key), T_A..T_D."""
+    names = ("near_on", "far_off", "near_off", "far_on")
+    return {n: PaperSet(contact_bodies=bodies, impulse=impulse, ref=ref, key=key)
+            for n, (bodies, ref, impulse, key) in zip(names, rows, strict=True)}
 
 
-def _no_aug(bodies_on: Stat, bodies_off: Stat, imp_on: Stat, imp_off: Stat) -> dict[str, Stat]:
-    return {"near_on/contact_bodies": bodies_on, "near_off/contact_bodies": bodies_off,
-            "near_on/impulse": imp_on, "near_off/impulse": imp_off}
+def _no_aug(bodies_on: Stat, bodies_off: Stat, imp_on: Stat, imp_off: Stat
+            ) -> dict[str, PaperContact]:
+    return {"near_on": PaperContact(bodies_on, imp_on),
+            "near_off": PaperContact(bodies_off, imp_off)}
 
 
 def _bm(bodies: Stat, impulse: Stat, mpjpe: Stat, disp: Stat | None = None

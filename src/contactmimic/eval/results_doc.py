@@ -11,7 +11,14 @@ import os
 from pathlib import Path
 from typing import Any
 
-from contactmimic.eval.paper import PaperMotion, Stat, base_motion, paper_motion
+from contactmimic.eval.paper import (
+    PaperContact,
+    PaperMotion,
+    PaperSet,
+    Stat,
+    base_motion,
+    paper_motion,
+)
 from contactmimic.eval.report import SET_LABELS, arrow_plots, controllability_table
 
 Result = dict[str, Any]
@@ -19,6 +26,17 @@ Result = dict[str, Any]
 
 def _mean(r: Result, s: str, key: str) -> float:
     return float(r["sets"][s][key]["mean"])
+
+
+def _diff(r: Result, on: str, off: str, key: str) -> float:
+    """Our mean of ``key`` in set ``on`` minus that in set ``off``."""
+    return _mean(r, on, key) - _mean(r, off, key)
+
+
+def _paper_diff(sets: dict[str, PaperSet] | dict[str, PaperContact], on: str, off: str,
+                attr: str) -> float:
+    """The paper's mean of ``attr`` in set ``on`` minus that in set ``off``."""
+    return float(getattr(sets[on], attr)[0] - getattr(sets[off], attr)[0])
 
 
 def _stat(v: Stat | float | None, digits: int = 2) -> str:
@@ -108,15 +126,11 @@ def ablation_table(ours: Result, no_aug: Result, p: PaperMotion | None) -> str:
         rows.append(f"| {name} | {v[0]:.2f} | {v[1]:.2f} | {v[2]:.2f} | {v[3]:.2f} | "
                     f"{_ratio(v[0], v[1])} |")
     if p:
-        us, na = p.sets, p.no_aug
-        paper_rows = {
-            "paper: Ours": (us["near_on"].contact_bodies, us["near_off"].contact_bodies,
-                            us["near_on"].impulse, us["near_off"].impulse),
-            "paper: No-Aug": (na["near_on/contact_bodies"], na["near_off/contact_bodies"],
-                              na["near_on/impulse"], na["near_off/impulse"])}
-        for name, (b_on, b_off, i_on, i_off) in paper_rows.items():
-            rows.append(f"| {name} | {_stat(b_on)} | {_stat(b_off)} | {_stat(i_on)} | "
-                        f"{_stat(i_off)} | {_ratio(b_on[0], b_off[0])} |")
+        for name, sets in (("paper: Ours", p.sets), ("paper: No-Aug", p.no_aug)):
+            on, off = sets["near_on"], sets["near_off"]
+            rows.append(f"| {name} | {_stat(on.contact_bodies)} | {_stat(off.contact_bodies)} | "
+                        f"{_stat(on.impulse)} | {_stat(off.impulse)} | "
+                        f"{_ratio(on.contact_bodies[0], off.contact_bodies[0])} |")
     return "\n".join(rows)
 
 
@@ -141,31 +155,24 @@ def direction_findings(ours: Result, p: PaperMotion | None, keypoint_only: Resul
         out.append(f"{what}: ours {word[a]} ({ours_d:+.2f}), paper {word[b]} "
                    f"({paper_d:+.2f}): {verdict}.")
 
-    ps = p.sets if p else None
     for key, label, tol, attr in (("contact_bodies", "contact bodies", 0.02, "contact_bodies"),
                                   ("contact_impulse_Ns", "impulse per step", 0.01, "impulse")):
-        d = _mean(ours, "near_on", key) - _mean(ours, "near_off", key)
-        pd = getattr(ps["near_on"], attr)[0] - getattr(ps["near_off"], attr)[0] if ps else None
-        compare(f"Same keypoints, label on minus off, {label}", d, pd, tol)
-        d = _mean(ours, "far_on", key) - _mean(ours, "far_off", key)
-        pd = getattr(ps["far_on"], attr)[0] - getattr(ps["far_off"], attr)[0] if ps else None
-        compare(f"Far keypoints, label on minus off, {label}", d, pd, tol)
+        for keypoints, on, off in (("Same", "near_on", "near_off"), ("Far", "far_on", "far_off")):
+            compare(f"{keypoints} keypoints, label on minus off, {label}",
+                    _diff(ours, on, off, key),
+                    _paper_diff(p.sets, on, off, attr) if p else None, tol)
     if keypoint_only is not None:
         d = _mean(ours, "near_on", "contact_bodies") - _mean(keypoint_only, "near_on",
                                                              "contact_bodies")
-        pd = (ps["near_on"].contact_bodies[0] - p.beyondmimic["contact_bodies"][0]  # type: ignore[index]
-              if p and ps else None)
+        bm = p.beyondmimic["contact_bodies"] if p else None
+        pd = p.sets["near_on"].contact_bodies[0] - bm[0] if p and bm else None
         compare("Near + on contact bodies, ours minus the keypoint-only tracker", d, pd, 0.02)
     if no_aug is not None:
-        def gap(r: Result) -> float:
-            return _mean(r, "near_on", "contact_bodies") - _mean(r, "near_off", "contact_bodies")
-        pd = None
-        if p and ps:
-            na_on, na_off = p.no_aug["near_on/contact_bodies"], p.no_aug["near_off/contact_bodies"]
-            pd = ((ps["near_on"].contact_bodies[0] - ps["near_off"].contact_bodies[0])
-                  - (na_on[0] - na_off[0]))
-        compare("On-off gap in contact bodies, ours minus No-Aug", gap(ours) - gap(no_aug), pd,
-                0.02)
+        d = (_diff(ours, "near_on", "near_off", "contact_bodies")
+             - _diff(no_aug, "near_on", "near_off", "contact_bodies"))
+        pd = (_paper_diff(p.sets, "near_on", "near_off", "contact_bodies")
+              - _paper_diff(p.no_aug, "near_on", "near_off", "contact_bodies")) if p else None
+        compare("On-off gap in contact bodies, ours minus No-Aug", d, pd, 0.02)
     return out
 
 
