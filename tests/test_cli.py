@@ -313,6 +313,15 @@ def test_count_options_are_checked_before_anything_is_written(
     assert not (tmp_path / "logs").exists()
 
 
+def test_results_md_needs_all_and_a_file(tmp_path: Path) -> None:
+    """Checked before any run is evaluated: without --all, or naming a folder."""
+    line = one_error_line(run("contactmimic.cli.eval", "--results-md", str(tmp_path / "r.md")))
+    assert "add --all" in line
+    line = one_error_line(run("contactmimic.cli.eval", "--all", str(tmp_path), "--results-md",
+                              str(tmp_path)))
+    assert "is a folder" in line and "docs/results.md" in line
+
+
 def test_tool_counts_are_checked_too() -> None:
     for tool, option, value in (("import_humoto.py", "--max-frames", "0"),
                                 ("bench_env.py", "--num-envs", "0"),

@@ -115,6 +115,12 @@ def main() -> int:
     from contactmimic.eval.report import comparison_table, controllability_table, write_outputs
     from contactmimic.rl.policy_loader import latest_checkpoint, policy_file
 
+    if args.results_md and not args.all:
+        raise CheckpointError("--results-md writes the page of `--all RUNS_DIR`; add --all "
+                              "(e.g. cm-eval --all policies/ --results-md docs/results.md)")
+    if args.results_md and Path(args.results_md).is_dir():
+        raise CheckpointError(f"--results-md {args.results_md} is a folder; give the Markdown "
+                              "file to write, e.g. docs/results.md")
     if args.all:
         runs = sorted(p.parent for p in Path(args.all).rglob("run.json"))
         ckpts = [c for c in (latest_checkpoint(r) for r in runs) if c is not None]
