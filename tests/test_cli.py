@@ -214,6 +214,49 @@ def test_play_contact_override(contact_run: Path) -> None:
                               str(contact_run / "model_1.pt"), "--device", "cpu", "--steps",
                               "5", "--contact", "on", "--contact-bodies", "nose"))
     assert "unknown contact bodies ['nose']" in line
+    line = one_error_line(run("contactmimic.cli.play", "--checkpoint",
+                              str(contact_run / "model_1.pt"), "--device", "cpu", "--steps",
+                              "5", "--keypoints", "far"))
+    assert "Sit-And-Squat has no far keypoints" in line and "--contact off" in line
+    line = one_error_line(run("contactmimic.cli.play", "--checkpoint",
+                              str(contact_run / "model_1.pt"), "--augment", "--remove-object"))
+    assert "--augment draws the keypoints and the object per episode" in line
+
+
+@pytest.fixture(scope="module")
+def pick_box_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    log_dir = tmp_path_factory.mktemp("pick_box_runs")
+    proc = run("contactmimic.cli.train", "--task", "Pick-Box-From-Table", "--num-envs", "2",
+               "--max-iterations", "1", "--device", "cpu", "--log-dir", str(log_dir))
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    (run_dir,) = (log_dir / "pick_box_from_table").iterdir()
+    return run_dir
+
+
+def test_pick_box_from_table_plays_and_evaluates(pick_box_run: Path, tmp_path: Path) -> None:
+    """The two-entity task as a user runs it: a video of the clip from its first frame (the
+    box standing on the table there: tests/test_playback.py), the far keypoints and the
+    removed objects, and an evaluation that reports the free box's displacement."""
+    import imageio.v2 as imageio
+
+    ckpt = str(pick_box_run / "model_0.pt")
+    video = tmp_path / "pick.mp4"
+    proc = run("contactmimic.cli.play", "--checkpoint", ckpt, "--device", "cpu", "--steps",
+               "10", "--video", str(video))
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    frames = [frame for frame in imageio.get_reader(str(video))]
+    assert len(frames) == 10 and frames[0].std() > 5.0
+    for extra in (["--keypoints", "far"], ["--remove-object"], ["--augment"]):
+        proc = run("contactmimic.cli.play", "--checkpoint", ckpt, "--device", "cpu",
+                   "--steps", "3", *extra)
+        assert proc.returncode == 0, [*extra, proc.stderr[-2000:]]
+    out = tmp_path / "eval"
+    proc = run("contactmimic.cli.eval", "--checkpoint", ckpt, "--episodes", "2", "--max-steps",
+               "10", "--device", "cpu", "--out", str(out))
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    result = json.loads((out / "results.json").read_text())
+    for metrics in result["sets"].values():
+        assert metrics["object_displacement_m"]["mean"] >= 0.0
 
 
 def test_shipped_policy_plays_and_evaluates(contact_run: Path, tmp_path: Path) -> None:

@@ -29,6 +29,15 @@ def build_parser() -> argparse.ArgumentParser:
                    "force the task's contact labels on / off (contact tasks)")
     p.add_argument("--contact-bodies", nargs="*", default=None,
                    help="bodies the --contact override applies to (default: the task's bodies)")
+    p.add_argument("--keypoints", choices=("near", "far"), default="near",
+                   help="contact tasks: follow the clip's keypoints or those of its far "
+                   "(inflated-geometry) variant, whose task labels are off (default: near)")
+    p.add_argument("--remove-object", action="store_true",
+                   help="contact tasks: the object out of reach, every label off")
+    p.add_argument("--augment", action="store_true",
+                   help="start episodes as training does (sampled frames, object removal, "
+                   "far keypoints and label flips drawn per episode) instead of every "
+                   "episode at the clip's first frame on the chosen keypoints")
     p.add_argument("--viewer", action="store_true",
                    help="serve a live web viewer of one world with contact controls instead "
                    "of a fixed number of steps")
@@ -52,7 +61,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main() -> int:
-    args = build_parser().parse_args()
+    parser = build_parser()
+    args = parser.parse_args()
+    if args.augment and (args.keypoints == "far" or args.remove_object):
+        parser.error("--augment draws the keypoints and the object per episode; leave out "
+                     "--keypoints far and --remove-object")
+    if args.viewer and (args.augment or args.keypoints == "far" or args.remove_object):
+        parser.error("the viewer chooses keypoints and object on its page; leave out "
+                     "--keypoints, --remove-object and --augment with --viewer")
     if args.viewer:  # before the minutes of loading: a taken port is reported at once
         from contactmimic.viewer.server import check_port_free
 
@@ -96,12 +112,11 @@ def main() -> int:
         return serve_policy(PolicySession(env, policy), f"cm-play {spec.name}", args.host,
                             args.port)
 
-    recorder = None
-    if args.video:
-        from contactmimic.cli.video import VideoRecorder, contact_markers, reference_markers
+    from contactmimic.rl.playback import ClipPlayback, PlayTrajectory
 
-        recorder = VideoRecorder(env, Path(args.video))
-    obs = env.reset()
+    playback = None if args.augment else ClipPlayback(
+        env, PlayTrajectory(far=args.keypoints == "far", removed=args.remove_object), spec.name)
+    obs = env.reset() if playback is None else playback.start()
     command = env.command_manager.get_term("motion")
     if args.contact != "clip" or args.contact_bodies:
         if not isinstance(command, ContactMotionCommand):
@@ -110,7 +125,12 @@ def main() -> int:
         bodies = args.contact_bodies or command.clip.metadata.get("target_bodies")
         value = None if args.contact == "clip" else float(args.contact == "on")
         command.set_contact_override(value, bodies)
-        obs = env.get_observations()
+        obs = env.refresh_observations()  # the first action sees the forced label
+    recorder = None
+    if args.video:  # after the start: the camera is placed from the robot's first pose
+        from contactmimic.cli.video import VideoRecorder, contact_markers, reference_markers
+
+        recorder = VideoRecorder(env, Path(args.video))
     total = torch.zeros(args.num_envs, device=env.device)
     from contactmimic.utils.progress import progress_bar
 
@@ -118,8 +138,10 @@ def main() -> int:
                                               quiet=args.quiet or recorder is None) as bar:
         for _ in range(args.steps):
             actions = policy(obs)
-            obs, rew, _, _ = env.step(actions)
+            obs, rew, dones, _ = env.step(actions)
             total += rew
+            if playback is not None:
+                obs = playback.after_step(obs, dones)
             if recorder is not None:
                 recorder.capture(reference_markers(env) + contact_markers(env))
             bar.update(1)

@@ -18,6 +18,7 @@ from contactmimic.envs.episode_start import start_episodes
 from contactmimic.errors import ContactMimicError
 from contactmimic.mdp.contact_command import ContactMotionCommand
 from contactmimic.mdp.motion_command import MotionCommand
+from contactmimic.rl.playback import PlayTrajectory, clip_start
 from contactmimic.rl.policy_loader import PlaySettings, load_policy
 
 if TYPE_CHECKING:
@@ -149,15 +150,7 @@ class PolicySession:
     def restart(self) -> None:
         """Frame 0, exactly on the reference, with the current keypoints, object and
         contact commands."""
-        cmd = self.command
-
-        def place(worlds: torch.Tensor) -> None:
-            if self._contact is not None:
-                self._contact.start_episode(worlds, 0, far=self.far, flip=False,
-                                            removed=self.removed)
-            else:
-                cmd.start_at(worlds, 0)
-
+        place = clip_start(self.env, PlayTrajectory(far=self.far, removed=self.removed))
         self.obs = start_episodes(self.env, place)  # the first action sees this state
 
     def step(self) -> bool:
