@@ -9,7 +9,7 @@ from typing import Any
 
 import pytest
 
-from contactmimic.eval.paper import PAPER, base_motion, paper_motion
+from contactmimic.eval.paper import PAPER, base_motion, paper_key_joint, paper_motion
 from contactmimic.eval.results_doc import direction_findings, results_page
 
 SETS = ("near_on", "far_off", "near_off", "far_on")
@@ -25,6 +25,7 @@ def _result(task: str, bodies: dict[str, float], impulse: dict[str, float],
                 "mpjpe_cm": stat(5.0), "object_displacement_m": stat(float("nan")),
                 "failure_rate": stat(0.05 if s != "far_on" else 0.25)} for s in SETS}
     return {"task": task, "checkpoint": str(checkpoint), "episodes": 16,
+            "key_joint": "left_hip_pitch_joint",
             "trained": {"iterations": 1000, "num_envs": 4096, "device": "cuda"},
             "sets": sets, "ref_contact_bodies": {s: 1.2 for s in SETS}}
 
@@ -64,6 +65,7 @@ def test_results_page_puts_the_paper_beside_ours(tmp_path: Path) -> None:
     md = tmp_path / "docs" / "results.md"
     page = results_page(results, md)
     assert page.count("## Sit-And-Squat\n") == 1  # the baselines are inside their motion
+    assert "key torque at `left_hip_pitch_joint` (the paper's: hip)." in page
     assert "0.53 ± 0.51 | 1.28 | 2.18 ± 2.22 | 19.00 ± 7.50" in page  # the paper's near + on
     # on/off ratios by hand: ours 0.60 / 0.10 = 6.0x, 2.0 / 0.1 = 20.0x; the paper's
     # 0.53 / 0.08 = 6.6x, 2.18 / 0.05 = 43.6x; near + on / Ref 0.60 / 1.2 = 0.5x
@@ -81,6 +83,21 @@ def test_results_page_puts_the_paper_beside_ours(tmp_path: Path) -> None:
         "arrows_key_joint_torque_Nm.png"]
     assert "](results/Sit-And-Squat/arrows_contact_bodies.png)" in page
     assert "does not match" not in page  # every difference points the paper's way
+
+
+def test_every_motion_reports_the_torque_of_the_paper_key_joint() -> None:
+    """cm-eval's key torque is read beside the paper's: the same joint (its "hip" is the
+    left hip pitch, as its "L hip pitch"); the free-object motions report displacement."""
+    from contactmimic.registry import get_task
+
+    assert paper_key_joint("Sit-And-Squat-No-Aug") == "left_hip_pitch_joint"
+    assert paper_key_joint("Sit-On-Table") == "waist_roll_joint"
+    assert paper_key_joint("Pick-Up-Box") is None and paper_key_joint("Pick-Box-From-Table") is None
+    for motion in PAPER:
+        joint = paper_key_joint(motion)
+        if joint is not None:
+            for task in (motion, f"{motion}-Keypoint-Only", f"{motion}-No-Aug"):
+                assert get_task(task).info["key_joint"] == joint, task
 
 
 @pytest.mark.parametrize(("on", "off", "verdict"), [

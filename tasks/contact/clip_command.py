@@ -174,6 +174,6 @@ def make_contact_clip_env_cfg(
 
 
 def key_joint_for(target_bodies: list[str]) -> str:
-    """The key joint (cm-eval) of a target: by its first body, as the ten tasks choose."""
+    """The key joint (cm-eval) of a target, by its first body (``KEY_JOINTS``)."""
     return KEY_JOINTS.get(target_bodies[0], "waist_pitch_joint") if target_bodies else (
         "waist_pitch_joint")

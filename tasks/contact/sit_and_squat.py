@@ -9,7 +9,7 @@ SIT_AND_SQUAT = MotionSettings(
     clip=clip_path("sit_and_squat"),
     far_clip=None,
     mode="balanced",
-    key_joint="left_knee_joint",
+    key_joint="left_hip_pitch_joint",
 )
 """The motion's settings, importable: ``dataclasses.replace(SIT_AND_SQUAT, p_flip=0.3)``."""
 

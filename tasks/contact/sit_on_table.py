@@ -14,7 +14,7 @@ SIT_ON_TABLE = MotionSettings(
     clip=clip_path("sit_on_table"),
     far_clip=far_clips("sit_on_table"),
     mode="balanced",
-    key_joint="left_hip_pitch_joint",
+    key_joint="waist_roll_joint",
     p_remove=0.0,
 )
 """The motion's settings, importable: ``dataclasses.replace(SIT_ON_TABLE, p_flip=0.3)``."""

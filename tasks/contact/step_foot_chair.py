@@ -14,7 +14,7 @@ STEP_FOOT_CHAIR = MotionSettings(
     clip=clip_path("step_foot_chair"),
     far_clip=far_clips("step_foot_chair"),
     mode="balanced",
-    key_joint="right_knee_joint",
+    key_joint="left_hip_pitch_joint",
 )
 """The motion's settings, importable: ``dataclasses.replace(STEP_FOOT_CHAIR, p_flip=0.3)``."""
 

@@ -201,7 +201,10 @@ def results_page(results: list[Result], md_path: Path) -> str:
         text += (f"## {motion}\n\nCheckpoint `{Path(ours['checkpoint']).name}`: "
                  f"{t['iterations']} PPO iteration{'' if t['iterations'] == 1 else 's'}, "
                  f"{t['num_envs']} envs on {t['device']}; "
-                 f"{ours['episodes']} episodes per set.\n\n{controllability_table(ours)}\n\n")
+                 f"{ours['episodes']} episodes per set; key torque at "
+                 f"`{ours.get('key_joint', '?')}`"
+                 + (f" (the paper's: {p.key})" if p and p.key != "displacement" else "")
+                 + f".\n\n{controllability_table(ours)}\n\n")
         if p:
             text += f"The paper:\n\n{paper_table(p)}\n\n"
         text += f"### Contact control\n\n{on_off_table(ours, p)}\n\n"
