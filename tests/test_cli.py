@@ -275,6 +275,9 @@ def test_shipped_policy_plays_and_evaluates(contact_run: Path, tmp_path: Path) -
     assert (out / "policy.onnx").stat().st_size > 10_000
     meta = json.loads((out / "run.json").read_text())
     assert meta["task"] == "Sit-And-Squat" and meta["iterations"] == 2
+    assert (out / "curve.md").read_text().startswith(
+        "# Sit-And-Squat: training curve\n\n`model_1.pt`: 2 PPO iterations of the 2 asked for "
+        "(2 envs on cpu)")
     proc = run("contactmimic.cli.eval", "--policy", str(out), "--episodes", "2",
                "--max-steps", "10", "--device", "cpu", "--out", str(tmp_path / "eval"))
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]

@@ -75,9 +75,13 @@ def curve_table(scalars: Scalars, tags: Sequence[str], every: int) -> str:
 
 
 def run_curve(run_dir: Path, every: int = 50, tags: Sequence[str] = DEFAULT_TAGS,
-              per_step: bool = False) -> tuple[str, Scalars]:
-    """The Markdown curve of a run folder and the series it shows."""
+              per_step: bool = False, last: int | None = None) -> tuple[str, Scalars]:
+    """The Markdown curve of a run folder and the series it shows, up to iteration ``last``
+    (a shipped checkpoint's; None: the whole run)."""
     scalars = load_scalars(run_dir)
+    if last is not None:
+        scalars = {t: [(s, v) for s, v in series if s <= last] for t, series in scalars.items()}
+        scalars = {t: series for t, series in scalars.items() if series}
     if not scalars:
         raise ContactMimicError(f"no scalars found in {run_dir}; pass a cm-train run folder")
     if per_step:

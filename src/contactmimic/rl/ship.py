@@ -56,7 +56,7 @@ def ship_run(run_dir: Path, checkpoint: Path | None = None, out: Path | None = N
             shutil.copy(run_dir / name, out / name)
     if keep_resume and (run_dir / RESUME_FILE).is_file():
         shutil.copy(run_dir / RESUME_FILE, out / RESUME_FILE)
-    write_curve(run_dir, out / "curve.md")
+    write_curve(run_dir, out / "curve.md", run)
     export_shipped_onnx(out)
     return out, run
 
@@ -79,15 +79,23 @@ def ship_clip(clip: Path, out: Path) -> str:
     return f"clip/{clip.name}"
 
 
-def write_curve(run_dir: Path, path: Path) -> None:
-    """The run's curve every 100 iterations; a run without events gets none."""
+def write_curve(run_dir: Path, path: Path, run: dict) -> None:
+    """The run's curve every 100 iterations up to the shipped checkpoint, under a line
+    saying what was shipped (iterations, worlds, device, how the run ended); a run without
+    events gets none."""
     from contactmimic.eval.training_curve import run_curve
 
+    iterations = int(run["iterations"])
     try:
-        table, _ = run_curve(run_dir, every=100)
+        table, _ = run_curve(run_dir, every=100, last=iterations - 1)
     except ContactMimicError:
         return
-    path.write_text(table)
+    ended = f", stopped by {run['interrupted']}" if run.get("interrupted") else ""
+    of_max = f" of the {run['max_iterations']} asked for" if run.get("max_iterations") else ""
+    head = (f"# {run['task']}: training curve\n\n`{run['checkpoint']}`: {iterations} PPO "
+            f"iterations{of_max} ({run.get('num_envs', '?')} envs on "
+            f"{run.get('device', '?')}{ended}); the rows stop at the shipped iteration.\n\n")
+    path.write_text(head + table)
 
 
 def export_shipped_onnx(out: Path) -> Path:
