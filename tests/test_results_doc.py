@@ -54,7 +54,8 @@ def test_results_page_puts_the_paper_beside_ours(tmp_path: Path) -> None:
     for task in ("Sit-And-Squat", "Sit-And-Squat-Keypoint-Only", "Sit-And-Squat-No-Aug"):
         (policies / task).mkdir(parents=True)
     (policies / "Sit-And-Squat" / "deploy").mkdir()
-    (policies / "Sit-And-Squat" / "deploy" / "deploy.md").write_text("| deploy row |\n")
+    (policies / "Sit-And-Squat" / "deploy" / "deploy.md").write_text(
+        "# Deploy check: Sit-And-Squat\n\n| deploy row |\n")
     results = [
         _result("Sit-And-Squat", _on_off(0.60, 0.10), _on_off(2.0, 0.1),
                 policies / "Sit-And-Squat" / "policy.pt"),
@@ -76,7 +77,8 @@ def test_results_page_puts_the_paper_beside_ours(tmp_path: Path) -> None:
     assert "| contact bodies | 0.15 | 0.60 | 0.12 ± 0.24 | 0.53 ± 0.51 |" in page
     assert "| No-Aug | 0.50 | 0.40 | 1.50 | 1.20 | 1.2x |" in page
     assert "| paper: No-Aug | 0.47 ± 0.50 | 0.46 ± 0.46 |" in page
-    assert "| deploy row |" in page
+    assert "### Deploy check\n\n`cm-deploy-check --policy " in page and "| deploy row |" in page
+    assert "\n# Deploy check" not in page  # the check's own title is not a page title
     plots = md.parent / "results" / "Sit-And-Squat"
     assert sorted(p.name for p in plots.glob("*.png")) == [
         "arrows_contact_bodies.png", "arrows_contact_impulse_Ns.png",

@@ -157,8 +157,9 @@ def direction_findings(ours: Result, p: PaperMotion | None, keypoint_only: Resul
 
     for key, label, tol, attr in (("contact_bodies", "contact bodies", 0.02, "contact_bodies"),
                                   ("contact_impulse_Ns", "impulse per step", 0.01, "impulse")):
-        for keypoints, on, off in (("Same", "near_on", "near_off"), ("Far", "far_on", "far_off")):
-            compare(f"{keypoints} keypoints, label on minus off, {label}",
+        for sets, on, off in (("Same keypoints", "near_on", "near_off"),
+                              ("Far sets", "far_on", "far_off")):
+            compare(f"{sets}, label on minus off, {label}",
                     _diff(ours, on, off, key),
                     _paper_diff(p.sets, on, off, attr) if p else None, tol)
     if keypoint_only is not None:
@@ -181,8 +182,9 @@ def _deploy_section(checkpoint: Path) -> str:
     md = checkpoint.parent / "deploy" / "deploy.md"
     if not md.is_file():
         return ""
-    return (f"Deploy check (`cm-deploy-check --policy {checkpoint.parent}`, plain MuJoCo, "
-            "ONNX policy):\n\n" + md.read_text().strip() + "\n\n")
+    body = [ln for ln in md.read_text().strip().splitlines() if not ln.startswith("# ")]
+    return (f"### Deploy check\n\n`cm-deploy-check --policy {checkpoint.parent}` (plain "
+            "MuJoCo, the ONNX policy):\n\n" + "\n".join(body).strip() + "\n\n")
 
 
 def results_page(results: list[Result], md_path: Path) -> str:
