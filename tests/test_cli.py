@@ -148,14 +148,18 @@ def test_play_writes_video_and_onnx(trained_run: Path, tmp_path: Path) -> None:
     assert sum(w for _, w in layout) == model.graph.input[0].type.tensor_type.shape.dim[1].dim_value
 
 
+def train_run(log_dir: Path, task: str, iterations: int) -> Path:
+    """The run folder of ``cm-train --task task`` with 2 worlds on the CPU."""
+    proc = run("contactmimic.cli.train", "--task", task, "--num-envs", "2",
+               "--max-iterations", str(iterations), "--device", "cpu", "--log-dir", str(log_dir))
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    (run_json,) = log_dir.rglob("run.json")  # <experiment>/<date>/run.json
+    return run_json.parent
+
+
 @pytest.fixture(scope="module")
 def contact_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    log_dir = tmp_path_factory.mktemp("contact_runs")
-    proc = run("contactmimic.cli.train", "--task", "Sit-And-Squat", "--num-envs", "2",
-               "--max-iterations", "2", "--device", "cpu", "--log-dir", str(log_dir))
-    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    (run_dir,) = (log_dir / "sit_and_squat").iterdir()
-    return run_dir
+    return train_run(tmp_path_factory.mktemp("contact_runs"), "Sit-And-Squat", 2)
 
 
 def test_eval_writes_json_markdown_and_plots(contact_run: Path, tmp_path: Path) -> None:
@@ -225,12 +229,7 @@ def test_play_contact_override(contact_run: Path) -> None:
 
 @pytest.fixture(scope="module")
 def pick_box_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    log_dir = tmp_path_factory.mktemp("pick_box_runs")
-    proc = run("contactmimic.cli.train", "--task", "Pick-Box-From-Table", "--num-envs", "2",
-               "--max-iterations", "1", "--device", "cpu", "--log-dir", str(log_dir))
-    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    (run_dir,) = (log_dir / "pick_box_from_table").iterdir()
-    return run_dir
+    return train_run(tmp_path_factory.mktemp("pick_box_runs"), "Pick-Box-From-Table", 1)
 
 
 def test_pick_box_from_table_plays_and_evaluates(pick_box_run: Path, tmp_path: Path) -> None:

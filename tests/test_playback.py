@@ -9,8 +9,9 @@ import mujoco
 import numpy as np
 import pytest
 import torch
+from render_helpers import pixel_roots
 
-from contactmimic.cli.video import open_renderer, video_camera
+from contactmimic.cli.video import video_camera
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.errors import ContactMimicError
 from contactmimic.registry import get_task
@@ -31,26 +32,11 @@ def env() -> ManagerBasedRLEnv:
 
 def entity_pixels(env: ManagerBasedRLEnv, cam: mujoco.MjvCamera) -> dict[str, np.ndarray]:
     """Per entity (robot, table, box): the (row, col) pixels of world 0 its geoms cover in a
-    320 x 240 frame seen from ``cam``, as the video renders it (geom groups 0-2)."""
-    m = env.mj_model
-    d = mujoco.MjData(m)
-    d.qpos[:] = env.sim.qpos[0].numpy()
-    mujoco.mj_forward(m, d)
-    renderer = open_renderer(m, 240, 320)
-    renderer.enable_segmentation_rendering()
-    option = mujoco.MjvOption()
-    option.geomgroup[:] = 0
-    option.geomgroup[0:3] = 1
-    renderer.update_scene(d, camera=cam, scene_option=option)
-    seg = renderer.render()
-    renderer.close()
-    ids, kinds = seg[..., 0], seg[..., 1]
-    is_geom = (kinds == int(mujoco.mjtObj.mjOBJ_GEOM)) & (ids >= 0)
-    root_of_geom = m.body_rootid[m.geom_bodyid]
-    roots = {"robot": m.body_rootid[env.robot.root_body_id],
-             **{name: m.body_rootid[env.scene[name].body_id] for name in ("table", "box")}}
-    root = root_of_geom[np.clip(ids, 0, m.ngeom - 1)]
-    return {name: np.argwhere(is_geom & (root == r)) for name, r in roots.items()}
+    320 x 240 frame seen from ``cam``, as the video renders it."""
+    m, roots = env.mj_model, pixel_roots(env, cam)
+    bodies = {"robot": env.robot.root_body_id,
+              **{name: env.scene[name].body_id for name in ("table", "box")}}
+    return {name: np.argwhere(roots == m.body_rootid[b]) for name, b in bodies.items()}
 
 
 def test_every_world_starts_at_the_first_frame_with_the_box_on_the_table(env) -> None:

@@ -8,33 +8,16 @@ import dataclasses
 import mujoco
 import numpy as np
 import pytest
+from render_helpers import pixel_roots
 
-from contactmimic.cli.video import open_renderer, video_camera
+from contactmimic.cli.video import video_camera
 from contactmimic.registry import get_task
 
 
 def robot_pixel_share(env, cam: mujoco.MjvCamera) -> float:
     """Share of a 320 x 240 frame of world 0 covered by the robot's own geoms."""
-    m = env.mj_model
-    d = mujoco.MjData(m)
-    d.qpos[:] = env.sim.qpos[0].numpy()
-    if m.nmocap:
-        d.mocap_pos[:] = env.sim.mocap_pos[0].numpy()
-        d.mocap_quat[:] = env.sim.mocap_quat[0].numpy()
-    mujoco.mj_forward(m, d)
-    renderer = open_renderer(m, 240, 320)
-    renderer.enable_segmentation_rendering()
-    option = mujoco.MjvOption()
-    option.geomgroup[:] = 0
-    option.geomgroup[0:3] = 1
-    renderer.update_scene(d, camera=cam, scene_option=option)
-    seg = renderer.render()
-    renderer.close()
-    ids, kinds = seg[..., 0], seg[..., 1]
-    is_geom = (kinds == int(mujoco.mjtObj.mjOBJ_GEOM)) & (ids >= 0)
-    robot_root = m.body_rootid[env.robot.root_body_id]
-    of_robot = m.body_rootid[m.geom_bodyid] == robot_root
-    return float(np.mean(is_geom & of_robot[np.clip(ids, 0, m.ngeom - 1)]))
+    robot_root = env.mj_model.body_rootid[env.robot.root_body_id]
+    return float(np.mean(pixel_roots(env, cam) == robot_root))
 
 
 @pytest.fixture(scope="module")
