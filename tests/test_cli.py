@@ -225,6 +225,9 @@ def test_play_contact_override(contact_run: Path) -> None:
     line = one_error_line(run("contactmimic.cli.play", "--checkpoint",
                               str(contact_run / "model_1.pt"), "--augment", "--remove-object"))
     assert "--augment draws the keypoints and the object per episode" in line
+    line = one_error_line(run("contactmimic.cli.play", "--checkpoint",
+                              str(contact_run / "model_1.pt"), "--viewer", "--keypoints", "far"))
+    assert "the viewer chooses keypoints and object on its page" in line
 
 
 @pytest.fixture(scope="module")
