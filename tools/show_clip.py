@@ -9,19 +9,20 @@ it with its labels and far variant.
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+from contactmimic.utils.gl_backend import choose_offscreen_gl
 
-from contactmimic.cli.args import PORT, Parser
-from contactmimic.errors import ContactMimicError
-from contactmimic.motion.clip import load_clip
-from contactmimic.robots.g1 import constants as g1
-from contactmimic.viewer.clip_media import plot_timeline, render_video
-from contactmimic.viewer.clip_viewer import serve_clip
-from contactmimic.viewer.server import DEFAULT_HOST, DEFAULT_PORT
+choose_offscreen_gl()  # before MuJoCo is imported (below)
+
+from contactmimic.cli.args import PORT, Parser  # noqa: E402
+from contactmimic.errors import ContactMimicError  # noqa: E402
+from contactmimic.motion.clip import load_clip  # noqa: E402
+from contactmimic.robots.g1 import constants as g1  # noqa: E402
+from contactmimic.viewer.clip_media import plot_timeline, render_video  # noqa: E402
+from contactmimic.viewer.clip_viewer import serve_clip  # noqa: E402
+from contactmimic.viewer.server import DEFAULT_HOST, DEFAULT_PORT  # noqa: E402
 
 
 def main() -> int:
