@@ -295,7 +295,7 @@ def test_shipped_policy_plays_and_evaluates(contact_run: Path, tmp_path: Path) -
     assert "### Contact control" in text and "### Against the paper's direction" in text
     assert (out / "eval" / "results.json").is_file()
     line = one_error_line(run("contactmimic.cli.play", "--policy", str(tmp_path / "nowhere")))
-    assert "no policy.pt there" in line
+    assert "no such folder" in line and "tools/ship_policy.py RUN_DIR" in line
 
 
 def test_sigterm_saves_a_checkpoint_and_says_where(tmp_path: Path) -> None:

@@ -47,7 +47,7 @@ def test_missing_files_are_one_clear_error(tmp_path: Path) -> None:
     (tmp_path / "run.json").write_text("{not json")
     with pytest.raises(CheckpointError, match=r"run\.json is not readable JSON"):
         read_run(tmp_path / "model_0.pt")
-    with pytest.raises(CheckpointError, match=r"no policy\.pt there"):
+    with pytest.raises(CheckpointError, match=r"no such folder"):
         policy_file(None, str(tmp_path / "nowhere"))
 
 

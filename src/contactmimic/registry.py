@@ -7,11 +7,13 @@ import importlib
 import pkgutil
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.errors import UnknownTaskError
 from contactmimic.rl.runner_cfg import RunnerCfg
+
+if TYPE_CHECKING:  # the registry itself imports no simulator: listing tasks stays fast
+    from contactmimic.envs.env_cfg import EnvCfg
 
 
 @dataclass(frozen=True)
@@ -72,9 +74,12 @@ def _load_task_modules() -> None:
     _loaded = True
     import contactmimic.tasks as pkg
 
-    # every module of every family folder (tasks/tracking/, tasks/contact/, ...)
+    # every module of every family folder (tasks/tracking/, tasks/contact/, ...) but the
+    # helpers a family names in its HELPERS (env recipes, imported when a task is built)
     for info in pkgutil.walk_packages(pkg.__path__, prefix=f"{pkg.__name__}."):
-        if not info.name.rsplit(".", 1)[-1].startswith("_"):
+        parent, _, leaf = info.name.rpartition(".")
+        helpers = getattr(importlib.import_module(parent), "HELPERS", ())
+        if not leaf.startswith("_") and leaf not in helpers:
             importlib.import_module(info.name)
     from importlib.metadata import entry_points
 

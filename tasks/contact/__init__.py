@@ -1,3 +1,7 @@
 """The contact-conditioned family (the ContactMimic recipe, ``recipe.py``): one module per
 motion registering its three ids, and Contact-Clip (any labelled clip, its command in
 ``clip_command.py``)."""
+
+HELPERS = ("recipe", "clip_command")
+"""Modules that build env configs and register no task: the registry leaves them to be
+imported when a task is built (listing the tasks needs no simulator)."""

@@ -2,7 +2,7 @@
 Keypoint-Only and Kick-Chair-No-Aug.
 """
 
-from contactmimic.tasks.contact.recipe import (
+from contactmimic.tasks.contact.settings import (
     MotionSettings,
     clip_path,
     far_clips,

@@ -2,7 +2,7 @@
 Against-Table, Lean-Against-Table-Keypoint-Only and Lean-Against-Table-No-Aug.
 """
 
-from contactmimic.tasks.contact.recipe import (
+from contactmimic.tasks.contact.settings import (
     MotionSettings,
     clip_path,
     far_clips,

@@ -2,7 +2,7 @@
 Lean-Backrest-I-Keypoint-Only and Lean-Backrest-I-No-Aug.
 """
 
-from contactmimic.tasks.contact.recipe import (
+from contactmimic.tasks.contact.settings import (
     MotionSettings,
     clip_path,
     far_clips,

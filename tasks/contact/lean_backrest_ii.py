@@ -2,7 +2,7 @@
 Backrest-II-Keypoint-Only and Lean-Backrest-II-No-Aug.
 """
 
-from contactmimic.tasks.contact.recipe import (
+from contactmimic.tasks.contact.settings import (
     MotionSettings,
     clip_path,
     far_clips,

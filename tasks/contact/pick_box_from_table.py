@@ -6,7 +6,7 @@ The clip's labels cover the parts of both entities (``table/top``, ``table/legs`
 ``box/surface``); the task pairs are the wrists on ``box/surface``. Removal parks both.
 """
 
-from contactmimic.tasks.contact.recipe import (
+from contactmimic.tasks.contact.settings import (
     MotionSettings,
     clip_path,
     far_clips,

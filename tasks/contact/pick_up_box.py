@@ -2,7 +2,7 @@
 Box-Keypoint-Only and Pick-Up-Box-No-Aug.
 """
 
-from contactmimic.tasks.contact.recipe import (
+from contactmimic.tasks.contact.settings import (
     MotionSettings,
     clip_path,
     far_clips,

@@ -4,10 +4,6 @@ appendix B; weights and parameters from the paper's tables)."""
 
 from __future__ import annotations
 
-import functools
-from dataclasses import dataclass
-from typing import Literal
-
 from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.errors import ClipFormatError
 from contactmimic.managers.term_cfg import (
@@ -20,8 +16,15 @@ from contactmimic.mdp import contact_terms, events
 from contactmimic.mdp.contact_command import ContactMotionCommandCfg
 from contactmimic.mdp.motion_command import MotionCommandCfg, resolve_clip_path
 from contactmimic.motion.clip import load_clip_metadata
-from contactmimic.motion.far_variants import FAR_INFLATIONS_M, far_clip_stem
 from contactmimic.objects.serialize import scene_objects_from_metadata
+from contactmimic.tasks.contact.settings import (  # noqa: F401  (the recipe's names, as before)
+    VARIANTS,
+    MotionSettings,
+    Variant,
+    clip_path,
+    far_clips,
+    register_contact_motion,
+)
 from contactmimic.tasks.tracking.recipe import (
     CMD,
     critic_terms,
@@ -29,26 +32,6 @@ from contactmimic.tasks.tracking.recipe import (
     make_tracking_env_cfg,
     paper_actor_terms,
 )
-
-Variant = Literal["full", "keypoint_only", "no_aug"]
-
-
-@dataclass(frozen=True)
-class MotionSettings:
-    """Per-motion settings (paper table: per-motion training settings)."""
-
-    name: str
-    clip: str
-    far_clip: str | tuple[str, ...] | None
-    """The far (inflated-geometry) clip, or its variants (``far_clips(stem)``: one per
-    inflation; each far episode draws one); None: no far keypoints."""
-    mode: Literal["balanced", "tp_fp"]
-    p_remove: float = 0.3
-    p_flip: float = 0.2
-    p_far: float = 0.3
-    """Probability of the far (inflated-geometry) keypoints; the paper gives none, ours."""
-    key_joint: str = "waist_pitch_joint"
-    """The joint whose torque the evaluation reports (cm-eval)."""
 
 
 def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg:
@@ -131,40 +114,3 @@ def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg
         weight=-0.1,
     )
     return cfg
-
-
-VARIANTS: dict[str, tuple[Variant, str]] = {
-    "": ("full", "ContactMimic"),
-    "-Keypoint-Only": (
-        "keypoint_only",
-        "BeyondMimic baseline: no contact obs/rewards, contact clip only",
-    ),
-    "-No-Aug": ("no_aug", "ablation: contact obs/rewards, no augmentation"),
-}
-
-
-def register_contact_motion(m: MotionSettings) -> None:
-    """Register <Task>, <Task>-Keypoint-Only and <Task>-No-Aug for one motion."""
-    from contactmimic.registry import TaskSpec, register_task
-    from contactmimic.rl.runner_cfg import RunnerCfg
-
-    for suffix, (variant, what) in VARIANTS.items():
-        register_task(
-            TaskSpec(
-                name=f"{m.name}{suffix}",
-                env_cfg=functools.partial(make_contact_env_cfg, m, variant),
-                runner_cfg=functools.partial(
-                    RunnerCfg, experiment_name=(m.name + suffix).lower().replace("-", "_")),
-                description=f"{m.name}: {what}",
-                info={"key_joint": m.key_joint, "motion": m.name, "variant": variant},
-            )
-        )
-
-
-def clip_path(stem: str) -> str:
-    return f"data/humoto_clips/{stem}.npz"
-
-
-def far_clips(stem: str, inflations_m: tuple[float, ...] = FAR_INFLATIONS_M) -> tuple[str, ...]:
-    """The far variants of shipped clip ``stem``: ``<stem>_far_<mm>mm`` per inflation."""
-    return tuple(clip_path(far_clip_stem(stem, d)) for d in inflations_m)

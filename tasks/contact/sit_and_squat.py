@@ -2,7 +2,7 @@
 Sit-And-Squat, Sit-And-Squat-Keypoint-Only and Sit-And-Squat-No-Aug.
 """
 
-from contactmimic.tasks.contact.recipe import MotionSettings, clip_path, register_contact_motion
+from contactmimic.tasks.contact.settings import MotionSettings, clip_path, register_contact_motion
 
 SIT_AND_SQUAT = MotionSettings(
     name="Sit-And-Squat",

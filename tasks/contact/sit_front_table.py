@@ -2,7 +2,7 @@
 Sit-Front-Table-Keypoint-Only and Sit-Front-Table-No-Aug.
 """
 
-from contactmimic.tasks.contact.recipe import (
+from contactmimic.tasks.contact.settings import (
     MotionSettings,
     clip_path,
     far_clips,

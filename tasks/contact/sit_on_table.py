@@ -2,7 +2,7 @@
 Table, Sit-On-Table-Keypoint-Only and Sit-On-Table-No-Aug.
 """
 
-from contactmimic.tasks.contact.recipe import (
+from contactmimic.tasks.contact.settings import (
     MotionSettings,
     clip_path,
     far_clips,

@@ -2,7 +2,7 @@
 Foot-Chair-Keypoint-Only and Step-Foot-Chair-No-Aug.
 """
 
-from contactmimic.tasks.contact.recipe import (
+from contactmimic.tasks.contact.settings import (
     MotionSettings,
     clip_path,
     far_clips,

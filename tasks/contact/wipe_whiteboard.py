@@ -2,7 +2,7 @@
 Whiteboard, Wipe-Whiteboard-Keypoint-Only and Wipe-Whiteboard-No-Aug.
 """
 
-from contactmimic.tasks.contact.recipe import (
+from contactmimic.tasks.contact.settings import (
     MotionSettings,
     clip_path,
     far_clips,

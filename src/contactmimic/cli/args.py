@@ -7,12 +7,17 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable
-from typing import NoReturn
+from typing import Any, NoReturn
 
 
 class Parser(argparse.ArgumentParser):
     """``argparse.ArgumentParser`` whose errors are one line: ``error: <prog>: <what>
-    (see <prog> --help)``, exit code 2."""
+    (see <prog> --help)``, exit code 2. Options are matched whole (no prefixes: a typo
+    such as ``--num-env`` is an error, not silently ``--num-envs``)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
         print(f"error: {self.prog}: {message} (see {self.prog} --help)", file=sys.stderr)

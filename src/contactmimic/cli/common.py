@@ -98,3 +98,36 @@ def quiet_stdout(enabled: bool = True) -> Any:
     import io
 
     return contextlib.redirect_stdout(io.StringIO()) if enabled else contextlib.nullcontext()
+
+
+def check_device(device: str | None) -> None:
+    """``--device`` checked before torch is imported: ``cpu``, ``cuda`` or ``cuda:N``, and
+    for cuda a driver that sees a GPU (the CUDA driver library, asked directly; the same
+    error line as the simulator's, seconds sooner)."""
+    from contactmimic.errors import DeviceError
+
+    if device is None or device == "cpu":
+        return
+    kind, _, index = device.partition(":")
+    if kind != "cuda" or (index and not index.isdigit()):
+        raise DeviceError(f"unknown device '{device}'; use 'cpu', 'cuda' or 'cuda:N'")
+    if _cuda_device_count() == 0:
+        raise DeviceError(
+            f"device '{device}' requested but no CUDA GPU is visible to torch; pass --device "
+            "cpu (or check the NVIDIA driver / CUDA_VISIBLE_DEVICES)")
+
+
+def _cuda_device_count() -> int:
+    """GPUs the CUDA driver reports (0 without a driver); -1 when it cannot be asked."""
+    import ctypes
+
+    if os.environ.get("CUDA_VISIBLE_DEVICES", None) in ("", "-1"):
+        return 0
+    try:
+        cuda = ctypes.CDLL("libcuda.so.1")
+    except OSError:
+        return 0 if sys.platform.startswith("linux") else -1
+    count = ctypes.c_int(0)
+    if cuda.cuInit(0) != 0 or cuda.cuDeviceGetCount(ctypes.byref(count)) != 0:
+        return 0
+    return count.value

@@ -11,6 +11,7 @@ from typing import Any
 from contactmimic.cli.args import Parser, count, positive_float
 from contactmimic.cli.common import run_cli
 from contactmimic.errors import ContactMimicError
+from contactmimic.utils.gl_backend import choose_offscreen_gl
 
 
 def build_parser() -> Parser:
@@ -69,6 +70,8 @@ def perturbations(args: Any) -> list[Any]:
 
 def main() -> int:
     args = build_parser().parse_args()
+    if args.video is not None:  # before MuJoCo is imported: it reads MUJOCO_GL once
+        choose_offscreen_gl()
     from contactmimic.deploy.check import (
         DeployCheck,
         eval_results,

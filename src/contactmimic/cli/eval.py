@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from contactmimic.cli.args import SEED, Parser, count
-from contactmimic.cli.common import default_warp_cache, init_warp, run_cli
+from contactmimic.cli.common import check_device, default_warp_cache, init_warp, run_cli
 from contactmimic.errors import CheckpointError
 
 
@@ -111,6 +111,7 @@ def _reference_count(cmd: Any, set_name: str) -> float:
 
 def main() -> int:
     args = build_parser().parse_args()
+    check_device(args.device)
     default_warp_cache()
     from contactmimic.eval.report import comparison_table, controllability_table, write_outputs
     from contactmimic.rl.policy_loader import latest_checkpoint, policy_file

@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import os
 from pathlib import Path
 
 from contactmimic.cli.args import PORT, Parser, count
-from contactmimic.cli.common import default_warp_cache, init_warp, run_cli
+from contactmimic.cli.common import check_device, default_warp_cache, init_warp, run_cli
 from contactmimic.errors import CheckpointError
+from contactmimic.utils.gl_backend import choose_offscreen_gl
 from contactmimic.viewer.server import DEFAULT_HOST, DEFAULT_PORT
 
 
@@ -18,7 +18,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = Parser(prog="cm-play", description=__doc__)
     p.add_argument("--checkpoint", default=None, help="model_N.pt inside a cm-train run folder")
     p.add_argument("--policy", default=None,
-                   help="a shipped policy folder (policies/<Task>) instead of --checkpoint")
+                   help="a shipped policy folder instead of --checkpoint (policies/<Task>, "
+                   "written by tools/ship_policy.py RUN_DIR)")
     p.add_argument("--num-envs", type=count(), default=1)
     p.add_argument("--steps", type=count(), default=500, help="control steps to run")
     p.add_argument("--device", default=None, help="cuda, cuda:N or cpu (default: cuda if present)")
@@ -69,18 +70,20 @@ def main() -> int:
     if args.viewer and (args.augment or args.keypoints == "far" or args.remove_object):
         parser.error("the viewer chooses keypoints and object on its page; leave out "
                      "--keypoints, --remove-object and --augment with --viewer")
+    check_device(args.device)
     if args.viewer:  # before the minutes of loading: a taken port is reported at once
         from contactmimic.viewer.server import check_port_free
 
         check_port_free(args.host, args.port)
     if args.video:  # MuJoCo picks its GL backend when it is first imported
-        os.environ.setdefault("MUJOCO_GL", "egl")
-    from contactmimic.mdp.contact_command import ContactMotionCommand
+        choose_offscreen_gl()
     from contactmimic.rl.policy_loader import PlaySettings, load_policy, policy_file, read_run
-    from contactmimic.viewer.policy_session import VIEWER_SETTINGS
 
     ckpt = policy_file(args.checkpoint, args.policy)
     read_run(ckpt)  # a wrong file is reported before warp and the env are set up
+    from contactmimic.mdp.contact_command import ContactMotionCommand
+    from contactmimic.viewer.policy_session import VIEWER_SETTINGS
+
     default_warp_cache()
     import torch
 

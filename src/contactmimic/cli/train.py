@@ -15,6 +15,7 @@ from typing import Any
 
 from contactmimic.cli.args import SEED, Parser, count
 from contactmimic.cli.common import (
+    check_device,
     checkout_commit,
     default_warp_cache,
     init_warp,
@@ -55,9 +56,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=SEED, default=0)
     p.add_argument("--log-dir", default="logs", help="root folder of the runs")
     p.add_argument("--run-name", default="", help="suffix of the run folder")
-    p.add_argument("--resume", default=None,
-                   help="model_N.pt or resume.pt of a run to continue (in its own folder, with "
-                   "its settings; --max-iterations is then the run's total)")
+    p.add_argument("--resume", default=None, metavar="RUN_DIR|CHECKPOINT",
+                   help="a run folder (its resume.pt) or a model_N.pt / resume.pt of a run to "
+                   "continue (in its own folder, with its settings; --max-iterations is then "
+                   "the run's total)")
     p.add_argument("--save-interval", type=count(), default=None, help="iterations between saves")
     p.add_argument(
         "--contacts-per-world",
@@ -92,12 +94,14 @@ def main() -> int:
     args = build_parser().parse_args()
     args.distributed = args.distributed or args.nproc_per_node is not None
     check_launch(args.distributed, args.device, args.nproc_per_node, sys.argv[1:])
+    # Every argument is checked, and the tasks listed, before torch, warp and MuJoCo load.
     from contactmimic.registry import get_task, list_tasks
 
     if args.list:
         for spec in list_tasks():
             print(f"{spec.name:<40} {spec.description}")
         return 0
+    check_device(args.device)
     resumed = _resumed_run(args)
     spec = get_task(args.task or "Track-Stand-Squat")  # fail fast, before heavy imports
     options = task_options(args, resumed)
@@ -279,6 +283,13 @@ def _resumed_run(args: argparse.Namespace) -> dict | None:
     from contactmimic.rl.policy_loader import read_run
 
     ckpt = Path(args.resume)
+    if ckpt.is_dir():  # a run folder: continue from its resume.pt
+        if not (ckpt / "resume.pt").is_file():
+            raise CheckpointError(
+                f"--resume {ckpt}: the folder has no resume.pt; pass a run folder cm-train "
+                "wrote, or one of its model_N.pt files")
+        ckpt = ckpt / "resume.pt"
+        args.resume = str(ckpt)
     run = read_run(ckpt, flag="--resume")
     if args.task is not None and args.task != run["task"]:
         raise CheckpointError(

@@ -40,10 +40,16 @@ def policy_file(checkpoint: str | None, policy: str | None) -> Path:
     folder (a shipped policy, with its ``run.json``)."""
     if policy:
         folder = Path(policy)
+        if not folder.exists():
+            raise CheckpointError(
+                f"--policy {policy}: no such folder; a policy folder is made from a cm-train "
+                f"run folder with `python tools/ship_policy.py RUN_DIR` (it writes "
+                f"policies/<Task>), or pass --checkpoint RUN_DIR/model_N.pt")
         path = folder / POLICY_FILE if folder.is_dir() else folder
         if not path.is_file():
             raise CheckpointError(
-                f"--policy {policy}: no {POLICY_FILE} there; pass a policies/<Task> folder")
+                f"--policy {policy}: the folder has no {POLICY_FILE}; pass a folder written "
+                "by `python tools/ship_policy.py RUN_DIR`")
         return path
     if not checkpoint:
         raise CheckpointError("pass --checkpoint RUN/model_N.pt or --policy policies/<Task>")
@@ -64,15 +70,21 @@ def read_run(checkpoint: str | Path, flag: str = "--checkpoint") -> dict[str, An
     is a readable checkpoint of that run's (registered) task. ``flag`` names the option the
     path came from in the error lines."""
     from contactmimic.registry import get_task
-    from contactmimic.rl.runner import check_checkpoint_task
 
     ckpt = Path(checkpoint)
+    if ckpt.is_dir():
+        raise CheckpointError(f"{flag} {ckpt} is a folder; pass a checkpoint file in it "
+                              "(model_N.pt or resume.pt of a cm-train run folder)")
     if not ckpt.is_file():
         raise CheckpointError(f"{flag} {ckpt} not found: no such checkpoint file; pass a "
                               "model_N.pt or resume.pt of a cm-train run folder, or a "
                               "policies/<Task> folder")
     run_json = ckpt.parent / RUN_FILE
     if not run_json.is_file():
+        # a file that is no checkpoint at all (e.g. truncated) is the first thing to fix
+        from contactmimic.rl.runner import read_checkpoint
+
+        read_checkpoint(ckpt)
         raise CheckpointError(
             f"{flag} {ckpt}: no {RUN_FILE} beside it; pass a file inside a cm-train run "
             "folder (model_N.pt or resume.pt) or a shipped policies/<Task> folder")
@@ -84,6 +96,9 @@ def read_run(checkpoint: str | Path, flag: str = "--checkpoint") -> dict[str, An
     if not isinstance(run, dict) or not isinstance(run.get("task"), str):
         raise CheckpointError(f"{run_json} names no task; it is not a cm-train run.json")
     get_task(run["task"])  # an unknown task first: it is what the user has to fix
+    # torch and rsl-rl only now: the errors above answer at once
+    from contactmimic.rl.runner import check_checkpoint_task
+
     check_checkpoint_task(ckpt, run["task"])  # truncated or foreign: before the env
     options = run.get("task_options")
     if isinstance(options, dict) and options.get("clip"):

@@ -1,0 +1,79 @@
+"""What a contact motion module needs to register its tasks, without the simulator: the
+per-motion settings, the three variants and ``register_contact_motion``. The env config is
+built by ``recipe.py`` when a task is made, so ``cm-train --list`` and argument errors
+answer before torch, warp and MuJoCo are imported."""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Literal
+
+from contactmimic.motion.far_variants import FAR_INFLATIONS_M, far_clip_stem
+
+if TYPE_CHECKING:
+    from contactmimic.envs.env_cfg import EnvCfg
+
+Variant = Literal["full", "keypoint_only", "no_aug"]
+
+
+@dataclass(frozen=True)
+class MotionSettings:
+    """Per-motion settings (paper table: per-motion training settings)."""
+
+    name: str
+    clip: str
+    far_clip: str | tuple[str, ...] | None
+    """The far (inflated-geometry) clip, or its variants (``far_clips(stem)``: one per
+    inflation; each far episode draws one); None: no far keypoints."""
+    mode: Literal["balanced", "tp_fp"]
+    p_remove: float = 0.3
+    p_flip: float = 0.2
+    p_far: float = 0.3
+    """Probability of the far (inflated-geometry) keypoints; the paper gives none, ours."""
+    key_joint: str = "waist_pitch_joint"
+    """The joint whose torque the evaluation reports (cm-eval)."""
+
+
+VARIANTS: dict[str, tuple[Variant, str]] = {
+    "": ("full", "ContactMimic"),
+    "-Keypoint-Only": (
+        "keypoint_only",
+        "BeyondMimic baseline: no contact obs/rewards, contact clip only",
+    ),
+    "-No-Aug": ("no_aug", "ablation: contact obs/rewards, no augmentation"),
+}
+
+
+def contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg:
+    """``recipe.make_contact_env_cfg``, imported when a task is built."""
+    from contactmimic.tasks.contact.recipe import make_contact_env_cfg
+
+    return make_contact_env_cfg(m, variant)
+
+
+def register_contact_motion(m: MotionSettings) -> None:
+    """Register <Task>, <Task>-Keypoint-Only and <Task>-No-Aug for one motion."""
+    from contactmimic.registry import TaskSpec, register_task
+    from contactmimic.rl.runner_cfg import RunnerCfg
+
+    for suffix, (variant, what) in VARIANTS.items():
+        register_task(
+            TaskSpec(
+                name=f"{m.name}{suffix}",
+                env_cfg=functools.partial(contact_env_cfg, m, variant),
+                runner_cfg=functools.partial(
+                    RunnerCfg, experiment_name=(m.name + suffix).lower().replace("-", "_")),
+                description=f"{m.name}: {what}",
+                info={"key_joint": m.key_joint, "motion": m.name, "variant": variant},
+            )
+        )
+
+
+def clip_path(stem: str) -> str:
+    return f"data/humoto_clips/{stem}.npz"
+
+
+def far_clips(stem: str, inflations_m: tuple[float, ...] = FAR_INFLATIONS_M) -> tuple[str, ...]:
+    """The far variants of shipped clip ``stem``: ``<stem>_far_<mm>mm`` per inflation."""
+    return tuple(clip_path(far_clip_stem(stem, d)) for d in inflations_m)

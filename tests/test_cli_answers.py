@@ -1,0 +1,110 @@
+"""One-line answers come at once: ``--help``, ``--list`` and every argument error are given
+before torch, warp and MuJoCo are imported (each case in its own interpreter, as a user
+runs it), and say what to do."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+HEAVY = ("torch", "warp", "mujoco", "mujoco_warp")
+
+_PROBE = (
+    "import runpy, sys\n"
+    "module, sys.argv = sys.argv[1], [sys.argv[1]] + sys.argv[2:]\n"
+    "try:\n    runpy.run_module(module, run_name='__main__')\n"
+    "except SystemExit as e:\n    code = e.code\n"
+    "print('LOADED', sorted(m for m in %r if m in sys.modules))\n"
+    "raise SystemExit(code)\n" % (HEAVY,))
+
+
+def answer(module: str, *args: str) -> subprocess.CompletedProcess[str]:
+    """``module`` run with ``args``; its last stdout line lists the heavy modules loaded."""
+    return subprocess.run([sys.executable, "-c", _PROBE, f"contactmimic.cli.{module}", *args],
+                          capture_output=True, text=True, cwd=REPO, timeout=120)
+
+
+def loaded(proc: subprocess.CompletedProcess[str]) -> str:
+    return proc.stdout.strip().splitlines()[-1]
+
+
+def error_line(proc: subprocess.CompletedProcess[str]) -> str:
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert proc.returncode == 2 and len(lines) == 1, proc.stderr
+    assert lines[0].startswith("error: ")
+    return lines[0]
+
+
+def test_help_and_list_import_no_simulator() -> None:
+    for module in ("train", "play", "eval", "deploy_check"):
+        proc = answer(module, "--help")
+        assert proc.returncode == 0 and loaded(proc) == "LOADED []", (module, proc.stdout[-500:])
+    proc = answer("train", "--list")
+    assert proc.returncode == 0, proc.stderr
+    assert "Track-Stand-Squat" in proc.stdout and "Sit-And-Squat-No-Aug" in proc.stdout
+    assert "Contact-Clip" in proc.stdout
+    assert loaded(proc) == "LOADED []"
+
+
+@pytest.mark.parametrize(("module", "args", "message"), [
+    ("train", ("--task", "Nope"), "unknown task 'Nope'"),
+    ("train", ("--num-env", "4"), "unrecognized arguments: --num-env"),
+    ("train", ("--device", "gpu"), "unknown device 'gpu'"),
+    ("train", ("--resume", "nowhere/model_3.pt"), "no such checkpoint file"),
+    ("train", ("--resume", "."), "the folder has no resume.pt"),
+    ("play", ("--checkpoint", "nowhere/model_3.pt"), "no such checkpoint file"),
+    ("play", ("--policy", "policies/No-Such-Task"), "tools/ship_policy.py RUN_DIR"),
+    ("play", ("--step", "9", "--policy", "x"), "unrecognized arguments: --step"),
+    ("eval", ("--checkpoint", "nowhere/model_3.pt"), "no such checkpoint file"),
+    ("eval", ("--episode", "2"), "unrecognized arguments: --episode"),
+    ("deploy_check", ("--polic", "x"), "one of the arguments --policy --onnx is required"),
+])
+def test_argument_errors_are_one_line_before_the_simulator(module: str, args: tuple[str, ...],
+                                                           message: str) -> None:
+    proc = answer(module, *args)
+    assert message in error_line(proc)
+    assert loaded(proc) == "LOADED []"
+
+
+def test_a_missing_policy_folder_says_how_one_is_made(tmp_path: Path) -> None:
+    from contactmimic.errors import CheckpointError
+    from contactmimic.rl.policy_loader import policy_file
+
+    with pytest.raises(CheckpointError, match=r"no such folder; .*tools/ship_policy\.py RUN_DIR"):
+        policy_file(None, str(tmp_path / "Sit-And-Squat"))
+    with pytest.raises(CheckpointError, match=r"the folder has no policy\.pt"):
+        policy_file(None, str(tmp_path))
+
+
+def test_resume_of_a_run_folder_takes_its_resume_pt(tmp_path: Path) -> None:
+    import argparse
+
+    import torch
+
+    from contactmimic.cli.train import _resumed_run
+
+    (tmp_path / "run.json").write_text(json.dumps({"task": "Track-Stand-Squat",
+                                                   "num_envs": 3, "max_iterations": 5}))
+    torch.save({"actor_state_dict": {}, "iter": 2, "infos": {"task": "Track-Stand-Squat"}},
+               tmp_path / "resume.pt")
+    args = argparse.Namespace(resume=str(tmp_path), task=None, num_envs=None,
+                              contacts_per_world=None, constraints_per_world=None,
+                              max_iterations=None)
+    run = _resumed_run(args)
+    assert run is not None and run["task"] == "Track-Stand-Squat"
+    assert args.resume == str(tmp_path / "resume.pt") and args.num_envs == 3
+
+
+def test_a_truncated_checkpoint_outside_a_run_folder_is_called_truncated(tmp_path: Path
+                                                                          ) -> None:
+    from contactmimic.errors import CheckpointError
+    from contactmimic.rl.policy_loader import read_run
+
+    (tmp_path / "model_5.pt").write_bytes(b"PK\x03\x04 cut short")
+    with pytest.raises(CheckpointError, match="truncated"):
+        read_run(tmp_path / "model_5.pt")
