@@ -177,7 +177,7 @@ def test_eval_writes_json_markdown_and_plots(contact_run: Path, tmp_path: Path) 
     assert result["ref_contact_bodies"]["near_on"] > 0.0
     assert {"input_f1", "layer2_f1", "chance_f1", "reference_label_f1"} <= set(result["probe"])
     table = (out / "results.md").read_text()
-    assert "near + on" in table and "far + on" in table and "(Ref" in table
+    assert "near + on" in table and "far + on" in table and "| Ref |" in table and "Ref = " in table
     for key in ("contact_bodies", "contact_impulse_Ns", "key_joint_torque_Nm"):
         assert (out / f"arrows_{key}.png").stat().st_size > 10_000
 

@@ -19,8 +19,8 @@ _PROBE = (
     "module, sys.argv = sys.argv[1], [sys.argv[1]] + sys.argv[2:]\n"
     "try:\n    runpy.run_module(module, run_name='__main__')\n"
     "except SystemExit as e:\n    code = e.code\n"
-    "print('LOADED', sorted(m for m in %r if m in sys.modules))\n"
-    "raise SystemExit(code)\n" % (HEAVY,))
+    f"print('LOADED', sorted(m for m in {HEAVY!r} if m in sys.modules))\n"
+    "raise SystemExit(code)\n")
 
 
 def answer(module: str, *args: str) -> subprocess.CompletedProcess[str]:
@@ -108,3 +108,15 @@ def test_a_truncated_checkpoint_outside_a_run_folder_is_called_truncated(tmp_pat
     (tmp_path / "model_5.pt").write_bytes(b"PK\x03\x04 cut short")
     with pytest.raises(CheckpointError, match="truncated"):
         read_run(tmp_path / "model_5.pt")
+
+
+def test_step_graph_help_names_the_default_the_code_has() -> None:
+    from contactmimic.cli.train import build_parser
+    from contactmimic.envs.env_cfg import EnvCfg
+
+    helps = {a.option_strings[0]: a.help or "" for a in build_parser()._actions
+             if a.option_strings}
+    on, off = (("--step-graph", "--eager-step") if EnvCfg().capture_step_graph
+               else ("--eager-step", "--step-graph"))
+    assert "(the default)" in helps[on]
+    assert "the default" not in helps[off] and "off by default" in helps["--step-graph"]

@@ -6,6 +6,7 @@ friction perturbations and contact forces do what they say."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -188,7 +189,7 @@ def test_deploy_check_cli_reports_every_run_without_torch(exported: tuple[Path, 
     (folder / "eval").mkdir(exist_ok=True)
     stats = {"mean": 0.5, "std": 0.1}
     (folder / "eval" / "results.json").write_text(json.dumps(
-        {"episodes": 16, "sets": {s: {"contact_bodies": stats, "mpjpe_cm": stats,
+        {"episodes": 16, "max_steps": None, "sets": {s: {"contact_bodies": stats, "mpjpe_cm": stats,
                                       "failure_rate": stats} for s in ("near_on", "near_off")}}))
     out = tmp_path / "out"
     code = ("import runpy, sys; sys.argv = ['cm-deploy-check'] + sys.argv[1:]\n"
@@ -210,12 +211,40 @@ def test_deploy_check_cli_reports_every_run_without_torch(exported: tuple[Path, 
     for r in report["runs"]:
         assert r["metrics"]["mpjpe_cm"]["mean"] > 0.0 and r["metrics"]["steps"] >= 1
     table = (out / "deploy.md").read_text()
-    assert "| cm-eval (16 episodes) | near_on | 0.5 |" in table
-    assert "| cm-eval (16 episodes) | near_off | 0.5 |" in table
+    assert "| cm-eval (16 episodes, whole clip) | near_on | - | - | 0.5 |" in table
+    assert "| cm-eval (16 episodes, whole clip) | near_off | - | - | 0.5 |" in table
+    import re
+
+    steps, ended = re.search(r"\| deploy: nominal \| clip \| ([^|]+) \| ([^|]+) \|", table).groups()
+    first = report["runs"][0]["metrics"]
+    assert steps.strip() == f"{first['steps']} of 25"
+    assert ended.strip() == (f"failed: {first['failures'][0]}" if first["failures"]
+                             else "ran to the end")
     import imageio.v2 as imageio
 
     frames = [f for f in imageio.get_reader(str(tmp_path / "deploy.mp4"))]  # list(): len inf
     assert len(frames) == 25 and frames[5].std() > 5.0
+
+
+def test_deploy_check_video_needs_no_gl_setting(exported: tuple[Path, object],
+                                               tmp_path: Path) -> None:
+    """docs/deploy.md's --video example as written: with MUJOCO_GL unset the command picks
+    an offscreen backend itself (no GLFW warnings, no error)."""
+    folder, _ = exported
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    video = tmp_path / "dc.mp4"
+    proc = subprocess.run(
+        [sys.executable, "-m", "contactmimic.cli.deploy_check", "--policy", str(folder),
+         "--contact", "clip", "--toggle", "0.1:off", "--max-steps", "8", "--video", str(video),
+         "--out", str(tmp_path / "out"), "--quiet"],
+        capture_output=True, text=True, cwd=REPO, env=env, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "GLFW" not in proc.stderr and "error" not in proc.stderr.lower(), proc.stderr
+    import imageio.v2 as imageio
+
+    frames = [f for f in imageio.get_reader(str(video))]
+    ran = json.loads((tmp_path / "out" / "deploy.json").read_text())["runs"][0]["metrics"]
+    assert len(frames) == ran["steps"] and frames[0].std() > 5.0
 
 
 def test_deploy_check_cli_errors_are_one_line(exported: tuple[Path, object],

@@ -21,7 +21,7 @@ import json
 from pathlib import Path
 
 from contactmimic.bench.timing import device_name, timed
-from contactmimic.cli.args import Parser, count
+from contactmimic.cli.args import Parser, count, summary
 from contactmimic.cli.common import default_warp_cache
 from contactmimic.envs.rl_env import env_contact_slots
 from contactmimic.registry import get_task
@@ -32,7 +32,7 @@ from contactmimic.sim.simulator import Simulator, resolve_device
 
 
 def main() -> None:
-    p = Parser(description=__doc__.splitlines()[0])
+    p = Parser(description=summary(__doc__))
     p.add_argument("--task", default="Sit-And-Squat")
     p.add_argument("--num-envs", type=count(), default=64)
     p.add_argument("--device", default=None)

@@ -28,14 +28,14 @@ from pathlib import Path
 import torch
 
 from contactmimic.bench.timing import device_name, slowest, start_together, sync, timed
-from contactmimic.cli.args import Parser, count
+from contactmimic.cli.args import Parser, count, summary
 from contactmimic.cli.common import checkout_commit, default_warp_cache
 from contactmimic.registry import get_task
 from contactmimic.rl.distributed import setup_distributed
 
 
 def main() -> None:
-    p = Parser(description=__doc__.splitlines()[0])
+    p = Parser(description=summary(__doc__))
     p.add_argument("--task", default="Track-Stand-Squat")
     p.add_argument("--num-envs", type=count(), default=64)
     p.add_argument("--device", default=None)
@@ -50,10 +50,11 @@ def main() -> None:
                    "with rsl-rl's multi-GPU path (see the module doc)")
     graph = p.add_mutually_exclusive_group()
     graph.add_argument("--step-graph", dest="step_graph", action="store_true", default=None,
-                       help="CUDA: replay the whole env step as one CUDA graph (the default)")
+                       help="CUDA, experimental: replay the whole env step as one CUDA graph "
+                       "(off by default, as EnvCfg.capture_step_graph)")
     graph.add_argument("--eager-step", dest="step_graph", action="store_false",
-                       help="CUDA: launch the env step's torch work eagerly (only the physics "
-                       "substeps as a graph)")
+                       help="CUDA: launch the env step's torch work eagerly, only the physics "
+                       "substeps as a graph (the default)")
     args = p.parse_args()
     default_warp_cache()  # warp reads it when it initialises, at the first kernel
 

@@ -24,7 +24,7 @@ from pathlib import Path
 import torch
 
 from contactmimic.bench.timing import device_name
-from contactmimic.cli.args import Parser, count
+from contactmimic.cli.args import Parser, count, summary
 from contactmimic.cli.common import checkout_commit, default_warp_cache, quiet_stdout
 from contactmimic.registry import get_task
 
@@ -76,7 +76,7 @@ def time_viewer_loop(task: str, physics: str, steps: int, warmup: int) -> dict:
 
 
 def main() -> None:
-    p = Parser(description=__doc__.splitlines()[0])
+    p = Parser(description=summary(__doc__))
     p.add_argument("--task", default="Sit-And-Squat")
     p.add_argument("--physics", nargs="+", default=["mujoco", "mujoco-warp"],
                    choices=["mujoco", "mujoco-warp"])

@@ -262,7 +262,7 @@ def compute_stand_height(xml_text: str, c: Any) -> tuple[float, float]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     parser.add_argument("--facts", type=Path, required=True, help="g1_29dof_facts.json")
     parser.add_argument("--out", type=Path, default=REPO_ROOT / "robots/g1/g1.xml")
     parser.add_argument("--no-visual", action="store_true", help="omit visual-only geoms")

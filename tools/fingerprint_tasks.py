@@ -21,7 +21,7 @@ from pathlib import Path
 
 import torch
 
-from contactmimic.cli.args import Parser, count
+from contactmimic.cli.args import Parser, count, summary
 from contactmimic.cli.common import default_warp_cache
 from contactmimic.registry import get_task, list_tasks
 
@@ -67,7 +67,7 @@ def fingerprint(task: str, num_envs: int, steps: int, action_std: float) -> dict
 
 
 def main() -> None:
-    p = Parser(description=__doc__.splitlines()[0])
+    p = Parser(description=summary(__doc__))
     p.add_argument("--tasks", nargs="*", default=None, help="task ids (default: every task)")
     p.add_argument("--num-envs", type=count(), default=4)
     p.add_argument("--steps", type=count(), default=40)

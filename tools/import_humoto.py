@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from contactmimic.cli.args import Parser, count, positive_float
+from contactmimic.cli.args import Parser, count, positive_float, summary
 from contactmimic.errors import ContactMimicError
 from contactmimic.retarget import humoto
 
@@ -358,7 +358,7 @@ def reference_score(path: Path) -> dict[str, Any]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = Parser(description=__doc__.splitlines()[0])
+    p = Parser(description=summary(__doc__))
     p.add_argument("glb", type=Path, help="HUMOTO sequence .glb")
     p.add_argument("--out", type=Path, help="clip to write (format v1 .npz)")
     p.add_argument(

@@ -12,7 +12,7 @@ import re
 import sys
 from pathlib import Path
 
-from contactmimic.cli.args import Parser
+from contactmimic.cli.args import Parser, summary
 from contactmimic.motion.clip import save_clip
 from contactmimic.motion.far_variants import EVAL_INFLATION_M, far_clip_stem
 from contactmimic.retarget.motions import MOTIONS
@@ -64,7 +64,7 @@ def short(body: str) -> str:
 
 
 def main() -> int:
-    p = Parser(description=__doc__.splitlines()[0])
+    p = Parser(description=summary(__doc__))
     p.add_argument("motions", nargs="*", default=list(MOTIONS))
     p.add_argument("--no-timelines", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -18,7 +18,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from contactmimic.cli.args import Parser, positive_float
+from contactmimic.cli.args import Parser, positive_float, summary
 from contactmimic.errors import ContactMimicError
 from contactmimic.motion.clip import MotionClip, default_metadata, load_clip, save_clip
 from contactmimic.motion.fk import clip_from_poses
@@ -197,7 +197,7 @@ def make_clip(duration: float) -> MotionClip:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = Parser(description=__doc__.splitlines()[0])
+    parser = Parser(description=summary(__doc__))
     parser.add_argument("--out", type=Path, default=Path("data/humoto_clips/stand_squat.npz"))
     parser.add_argument("--duration", type=positive_float, default=8.0, help="seconds (default 8)")
     args = parser.parse_args(argv)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import sys
 
-from contactmimic.cli.args import Parser, count
+from contactmimic.cli.args import Parser, count, summary
 from contactmimic.cli.common import default_warp_cache, init_warp, run_cli
 from contactmimic.eval.reference_score import TABLE_HEAD, reference_env, score_reference
 
@@ -22,7 +22,7 @@ MOTIONS = ("Sit-And-Squat", "Sit-Front-Table", "Lean-Backrest-I", "Lean-Backrest
 
 
 def main() -> int:
-    p = Parser(description=__doc__.splitlines()[0])
+    p = Parser(description=summary(__doc__))
     p.add_argument("--task", action="append", default=None, help="task id (repeatable)")
     p.add_argument("--clip", default=None, help="Contact-Clip: the clip to score")
     p.add_argument("--frames", type=count(), default=16, help="frames per clip (>= 1)")

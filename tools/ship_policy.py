@@ -9,13 +9,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from contactmimic.cli.args import Parser
+from contactmimic.cli.args import Parser, summary
 from contactmimic.cli.common import run_cli
 from contactmimic.rl.ship import ship_run
+from contactmimic.utils.text import plural
 
 
 def main() -> int:
-    p = Parser(description=__doc__.splitlines()[0])
+    p = Parser(description=summary(__doc__))
     p.add_argument("run", type=Path, help="a cm-train run folder")
     p.add_argument("--checkpoint", type=Path, default=None, help="default: the latest")
     p.add_argument("--out", type=Path, default=None, help="default: policies/<Task>")
@@ -23,7 +24,7 @@ def main() -> int:
                    help="also copy resume.pt, to continue training later")
     args = p.parse_args()
     out, run = ship_run(args.run, args.checkpoint, args.out, args.keep_resume)
-    print(f"shipped {run['task']} ({run['iterations']} iterations) to {out}")
+    print(f"shipped {run['task']} ({plural(int(run['iterations']), 'iteration')}) to {out}")
     return 0
 
 

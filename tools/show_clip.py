@@ -16,7 +16,7 @@ from contactmimic.utils.gl_backend import choose_offscreen_gl
 
 choose_offscreen_gl()  # before MuJoCo is imported (below)
 
-from contactmimic.cli.args import PORT, Parser  # noqa: E402
+from contactmimic.cli.args import PORT, Parser, summary  # noqa: E402
 from contactmimic.errors import ContactMimicError  # noqa: E402
 from contactmimic.motion.clip import load_clip  # noqa: E402
 from contactmimic.robots.g1 import constants as g1  # noqa: E402
@@ -26,7 +26,7 @@ from contactmimic.viewer.server import DEFAULT_HOST, DEFAULT_PORT  # noqa: E402
 
 
 def main() -> int:
-    p = Parser(description=__doc__.splitlines()[0])
+    p = Parser(description=summary(__doc__))
     p.add_argument("clip", type=Path)
     p.add_argument("--video", type=Path, default=None)
     p.add_argument("--timeline", type=Path, default=None)

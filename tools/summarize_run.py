@@ -11,13 +11,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from contactmimic.cli.args import Parser, count
+from contactmimic.cli.args import Parser, count, summary
 from contactmimic.cli.common import run_cli
 from contactmimic.eval.training_curve import DEFAULT_TAGS, run_curve
 
 
 def main() -> int:
-    p = Parser(description=__doc__.splitlines()[0])
+    p = Parser(description=summary(__doc__))
     p.add_argument("run_dir", type=Path)
     p.add_argument("--every", type=count(), default=50)
     p.add_argument("--tags", nargs="*", default=list(DEFAULT_TAGS))

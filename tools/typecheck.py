@@ -49,7 +49,7 @@ def to_checkout_paths(text: str, pkg: Path) -> str:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     parser.add_argument("subpackages", nargs="*", help="e.g. deploy rl (default: everything)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:

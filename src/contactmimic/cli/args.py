@@ -57,3 +57,10 @@ PORT = count(1, 65535)
 """A TCP port."""
 SEED = count(0, 2**32 - 1)
 """A random seed (numpy's range)."""
+
+
+def summary(doc: str | None) -> str:
+    """A module docstring's first paragraph on one line: a ``--help`` description that is
+    never cut mid-sentence (its first line alone often is)."""
+    first = (doc or "").strip().split("\n\n", 1)[0]
+    return " ".join(first.split())

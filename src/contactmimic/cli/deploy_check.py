@@ -8,14 +8,15 @@ import json
 from pathlib import Path
 from typing import Any
 
-from contactmimic.cli.args import Parser, count, positive_float
+from contactmimic.cli.args import Parser, count, positive_float, summary
 from contactmimic.cli.common import run_cli
 from contactmimic.errors import ContactMimicError
 from contactmimic.utils.gl_backend import choose_offscreen_gl
+from contactmimic.utils.text import plural
 
 
 def build_parser() -> Parser:
-    p = Parser(prog="cm-deploy-check", description=__doc__.splitlines()[0])
+    p = Parser(prog="cm-deploy-check", description=summary(__doc__))
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--policy", type=Path, help="a shipped folder: policies/<Task>")
     src.add_argument("--onnx", type=Path, help="an exported policy.onnx (with --clip)")
@@ -75,6 +76,7 @@ def main() -> int:
     from contactmimic.deploy.check import (
         DeployCheck,
         eval_results,
+        eval_source,
         report_table,
         resolve_files,
         resolve_onnx,
@@ -98,8 +100,7 @@ def main() -> int:
             raise ContactMimicError("--toggle needs one --contact (the label it starts with)")
     schedules = [LabelSchedule(m, toggles) for m in modes]
     conditions = perturbations(args)
-    steps = (check.clip.num_frames - 1) if args.max_steps is None else min(
-        args.max_steps, check.clip.num_frames - 1)
+    steps = check.steps(args.max_steps)
     video: Any = None
     rows = []
     bar = progress_bar(len(conditions) * len(schedules) * args.episodes * steps,
@@ -131,14 +132,22 @@ def main() -> int:
     out.mkdir(parents=True, exist_ok=True)
     c = check.contract
     head = (f"# Deploy check: {c.task}\n\n`{files.onnx}` in C MuJoCo, PD loop "
-            f"{args.pd_rate:g} Hz, policy {1.0 / c.control_dt:g} Hz, {args.episodes} "
-            f"episode(s) per run, {steps} steps each.\n\n")
+            f"{args.pd_rate:g} Hz, policy {1.0 / c.control_dt:g} Hz, "
+            f"{plural(args.episodes, 'episode')} per run of up to {plural(steps, 'step')} "
+            "(`steps`: the steps each run's episodes ran; `ended`: why they stopped).\n\n")
     if evaluation is None:
         head += "(No cm-eval results beside it: run `cm-eval --policy ...` to compare.)\n\n"
+    else:
+        head += (f"cm-eval rows: `{eval_source(args.policy, args.eval_json)}`, "
+                 f"{plural(int(evaluation.get('episodes', 0)), 'episode')} per set, "
+                 + ("the whole clip" if evaluation.get("max_steps") is None
+                    else f"at most {evaluation['max_steps']} steps")
+                 + " (mujoco-warp, training's servos).\n\n")
     (out / "deploy.md").write_text(head + table + "\n")
     (out / "deploy.json").write_text(json.dumps(
         {"task": c.task, "onnx": str(files.onnx), "pd_rate_hz": args.pd_rate,
          "episodes": args.episodes, "steps": steps, "runs": rows}, indent=2))
+    print(head.split("\n\n", 1)[1].strip() + "\n")
     print(table)
     written = [out / "deploy.md", out / "deploy.json"]
     if video is not None:

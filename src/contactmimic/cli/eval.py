@@ -11,6 +11,7 @@ from typing import Any
 from contactmimic.cli.args import SEED, Parser, count
 from contactmimic.cli.common import check_device, default_warp_cache, init_warp, run_cli
 from contactmimic.errors import CheckpointError
+from contactmimic.utils.text import plural
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -73,7 +74,7 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
     sets, ref = {}, {}
     for name in SETS:
         with progress_bar(set_steps(cmd, args.max_steps), f"{spec.name} {name} "
-                          f"({args.episodes} episodes)", quiet=args.quiet) as bar:
+                          f"({plural(args.episodes, 'episode')})", quiet=args.quiet) as bar:
             rollout = run_set(env, loaded.policy, name, key_joint, max_steps=args.max_steps,
                               on_step=probe.after_policy if probe else None, progress=bar)
         sets[name] = summarize(rollout)
@@ -113,7 +114,12 @@ def main() -> int:
     args = build_parser().parse_args()
     check_device(args.device)
     default_warp_cache()
-    from contactmimic.eval.report import comparison_table, controllability_table, write_outputs
+    from contactmimic.eval.report import (
+        LEGEND,
+        comparison_table,
+        controllability_table,
+        write_outputs,
+    )
     from contactmimic.rl.policy_loader import latest_checkpoint, policy_file
 
     if args.results_md and not args.all:
@@ -136,7 +142,7 @@ def main() -> int:
             page = Path(args.results_md)
             page.parent.mkdir(parents=True, exist_ok=True)
             page.write_text(results_page(results, page))
-        print(f"evaluated {len(results)} runs")
+        print(f"evaluated {plural(len(results), 'run')}")
         return 0
     if args.compare:
         results = [evaluate(Path(c), args) for c in args.compare]
@@ -146,7 +152,7 @@ def main() -> int:
 
         md = ("## Necessity (near + on)\n\n" + comparison_table(results, ("near_on",))
               + "\n\n## Ablation (near + on vs near + off)\n\n"
-              + comparison_table(results, ("near_on", "near_off")) + "\n")
+              + comparison_table(results, ("near_on", "near_off")) + "\n\n" + LEGEND + "\n")
         (out / "compare.md").write_text(md)
         (out / "compare.json").write_text(json.dumps(results, indent=2))
         arrow_plots(results, out)
@@ -160,6 +166,7 @@ def main() -> int:
     out = Path(args.out) if args.out else ckpt.parent / "eval"
     paths = write_outputs(result, out)
     print(controllability_table(result))
+    print(LEGEND)
     if "probe" in result:
         print("probe:", json.dumps(result["probe"]))
     print("wrote " + ", ".join(str(p) for p in paths))

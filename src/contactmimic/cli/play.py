@@ -11,6 +11,7 @@ from contactmimic.cli.args import PORT, Parser, count
 from contactmimic.cli.common import check_device, default_warp_cache, init_warp, run_cli
 from contactmimic.errors import CheckpointError
 from contactmimic.utils.gl_backend import choose_offscreen_gl
+from contactmimic.utils.text import plural
 from contactmimic.viewer.server import DEFAULT_HOST, DEFAULT_PORT
 
 
@@ -148,7 +149,7 @@ def main() -> int:
             if recorder is not None:
                 recorder.capture(reference_markers(env) + contact_markers(env))
             bar.update(1)
-    print(f"{args.steps} steps: mean return {total.mean().item():.3f}")
+    print(f"{plural(args.steps, 'step')}: mean return {total.mean().item():.3f}")
     if recorder is not None:
         path = recorder.save(fps=1.0 / env.step_dt)
         print(f"wrote {path} ({len(recorder.frames)} frames)")

@@ -75,10 +75,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     graph = p.add_mutually_exclusive_group()
     graph.add_argument("--step-graph", dest="step_graph", action="store_true", default=None,
-                       help="CUDA: replay the whole env step as one CUDA graph (the default)")
+                       help="CUDA, experimental: replay the whole env step as one CUDA graph "
+                       "(off by default: EnvCfg.capture_step_graph is False until verified on "
+                       "a GPU, docs/benchmarks.md)")
     graph.add_argument("--eager-step", dest="step_graph", action="store_false",
-                       help="CUDA: launch the env step's torch work eagerly (only the physics "
-                       "substeps as a graph)")
+                       help="CUDA: launch the env step's torch work eagerly, only the physics "
+                       "substeps as a graph (the default)")
     p.add_argument("--verbose", action="store_true", help="print rsl-rl's full iteration block")
     p.add_argument("--distributed", action="store_true",
                    help="one policy over the processes of a torchrun launch (torchrun "

@@ -115,13 +115,25 @@ class DeployCheck:
         result: dict[str, Any] = summarize(to_rollout(self.contract, logs))
         result["failures"] = [e.failure for e in logs if e.failed]
         result["steps"] = max(len(e.body_pos) for e in logs)
+        result["episode_steps"] = [len(e.body_pos) for e in logs]
+        result["steps_asked"] = self.steps(max_steps)
         return result
+
+    def steps(self, max_steps: int | None = None) -> int:
+        """Control steps of a whole episode: the clip's frames, or ``max_steps`` fewer."""
+        whole = self.clip.num_frames - 1
+        return whole if max_steps is None else min(max_steps, whole)
+
+
+def eval_source(policy_dir: Path | None, path: Path | None) -> Path | None:
+    """Where cm-eval's results for the policy are read from: ``--eval-json``, or the
+    shipped folder's ``eval/results.json``."""
+    return path or (policy_dir / "eval" / "results.json" if policy_dir else None)
 
 
 def eval_results(policy_dir: Path | None, path: Path | None) -> dict[str, Any] | None:
-    """cm-eval's results.json for the same policy (``--eval-json``, or the shipped
-    folder's ``eval/results.json``), or None."""
-    p = path or (policy_dir / "eval" / "results.json" if policy_dir else None)
+    """cm-eval's results.json for the same policy (``eval_source``), or None."""
+    p = eval_source(policy_dir, path)
     if p is None or not p.is_file():
         return None
     try:
@@ -137,21 +149,54 @@ def _cell(stats: dict[str, Any] | None, key: str) -> str:
     return "-" if v is None or (isinstance(v, float) and np.isnan(v)) else f"{v:.3g}"
 
 
+def steps_cell(metrics: dict[str, Any]) -> str:
+    """The steps the episodes ran of those asked for: ``61 of 400``, ``61-400 of 400``."""
+    ran = metrics.get("episode_steps") or [metrics.get("steps", 0)]
+    asked = metrics.get("steps_asked")
+    span = f"{min(ran)}" if min(ran) == max(ran) else f"{min(ran)}-{max(ran)}"
+    return span + (f" of {asked}" if asked is not None else "")
+
+
+def ended_cell(metrics: dict[str, Any]) -> str:
+    """Why the episodes ended: ``ran to the end``, ``failed: anchor height``, or
+    ``2 of 8 failed: body height``."""
+    failures = list(metrics.get("failures") or [])
+    episodes = len(metrics.get("episode_steps") or [0])
+    if not failures:
+        return "ran to the end" if episodes == 1 else "all ran to the end"
+    why = ", ".join(sorted(set(failures)))
+    if episodes == 1:
+        return f"failed: {why}"
+    return f"{len(failures)} of {episodes} failed: {why}"
+
+
+def eval_label(evaluation: dict[str, Any]) -> str:
+    """Which cm-eval run a row comes from: its episodes per set and step cap."""
+    n = evaluation.get("episodes", "?")
+    cap = evaluation.get("max_steps")
+    steps = "whole clip" if cap is None and "max_steps" in evaluation else (
+        f"max {cap} steps" if cap is not None else "steps not recorded")
+    return f"cm-eval ({n} episode{'' if n == 1 else 's'}, {steps})"
+
+
 def report_table(rows: Sequence[dict[str, Any]], evaluation: dict[str, Any] | None) -> str:
-    """One row per (perturbation, label schedule) of the deploy check, and cm-eval's row of
-    the same trajectory set under it."""
-    head = "| run | labels | " + " | ".join(label for _, label in METRICS) + " |"
-    lines = [head, "|" + "---|" * (len(METRICS) + 2)]
+    """One row per (perturbation, label schedule) of the deploy check, with the steps its
+    episodes ran and why they ended, and cm-eval's row of the same trajectory set under it
+    (labelled with that cm-eval run's episodes and step cap)."""
+    head = ("| run | labels | steps | ended | " + " | ".join(label for _, label in METRICS)
+            + " |")
+    lines = [head, "|" + "---|" * (len(METRICS) + 4)]
     shown: set[str] = set()
     for r in rows:
-        cells = [_cell(r["metrics"], k) for k, _ in METRICS]
+        m = r["metrics"]
+        cells = [steps_cell(m), ended_cell(m), *(_cell(m, k) for k, _ in METRICS)]
         lines.append(f"| deploy: {r['perturbation']} | {r['labels']} | " + " | ".join(cells) + " |")
         eval_set = EVAL_SET.get(r["labels"])
         if evaluation and eval_set and eval_set not in shown and eval_set in evaluation.get(
                 "sets", {}):
             shown.add(eval_set)
             stats = evaluation["sets"][eval_set]
-            cells = [_cell(stats, k) for k, _ in METRICS]
-            lines.append(f"| cm-eval ({evaluation.get('episodes', '?')} episodes) | "
-                         f"{eval_set} | " + " | ".join(cells) + " |")
+            cells = ["-", "-", *(_cell(stats, k) for k, _ in METRICS)]
+            lines.append(f"| {eval_label(evaluation)} | {eval_set} | " + " | ".join(cells)
+                         + " |")
     return "\n".join(lines)

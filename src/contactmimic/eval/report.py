@@ -6,6 +6,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+from contactmimic.utils.text import plural
+
 SET_LABELS = {"near_on": "near + on", "far_off": "far + off", "near_off": "near + off",
               "far_on": "far + on"}
 COLUMNS = [("contact_bodies", "contact bodies"), ("contact_impulse_Ns", "impulse per step (N s)"),
@@ -16,34 +18,56 @@ COLUMNS = [("contact_bodies", "contact bodies"), ("contact_impulse_Ns", "impulse
 paper's figure, the episode impulse its sum over the episode."""
 
 
-def fmt(v: dict[str, float]) -> str:
+LEGEND = (
+    "Sets: near / far = the clip's keypoints / those of its far (inflated-geometry) variant; "
+    "on / off = the task's contact labels commanded on / off. Ref = bodies touching the "
+    "target part in the clip's own labels (what exact tracking reaches; 0 for far keypoints). "
+    "n = episodes per set; a cell is the mean ± the standard deviation over them (the one "
+    "value when n = 1). Key torque: the mean signed torque at the named joint.")
+"""What the tables' labels mean, printed and written under them."""
+
+
+def fmt(v: dict[str, float], n: int | None = None) -> str:
+    """``mean ± std``; the mean alone for one episode (``n`` = 1), '-' for none."""
     if v["mean"] != v["mean"]:  # nan
         return "-"
+    if n == 1:
+        return f"{v['mean']:.2f}"
     return f"{v['mean']:.2f} ± {v['std']:.2f}"
 
 
+def _label(result: dict[str, Any], key: str, label: str) -> str:
+    if key == "key_joint_torque_Nm" and result.get("key_joint"):
+        return f"key torque (N m, {result['key_joint']})"
+    return label
+
+
 def controllability_table(result: dict[str, Any]) -> str:
-    """Rows: the four trajectory sets; columns: the metrics (contact bodies with Ref)."""
-    ref = result["ref_contact_bodies"]
-    head = "| set | " + " | ".join(c[1] for c in COLUMNS) + " |"
-    rows = [head, "|---" * (len(COLUMNS) + 1) + "|"]
+    """Rows: the four trajectory sets; columns: n, the metrics, and Ref beside the contact
+    bodies (``LEGEND`` says what each means)."""
+    ref, n = result["ref_contact_bodies"], result.get("episodes")
+    labels = [_label(result, k, lab) for k, lab in COLUMNS]
+    labels.insert(1, "Ref")
+    head = "| set | n | " + " | ".join(labels) + " |"
+    rows = [head, "|---" * (len(labels) + 2) + "|"]
     for s, label in SET_LABELS.items():
         m = result["sets"][s]
-        cells = [fmt(m[k]) for k, _ in COLUMNS]
-        cells[0] += f" (Ref {ref[s]:.2f})"
-        rows.append(f"| {label} | " + " | ".join(cells) + " |")
+        cells = [fmt(m[k], n) for k, _ in COLUMNS]
+        cells.insert(1, f"{ref[s]:.2f}")
+        rows.append(f"| {label} | {n if n is not None else '?'} | " + " | ".join(cells) + " |")
     return "\n".join(rows)
 
 
 def comparison_table(results: list[dict[str, Any]], sets: tuple[str, ...]) -> str:
     keys = [("contact_bodies", "contact bodies"), ("contact_impulse_Ns", "impulse per step (N s)"),
             ("object_displacement_m", "obj. disp. (m)"), ("mpjpe_cm", "MPJPE (cm)")]
-    head = "| run | set | " + " | ".join(k[1] for k in keys) + " |"
-    rows = [head, "|---" * (len(keys) + 2) + "|"]
+    head = "| run | set | n | " + " | ".join(k[1] for k in keys) + " |"
+    rows = [head, "|---" * (len(keys) + 3) + "|"]
     for r in results:
+        n = r.get("episodes")
         for s in sets:
-            rows.append(f"| {r['task']} | {SET_LABELS[s]} | "
-                        + " | ".join(fmt(r["sets"][s][k]) for k, _ in keys) + " |")
+            rows.append(f"| {r['task']} | {SET_LABELS[s]} | {n if n is not None else '?'} | "
+                        + " | ".join(fmt(r["sets"][s][k], n) for k, _ in keys) + " |")
     return "\n".join(rows)
 
 
@@ -51,8 +75,9 @@ def write_outputs(result: dict[str, Any], out: Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps(result, indent=2))
     md = out / "results.md"
-    md.write_text(f"# {result['task']} ({result['episodes']} episodes per set, checkpoint "
-                  f"`{result['checkpoint']}`)\n\n{controllability_table(result)}\n")
+    md.write_text(f"# {result['task']} ({plural(result['episodes'], 'episode')} per set, "
+                  f"checkpoint `{result['checkpoint']}`)\n\n{controllability_table(result)}"
+                  f"\n\n{LEGEND}\n")
     return [out / "results.json", md, *arrow_plots([result], out)]
 
 

@@ -28,6 +28,7 @@ from contactmimic.rl.policy_loader import (
     read_run,
 )
 from contactmimic.rl.runner import RESUME_FILE, read_checkpoint
+from contactmimic.utils.text import plural
 
 POLICY_FORMAT = "contactmimic-policy-1"
 
@@ -92,8 +93,8 @@ def write_curve(run_dir: Path, path: Path, run: dict) -> None:
         return
     ended = f", stopped by {run['interrupted']}" if run.get("interrupted") else ""
     of_max = f" of the {run['max_iterations']} asked for" if run.get("max_iterations") else ""
-    head = (f"# {run['task']}: training curve\n\n`{run['checkpoint']}`: {iterations} PPO "
-            f"iterations{of_max} ({run.get('num_envs', '?')} envs on "
+    head = (f"# {run['task']}: training curve\n\n`{run['checkpoint']}`: "
+            f"{plural(iterations, 'PPO iteration')}{of_max} ({run.get('num_envs', '?')} envs on "
             f"{run.get('device', '?')}{ended}); the rows stop at the shipped iteration.\n\n")
     path.write_text(head + table)
 
