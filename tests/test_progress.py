@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import re
+import shlex
+import shutil
+import subprocess
+import sys
 
 import pytest
 import torch
@@ -81,3 +85,30 @@ def test_progress_bars_only_on_a_terminal_and_not_when_quiet(monkeypatch) -> Non
     shown = term.getvalue()
     assert "eval near_on" in shown and "4/10" in shown and "<" in shown  # elapsed<remaining
     assert progress_bar(10, "x", quiet=True).disable
+
+
+def test_a_run_longer_than_a_day_is_pointed_out_once(capsys: pytest.CaptureFixture[str]
+                                                      ) -> None:
+    logger = _logger(1)
+    for it in range(5):
+        logger.log(it=it, start_it=0, total_it=30000, collect_time=10.0, learn_time=0.1,
+                   loss_dict={"surrogate": 0.5}, learning_rate=1e-3,
+                   action_std=torch.ones(3), rnd_weight=None)
+    warnings = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("warning")]
+    assert len(warnings) == 1 and "--max-iterations" in warnings[0], warnings
+    assert "30000 iterations end in 3 days" in warnings[0]
+
+
+@pytest.mark.skipif(shutil.which("script") is None, reason="needs util-linux script")
+def test_a_terminal_of_zero_columns_gets_a_fixed_width_bar() -> None:
+    """``script`` started without a terminal gives the command a tty of 0 x 0: the bar is
+    drawn at a fixed width (it printed blank lines)."""
+    code = ("from contactmimic.utils.progress import progress_bar\n"
+            "with progress_bar(3, 'deploy check') as bar:\n"
+            "    for _ in range(3):\n        bar.update(1)\n")
+    command = shlex.join([sys.executable, "-c", code])
+    proc = subprocess.run(["script", "-qc", command, "/dev/null"], capture_output=True,
+                          text=True, timeout=120, stdin=subprocess.DEVNULL)
+    frames = [f.strip() for f in proc.stdout.replace("\n", "\r").split("\r") if f.strip()]
+    assert frames and all(f.startswith("deploy check:") for f in frames), proc.stdout
+    assert "3/3" in frames[-1]

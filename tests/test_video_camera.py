@@ -38,3 +38,18 @@ def test_first_frame_shows_the_robot_in_front_of_the_board(whiteboard_env) -> No
     # the fixed camera of before looked through the board: the robot was mostly hidden
     cam.azimuth = 135.0
     assert robot_pixel_share(env, cam) < 0.015
+
+
+def test_video_frames_show_a_sky_over_the_horizon() -> None:
+    """The top fifth of a frame from the video camera is sky, not black."""
+    from contactmimic.sim.scene import SceneCfg, build_scene_spec
+    from contactmimic.utils.render import open_renderer, tracking_camera
+
+    model = build_scene_spec(SceneCfg()).compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    renderer = open_renderer(model, 240, 320)
+    renderer.update_scene(data, camera=tracking_camera(model.body("pelvis").id))
+    top = renderer.render()[: 240 // 5].astype(float)
+    renderer.close()
+    assert top.mean() > 60.0 and (top.mean(-1) > 30.0).mean() > 0.95

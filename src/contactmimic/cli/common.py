@@ -73,9 +73,12 @@ def init_warp(device: str) -> None:
     errors stay one line."""
     import warp as wp
 
+    from contactmimic.utils import kernel_notice
+
     wp.config.quiet = True
     if hasattr(wp, "LOG_WARNING"):  # no per-module "load took" lines
         wp.config.log_level = wp.LOG_WARNING
+    kernel_notice.install(device)  # one line when kernels compile, instead of silence
     if device != "cpu":
         wp.init()
         return

@@ -11,6 +11,7 @@ from typing import Any
 from contactmimic.cli.args import SEED, Parser, count
 from contactmimic.cli.common import check_device, default_warp_cache, init_warp, run_cli
 from contactmimic.errors import CheckpointError
+from contactmimic.utils.kernel_notice import kernels_ready
 from contactmimic.utils.text import plural
 
 
@@ -77,6 +78,7 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
                           f"({plural(args.episodes, 'episode')})", quiet=args.quiet) as bar:
             rollout = run_set(env, loaded.policy, name, key_joint, max_steps=args.max_steps,
                               on_step=probe.after_policy if probe else None, progress=bar)
+        kernels_ready()  # the first set compiled them: say it is done
         sets[name] = summarize(rollout)
         ref[name] = _reference_count(cmd, name)
     result = {"task": spec.name, "checkpoint": str(ckpt), "episodes": args.episodes,

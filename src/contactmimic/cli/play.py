@@ -11,6 +11,7 @@ from contactmimic.cli.args import PORT, Parser, count
 from contactmimic.cli.common import check_device, default_warp_cache, init_warp, run_cli
 from contactmimic.errors import CheckpointError
 from contactmimic.utils.gl_backend import choose_offscreen_gl
+from contactmimic.utils.kernel_notice import kernels_ready
 from contactmimic.utils.text import plural
 from contactmimic.viewer.server import DEFAULT_HOST, DEFAULT_PORT
 
@@ -140,9 +141,11 @@ def main() -> int:
 
     with torch.inference_mode(), progress_bar(args.steps, f"cm-play {spec.name}",
                                               quiet=args.quiet or recorder is None) as bar:
-        for _ in range(args.steps):
+        for k in range(args.steps):
             actions = policy(obs)
             obs, rew, dones, _ = env.step(actions)
+            if k == 0:
+                kernels_ready()
             total += rew
             if playback is not None:
                 obs = playback.after_step(obs, dones)

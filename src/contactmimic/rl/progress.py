@@ -10,6 +10,23 @@ import statistics
 import torch
 from rsl_rl.utils.logger import Logger
 
+from contactmimic.utils.kernel_notice import kernels_ready
+
+WARN_AFTER = 3
+"""Iterations timed before the run's length is judged (the first compiles kernels)."""
+LONG_RUN_S = 86400.0
+"""A run whose ETA exceeds this (a day) is pointed out."""
+
+
+def long_run_warning(eta_s: float, total_it: int) -> str | None:
+    """A warning line when the remaining time exceeds ``LONG_RUN_S`` (e.g. the task's
+    30,000 iterations on a CPU), else None."""
+    if eta_s <= LONG_RUN_S:
+        return None
+    return (f"warning: at this pace the {total_it} iterations end in "
+            f"{datetime.timedelta(seconds=int(eta_s))}; pass --max-iterations N for a "
+            "shorter run (Ctrl-C saves a checkpoint to --resume from)")
+
 
 class ProgressLogger(Logger):
     """rsl-rl's logger (tensorboard, checkpoints, git state unchanged) printing each
@@ -46,8 +63,14 @@ class ProgressLogger(Logger):
             super().log(*args)
         if self.writer is None:
             return
+        kernels_ready()  # the first iteration compiled them: say it is done
         print(self.progress_line(it, start_it, total_it, collect_time + learn_time),
               flush=True)
+        done = it + 1 - start_it
+        if done == WARN_AFTER or (done < WARN_AFTER and it + 1 == total_it):
+            warning = long_run_warning(self.tot_time / done * (total_it - it - 1), total_it)
+            if warning:
+                print(warning, flush=True)
 
     def progress_line(self, it: int, start_it: int, total_it: int, it_time: float) -> str:
         """The line for iteration ``it`` (``tot_time`` already includes it)."""

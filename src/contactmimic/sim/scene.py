@@ -80,6 +80,15 @@ def build_scene_spec(cfg: SceneCfg) -> mujoco.MjSpec:
         width=512,
         height=512,
     )
+    spec.add_texture(  # a sky over the horizon: videos showed the top fifth black
+        name="sky",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[0.62, 0.72, 0.84],
+        rgb2=[0.16, 0.18, 0.22],
+        width=256,
+        height=1536,
+    )
     mat = spec.add_material(name="floor_mat", texrepeat=[8, 8], reflectance=0.1)
     mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = tex.name
     world = spec.worldbody
