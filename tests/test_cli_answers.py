@@ -106,7 +106,7 @@ def test_a_truncated_checkpoint_outside_a_run_folder_is_called_truncated(tmp_pat
     from contactmimic.rl.policy_loader import read_run
 
     (tmp_path / "model_5.pt").write_bytes(b"PK\x03\x04 cut short")
-    with pytest.raises(CheckpointError, match="truncated"):
+    with pytest.raises(CheckpointError, match="is not a readable checkpoint: it is truncated"):
         read_run(tmp_path / "model_5.pt")
 
 
@@ -120,3 +120,17 @@ def test_step_graph_help_names_the_default_the_code_has() -> None:
                else ("--eager-step", "--step-graph"))
     assert "(the default)" in helps[on]
     assert "the default" not in helps[off] and "off by default" in helps["--step-graph"]
+
+
+def test_help_descriptions_are_whole_sentences() -> None:
+    import ast
+
+    from contactmimic.cli.args import summary
+    from contactmimic.utils.text import plural
+
+    doc = ast.get_docstring(ast.parse((REPO / "tools" / "ship_policy.py").read_text()))
+    assert summary(doc).endswith("load on a CPU with no training.")
+    proc = answer("deploy_check", "--help")
+    assert "report the paper's metrics beside cm-eval's (docs/deploy.md)." in " ".join(
+        proc.stdout.split())
+    assert (plural(1, "iteration"), plural(2, "episode")) == ("1 iteration", "2 episodes")
