@@ -130,7 +130,9 @@ def test_variant_probabilities_at_reset(box_env) -> None:
     assert_frame_current()
     before = cmd.time_steps.clone()
     env.command_manager.compute(env.step_dt)
-    assert torch.equal(cmd.time_steps, (before + 1).clamp(max=cmd.num_frames - 1))
+    advanced = (before + 1).clamp(max=cmd.num_frames - 1)
+    assert cmd.stand.any()  # stand episodes hold frame 0
+    assert torch.equal(cmd.time_steps, torch.where(cmd.stand, 0, advanced))
     assert_frame_current()
     env.step(torch.zeros(env.num_envs, env.num_actions))
     assert_frame_current()
@@ -138,8 +140,8 @@ def test_variant_probabilities_at_reset(box_env) -> None:
 
 def test_training_mix_counts_the_episodes_started(box_env) -> None:
     """``Mix/<kind>`` is the share of each kind among the episodes started in a log window,
-    ``episodes_started`` the run's counts, and the configured shares follow from p_remove,
-    p_far and p_flip (here 0.3, 0.3, 0.2)."""
+    ``episodes_started`` the run's counts, and the configured shares follow from
+    stand_ratio, p_remove, p_far and p_flip (here 0.2, 0.3, 0.3, 0.2)."""
     env = box_env
     cmd = env.command_manager.get_term("motion")
     cmd.window_logs()  # close the window of the env's first reset
@@ -147,10 +149,12 @@ def test_training_mix_counts_the_episodes_started(box_env) -> None:
     mask = torch.zeros(env.num_envs, dtype=torch.bool)
     mask[:10] = True
     env.reset_worlds(mask)
-    kinds = {"removed": cmd.removed[:10],
-             "near_on": ~cmd.removed[:10] & (cmd.clip_index[:10] == 0) & ~cmd.flip[:10],
-             "far_on": ~cmd.removed[:10] & (cmd.clip_index[:10] > 0) & cmd.flip[:10]}
-    logs = cmd.window_logs()
+    moving = ~cmd.removed[:10] & ~cmd.stand[:10]
+    kinds = {"removed": cmd.removed[:10], "stand": cmd.stand[:10],
+             "near_on": moving & (cmd.clip_index[:10] == 0) & ~cmd.flip[:10],
+             "far_on": moving & (cmd.clip_index[:10] > 0) & cmd.flip[:10]}
+    assert not (cmd.stand & (cmd.removed | cmd.flip | (cmd.clip_index > 0))).any()
+    logs = {k: v for k, v in cmd.window_logs().items() if k.startswith("Mix/")}
     assert sum(float(v) for v in logs.values()) == pytest.approx(1.0)
     for k, v in kinds.items():
         assert float(logs[f"Mix/{k}"]) == pytest.approx(float(v.sum()) / 10)
@@ -158,9 +162,10 @@ def test_training_mix_counts_the_episodes_started(box_env) -> None:
     again = cmd.window_logs()  # no episode started since: the last shares again
     assert all(float(again[k]) == float(v) for k, v in logs.items())
     mix = cmd.configured_mix()
-    assert mix["removed"] == pytest.approx(0.3)
-    assert mix["far_on"] == pytest.approx(0.7 * 0.3 * 0.2)
-    assert mix["near_on"] == pytest.approx(0.7 * 0.7 * 0.8)
+    assert mix["stand"] == pytest.approx(0.2)
+    assert mix["removed"] == pytest.approx(0.8 * 0.3)
+    assert mix["far_on"] == pytest.approx(0.8 * 0.7 * 0.3 * 0.2)
+    assert mix["near_on"] == pytest.approx(0.8 * 0.7 * 0.7 * 0.8)
     assert sum(mix.values()) == pytest.approx(1.0)
 
 
@@ -177,8 +182,8 @@ def test_each_far_episode_draws_one_variant_and_sees_its_keypoints(box_env) -> N
     cmd = env.command_manager.get_term("motion")
     assert cmd.far_inflations_m == pytest.approx((0.05, 0.075, 0.10))
     assert cmd.far_inflations_m[cmd.eval_far_index - 1] == pytest.approx(0.075)
-    p_remove, p_far = cmd.p_remove, cmd.p_far
-    cmd.p_remove, cmd.p_far = 0.0, 1.0
+    p_remove, p_far, stand_ratio = cmd.p_remove, cmd.p_far, cmd.stand_ratio
+    cmd.p_remove, cmd.p_far, cmd.stand_ratio = 0.0, 1.0, 0.0
     try:
         torch.manual_seed(0)
         drawn = []
@@ -204,7 +209,7 @@ def test_each_far_episode_draws_one_variant_and_sees_its_keypoints(box_env) -> N
                for c in clips[1:]]
         assert min(gap) > 0.01, gap
     finally:
-        cmd.p_remove, cmd.p_far = p_remove, p_far
+        cmd.p_remove, cmd.p_far, cmd.stand_ratio = p_remove, p_far, stand_ratio
         env.reset()
 
 

@@ -49,6 +49,9 @@ class MotionSettings:
     """Probability of the far (inflated-geometry) keypoints; the paper gives none, ours."""
     key_joint: str = "waist_pitch_joint"
     """The joint whose torque the evaluation reports (cm-eval)."""
+    stand_ratio: float = 0.2
+    """Share of the episodes standing still at frame 0 in the scene (the authors' release;
+    every variant, baselines included: it is not a label augmentation)."""
 
 
 def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg:
@@ -79,6 +82,7 @@ def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg
         p_remove=m.p_remove if aug else 0.0,
         p_flip=m.p_flip if aug else 0.0,
         p_far=m.p_far if aug else 0.0,
+        stand_ratio=m.stand_ratio,
     )
     cfg.events["link_masses"] = EventTermCfg(
         events.randomize_body_mass, {"body_names": None, "scale_range": (0.9, 1.1)}, mode="startup"
@@ -115,6 +119,7 @@ def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg
     critic = critic_terms()
     critic["contact_command"] = ObservationTermCfg(contact_terms.contact_command, CMD)
     critic["actual_contact"] = ObservationTermCfg(contact_terms.actual_contact_state)
+    critic["episode_kind"] = ObservationTermCfg(contact_terms.episode_kind, CMD)
     if not moving.fixed:  # the state of the object the clip moves
         critic["object_pose_b"] = ObservationTermCfg(contact_terms.object_pose_b, CMD)
     cfg.observations["critic"].terms = critic

@@ -12,6 +12,7 @@ lengths) overstate the length and so understate the value.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -25,6 +26,13 @@ DEFAULT_TAGS = (
     "Metrics/motion/error_body_pos",
     "Perf/total_fps",
 )
+
+KIND_TAGS = tuple(
+    f"Kind/{kind}/{rate}"
+    for rate in ("hit_rate", "false_contact", "failure_rate", "episode_length_s")
+    for kind in ("near_on", "far_on", "near_off", "far_off", "removed", "stand"))
+"""Label on vs off per kind of episode (``mdp/episode_kind_stats.py``), the order of the
+second table of a contact task's curve."""
 
 Scalars = dict[str, list[tuple[int, float]]]
 
@@ -69,7 +77,8 @@ def curve_table(scalars: Scalars, tags: Sequence[str], every: int) -> str:
     lines = ["| iteration | " + " | ".join(tags) + " |", "|---" * (len(tags) + 1) + "|"]
     series = {t: dict(scalars[t]) for t in tags}
     for s in picked:
-        vals = [f"{series[t][s]:.3f}" if s in series[t] else "-" for t in tags]
+        vals = [f"{series[t][s]:.3f}" if not math.isnan(series[t].get(s, math.nan)) else "-"
+                for t in tags]
         lines.append(f"| {s} | " + " | ".join(vals) + " |")
     return "\n".join(lines) + "\n"
 
@@ -88,4 +97,10 @@ def run_curve(run_dir: Path, every: int = 50, tags: Sequence[str] = DEFAULT_TAGS
         env_cfg = json.loads((run_dir / "env_cfg.json").read_text())
         scalars = per_step_values(scalars, env_cfg)
     chosen = select_tags(scalars, tags)
-    return curve_table(scalars, chosen, every), {t: scalars[t] for t in chosen}
+    table = curve_table(scalars, chosen, every)
+    kinds = [t for t in KIND_TAGS if t in scalars and t not in chosen]
+    if kinds:
+        table += ("\nLabel on vs off per kind of episode (task pairs in contact where the "
+                  "label is on, hit_rate, and where it is off, false_contact; failures and "
+                  "length of the episodes that ended):\n\n" + curve_table(scalars, kinds, every))
+    return table, {t: scalars[t] for t in (*chosen, *kinds)}

@@ -10,6 +10,11 @@ p_flip. The task labels (target bodies x target parts) are on for near keypoints
 for far ones, and the flip swaps that: near + flip = label off, far + flip = label on (the
 original clip's task labels on the far keypoints).
 
+A share ``stand_ratio`` of the episodes are *stand* episodes (the authors' released sitting
+config; the paper is silent): the world starts at frame 0 (the standing pose) with the
+object in place and its reference held there for the whole episode, so the policy also
+learns to stand still in the scene. Stand episodes take no other augmentation.
+
 The clips are stacked along time (``MotionCommand``): ``clip_index`` 0 is the original,
 1..K the far variants in the order given. Evaluation and the viewer use one fixed variant,
 ``eval_far_index`` (the 7.5 cm one when present, else the middle one), so their numbers do
@@ -27,13 +32,16 @@ import numpy as np
 import torch
 
 from contactmimic.errors import ClipFormatError, ContactMimicError
+from contactmimic.mdp.episode_kind_stats import EpisodeKindStats
 from contactmimic.mdp.motion_command import MotionCommand, MotionCommandCfg
 from contactmimic.motion.far_variants import EVAL_INFLATION_M
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
-VARIANTS = ("near_on", "near_off", "far_off", "far_on", "removed")
+VARIANTS = ("near_on", "near_off", "far_off", "far_on", "removed", "stand")
+"""The kinds of episode a reset draws: near or far keypoints with the task label on or off,
+the object removed, or standing still at frame 0 (the stand-still curriculum)."""
 
 
 class ContactMotionCommand(MotionCommand):
@@ -97,6 +105,9 @@ class ContactMotionCommand(MotionCommand):
         self.removed = torch.zeros(n, dtype=torch.bool, device=dev)
         self._never = torch.zeros(n, dtype=torch.bool, device=dev)
         self.flip = torch.zeros(n, dtype=torch.bool, device=dev)
+        self.stand = torch.zeros(n, dtype=torch.bool, device=dev)
+        """Per world: a stand episode (reference held at frame 0, object in place)."""
+        self.stand_ratio = cfg.stand_ratio
         self.override = torch.full((n, len(self.body_names)), -1.0, device=dev)
         """Test-time per-body command override: -1 follow the clip, 0 off, 1 on."""
         poses = clip.object_pose
@@ -120,6 +131,10 @@ class ContactMotionCommand(MotionCommand):
         """Episodes started per kind (``VARIANTS`` order) since the env was built."""
         self._started_in_window = torch.zeros(len(VARIANTS), device=dev)
         self._window_mix = torch.zeros(len(VARIANTS), device=dev)
+        self.kind_stats = EpisodeKindStats(
+            kinds=tuple(k for k, share in self.configured_mix().items() if share > 0),
+            num_envs=n, step_dt=env.step_dt, device=dev)
+        """The per-kind contact and failure statistics of the log window (``Kind/...``)."""
 
     def _eval_far_index(self) -> int:
         if not self.far_inflations_m:
@@ -162,12 +177,49 @@ class ContactMotionCommand(MotionCommand):
             other.write_pose_or_park(env_mask, other.default_pose.expand(self.num_envs, 7),
                                      parked)
 
+    # ------------------------------------------------------------------ steps
+    def refresh_state(self) -> None:
+        """After the physics: the motion command's update, then this step's task-pair
+        contacts against the labels the policy was given, counted per kind of episode."""
+        super().refresh_state()
+        self.kind_stats.count_step(self._episode_kinds(), self.target_labels,
+                                   self.contacts.in_contact(), self.task_mask)
+
+    def _update(self) -> None:
+        """Advance the reference by one frame; stand episodes stay at frame 0."""
+        advanced = torch.clamp(self.time_steps + 1, max=self.num_frames - 1)
+        self.time_steps.copy_(torch.where(self.stand, 0, advanced))
+        self.refresh_frame()
+
+    def _start_frames(self, frames: torch.Tensor) -> torch.Tensor:
+        """Stand episodes start at frame 0."""
+        return torch.where(self.stand, 0, frames)
+
     # ------------------------------------------------------------------ resets
+    def _episode_kinds(self) -> dict[str, torch.Tensor]:
+        """(N,) bool per kind of episode (``VARIANTS``), each world in exactly one."""
+        near, kept = self.clip_index == 0, ~self.removed & ~self.stand
+        return {
+            "near_on": kept & near & ~self.flip,
+            "near_off": kept & near & self.flip,
+            "far_off": kept & ~near & ~self.flip,
+            "far_on": kept & ~near & self.flip,
+            "removed": self.removed,
+            "stand": self.stand,
+        }
+
     def _resample(self, env_mask: torch.Tensor) -> None:
         n, dev = self.num_envs, self.device
-        removed = torch.rand(n, device=dev) < self.p_remove
-        far = (torch.rand(n, device=dev) < self.p_far) & ~removed
-        flip = (torch.rand(n, device=dev) < self.p_flip) & ~removed
+        kinds = self._episode_kinds()
+        ended = env_mask & (self.env.episode_length_buf > 0)  # not a build or a tool's reset
+        self.kind_stats.count_episodes(
+            kinds, ended, ended & self.env.termination_manager.terminated,
+            self.env.episode_length_buf)
+        stand = torch.rand(n, device=dev) < self.stand_ratio
+        removed = (torch.rand(n, device=dev) < self.p_remove) & ~stand
+        far = (torch.rand(n, device=dev) < self.p_far) & ~removed & ~stand
+        flip = (torch.rand(n, device=dev) < self.p_flip) & ~removed & ~stand
+        self.stand.copy_(torch.where(env_mask, stand, self.stand))
         # the far variant, uniform over 1..K (K = 0 never draws far: p_far is 0 then)
         nfar = max(self.num_clips - 1, 1)
         variant = (torch.rand(n, device=dev) * nfar).long().clamp(max=nfar - 1) + 1
@@ -177,16 +229,8 @@ class ContactMotionCommand(MotionCommand):
         self.clip_index.copy_(torch.where(env_mask, clip_index, self.clip_index))
         super()._resample(env_mask)
         self._write_object(env_mask)
-        near = self.clip_index == 0
-        kinds = {
-            "near_on": near & ~self.flip,
-            "near_off": near & self.flip,
-            "far_off": ~near & ~self.flip,
-            "far_on": ~near & self.flip,
-        }
-        for k, v in kinds.items():
-            self.metrics[f"variant_{k}"].copy_((v & ~self.removed).float())
-        self.metrics["variant_removed"].copy_(self.removed.float())
+        for k, v in self._episode_kinds().items():
+            self.metrics[f"variant_{k}"].copy_(v.float())
         self.metrics["far_inflation_m"].copy_(self._clip_inflation[self.clip_index])
         started = torch.stack([self.metrics[f"variant_{v}"] for v in VARIANTS]) @ env_mask.float()
         self._started_in_window.add_(started)
@@ -200,15 +244,20 @@ class ContactMotionCommand(MotionCommand):
         mix = self._started_in_window / total.clamp(min=1.0)
         self._window_mix.copy_(torch.where(total > 0, mix, self._window_mix))
         self._started_in_window.zero_()
-        return {f"Mix/{v}": self._window_mix[i] for i, v in enumerate(VARIANTS)}
+        logs = {f"Mix/{v}": self._window_mix[i] for i, v in enumerate(VARIANTS)}
+        logs.update(self.kind_stats.window_logs())
+        return logs
 
     def configured_mix(self) -> dict[str, float]:
-        """The share of each kind of episode the probabilities give: removed p_remove; of
-        the rest, far p_far and flip p_flip independently."""
-        kept, far, flip = 1.0 - self.p_remove, self.p_far, self.p_flip
+        """The share of each kind of episode the probabilities give: stand stand_ratio; of
+        the rest, removed p_remove; of what is left, far p_far and flip p_flip
+        independently."""
+        stand = self.stand_ratio
+        moving = 1.0 - stand
+        kept, far, flip = moving * (1.0 - self.p_remove), self.p_far, self.p_flip
         return {"near_on": kept * (1 - far) * (1 - flip), "near_off": kept * (1 - far) * flip,
                 "far_off": kept * far * (1 - flip), "far_on": kept * far * flip,
-                "removed": self.p_remove}
+                "removed": moving * self.p_remove, "stand": stand}
 
     def start_episode(self, env_mask: torch.Tensor, frame: int = 0, far: bool = False,
                       flip: bool = False, removed: bool = False) -> None:
@@ -223,6 +272,7 @@ class ContactMotionCommand(MotionCommand):
         self.clip_index.copy_(torch.where(m, index, self.clip_index))
         self.flip.copy_(torch.where(m, flip, self.flip))
         self.removed.copy_(torch.where(m, removed, self.removed))
+        self.stand.masked_fill_(m, False)
         self.start_at(m, frame)
         self._write_object(m)
 
@@ -272,10 +322,13 @@ class ContactMotionCommandCfg(MotionCommandCfg):
     p_far: float = 0.0
     remove_objects: tuple[str, ...] | None = None
     """The objects the removal augmentation parks (None: all of the scene's)."""
+    stand_ratio: float = 0.0
+    """Share of the episodes that stand still at frame 0 with the object in place (the
+    stand-still curriculum of the authors' release: 0.2 there; 0 turns it off)."""
 
     def validate(self) -> None:
         super().validate()
-        for name in ("p_remove", "p_flip", "p_far"):
+        for name in ("p_remove", "p_flip", "p_far", "stand_ratio"):
             p = getattr(self, name)
             if not 0.0 <= p <= 1.0:
                 raise ContactMimicError(

@@ -53,6 +53,15 @@ def actual_contact_state(env: ManagerBasedRLEnv, threshold: float = 1.0) -> torc
     return actual_contact(env, threshold).flatten(1).float()
 
 
+def episode_kind(env: ManagerBasedRLEnv, command_name: str) -> torch.Tensor:
+    """(N, 4) the kind of episode, as 0/1: object present, task label flipped, far
+    (inflated-geometry) keypoints, standing still (privileged, critic only: the value of a
+    state differs between "object removed" and "object there, label flipped", which the
+    actor's observations do not tell apart)."""
+    cmd = _cmd(env, command_name)
+    return torch.stack((~cmd.removed, cmd.flip, cmd.clip_index > 0, cmd.stand), dim=1).float()
+
+
 def object_pose_b(env: ManagerBasedRLEnv, command_name: str) -> torch.Tensor:
     """(N, 9) the object's position and orientation (2 matrix columns) in the robot anchor
     frame (privileged: a free object's state)."""

@@ -305,7 +305,7 @@ class MotionCommand(CommandTerm):
         u = torch.rand(n, device=dev) * cdf[-1]
         bins = torch.searchsorted(cdf, u).clamp(max=self.num_bins - 1)
         frame = ((bins.float() + torch.rand(n, device=dev)) * frames_per_bin).long()
-        frame = frame.clamp(max=self.num_frames - 2)
+        frame = self._start_frames(frame.clamp(max=self.num_frames - 2))
         self.time_steps.copy_(torch.where(env_mask, frame, self.time_steps))
         self.refresh_frame()
         entropy = -(probs * (probs + 1e-12).log()).sum() / math.log(max(self.num_bins, 2))
@@ -313,6 +313,11 @@ class MotionCommand(CommandTerm):
         self.metrics["sampling_top1_bin"].copy_((probs.argmax().float() / self.num_bins).expand(n))
 
         self._write_reference_state(env_mask)
+
+    def _start_frames(self, frames: torch.Tensor) -> torch.Tensor:
+        """The start frames of the resetting worlds from the sampled ``frames`` (N,);
+        subclasses override it to start some worlds elsewhere."""
+        return frames
 
     def _write_reference_state(self, env_mask: torch.Tensor) -> None:
         """Reference state of the sampled frame plus the configured noise."""
