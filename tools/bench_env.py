@@ -23,6 +23,7 @@ from __future__ import annotations
 import datetime
 import json
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import torch
@@ -48,6 +49,10 @@ def main() -> None:
     p.add_argument("--distributed", action="store_true",
                    help="under torchrun: every rank its own worlds on cuda:LOCAL_RANK, PPO "
                    "with rsl-rl's multi-GPU path (see the module doc)")
+    p.add_argument("--profile", default=None, metavar="PATH",
+                   help="also profile --profile-steps env steps (torch profiler, CUDA kernels "
+                   "on a card) and write the kernels by time and the launches per step here")
+    p.add_argument("--profile-steps", type=count(), default=5)
     graph = p.add_mutually_exclusive_group()
     graph.add_argument("--step-graph", dest="step_graph", action="store_true", default=None,
                        help="CUDA: replay the whole env step as one CUDA graph (the default)")
@@ -102,6 +107,11 @@ def main() -> None:
     }
     result["env_over_raw"] = result["env_steps_per_s"] / result["raw_physics_steps_per_s"]
 
+    if args.profile and ranks.is_main:
+        result["profile"] = profile_steps(env_step, args.profile_steps, device, args.profile,
+                                          f"{args.task}, {n} worlds, {card}, "
+                                          f"{'graph' if env.step_graph_active else 'eager'}")
+
     if args.ppo_iterations > 0:
         from contactmimic.rl.runner import ContactMimicRunner
 
@@ -136,6 +146,31 @@ def main() -> None:
         )
         with open(args.append_md, "a") as f:
             f.write(row)
+
+
+def profile_steps(step: Callable[[], None], steps: int, device: str, path: str,
+                  title: str) -> dict[str, float]:
+    """Profile ``steps`` calls of ``step``: the ops and kernels by device time (CPU time on
+    the CPU) and the kernel launches per step, written to ``path``; returns the counts."""
+    from torch.profiler import ProfilerActivity, profile
+
+    cuda = device.startswith("cuda")
+    activities = [ProfilerActivity.CPU] + ([ProfilerActivity.CUDA] if cuda else [])
+    sync(device)
+    with profile(activities=activities) as prof:
+        for _ in range(steps):
+            step()
+        sync(device)
+    events = prof.key_averages()
+    cuda_type = torch.autograd.DeviceType.CUDA
+    kernels = [e for e in prof.events() if cuda and e.device_type == cuda_type]
+    device_us = sum(k.device_time_total for k in kernels)
+    counts = {"steps": float(steps), "kernel_launches_per_step": len(kernels) / steps,
+              "device_ms_per_step": device_us / 1e3 / steps}
+    sort = "cuda_time_total" if cuda else "cpu_time_total"
+    table = events.table(sort_by=sort, row_limit=30)
+    Path(path).write_text(f"# {title}\n{json.dumps(counts)}\n\n{table}\n")
+    return counts
 
 
 def _append_multi_gpu_row(path: str, r: dict) -> None:
