@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -28,6 +28,7 @@ import torch
 
 from contactmimic.errors import ClipFormatError, ContactMimicError
 from contactmimic.mdp.motion_command import MotionCommand, MotionCommandCfg
+from contactmimic.mdp.start_clearance import StartClearanceCfg, start_clearance_of
 from contactmimic.motion.far_variants import EVAL_INFLATION_M
 
 if TYPE_CHECKING:
@@ -120,6 +121,8 @@ class ContactMotionCommand(MotionCommand):
         """Episodes started per kind (``VARIANTS`` order) since the env was built."""
         self._started_in_window = torch.zeros(len(VARIANTS), device=dev)
         self._window_mix = torch.zeros(len(VARIANTS), device=dev)
+        self.start_clearance = start_clearance_of(cfg.start_clearance, env, self.metrics)
+        """Moves reset robots out of the objects (``mdp/start_clearance.py``); None: off."""
 
     def _eval_far_index(self) -> int:
         if not self.far_inflations_m:
@@ -177,6 +180,8 @@ class ContactMotionCommand(MotionCommand):
         self.clip_index.copy_(torch.where(env_mask, clip_index, self.clip_index))
         super()._resample(env_mask)
         self._write_object(env_mask)
+        if self.start_clearance is not None:
+            self.start_clearance.apply(env_mask, self.write_reference_state_without_noise)
         near = self.clip_index == 0
         kinds = {
             "near_on": near & ~self.flip,
@@ -272,9 +277,12 @@ class ContactMotionCommandCfg(MotionCommandCfg):
     p_far: float = 0.0
     remove_objects: tuple[str, ...] | None = None
     """The objects the removal augmentation parks (None: all of the scene's)."""
+    start_clearance: StartClearanceCfg = field(default_factory=StartClearanceCfg)
+    """How reset worlds start clear of the objects (``mdp/start_clearance.py``)."""
 
     def validate(self) -> None:
         super().validate()
+        self.start_clearance.validate()
         for name in ("p_remove", "p_flip", "p_far"):
             p = getattr(self, name)
             if not 0.0 <= p <= 1.0:

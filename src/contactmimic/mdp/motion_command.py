@@ -336,6 +336,17 @@ class MotionCommand(CommandTerm):
         robot.write_root_state(env_mask, root_pos, root_quat, lin, ang)
         robot.write_joint_state(env_mask, joint_pos, self.ref_joint_vel[ts])
 
+    def write_reference_state_without_noise(self, env_mask: torch.Tensor) -> None:
+        """The reference state of the current frame exactly, joints within the soft limits
+        (no draw: a start whose noisy state cannot be used)."""
+        ts = self.frame
+        limits = self.env.soft_joint_limits
+        joint_pos = torch.clamp(self.ref_joint_pos[ts], limits[:, 0], limits[:, 1])
+        robot = self.env.robot
+        robot.write_root_state(env_mask, self.ref_root_pos[ts], self.ref_root_quat[ts],
+                               self.ref_root_lin_vel[ts], self.ref_root_ang_vel[ts])
+        robot.write_joint_state(env_mask, joint_pos, self.ref_joint_vel[ts])
+
     def start_at(self, env_mask: torch.Tensor, frame: int = 0) -> None:
         """Put the worlds in ``env_mask`` exactly on the reference at ``frame`` of the
         trajectory they follow (no reset noise: evaluation and the viewer's restart). The

@@ -203,6 +203,8 @@ class Simulator:
         self.nacon = wp.to_torch(d.nacon)  # (1,) contacts detected, all worlds together
         self.contact_geom = wp.to_torch(d.contact.geom)  # (naconmax, 2) geom ids
         self.contact_worldid = wp.to_torch(d.contact.worldid)  # (naconmax,)
+        self.contact_dist = wp.to_torch(d.contact.dist)  # (naconmax,) < 0: penetration
+        self.contact_frame = wp.to_torch(d.contact.frame)  # (naconmax, 3, 3) row 0: normal
         self.body_rootid = torch.as_tensor(
             self.mj_model.body_rootid, device=self.device, dtype=torch.long
         )
@@ -346,6 +348,21 @@ class Simulator:
         contacts and forces of the reset worlds are recomputed by the next step. Worlds whose
         state was not written get the same values again (the step ended with this pass)."""
         self._launch("kinematics", self._kinematics)
+
+    def pose_kinematics(self) -> None:
+        """Body and geom poses of the current qpos (mujoco-warp's kinematics alone: no com
+        quantities, no kinematics hooks), e.g. to detect contacts of a state just written;
+        ``forward_kinematics`` does the whole pass."""
+        self._launch("pose_kinematics", lambda: mjw.kinematics(self.wp_model, self.wp_data))
+
+    def detect_contacts(self) -> None:
+        """Collision detection alone (mujoco-warp's broadphase and narrowphase) on the
+        current geom poses, every world: the contact buffer (``contact_geom``,
+        ``contact_dist``, ``contact_frame``, ``contact_worldid``, ``nacon``) then holds the
+        contacts of this state, no forces. Between physics steps only: the next step
+        detects its own contacts, and the contact forces of the last step
+        (``contact_force_w``, the reductions) are left as they were."""
+        self._launch("detect_contacts", lambda: mjw.collision(self.wp_model, self.wp_data))
 
     def launch(self, name: str, fn: Callable[[], None]) -> None:
         """Run warp work ``fn`` on torch's current stream (as a cached warp graph on CUDA;
