@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -34,6 +34,7 @@ import torch
 from contactmimic.errors import ClipFormatError, ContactMimicError
 from contactmimic.mdp.episode_kind_stats import EpisodeKindStats
 from contactmimic.mdp.motion_command import MotionCommand, MotionCommandCfg
+from contactmimic.mdp.start_clearance import StartClearanceCfg, start_clearance_of
 from contactmimic.motion.far_variants import EVAL_INFLATION_M
 
 if TYPE_CHECKING:
@@ -135,6 +136,8 @@ class ContactMotionCommand(MotionCommand):
             kinds=tuple(k for k, share in self.configured_mix().items() if share > 0),
             num_envs=n, step_dt=env.step_dt, device=dev)
         """The per-kind contact and failure statistics of the log window (``Kind/...``)."""
+        self.start_clearance = start_clearance_of(cfg.start_clearance, env, self.metrics)
+        """Moves reset robots out of the objects (``mdp/start_clearance.py``); None: off."""
 
     def _eval_far_index(self) -> int:
         if not self.far_inflations_m:
@@ -229,6 +232,8 @@ class ContactMotionCommand(MotionCommand):
         self.clip_index.copy_(torch.where(env_mask, clip_index, self.clip_index))
         super()._resample(env_mask)
         self._write_object(env_mask)
+        if self.start_clearance is not None:
+            self.start_clearance.apply(env_mask, self.write_reference_state_without_noise)
         for k, v in self._episode_kinds().items():
             self.metrics[f"variant_{k}"].copy_(v.float())
         self.metrics["far_inflation_m"].copy_(self._clip_inflation[self.clip_index])
@@ -325,9 +330,12 @@ class ContactMotionCommandCfg(MotionCommandCfg):
     stand_ratio: float = 0.0
     """Share of the episodes that stand still at frame 0 with the object in place (the
     stand-still curriculum of the authors' release: 0.2 there; 0 turns it off)."""
+    start_clearance: StartClearanceCfg = field(default_factory=StartClearanceCfg)
+    """How reset worlds start clear of the objects (``mdp/start_clearance.py``)."""
 
     def validate(self) -> None:
         super().validate()
+        self.start_clearance.validate()
         for name in ("p_remove", "p_flip", "p_far", "stand_ratio"):
             p = getattr(self, name)
             if not 0.0 <= p <= 1.0:
