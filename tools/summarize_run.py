@@ -13,7 +13,7 @@ from pathlib import Path
 
 from contactmimic.cli.args import Parser, count
 from contactmimic.cli.common import run_cli
-from contactmimic.eval.training_curve import DEFAULT_TAGS, run_curve
+from contactmimic.eval.training_curve import DEFAULT_TAGS, run_curve, run_on_off_section
 
 
 def main() -> int:
@@ -27,6 +27,7 @@ def main() -> int:
     args = p.parse_args()
     table, series = run_curve(args.run_dir, args.every, args.tags, args.per_step)
     print(table, end="")
+    print(run_on_off_section(args.run_dir), end="")  # cm-train --eval-interval runs
     if args.json:
         args.json.write_text(json.dumps(series))
     return 0

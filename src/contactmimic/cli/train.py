@@ -23,7 +23,7 @@ from contactmimic.cli.common import (
     to_jsonable,
     write_json,
 )
-from contactmimic.errors import CheckpointError
+from contactmimic.errors import CheckpointError, ContactMimicError
 from contactmimic.rl.distributed import check_launch, setup_distributed
 
 
@@ -77,6 +77,16 @@ def build_parser() -> argparse.ArgumentParser:
     graph.add_argument("--eager-step", dest="step_graph", action="store_false",
                        help="CUDA: launch the env step's torch work eagerly (only the physics "
                        "substeps as a graph)")
+    p.add_argument("--eval-interval", type=count(0), default=None, metavar="N",
+                   help="contact tasks: every N iterations and at the end of each training "
+                   "piece, the on/off contact check (the deterministic policy on near_on and "
+                   "near_off in a second env; tensorboard OnOffCheck/*, run.json "
+                   "on_off_checks); 0: off (default: off, or the resumed run's)")
+    p.add_argument("--eval-worlds", type=count(), default=None, metavar="W",
+                   help="worlds per set of the on/off check (default: 16, or the resumed run's)")
+    p.add_argument("--eval-steps", type=count(), default=None, metavar="S",
+                   help="control steps of the on/off check (default: the whole clip, or the "
+                   "resumed run's)")
     p.add_argument("--verbose", action="store_true", help="print rsl-rl's full iteration block")
     p.add_argument("--distributed", action="store_true",
                    help="one policy over the processes of a torchrun launch (torchrun "
@@ -104,6 +114,7 @@ def main() -> int:
     spec.check_options(options)
     if spec.options:
         spec.env_cfg(**options)  # a bad clip is one error line before torch and warp start
+    check_cfg = on_off_check_cfg(args, spec, options, resumed)
 
     default_warp_cache()
     import torch
@@ -152,7 +163,11 @@ def main() -> int:
         "step_graph": env_cfg.capture_step_graph,
         **({"task_options": options} if options else {}),
         **({"distributed": ranks.record()} if args.distributed else {}),
+        **({"on_off_check": check_cfg.record()} if check_cfg is not None else {}),
     }
+    earlier_checks = list((resumed or {}).get("on_off_checks") or [])
+    if earlier_checks or check_cfg is not None:
+        record["on_off_checks"] = earlier_checks
     if resumed is not None:
         record["pieces"] = [*resumed.get("pieces", []), {"resume": args.resume,
                                                           "device": device,
@@ -175,6 +190,9 @@ def main() -> int:
         runner = ContactMimicRunner(env, train_cfg, device=device, verbose=args.verbose,
                                     log_dir=str(run_dir) if ranks.is_main else None)
     runner.task_name = spec.name
+    if check_cfg is not None and ranks.is_main:
+        runner.iteration_end = on_off_check(check_cfg, spec, record, runner, device,
+                                            run_dir / "run.json")
     start = 0
     if args.resume:
         runner.load(str(args.resume), map_location=device)
@@ -212,6 +230,41 @@ def main() -> int:
         print(f"{runner.stop_reason}: saved {runner.stopped_checkpoint} (continue with "
               f"cm-train --resume {run_dir / RESUME_FILE})", flush=True)
     return 128 + int(getattr(signal, runner.stop_reason, 0))
+
+
+def on_off_check_cfg(args: argparse.Namespace, spec: Any, options: dict[str, Any],
+                     resumed: dict | None) -> Any:
+    """The on/off check's settings from the command line (a resumed run's where left
+    out), None when it is off; a task without the contact command is one error line."""
+    from contactmimic.rl.on_off_check import OnOffCheckCfg, require_contact_task
+
+    earlier = dict((resumed or {}).get("on_off_check") or {})
+    interval = args.eval_interval if args.eval_interval is not None else earlier.get("interval")
+    if not interval:
+        if args.eval_worlds is not None or args.eval_steps is not None:
+            raise ContactMimicError("--eval-worlds and --eval-steps size the on/off check; "
+                                    "add --eval-interval N to run it")
+        return None
+    require_contact_task(spec.env_cfg(**options), spec.name)
+    worlds = args.eval_worlds or earlier.get("worlds_per_set") or 16
+    steps = args.eval_steps or earlier.get("max_steps")
+    return OnOffCheckCfg(interval=int(interval), worlds_per_set=int(worlds),
+                         max_steps=int(steps) if steps else None, seed=args.seed)
+
+
+def on_off_check(cfg: Any, spec: Any, record: dict[str, Any], runner: Any, device: str,
+                 run_json: Path) -> Any:
+    """The check of this run, in its own env, writing ``run.json`` after each check."""
+    from contactmimic.rl.on_off_check import OnOffCheck, build_check_env, check_key_joint
+
+    env = build_check_env(spec, record, cfg, device)
+
+    def write(entries: list[dict[str, Any]]) -> None:
+        record["on_off_checks"] = entries
+        write_json(run_json, record)
+
+    return OnOffCheck(cfg, env, runner, check_key_joint(spec, env),
+                      entries=record.get("on_off_checks"), on_entry=write)
 
 
 @contextlib.contextmanager

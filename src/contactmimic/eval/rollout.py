@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import dataclasses
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -36,11 +37,29 @@ def set_spec(cmd: Any, name: str) -> dict[str, bool]:
 
 def start_set(env: ManagerBasedRLEnv, name: str) -> Any:
     """Every world at frame 0 of the set's trajectory; returns the first observations."""
+    return start_sets(env, (name,))
+
+
+def set_worlds(num_envs: int, names: Sequence[str]) -> dict[str, slice]:
+    """The worlds of each set when ``names`` share an env: equal consecutive blocks."""
+    if num_envs % len(names):
+        raise ValueError(f"{num_envs} worlds do not split into {len(names)} equal sets")
+    per_set = num_envs // len(names)
+    return {name: slice(i * per_set, (i + 1) * per_set) for i, name in enumerate(names)}
+
+
+def start_sets(env: ManagerBasedRLEnv, names: Sequence[str]) -> Any:
+    """Each set's block of worlds (``set_worlds``) at frame 0 of its trajectory; returns
+    the first observations."""
     cmd = env.command_manager.term_of("motion", ContactMotionCommand)
-    spec = set_spec(cmd, name)
+    blocks = set_worlds(env.num_envs, names)
 
     def place(worlds: torch.Tensor) -> None:
-        cmd.start_episode(worlds, 0, far=spec["far"], flip=spec["flip"])
+        for name, block in blocks.items():
+            spec = set_spec(cmd, name)
+            mask = torch.zeros_like(worlds)
+            mask[block] = True
+            cmd.start_episode(worlds & mask, 0, far=spec["far"], flip=spec["flip"])
 
     return start_episodes(env, place)
 
@@ -58,7 +77,37 @@ def run_set(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], name:
     ``tqdm`` bar told of each step and, now and then, of the episodes ended early."""
     cmd = env.command_manager.term_of("motion", ContactMotionCommand)
     obs = start_set(env, name)
-    steps = set_steps(cmd, max_steps)
+    return _record(env, policy, obs, set_steps(cmd, max_steps), key_joint, on_step, progress)
+
+
+def run_sets(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor],
+             names: Sequence[str], key_joint: str,
+             max_steps: int | None = None) -> dict[str, Rollout]:
+    """Several sets in one rollout of the env, each on its block of worlds
+    (``set_worlds``): one episode per world, as ``run_set``."""
+    cmd = env.command_manager.term_of("motion", ContactMotionCommand)
+    obs = start_sets(env, names)
+    rollout = _record(env, policy, obs, set_steps(cmd, max_steps), key_joint, None, None)
+    return {name: episodes_of(rollout, block)
+            for name, block in set_worlds(env.num_envs, names).items()}
+
+
+def episodes_of(r: Rollout, worlds: slice) -> Rollout:
+    """The part of a rollout recorded in ``worlds``."""
+    return dataclasses.replace(
+        r, alive=r.alive[:, worlds], failed=r.failed[worlds], force=r.force[:, worlds],
+        body_pos=r.body_pos[:, worlds], ref_body_pos=r.ref_body_pos[:, worlds],
+        key_torque=r.key_torque[:, worlds],
+        object_pos=None if r.object_pos is None else r.object_pos[:, worlds])
+
+
+def _record(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], obs: Any,
+            steps: int, key_joint: str,
+            on_step: Callable[[Any, Any, torch.Tensor], None] | None,
+            progress: Any | None) -> Rollout:
+    """``steps`` policy steps from ``obs``, recorded on the device and read back once at
+    the end (no host sync per step unless ``progress`` shows counts)."""
+    cmd = env.command_manager.term_of("motion", ContactMotionCommand)
     jidx = env.robot.joint_names.index(key_joint)
     pelvis = list(cmd.clip_body_names).index(env.cfg.robot.root_body)
     parts = tuple(cmd.part_names.index(p) for p in cmd.clip.metadata["target_parts"])

@@ -89,3 +89,48 @@ def run_curve(run_dir: Path, every: int = 50, tags: Sequence[str] = DEFAULT_TAGS
         scalars = per_step_values(scalars, env_cfg)
     chosen = select_tags(scalars, tags)
     return curve_table(scalars, chosen, every), {t: scalars[t] for t in chosen}
+
+
+ON_OFF_COLUMNS = (
+    ("contact bodies on", "near_on/contact_bodies"),
+    ("off", "near_off/contact_bodies"),
+    ("on/off", "on_off_ratio/contact_bodies"),
+    ("impulse on (N s)", "near_on/contact_impulse_Ns"),
+    ("off", "near_off/contact_impulse_Ns"),
+    ("on/off", "on_off_ratio/contact_impulse_Ns"),
+    ("failure on", "near_on/failure_rate"),
+    ("off", "near_off/failure_rate"),
+    ("MPJPE on (cm)", "near_on/mpjpe_cm"),
+    ("off", "near_off/mpjpe_cm"),
+)
+"""The on/off check's columns (``rl/on_off_check.py``, tags ``OnOffCheck/<set>/<metric>``)."""
+
+
+def on_off_table(scalars: Scalars) -> str | None:
+    """A Markdown table of the run's on/off contact checks (``cm-train --eval-interval``),
+    one row per check: near_on vs near_off contact bodies and impulse with their ratio,
+    failure and MPJPE; None for a run without checks."""
+    series = {tag: dict(scalars.get(f"OnOffCheck/{tag}", [])) for _, tag in ON_OFF_COLUMNS}
+    steps = sorted({s for values in series.values() for s in values})
+    if not steps:
+        return None
+    lines = ["| iteration | " + " | ".join(name for name, _ in ON_OFF_COLUMNS) + " |",
+             "|---" * (len(ON_OFF_COLUMNS) + 1) + "|"]
+    for s in steps:
+        vals = [f"{series[tag][s]:.2f}" if s in series[tag] else "-" for _, tag in ON_OFF_COLUMNS]
+        lines.append(f"| {s} | " + " | ".join(vals) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def run_on_off_section(run_dir: Path, last: int | None = None) -> str:
+    """The on/off check section of a run folder's curve, up to iteration ``last`` (None:
+    the whole run); empty for a run without checks."""
+    scalars = load_scalars(run_dir)
+    if last is not None:
+        scalars = {t: [(s, v) for s, v in series if s <= last] for t, series in scalars.items()}
+    table = on_off_table(scalars)
+    if table is None:
+        return ""
+    return ("\n## On/off contact check\n\nThe deterministic policy from frame 0 on near_on "
+            "and near_off\n(`cm-train --eval-interval`; ratio: on / max(off, floor), "
+            "docs/metrics.md).\n\n" + table)

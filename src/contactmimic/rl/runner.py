@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -99,6 +100,12 @@ class ContactMimicRunner(OnPolicyRunner):
     stopped_checkpoint: Path | None = None
     """The checkpoint ``learn`` saved when it stopped early (None if none was due)."""
 
+    iteration_end: Callable[[int, bool], None] | None = None
+    """Called as ``iteration_end(it, piece_end)`` after iteration ``it`` is logged, and
+    with ``piece_end`` True after the last one of this ``learn`` call (after its save when
+    it stopped early; the call may come twice for that iteration). The on/off contact
+    check (``rl/on_off_check.py``) is one."""
+
     def request_stop(self, reason: str) -> None:
         """Stop ``learn`` at the next env step or iteration end (safe to call from a signal
         handler: it only sets a flag). The networks are those of the last finished
@@ -117,8 +124,12 @@ class ContactMimicRunner(OnPolicyRunner):
 
         def log_and_check(*args: Any, **kwargs: Any) -> None:
             log(*args, **kwargs)
-            finished.append(int(kwargs["it"]))
-            check()
+            it = int(kwargs["it"])
+            finished.append(it)
+            check()  # a stop saves first; its iteration_end follows the save (below)
+            if self.iteration_end is not None:
+                self.iteration_end(it, it + 1 == int(kwargs["total_it"]))
+                check()
 
         def process_and_check(*args: Any, **kwargs: Any) -> None:
             process_env_step(*args, **kwargs)
@@ -137,6 +148,8 @@ class ContactMimicRunner(OnPolicyRunner):
                 self.current_learning_iteration = finished[-1]
                 self.save(str(path))
                 self.stopped_checkpoint = path
+                if self.iteration_end is not None:
+                    self.iteration_end(finished[-1], True)
         finally:
             logger.log, logger.process_env_step = (  # type: ignore[method-assign]
                 log, process_env_step)

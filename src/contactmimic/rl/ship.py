@@ -83,7 +83,7 @@ def write_curve(run_dir: Path, path: Path, run: dict) -> None:
     """The run's curve every 100 iterations up to the shipped checkpoint, under a line
     saying what was shipped (iterations, worlds, device, how the run ended); a run without
     events gets none."""
-    from contactmimic.eval.training_curve import run_curve
+    from contactmimic.eval.training_curve import run_curve, run_on_off_section
 
     iterations = int(run["iterations"])
     try:
@@ -95,7 +95,7 @@ def write_curve(run_dir: Path, path: Path, run: dict) -> None:
     head = (f"# {run['task']}: training curve\n\n`{run['checkpoint']}`: {iterations} PPO "
             f"iterations{of_max} ({run.get('num_envs', '?')} envs on "
             f"{run.get('device', '?')}{ended}); the rows stop at the shipped iteration.\n\n")
-    path.write_text(head + table)
+    path.write_text(head + table + run_on_off_section(run_dir, last=iterations - 1))
 
 
 def export_shipped_onnx(out: Path) -> Path:
