@@ -12,10 +12,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 from test_cli import REPO, one_error_line, run
 
+from contactmimic.eval.metrics import Rollout
+from contactmimic.eval.rollout import episodes_of, set_worlds, start_sets
 from contactmimic.eval.training_curve import load_scalars, on_off_table, run_on_off_section
 from contactmimic.rl.on_off_check import on_off_ratio
 
@@ -50,6 +53,7 @@ def test_check_writes_entries_and_tensorboard_tags(checked_run: Path) -> None:
     assert [c["iteration"] for c in checks] == [0, 1]
     for c in checks:
         assert c["wall_s"] > 0.0 and c["worlds_per_set"] == 2 and c["steps"] == 8
+        assert c["steps_run"] == 8  # under END_CHECK_STEPS: no early end
         for name in ("near_on", "near_off"):
             assert set(c[name]) == set(METRICS)
             assert 0.0 <= c[name]["failure_rate"] <= 1.0 and c[name]["mpjpe_cm"] > 0.0
@@ -151,3 +155,35 @@ def test_curve_table_of_checks() -> None:
     assert rows[0].startswith("| iteration | contact bodies on | off | on/off | impulse on")
     assert rows[3].startswith("| 10 | 1.25 | 0.25 | 5.00 | - |")
     assert on_off_table({"Train/mean_reward": [(0, 1.0)]}) is None
+
+
+def test_both_sets_share_one_env_half_each() -> None:
+    """near_on on the first half of the worlds, near_off (the label flipped) on the other,
+    all at frame 0 of the near keypoints; a rollout splits back by those blocks."""
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
+    from contactmimic.mdp.contact_command import ContactMotionCommand
+    from contactmimic.registry import get_task
+
+    assert set_worlds(4, ("near_on", "near_off")) == {"near_on": slice(0, 2),
+                                                       "near_off": slice(2, 4)}
+    cfg = get_task("Sit-And-Squat").env_cfg()
+    env = ManagerBasedRLEnv(cfg, num_envs=4, device="cpu")
+    try:
+        start_sets(env, ("near_on", "near_off"))
+        cmd = env.command_manager.term_of("motion", ContactMotionCommand)
+        assert cmd.flip.tolist() == [False, False, True, True]
+        assert cmd.clip_index.tolist() == [0, 0, 0, 0]
+        assert cmd.frame.tolist() == [0, 0, 0, 0]
+    finally:
+        env.close()
+    steps, worlds = 3, 4
+    r = Rollout(dt=0.02, alive=np.ones((steps, worlds), bool),
+                failed=np.array([False, True, False, True]),
+                force=np.arange(steps * worlds, dtype=float).reshape(steps, worlds, 1, 1),
+                target_parts=(0,), body_pos=np.zeros((steps, worlds, 2, 3)),
+                ref_body_pos=np.zeros((steps, worlds, 2, 3)), pelvis_index=0,
+                key_torque=np.zeros((steps, worlds)))
+    off = episodes_of(r, slice(2, 4))
+    assert off.failed.tolist() == [False, True] and off.alive.shape == (steps, 2)
+    assert off.force[:, :, 0, 0].tolist() == [[2.0, 3.0], [6.0, 7.0], [10.0, 11.0]]
+    assert off.object_pos is None

@@ -24,6 +24,10 @@ SETS: dict[str, tuple[bool, bool]] = {
 flip swaps it (ContactMotionCommand)."""
 
 
+END_CHECK_STEPS = 25
+"""``run_sets`` looks every this many steps whether any episode is still running."""
+
+
 def set_spec(cmd: Any, name: str) -> dict[str, bool]:
     """The command settings of a set. Without a far clip (Sit-And-Squat, whose no-contact
     version is the chair removed rather than an inflated one) the far sets follow the near
@@ -77,17 +81,21 @@ def run_set(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], name:
     ``tqdm`` bar told of each step and, now and then, of the episodes ended early."""
     cmd = env.command_manager.term_of("motion", ContactMotionCommand)
     obs = start_set(env, name)
-    return _record(env, policy, obs, set_steps(cmd, max_steps), key_joint, on_step, progress)
+    return _record(env, policy, obs, set_steps(cmd, max_steps), key_joint, on_step, progress,
+                   stop_when_ended=False)
 
 
 def run_sets(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor],
              names: Sequence[str], key_joint: str,
              max_steps: int | None = None) -> dict[str, Rollout]:
     """Several sets in one rollout of the env, each on its block of worlds
-    (``set_worlds``): one episode per world, as ``run_set``."""
+    (``set_worlds``): one episode per world, as ``run_set``. The rollout ends early once
+    every episode has ended (looked at every ``END_CHECK_STEPS`` steps); the metrics are
+    those of the whole clip, which count no step after an episode's end."""
     cmd = env.command_manager.term_of("motion", ContactMotionCommand)
     obs = start_sets(env, names)
-    rollout = _record(env, policy, obs, set_steps(cmd, max_steps), key_joint, None, None)
+    rollout = _record(env, policy, obs, set_steps(cmd, max_steps), key_joint, None, None,
+                      stop_when_ended=True)
     return {name: episodes_of(rollout, block)
             for name, block in set_worlds(env.num_envs, names).items()}
 
@@ -104,9 +112,10 @@ def episodes_of(r: Rollout, worlds: slice) -> Rollout:
 def _record(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], obs: Any,
             steps: int, key_joint: str,
             on_step: Callable[[Any, Any, torch.Tensor], None] | None,
-            progress: Any | None) -> Rollout:
+            progress: Any | None, stop_when_ended: bool) -> Rollout:
     """``steps`` policy steps from ``obs``, recorded on the device and read back once at
-    the end (no host sync per step unless ``progress`` shows counts)."""
+    the end (no host sync per step unless ``progress`` shows counts); ``stop_when_ended``:
+    fewer once every episode has ended (one host sync every ``END_CHECK_STEPS`` steps)."""
     cmd = env.command_manager.term_of("motion", ContactMotionCommand)
     jidx = env.robot.joint_names.index(key_joint)
     pelvis = list(cmd.clip_body_names).index(env.cfg.robot.root_body)
@@ -117,7 +126,9 @@ def _record(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], obs: 
     rec: dict[str, list[torch.Tensor]] = {k: [] for k in
                                           ("alive", "force", "body", "ref", "tau", "obj")}
     with torch.inference_mode():
-        for _ in range(steps):
+        for step in range(steps):
+            if stop_when_ended and step and step % END_CHECK_STEPS == 0 and not alive.any():
+                break
             actions = policy(obs)
             if on_step is not None:
                 on_step(env, obs, alive)

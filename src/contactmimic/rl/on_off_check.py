@@ -170,7 +170,8 @@ class OnOffCheck:
     def check(self, iteration: int) -> dict[str, Any]:
         """Run the sets with the current policy; log, record and return the entry."""
         from contactmimic.eval.metrics import summarize
-        from contactmimic.eval.rollout import run_sets
+        from contactmimic.eval.rollout import run_sets, set_steps
+        from contactmimic.mdp.contact_command import ContactMotionCommand
 
         start = time.monotonic()
         actor = self.runner.alg.get_policy()
@@ -183,9 +184,11 @@ class OnOffCheck:
         for name, rollout in rollouts.items():
             summary = summarize(rollout)
             sets[name] = {k: _finite(summary[k]["mean"]) for k in REPORTED}
-        steps = int(next(iter(rollouts.values())).alive.shape[0])
+        cmd = self.env.command_manager.term_of("motion", ContactMotionCommand)
+        steps = set_steps(cmd, self.cfg.max_steps)
         entry = {"iteration": iteration, "wall_s": round(time.monotonic() - start, 2),
-                 "worlds_per_set": self.cfg.worlds_per_set, "steps": steps, **sets,
+                 "worlds_per_set": self.cfg.worlds_per_set, "steps": steps,
+                 "steps_run": int(next(iter(rollouts.values())).alive.shape[0]), **sets,
                  "on_off_ratio": self._ratios(sets["near_on"], sets["near_off"])}
         self._checked.add(iteration)
         self.entries.append(entry)
