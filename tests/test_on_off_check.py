@@ -46,7 +46,8 @@ def plain_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return sit_and_squat_run(tmp_path_factory.mktemp("plain"))
 
 
-def test_check_writes_entries_and_tensorboard_tags(checked_run: Path) -> None:
+def test_check_writes_entries_and_tensorboard_tags(checked_run: Path, tmp_path: Path
+                                                    ) -> None:
     meta = json.loads((checked_run / "run.json").read_text())
     assert meta["on_off_check"] == {"interval": 1, "worlds_per_set": 2, "max_steps": 8}
     checks = meta["on_off_checks"]
@@ -69,6 +70,14 @@ def test_check_writes_entries_and_tensorboard_tags(checked_run: Path) -> None:
     section = run_on_off_section(checked_run)
     rows = section.split("| iteration |")[1].splitlines()[2:]
     assert [r.split(" | ")[0] for r in rows] == ["| 0", "| 1"]
+    from contactmimic.rl.ship import write_curve
+
+    curve = tmp_path / "curve.md"  # a shipped policy's, up to its checkpoint
+    write_curve(checked_run, curve, {**meta, "checkpoint": "model_0.pt", "iterations": 1})
+    text = curve.read_text()
+    assert "## On/off contact check" in text
+    assert [r.split(" | ")[0] for r in text.split("contact bodies on")[1].splitlines()[2:]] \
+        == ["| 0"]
 
 
 def test_check_leaves_training_untouched(checked_run: Path, plain_run: Path) -> None:

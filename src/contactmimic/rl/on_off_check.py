@@ -6,7 +6,8 @@ trajectory sets ``near_on`` and ``near_off`` from frame 0 (``eval/rollout.py``) 
 small env built as ``cm-eval`` builds its env (no observation noise, no pushes). Both sets
 share that env, half of its worlds each, so one rollout of the clip covers both: on a GPU a
 step of a few dozen worlds costs about what a step of half as many does, and on the CPU the
-cost is the same as two rollouts one after the other.
+step's fixed cost makes one rollout of 2W worlds cheaper than two of W as well
+(docs/benchmarks.md).
 
 The check leaves training as it was: the torch random state (CPU and the training device)
 is forked and restored, the env is seeded the same way for every check (checks differ only
