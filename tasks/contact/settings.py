@@ -33,6 +33,9 @@ class MotionSettings:
     """Probability of the far (inflated-geometry) keypoints; the paper gives none, ours."""
     key_joint: str = "waist_pitch_joint"
     """The joint whose torque the evaluation reports (cm-eval)."""
+    stand_ratio: float = 0.2
+    """Share of the episodes standing still at frame 0 in the scene (the authors' release;
+    every variant, baselines included: it is not a label augmentation)."""
 
 
 VARIANTS: dict[str, tuple[Variant, str]] = {

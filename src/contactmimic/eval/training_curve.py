@@ -12,6 +12,7 @@ lengths) overstate the length and so understate the value.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -25,6 +26,13 @@ DEFAULT_TAGS = (
     "Metrics/motion/error_body_pos",
     "Perf/total_fps",
 )
+
+KIND_TAGS = tuple(
+    f"Kind/{kind}/{rate}"
+    for rate in ("hit_rate", "false_contact", "failure_rate", "episode_length_s")
+    for kind in ("near_on", "far_on", "near_off", "far_off", "removed", "stand"))
+"""Label on vs off per kind of episode (``mdp/episode_kind_stats.py``), the order of the
+second table of a contact task's curve."""
 
 Scalars = dict[str, list[tuple[int, float]]]
 
@@ -69,7 +77,8 @@ def curve_table(scalars: Scalars, tags: Sequence[str], every: int) -> str:
     lines = ["| iteration | " + " | ".join(tags) + " |", "|---" * (len(tags) + 1) + "|"]
     series = {t: dict(scalars[t]) for t in tags}
     for s in picked:
-        vals = [f"{series[t][s]:.3f}" if s in series[t] else "-" for t in tags]
+        vals = [f"{series[t][s]:.3f}" if not math.isnan(series[t].get(s, math.nan)) else "-"
+                for t in tags]
         lines.append(f"| {s} | " + " | ".join(vals) + " |")
     return "\n".join(lines) + "\n"
 
@@ -88,4 +97,55 @@ def run_curve(run_dir: Path, every: int = 50, tags: Sequence[str] = DEFAULT_TAGS
         env_cfg = json.loads((run_dir / "env_cfg.json").read_text())
         scalars = per_step_values(scalars, env_cfg)
     chosen = select_tags(scalars, tags)
-    return curve_table(scalars, chosen, every), {t: scalars[t] for t in chosen}
+    table = curve_table(scalars, chosen, every)
+    kinds = [t for t in KIND_TAGS if t in scalars and t not in chosen]
+    if kinds:
+        table += ("\nLabel on vs off per kind of episode (task pairs in contact where the "
+                  "label is on, hit_rate, and where it is off, false_contact; failures and "
+                  "length of the episodes that ended):\n\n" + curve_table(scalars, kinds, every))
+    return table, {t: scalars[t] for t in (*chosen, *kinds)}
+
+
+ON_OFF_COLUMNS = (
+    ("contact bodies on", "near_on/contact_bodies"),
+    ("off", "near_off/contact_bodies"),
+    ("on/off", "on_off_ratio/contact_bodies"),
+    ("impulse on (N s)", "near_on/contact_impulse_Ns"),
+    ("off", "near_off/contact_impulse_Ns"),
+    ("on/off", "on_off_ratio/contact_impulse_Ns"),
+    ("failure on", "near_on/failure_rate"),
+    ("off", "near_off/failure_rate"),
+    ("MPJPE on (cm)", "near_on/mpjpe_cm"),
+    ("off", "near_off/mpjpe_cm"),
+)
+"""The on/off check's columns (``rl/on_off_check.py``, tags ``OnOffCheck/<set>/<metric>``)."""
+
+
+def on_off_table(scalars: Scalars) -> str | None:
+    """A Markdown table of the run's on/off contact checks (``cm-train --eval-interval``),
+    one row per check: near_on vs near_off contact bodies and impulse with their ratio,
+    failure and MPJPE; None for a run without checks."""
+    series = {tag: dict(scalars.get(f"OnOffCheck/{tag}", [])) for _, tag in ON_OFF_COLUMNS}
+    steps = sorted({s for values in series.values() for s in values})
+    if not steps:
+        return None
+    lines = ["| iteration | " + " | ".join(name for name, _ in ON_OFF_COLUMNS) + " |",
+             "|---" * (len(ON_OFF_COLUMNS) + 1) + "|"]
+    for s in steps:
+        vals = [f"{series[tag][s]:.2f}" if s in series[tag] else "-" for _, tag in ON_OFF_COLUMNS]
+        lines.append(f"| {s} | " + " | ".join(vals) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def run_on_off_section(run_dir: Path, last: int | None = None) -> str:
+    """The on/off check section of a run folder's curve, up to iteration ``last`` (None:
+    the whole run); empty for a run without checks."""
+    scalars = load_scalars(run_dir)
+    if last is not None:
+        scalars = {t: [(s, v) for s, v in series if s <= last] for t, series in scalars.items()}
+    table = on_off_table(scalars)
+    if table is None:
+        return ""
+    return ("\n## On/off contact check\n\nThe deterministic policy from frame 0 on near_on "
+            "and near_off\n(`cm-train --eval-interval`; ratio: on / max(off, floor), "
+            "docs/metrics.md).\n\n" + table)
