@@ -24,12 +24,14 @@ resolve it, along the contact normals, but as a displacement instead of a blow:
    noiseless reference state of its frame instead (the retargeted reference keeps the
    robot clear of the object).
 
-Fixed shapes and a fixed number of passes, boolean world masks, no host synchronisation:
-the whole of it is part of the env step's CUDA graph. Worlds outside the mask keep their
-state; their contacts are detected again but left alone. Parked (removed) objects are out
-of reach and so never move anything. How far each episode's start was moved and whether it
-fell back to the reference are logged with the command's metrics (``start_shift_m``,
-``start_on_reference``).
+The contact buffer is put back as the physics step left it once the clearance is done, so
+whatever reads it after a step (the step's contacts and their forces) sees the step's
+contacts, not the clearance's. Fixed shapes and a fixed number of passes, boolean world
+masks, no host synchronisation: the whole of it is part of the env step's CUDA graph.
+Worlds outside the mask keep their state; their contacts are detected again but left alone.
+Parked (removed) objects are out of reach and so never move anything. How far each
+episode's start was moved and whether it fell back to the reference are logged with the
+command's metrics (``start_shift_m``, ``start_on_reference``).
 """
 
 from __future__ import annotations
@@ -90,6 +92,11 @@ class StartClearance:
         """(ngeom,) bool: the geom is one of the objects'."""
         self._robot_geom_weight = self.robot_geom.float()[None, :, None]
         self._contact_index = torch.arange(sim.naconmax, device=dev)
+        self._buffer = (sim.nacon, sim.contact_geom, sim.contact_worldid, sim.contact_dist,
+                        sim.contact_frame)
+        """What a reader of the contact buffer sees after a step (the step's contacts, whose
+        forces ``contact_force_w`` holds): kept aside while the clearance detects its own."""
+        self._kept = tuple(torch.empty_like(t) for t in self._buffer)
         n = sim.num_worlds
         self.shift_m = torch.zeros(n, device=dev)
         """(N,) how far (m) the last reset of each world moved its robot out of the objects
@@ -148,6 +155,8 @@ class StartClearance:
         root): the caller refreshes them (the env does after a reset)."""
         sim = self.sim
         a = self.robot.root_qpos_adr
+        for kept, live in zip(self._kept, self._buffer, strict=True):
+            kept.copy_(live)
         sim.pose_kinematics()
         total = torch.zeros(sim.num_worlds, 3, device=sim.device)
         for _ in range(self.cfg.passes):
@@ -158,7 +167,10 @@ class StartClearance:
             total += shift
         sim.detect_contacts()
         self.shift_m.copy_(torch.where(env_mask, total.norm(dim=-1), self.shift_m))
-        return env_mask & self.penetrating()
+        still = env_mask & self.penetrating()
+        for kept, live in zip(self._kept, self._buffer, strict=True):
+            live.copy_(kept)  # the buffer describes the step's contacts again
+        return still
 
     def apply(self, env_mask: torch.Tensor,
               write_reference: Callable[[torch.Tensor], None]) -> None:
