@@ -176,7 +176,11 @@ class StartClearance:
               write_reference: Callable[[torch.Tensor], None]) -> None:
         """Clear the starts of the worlds in ``env_mask``: move them out of the objects,
         and put those still penetrating on the noiseless reference (``write_reference(mask)``
-        writes it)."""
+        writes it). On the CPU a step with no world to clear skips the detection (a host
+        read is cheap there, and a collision pass of every world is not); on a card the
+        whole clearance runs every step, inside the step's CUDA graph."""
+        if self.sim.device.type == "cpu" and not bool(env_mask.any()):
+            return
         still = self.separate(env_mask)
         write_reference(still)
         self.on_reference.copy_(torch.where(env_mask, still.float(), self.on_reference))
