@@ -1,12 +1,14 @@
-"""One world stepped by MuJoCo's C library (``SimCfg.physics = "mujoco"``, the live
-viewer's physics on the CPU) against mujoco-warp from the same seated state: the same
-motion, the same contact forces on the chair (sign and world frame included), and the
-clear errors for what it cannot do."""
+"""MuJoCo's C library as the physics (``SimCfg.physics = "mujoco"``, the CPU default): one
+world against mujoco-warp from the same seated state (the same motion, the same contact
+forces on the chair, sign and world frame included), worlds stepped independently with
+their own randomised model fields, and the clear errors for what it cannot do. Several
+worlds against mujoco-warp in three scenes: ``test_mujoco_parity.py``."""
 
 from __future__ import annotations
 
 from collections.abc import Iterator
 
+import numpy as np
 import pytest
 import torch
 import warp as wp
@@ -15,6 +17,7 @@ from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.errors import ContactMimicError
 from contactmimic.registry import get_task
 from contactmimic.sim.mujoco_physics import KINEMATICS
+from contactmimic.sim.physics_choice import check_physics
 
 TASK = "Sit-And-Squat"
 
@@ -106,7 +109,7 @@ def test_state_written_by_a_reset_reaches_the_host_physics(
     seat(env)
     env.sim.step()  # the write happened in the mujoco-warp buffers only
     torch.testing.assert_close(
-        torch.from_numpy(env.sim.host_physics.data.qpos).float(), env.sim.qpos[0])
+        torch.from_numpy(env.sim.host_physics.datas[0].qpos).float(), env.sim.qpos[0])
     seat(env)
     before = env.sim.qpos.clone()
     env.sim.qpos[0, 2] += 0.3  # lift the robot by hand: it must fall from there
@@ -131,10 +134,64 @@ def test_its_kinematics_pass_is_mujoco_warps(engines: dict[str, ManagerBasedRLEn
 
 
 def test_what_it_cannot_do_is_one_clear_error() -> None:
+    with pytest.raises(ContactMimicError, match=r"runs on the CPU.*choose from mujoco"):
+        check_physics("mujoco", "cuda:0")
+    assert check_physics(None, "cuda:0") == "mujoco-warp"
+    assert check_physics(None, "cpu") == "mujoco"
     cfg = get_task("Track-Stand-Squat").env_cfg()
-    cfg.sim.physics = "mujoco"
-    with pytest.raises(ContactMimicError, match="one world"):
-        ManagerBasedRLEnv(cfg, num_envs=2, device="cpu")
     cfg.sim.physics = "bullet"
-    with pytest.raises(ContactMimicError, match="unknown physics 'bullet'"):
+    with pytest.raises(ContactMimicError, match="unknown physics 'bullet'; choose from mujoco, "
+                       "mujoco-warp"):
         ManagerBasedRLEnv(cfg, num_envs=1, device="cpu")
+
+
+def tracking_env(num_envs: int, physics: str = "mujoco") -> ManagerBasedRLEnv:
+    cfg = get_task("Track-Stand-Squat").env_cfg()
+    cfg.sim.physics = physics
+    cfg.events = {k: v for k, v in cfg.events.items() if v.mode != "interval"}
+    return ManagerBasedRLEnv(cfg, num_envs=num_envs, device="cpu")
+
+
+def test_worlds_step_independently_with_their_own_model_fields() -> None:
+    """Three worlds from one state: worlds 0 and 2 share their model fields and stay
+    bit-identical to a one-world env of the same fields; world 1, whose torso's centre of
+    mass sits 8 cm forward and whose feet slip, moves otherwise, and its MjModel carries its
+    own values."""
+    torch.manual_seed(0)
+    env, alone = tracking_env(3), tracking_env(1)
+    sim = env.sim
+    assert sim.host_physics is not None and sim.physics == "mujoco"
+    # the startup events randomised the frictions per world: each world's MjModel has its own
+    sim.step()
+    friction = sim.model_field("geom_friction")
+    assert not torch.equal(friction[0], friction[1])
+    for w in range(3):
+        model = sim.host_physics.models[w]
+        np.testing.assert_array_equal(model.geom_friction, friction[w].numpy())
+    # one state and one set of fields for all, then world 1 changed
+    for name in ("qpos", "qvel", "ctrl"):
+        getattr(sim, name)[:] = getattr(sim, name)[0]
+    for name in sim.per_world_fields:
+        field = sim.model_field(name)
+        field[:] = field[0]
+        alone.sim.model_field(name)[0] = field[0]
+    torso = env.robot.body_ids(["torso_link"])[0]
+    sim.model_field("body_ipos")[1, torso, 0] += 0.08  # its centre of mass 8 cm forward
+    sim.model_field("geom_friction")[1] *= 0.2
+    for name in ("qpos", "qvel", "ctrl"):
+        getattr(alone.sim, name)[0] = getattr(sim, name)[0]
+    everyone = torch.ones(3, dtype=torch.bool)
+    env.refresh_after_state_write(everyone)
+    alone.refresh_after_state_write(torch.ones(1, dtype=torch.bool))
+    for _ in range(10):
+        sim.step()
+        alone.sim.step()
+    assert torch.equal(sim.qpos[0], alone.sim.qpos[0])
+    assert torch.equal(sim.qpos[2], sim.qpos[0])
+    assert torch.equal(sim.xpos[2], sim.xpos[0])
+    assert (sim.qpos[1] - sim.qpos[0]).abs().max() > 1e-4
+    for name in ("geom_friction", "body_ipos"):
+        np.testing.assert_allclose(getattr(sim.host_physics.models[1], name),
+                                   sim.model_field(name)[1].numpy(), err_msg=name)
+    env.close()
+    alone.close()

@@ -195,8 +195,8 @@ class ManagerBasedRLEnv(VecEnv):
         self._time_outs.copy_(self.termination_manager.time_outs)
         self.command_manager.compute(self.step_dt)
         if self.sim.host_physics is not None and not bool(self._dones.any()):
-            # one world on the host (a live viewer): no world ended, so the masked reset
-            # would change nothing; the commands still re-express the advanced reference
+            # physics on the host (no device to keep waiting): no world ended, so the masked
+            # reset would change nothing; the commands still re-express the advanced reference
             self.command_manager.post_reset()
         else:
             self._reset(self._dones)

@@ -14,6 +14,7 @@ world-frame force of every contact in mujoco-warp's contact buffer, read by torc
 from __future__ import annotations
 
 import contextlib
+import weakref
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
@@ -27,7 +28,8 @@ import warp as wp
 from contactmimic.errors import ContactMimicError, DeviceError, SimulationBufferOverflowError
 from contactmimic.sim.divergence import DivergenceCfg, DivergenceGuard
 from contactmimic.sim.model_fields import ModelFieldGuard
-from contactmimic.sim.mujoco_physics import PHYSICS_ENGINES, MujocoPhysics
+from contactmimic.sim.mujoco_physics import MujocoPhysics, default_threads
+from contactmimic.sim.physics_choice import check_physics
 
 # Overflow bits that mean contacts or constraints were dropped (solver iteration limits are
 # not losses and are left out on purpose), each with the buffer setting that holds them.
@@ -62,9 +64,14 @@ class SimCfg:
     (``check_overflow`` can still be called)."""
     divergence: DivergenceCfg = field(default_factory=DivergenceCfg)
     """Which worlds count as diverged after a physics step (``sim/divergence.py``)."""
-    physics: str = "mujoco-warp"
-    """Who runs the substeps: "mujoco-warp" (any device, N worlds) or "mujoco" (MuJoCo's C
-    library, one world on the CPU, for watching a policy live; ``sim/mujoco_physics.py``)."""
+    physics: str | None = None
+    """Who runs the substeps: "mujoco" (MuJoCo's C library, CPU only, each world its own
+    ``MjData`` stepped in threads; ``sim/mujoco_physics.py``), "mujoco-warp" (its kernels, any
+    device), or None: the device's default (``sim/physics_choice.py``: mujoco on the CPU,
+    mujoco-warp on CUDA). ``Simulator.physics`` is the engine chosen."""
+    threads: int | None = None
+    """Threads stepping the worlds with physics "mujoco" (None: the cores this process may
+    use)."""
 
 
 def resolve_device(device: str | None) -> str:
@@ -130,9 +137,8 @@ class Simulator:
                 f"constraint rows per world; raise {_CONTACTS} / {_CONSTRAINTS} and rerun"
             )
 
-        if cfg.physics not in PHYSICS_ENGINES:
-            raise ContactMimicError(
-                f"unknown physics {cfg.physics!r}; choose from {', '.join(PHYSICS_ENGINES)}")
+        self.physics = check_physics(cfg.physics, device)
+        """The engine running the substeps ("mujoco" or "mujoco-warp")."""
         with wp.ScopedDevice(self.wp_device):
             batch = {name: num_worlds for name in cfg.per_world_fields}
             self.per_world_fields = tuple(batch)
@@ -168,7 +174,10 @@ class Simulator:
             # the initial (keyframe) configuration is where a diverged world waits for reset
             self.divergence_guard = DivergenceGuard(
                 cfg.divergence, self.mj_data.qpos, self.wp_data, num_worlds, self.wp_device)
-        self.host_physics = MujocoPhysics(self) if cfg.physics == "mujoco" else None
+        self.host_physics = (MujocoPhysics(self, cfg.threads or default_threads())
+                             if self.physics == "mujoco" else None)
+        if self.host_physics is not None:
+            weakref.finalize(self, self.host_physics.close)
         self.diverged = (
             self.divergence_guard.diverged if self.divergence_guard is not None
             else torch.zeros(num_worlds, dtype=torch.bool, device=self.device))
@@ -275,31 +284,32 @@ class Simulator:
 
     # ------------------------------------------------------------------ stepping
     def _substeps(self) -> None:
-        if self.host_physics is not None:
-            self.host_physics.step(self.cfg.decimation)  # contacts and forces included
+        host = self.host_physics
+        if host is not None:
+            host.step(self.cfg.decimation)  # its kinematics pass, contacts and forces included
         else:
             for _ in range(self.cfg.decimation):
                 mjw.step(self.wp_model, self.wp_data)
         guard = self.divergence_guard
         if guard is not None:  # before anything reads the state of a world that blew up
             guard.check()
-        if self.host_physics is None:
+        if host is None:
             self._contact_forces()  # once per control step, from the last substep's contacts
         if guard is not None and self._contact_force is not None:
             guard.zero_contact_forces(self._contact_force)
         # mj_step leaves body poses and velocities as they were before its integration; one
         # kinematics pass makes them those of the new qpos/qvel, which everything after the
-        # physics (terminations, rewards, observations) reads.
-        if self.host_physics is not None and not bool(self.diverged.any()):
-            for fn in self._kinematics_hooks:  # it ran the pass; the hooks read its result
-                fn()
-        else:
-            self._kinematics()
+        # physics (terminations, rewards, observations) reads. (The host ran it already; it
+        # repeats it only for the worlds the guard restored.)
+        self._kinematics()
 
     def _kinematics(self) -> None:
-        mjw.kinematics(self.wp_model, self.wp_data)
-        mjw.com_pos(self.wp_model, self.wp_data)
-        mjw.com_vel(self.wp_model, self.wp_data)
+        if self.host_physics is not None:
+            self.host_physics.kinematics()  # the worlds whose state was written, if any
+        else:
+            mjw.kinematics(self.wp_model, self.wp_data)
+            mjw.com_pos(self.wp_model, self.wp_data)
+            mjw.com_vel(self.wp_model, self.wp_data)
         for fn in self._kinematics_hooks:
             fn()
 
