@@ -53,9 +53,13 @@ def set_steps(cmd: Any, max_steps: int | None = None) -> int:
 def run_set(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], name: str,
             key_joint: str, max_steps: int | None = None,
             on_step: Callable[[Any, Any, torch.Tensor], None] | None = None,
-            progress: Any | None = None) -> Rollout:
+            progress: Any | None = None, stop_when_all_ended: bool = True) -> Rollout:
     """One episode per world over the whole clip (frame 0 to the end). ``progress``: a
-    ``tqdm`` bar told of each step and, now and then, of the episodes ended early."""
+    ``tqdm`` bar told of each step and, now and then, of the episodes ended early.
+
+    Once every episode has ended the set stops (``stop_when_all_ended``): the steps after
+    count for no episode (every metric reads the steps where ``alive``), so the rollout is
+    shorter and the metrics are the same."""
     cmd = env.command_manager.term_of("motion", ContactMotionCommand)
     obs = start_set(env, name)
     steps = set_steps(cmd, max_steps)
@@ -87,6 +91,11 @@ def run_set(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], name:
                 progress.update(1)
                 if progress.n % 25 == 0 and not progress.disable:
                     progress.set_postfix(ended=int((~alive).sum()), failed=int(failed.sum()))
+            if stop_when_all_ended and not bool(alive.any()):
+                if progress is not None:
+                    progress.update(steps - len(rec["alive"]))
+                    progress.set_postfix(ended=env.num_envs, failed=int(failed.sum()))
+                break
 
     def stack(k: str) -> np.ndarray:
         return torch.stack(rec[k]).cpu().numpy()
