@@ -8,6 +8,10 @@ scene with fixed servo targets; full env = ``env.step`` (actions, physics, comma
 rewards, terminations, resets, observations). Both are timed after a warm-up that compiles
 every kernel, with the device synchronised around each timed block.
 
+``--physics mujoco mujoco-warp`` times each engine in turn in the same process (one row
+each, and the ratios of the first to the others); ``--threads`` sets the threads stepping
+the worlds with physics mujoco, ``--torch-threads`` torch's CPU threads.
+
 Multi-GPU (one policy over N cards, as ``cm-train --distributed`` trains it): run the same
 tool under torchrun with ``--distributed``; every rank steps ``--num-envs`` worlds on
 ``cuda:LOCAL_RANK``, the ranks start each timed block together and the slowest rank's time
@@ -24,6 +28,7 @@ import datetime
 import json
 import time
 from pathlib import Path
+from typing import Any
 
 import torch
 
@@ -32,6 +37,7 @@ from contactmimic.cli.args import Parser, count
 from contactmimic.cli.common import checkout_commit, default_warp_cache
 from contactmimic.registry import get_task
 from contactmimic.rl.distributed import setup_distributed
+from contactmimic.sim.physics_choice import PHYSICS_ENGINES, check_physics
 
 
 def main() -> None:
@@ -54,15 +60,46 @@ def main() -> None:
     graph.add_argument("--eager-step", dest="step_graph", action="store_false",
                        help="CUDA: launch the env step's torch work eagerly (only the physics "
                        "substeps as a graph)")
+    p.add_argument("--physics", nargs="+", choices=PHYSICS_ENGINES, default=None,
+                   help="the engines to time, in turn (default: the device's)")
+    p.add_argument("--threads", type=count(), default=None,
+                   help="threads stepping the worlds with physics mujoco (default: the cores)")
+    p.add_argument("--torch-threads", type=count(), default=None,
+                   help="torch's CPU threads (default: torch's)")
     args = p.parse_args()
     default_warp_cache()  # warp reads it when it initialises, at the first kernel
+    if args.torch_threads:
+        torch.set_num_threads(args.torch_threads)
 
     ranks = setup_distributed(args.distributed, args.device)
+    results = [bench(args, ranks, check_physics(physics, ranks.device))
+               for physics in (args.physics or [None])]
+    if not ranks.is_main:
+        return
+    first = results[0]
+    for other in results[1:]:
+        for key in ("raw_physics_steps_per_s", "env_steps_per_s", "ppo_samples_per_s"):
+            if key in first and key in other:
+                first[f"{key}_over_{other['physics']}"] = first[key] / other[key]
+    print(json.dumps(results if len(results) > 1 else first, indent=2))
+    if args.json:
+        Path(args.json).write_text(json.dumps(results if len(results) > 1 else first,
+                                              indent=2))
+    for result in results:
+        if args.append_md and args.distributed:
+            _append_multi_gpu_row(args.append_md, result)
+        elif args.append_md:
+            _append_row(args.append_md, result)
+
+
+def bench(args: Any, ranks: Any, physics: str) -> dict[str, Any]:
+    """Raw physics, env step (and PPO iterations) of one engine."""
     device = ranks.device
     spec = get_task(args.task)
     t_build = time.perf_counter()
     env_cfg = spec.env_cfg()
     env_cfg.seed += ranks.rank
+    env_cfg.sim.physics, env_cfg.sim.threads = physics, args.threads
     if args.step_graph is not None:
         env_cfg.capture_step_graph = args.step_graph
     env = spec.make_env(env_cfg, num_envs=args.num_envs, device=device)
@@ -99,6 +136,9 @@ def main() -> None:
         "env_step_graph": env.step_graph_active,
         "capture_failure": env.capture_failure,
         "commit": args.commit or checkout_commit(),
+        "physics": physics,
+        "physics_threads": (env.sim.host_physics.threads if env.sim.host_physics is not None
+                            else None),
     }
     result["env_over_raw"] = result["env_steps_per_s"] / result["raw_physics_steps_per_s"]
 
@@ -117,25 +157,25 @@ def main() -> None:
         result["ppo_steps_per_env"] = cfg.num_steps_per_env
         result["ppo_samples_per_s"] = n * cfg.num_steps_per_env / result["ppo_iteration_s"]
 
-    if not ranks.is_main:
-        return
-    print(json.dumps(result, indent=2))
-    if args.json:
-        Path(args.json).write_text(json.dumps(result, indent=2))
-    if args.append_md and args.distributed:
-        _append_multi_gpu_row(args.append_md, result)
-    elif args.append_md:
-        ppo = f"{result['ppo_iteration_s']:.3f}" if "ppo_iteration_s" in result else "-"
-        mode = "graph" if result["env_step_graph"] else "eager"
-        row = (
-            f"| {result['date']} | {result['commit']} | {result['device']} | {args.task} "
-            f"({mode}) | {n} | "
-            f"{result['raw_physics_steps_per_s']:,.0f} ({result['raw_ms_per_step']:.2f} ms) | "
-            f"{result['env_steps_per_s']:,.0f} ({result['env_ms_per_step']:.2f} ms) | "
-            f"{100 * result['env_over_raw']:.0f}% | {ppo} |\n"
-        )
-        with open(args.append_md, "a") as f:
-            f.write(row)
+    env.close()
+    return result
+
+
+def _append_row(path: str, result: dict[str, Any]) -> None:
+    """A row of the env step table of docs/benchmarks.md."""
+    ppo = f"{result['ppo_iteration_s']:.3f}" if "ppo_iteration_s" in result else "-"
+    mode = "graph" if result["env_step_graph"] else "eager"
+    engine = result["physics"] + (f", {result['physics_threads']} threads"
+                                  if result["physics_threads"] else "")
+    row = (
+        f"| {result['date']} | {result['commit']} | {result['device']} | {result['task']} "
+        f"({mode}; physics {engine}) | {result['num_envs']} | "
+        f"{result['raw_physics_steps_per_s']:,.0f} ({result['raw_ms_per_step']:.2f} ms) | "
+        f"{result['env_steps_per_s']:,.0f} ({result['env_ms_per_step']:.2f} ms) | "
+        f"{100 * result['env_over_raw']:.0f}% | {ppo} |\n"
+    )
+    with open(path, "a") as f:
+        f.write(row)
 
 
 def _append_multi_gpu_row(path: str, r: dict) -> None:

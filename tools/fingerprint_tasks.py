@@ -9,7 +9,10 @@ Each task is built on the CPU (``--num-envs`` worlds, seed 0), reset, and steppe
 worlds fail and reset); per step the tool hashes the bytes of every observation group, the
 rewards, the terminations and time-outs and the robot's joint state (the episode starts a
 reset writes). The digests are only comparable on the same machine and software (float
-results may differ elsewhere in their last bits).
+results may differ elsewhere in their last bits), and with the same physics: the tool steps
+mujoco-warp (``--physics``, default ``mujoco-warp``, whatever the CPU's default engine is, so
+earlier fingerprints stay comparable) and records the engine in the JSON (``_meta``; files
+without it were mujoco-warp's).
 """
 
 from __future__ import annotations
@@ -24,7 +27,10 @@ import torch
 from contactmimic.cli.args import Parser, count
 from contactmimic.cli.common import default_warp_cache
 from contactmimic.registry import get_task, list_tasks
+from contactmimic.sim.physics_choice import PHYSICS_ENGINES
 
+META = "_meta"
+"""The JSON key of what was fingerprinted (the physics), beside the tasks."""
 OPTIONS = {"clip": "data/humoto_clips/sit_on_table.npz"}
 """The options of the tasks that take them (Contact-Clip: a shipped clip)."""
 
@@ -33,13 +39,16 @@ def _digest(h: hashlib._Hash, t: torch.Tensor) -> None:
     h.update(t.detach().to("cpu").contiguous().numpy().tobytes())
 
 
-def fingerprint(task: str, num_envs: int, steps: int, action_std: float) -> dict[str, str]:
+def fingerprint(task: str, num_envs: int, steps: int, action_std: float,
+                physics: str = "mujoco-warp") -> dict[str, str]:
     """Per stream (obs/<group>, reward, terminated, time_out, joint_state) a sha256 over
     all steps."""
     spec = get_task(task)
     options = {k: v for k, v in OPTIONS.items() if k in spec.options}
     torch.manual_seed(0)
-    env = spec.make_env(spec.env_cfg(**options), num_envs=num_envs, device="cpu")
+    cfg = spec.env_cfg(**options)
+    cfg.sim.physics = physics
+    env = spec.make_env(cfg, num_envs=num_envs, device="cpu")
     try:
         gen = torch.Generator().manual_seed(1)
         streams: dict[str, hashlib._Hash] = {}
@@ -74,6 +83,9 @@ def main() -> None:
     p.add_argument("--action-std", type=float, default=1.0)
     p.add_argument("--out", default=None, help="write the fingerprints as JSON here")
     p.add_argument("--compare", default=None, help="JSON of an earlier run to compare with")
+    p.add_argument("--physics", choices=PHYSICS_ENGINES, default="mujoco-warp",
+                   help="the engine to fingerprint (default: mujoco-warp, as every earlier "
+                   "fingerprint)")
     args = p.parse_args()
     default_warp_cache()
     import warp as wp
@@ -81,10 +93,17 @@ def main() -> None:
     wp.config.quiet = True
     names = args.tasks or [t.name for t in list_tasks()]
     before = json.loads(Path(args.compare).read_text()) if args.compare else None
-    result: dict[str, dict[str, str]] = {}
+    print(f"physics {args.physics}")
+    if before is not None:
+        theirs = before.get(META, {}).get("physics", "mujoco-warp")
+        if theirs != args.physics:
+            sys.exit(f"error: {args.compare} fingerprints physics {theirs}, this run "
+                     f"{args.physics}; pass --physics {theirs}")
+    result: dict[str, dict[str, str]] = {META: {"physics": args.physics}}
     differ = 0
     for name in names:
-        result[name] = fp = fingerprint(name, args.num_envs, args.steps, args.action_std)
+        result[name] = fp = fingerprint(name, args.num_envs, args.steps, args.action_std,
+                                        args.physics)
         if before is None:
             print(f"{name}: {len(fp)} streams")
             continue

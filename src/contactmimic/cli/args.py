@@ -52,3 +52,24 @@ PORT = count(1, 65535)
 """A TCP port."""
 SEED = count(0, 2**32 - 1)
 """A random seed (numpy's range)."""
+
+
+def add_physics_options(p: argparse.ArgumentParser) -> None:
+    """``--physics`` and ``--threads`` (``SimCfg.physics`` / ``SimCfg.threads``)."""
+    from contactmimic.sim.physics_choice import PHYSICS_ENGINES
+
+    p.add_argument("--physics", choices=PHYSICS_ENGINES, default=None,
+                   help="who runs the physics: mujoco (MuJoCo's C library, CPU only, the "
+                   "CPU default) or mujoco-warp (any device, the CUDA default)")
+    p.add_argument("--threads", type=count(), default=None,
+                   help="threads stepping the worlds with --physics mujoco (default: the "
+                   "cores this process may use)")
+
+
+def check_physics_option(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """``--physics mujoco`` with a ``--device`` other than the CPU: one error line, before
+    anything starts (without ``--device`` the tools check the device they resolve)."""
+    device = getattr(args, "device", None)
+    if getattr(args, "physics", None) == "mujoco" and device and not device.startswith("cpu"):
+        p.error(f"--physics mujoco runs on the CPU, not on {device}; choose from mujoco (with "
+                "--device cpu) or mujoco-warp (any device)")

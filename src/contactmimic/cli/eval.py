@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from contactmimic.cli.args import SEED, Parser, count
+from contactmimic.cli.args import SEED, Parser, add_physics_options, check_physics_option, count
 from contactmimic.cli.common import default_warp_cache, init_warp, run_cli
 from contactmimic.errors import CheckpointError
 
@@ -35,6 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run every episode to the end of the clip")
     p.add_argument("--quiet", action="store_true",
                    help="no progress bars (they show only on a terminal anyway)")
+    add_physics_options(p)
     p.add_argument("--obs-noise", action="store_true",
                    help="keep the training observation noise (default: off, so tables "
                         "move only with the policy and the seed)")
@@ -51,16 +52,19 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
     from contactmimic.eval.probe import ProbeRecorder
     from contactmimic.eval.rollout import SETS, run_set, set_steps
     from contactmimic.mdp.contact_command import ContactMotionCommand
+    from contactmimic.sim.physics_choice import check_physics
     from contactmimic.sim.simulator import resolve_device
     from contactmimic.utils.progress import progress_bar
 
     device = resolve_device(args.device)
+    physics = check_physics(getattr(args, "physics", None), device)
     init_warp(device)
     torch.manual_seed(args.seed)
     # No pushes, and by default no observation noise: tables move only with the policy and
     # the seed.
     settings = PlaySettings(num_envs=args.episodes, terminations=not args.no_terminations,
-                            obs_noise=bool(getattr(args, "obs_noise", False)), seed=args.seed)
+                            obs_noise=bool(getattr(args, "obs_noise", False)), seed=args.seed,
+                            physics=physics, threads=getattr(args, "threads", None))
     loaded = load_policy(ckpt, device, settings,
                          configure=lambda cfg: _require_contact_task(cfg, task))
     spec, env, run = loaded.spec, loaded.env, loaded.run
@@ -83,7 +87,8 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
                           "device": run.get("device")},
               "seed": args.seed, "key_joint": key_joint, "sets": sets,
               "ref_contact_bodies": ref, "terminations": not args.no_terminations,
-              "obs_noise": settings.obs_noise, "max_steps": args.max_steps}
+              "obs_noise": settings.obs_noise, "max_steps": args.max_steps,
+              "physics": env.sim.physics}
     if probe is not None:
         result["probe"] = probe.report(seed=args.seed)
     return result
@@ -110,7 +115,9 @@ def _reference_count(cmd: Any, set_name: str) -> float:
 
 
 def main() -> int:
-    args = build_parser().parse_args()
+    parser = build_parser()
+    args = parser.parse_args()
+    check_physics_option(parser, args)
     default_warp_cache()
     from contactmimic.eval.report import comparison_table, controllability_table, write_outputs
     from contactmimic.rl.policy_loader import latest_checkpoint, policy_file

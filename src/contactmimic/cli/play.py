@@ -8,7 +8,7 @@ import dataclasses
 import os
 from pathlib import Path
 
-from contactmimic.cli.args import PORT, Parser, count
+from contactmimic.cli.args import PORT, Parser, add_physics_options, check_physics_option, count
 from contactmimic.cli.common import default_warp_cache, init_warp, run_cli
 from contactmimic.errors import CheckpointError
 from contactmimic.viewer.server import DEFAULT_HOST, DEFAULT_PORT
@@ -45,10 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="viewer address (default: this machine only; 0.0.0.0 to reach it "
                    "from other machines)")
     p.add_argument("--port", type=PORT, default=DEFAULT_PORT, help="viewer port")
-    p.add_argument("--physics", choices=("mujoco-warp", "mujoco"), default=None,
-                   help="who runs the physics: mujoco-warp, or MuJoCo's C library for one "
-                   "world on the CPU (default: mujoco for --viewer on the CPU, so it runs in "
-                   "real time; mujoco-warp otherwise)")
+    add_physics_options(p)
     p.add_argument("--quiet", action="store_true",
                    help="no progress bar while a --video is recorded (it shows only on a "
                    "terminal anyway)")
@@ -63,6 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main() -> int:
     parser = build_parser()
     args = parser.parse_args()
+    check_physics_option(parser, args)
     if args.augment and (args.keypoints == "far" or args.remove_object):
         parser.error("--augment draws the keypoints and the object per episode; leave out "
                      "--keypoints far and --remove-object")
@@ -94,8 +92,10 @@ def main() -> int:
         torch.set_num_threads(1)
     base = VIEWER_SETTINGS if args.viewer else PlaySettings(num_envs=args.num_envs)
     settings = dataclasses.replace(base, terminations=not args.no_terminations)
-    if args.physics:
-        settings = dataclasses.replace(settings, physics=args.physics)
+    from contactmimic.sim.physics_choice import check_physics
+
+    settings = dataclasses.replace(settings, physics=check_physics(args.physics, device),
+                                   threads=args.threads)
     loaded = load_policy(ckpt, device, settings)
     spec, env, policy = loaded.spec, loaded.env, loaded.policy
 

@@ -13,7 +13,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from contactmimic.cli.args import SEED, Parser, count
+from contactmimic.cli.args import SEED, Parser, add_physics_options, check_physics_option, count
 from contactmimic.cli.common import (
     checkout_commit,
     default_warp_cache,
@@ -77,6 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
     graph.add_argument("--eager-step", dest="step_graph", action="store_false",
                        help="CUDA: launch the env step's torch work eagerly (only the physics "
                        "substeps as a graph)")
+    add_physics_options(p)
     p.add_argument("--verbose", action="store_true", help="print rsl-rl's full iteration block")
     p.add_argument("--distributed", action="store_true",
                    help="one policy over the processes of a torchrun launch (torchrun "
@@ -89,7 +90,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main() -> int:
-    args = build_parser().parse_args()
+    parser = build_parser()
+    args = parser.parse_args()
+    check_physics_option(parser, args)
     args.distributed = args.distributed or args.nproc_per_node is not None
     check_launch(args.distributed, args.device, args.nproc_per_node, sys.argv[1:])
     from contactmimic.registry import get_task, list_tasks
@@ -112,6 +115,9 @@ def main() -> int:
 
     ranks = setup_distributed(args.distributed, args.device)
     device = ranks.device
+    from contactmimic.sim.physics_choice import check_physics
+
+    physics = check_physics(args.physics, device)
     init_warp(device)
     num_envs = args.num_envs or (4096 if device.startswith("cuda") else 8)
     env_cfg = spec.env_cfg(**options)
@@ -122,6 +128,7 @@ def main() -> int:
         env_cfg.sim.contacts_per_world = args.contacts_per_world
     if args.constraints_per_world:
         env_cfg.sim.constraints_per_world = args.constraints_per_world
+    env_cfg.sim.physics, env_cfg.sim.threads = physics, args.threads
     runner_cfg = spec.runner_cfg()
     if args.max_iterations is not None:
         runner_cfg.max_iterations = args.max_iterations
@@ -150,6 +157,7 @@ def main() -> int:
         "contacts_per_world": args.contacts_per_world,
         "constraints_per_world": args.constraints_per_world,
         "step_graph": env_cfg.capture_step_graph,
+        "physics": physics,
         **({"task_options": options} if options else {}),
         **({"distributed": ranks.record()} if args.distributed else {}),
     }
@@ -157,6 +165,7 @@ def main() -> int:
         record["pieces"] = [*resumed.get("pieces", []), {"resume": args.resume,
                                                           "device": device,
                                                           "num_envs": num_envs,
+                                                          "physics": physics,
                                                           "world_size": ranks.world_size}]
     if ranks.is_main:
         run_dir.mkdir(parents=True, exist_ok=True)
@@ -165,7 +174,7 @@ def main() -> int:
         write_json(run_dir / "agent_cfg.json", to_jsonable(runner_cfg))
 
     torch.manual_seed(args.seed + ranks.rank)
-    print(f"task {spec.name} | {num_envs} worlds on {device}"
+    print(f"task {spec.name} | {num_envs} worlds on {device} | physics {physics}"
           + (f" | rank {ranks.rank} of {ranks.world_size}" if args.distributed else "")
           + (f" | run folder {run_dir}" if ranks.is_main else ""), flush=True)
     env = spec.make_env(env_cfg, num_envs=num_envs, device=device)

@@ -51,8 +51,9 @@ def write_outputs(result: dict[str, Any], out: Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps(result, indent=2))
     md = out / "results.md"
-    md.write_text(f"# {result['task']} ({result['episodes']} episodes per set, checkpoint "
-                  f"`{result['checkpoint']}`)\n\n{controllability_table(result)}\n")
+    physics = f", physics {result['physics']}" if result.get("physics") else ""
+    md.write_text(f"# {result['task']} ({result['episodes']} episodes per set{physics}, "
+                  f"checkpoint `{result['checkpoint']}`)\n\n{controllability_table(result)}\n")
     return [out / "results.json", md, *arrow_plots([result], out)]
 
 

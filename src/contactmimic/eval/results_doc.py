@@ -203,7 +203,9 @@ def results_page(results: list[Result], md_path: Path) -> str:
         text += (f"## {motion}\n\nCheckpoint `{Path(ours['checkpoint']).name}`: "
                  f"{t['iterations']} PPO iteration{'' if t['iterations'] == 1 else 's'}, "
                  f"{t['num_envs']} envs on {t['device']}; "
-                 f"{ours['episodes']} episodes per set; key torque at "
+                 f"{ours['episodes']} episodes per set"
+                 + (f" (physics {ours['physics']})" if ours.get("physics") else "")
+                 + "; key torque at "
                  f"`{ours.get('key_joint', '?')}`"
                  + (f" (the paper's: {p.key})" if p and p.key != "displacement" else "")
                  + f".\n\n{controllability_table(ours)}\n\n")

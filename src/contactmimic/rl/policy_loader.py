@@ -111,9 +111,11 @@ class PlaySettings:
     """True: keep the interval events (pushes) of training."""
     seed: int | None = None
     """The env's seed (None: the task's)."""
-    physics: str | None = "mujoco-warp"
-    """Who runs the physics (``SimCfg.physics``); None: MuJoCo's C library for one world on
-    the CPU (real time for a live viewer), mujoco-warp otherwise."""
+    physics: str | None = None
+    """Who runs the physics (``SimCfg.physics``); None: the device's default (MuJoCo's C
+    library on the CPU, mujoco-warp on CUDA)."""
+    threads: int | None = None
+    """Threads stepping the worlds with physics "mujoco" (None: the cores)."""
 
 
 def env_cfg_for_run(spec: TaskSpec, run: dict[str, Any],
@@ -176,8 +178,7 @@ def load_policy(checkpoint: str | Path, device: str,
     run = read_run(ckpt)
     spec = get_task(run["task"])
     cfg = env_cfg_for_run(spec, run, settings)
-    cfg.sim.physics = settings.physics or (
-        "mujoco" if settings.num_envs == 1 and device == "cpu" else "mujoco-warp")
+    cfg.sim.physics, cfg.sim.threads = settings.physics, settings.threads
     if configure is not None:
         configure(cfg)
     env = spec.make_env(cfg, num_envs=settings.num_envs, device=device)
