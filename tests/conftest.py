@@ -37,3 +37,16 @@ def tracking_env() -> Iterator[ManagerBasedRLEnv]:
     )
     yield env
     env.close()
+
+
+@pytest.fixture(scope="session")
+def warp_tracking_env() -> Iterator[ManagerBasedRLEnv]:
+    """``tracking_env`` on mujoco-warp physics (the CPU default is MuJoCo's C library), for
+    the tests of what only mujoco-warp runs: the code a CUDA graph of the step replays, and
+    the divergence guard after mujoco-warp's own substeps."""
+    torch.manual_seed(0)
+    cfg = get_task(TRACKING_TASK).env_cfg()
+    cfg.sim.physics = "mujoco-warp"
+    env = ManagerBasedRLEnv(cfg, num_envs=TRACKING_NUM_ENVS, device="cpu")
+    yield env
+    env.close()

@@ -260,11 +260,17 @@ def _tensors(obj: object, prefix: str, seen: set[int], out: dict[str, torch.Tens
         _tensors(v, f"{prefix}.{k}", seen, out)
 
 
-def test_step_writes_only_into_persistent_buffers(tracking_env: ManagerBasedRLEnv) -> None:
-    """What a CUDA graph of the step needs, checked on the code it replays: every tensor
-    the env and its managers hold keeps its storage across steps and resets (values are
-    updated in place, nothing is rebound), and the step's outputs come from those buffers."""
-    env = tracking_env
+@pytest.mark.parametrize("physics", ["mujoco-warp", "mujoco"])
+def test_step_writes_only_into_persistent_buffers(
+    physics: str, request: pytest.FixtureRequest
+) -> None:
+    """What a CUDA graph of the step needs, checked on the code it replays (mujoco-warp's
+    physics; MuJoCo's keeps it too): every tensor the env and its managers hold keeps its
+    storage across steps and resets (values are updated in place, nothing is rebound), and
+    the step's outputs come from those buffers."""
+    env = request.getfixturevalue(
+        "warp_tracking_env" if physics == "mujoco-warp" else "tracking_env")
+    assert env.sim.physics == physics
     env.reset()
     env.step(torch.zeros(env.num_envs, env.num_actions))  # the eager steps before a capture
     before: dict[str, torch.Tensor] = {}
@@ -308,12 +314,13 @@ def test_public_reset_worlds_and_refresh_observations(tracking_env: ManagerBased
 
 
 def test_a_changed_physics_step_drops_the_captured_step_graph(
-    tracking_env: ManagerBasedRLEnv,
+    warp_tracking_env: ManagerBasedRLEnv,
 ) -> None:
     """A graph of the env step records the physics step's work as it was at the capture: a
     kinematics hook or contact forces added later bump ``Simulator.graph_epoch``, and the
-    env then steps eagerly once and captures again instead of replaying the stale graph."""
-    env = tracking_env
+    env then steps eagerly once and captures again instead of replaying the stale graph.
+    (mujoco-warp's physics: the graphs are its; CUDA keeps it.)"""
+    env = warp_tracking_env
     env.reset()
 
     class Graph:

@@ -60,14 +60,19 @@ def huge_velocity(env: ManagerBasedRLEnv) -> None:
     env.sim.qvel[WORLD, ROOT_VX] = 1e6  # the root flies off at 1000 km/s
 
 
-def resting_box_forces(fault: float | None) -> tuple[Simulator, torch.Tensor]:
+ENGINES = ("mujoco-warp", "mujoco")
+"""The guard runs after either engine's substeps: a world blown up in mujoco-warp is NaN or
+huge; one MuJoCo finds unstable comes back NaN (``sim/mujoco_physics.py``)."""
+
+
+def resting_box_forces(fault: float | None, physics: str) -> tuple[Simulator, torch.Tensor]:
     """Two worlds of a box resting on the floor, one control step; ``fault`` is written
     into world 1's vertical velocity first. Returns the box/floor force per world."""
     import mujoco
     from test_sim import HALF, boxes_xml
 
     mjm = mujoco.MjModel.from_xml_string(boxes_xml([(0.0, 0.0, HALF)]))
-    sim = Simulator(mjm, num_worlds=2, device="cpu", cfg=SimCfg(decimation=4))
+    sim = Simulator(mjm, num_worlds=2, device="cpu", cfg=SimCfg(decimation=4, physics=physics))
     pairs = [ContactPair(name="box/floor", body="box0", other="floor")]
     reducer = attach_reducer(sim, contact_pair_slots(mjm, pairs))
     sim.step()
@@ -77,10 +82,12 @@ def resting_box_forces(fault: float | None) -> tuple[Simulator, torch.Tensor]:
     return sim, reducer.latest_net_force[:, 0].clone()
 
 
+@pytest.mark.parametrize("physics", ENGINES)
 @pytest.mark.parametrize("fault", [float("nan"), -1e6], ids=["nan", "huge"])
-def test_guard_zeroes_the_contact_forces_of_a_diverged_world(fault: float) -> None:
-    clean_sim, clean = resting_box_forces(None)
-    sim, forces = resting_box_forces(fault)
+def test_guard_zeroes_the_contact_forces_of_a_diverged_world(fault: float, physics: str
+                                                             ) -> None:
+    clean_sim, clean = resting_box_forces(None, physics)
+    sim, forces = resting_box_forces(fault, physics)
     assert sim.diverged.tolist() == [False, True]
     assert torch.all(forces[1] == 0.0), forces  # not the forces of the blown-up state
     assert torch.equal(forces[0], clean[0]) and clean[0].norm() > 1.0  # the box's weight
@@ -89,17 +96,26 @@ def test_guard_zeroes_the_contact_forces_of_a_diverged_world(fault: float) -> No
     assert torch.all(sim.qvel[1] == 0.0)
 
 
+@pytest.fixture(scope="module", params=ENGINES)
+def engine_env(request: pytest.FixtureRequest) -> ManagerBasedRLEnv:
+    """The session's tracking env on each engine."""
+    name = "warp_tracking_env" if request.param == "mujoco-warp" else "tracking_env"
+    env: ManagerBasedRLEnv = request.getfixturevalue(name)
+    assert env.sim.physics == request.param
+    return env
+
+
 @pytest.fixture(scope="module")
-def clean_rollout(tracking_env: ManagerBasedRLEnv) -> list[Step]:
-    return rollout(tracking_env, None)
+def clean_rollout(engine_env: ManagerBasedRLEnv) -> list[Step]:
+    return rollout(engine_env, None)
 
 
 @pytest.mark.parametrize("fault", [nan_velocity, huge_velocity], ids=["nan", "huge"])
 def test_diverged_world_resets_and_others_are_untouched(
-    tracking_env: ManagerBasedRLEnv, clean_rollout: list[Step],
+    engine_env: ManagerBasedRLEnv, clean_rollout: list[Step],
     fault: Callable[[ManagerBasedRLEnv], None],
 ) -> None:
-    env = tracking_env
+    env = engine_env
     faulty = rollout(env, fault)
     others = torch.arange(env.num_envs) != WORLD
     hit = faulty[FAULT_STEP]

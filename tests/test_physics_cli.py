@@ -8,7 +8,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from test_cli import REPO, one_error_line, run
 
 MODULES = ("contactmimic.cli.train", "contactmimic.cli.play", "contactmimic.cli.eval")

@@ -106,13 +106,17 @@ def box_grid(z: float) -> list[tuple[float, float, float]]:
     return [(0.3 * i, 0.3 * j, z) for i in range(4) for j in range(2)]  # 8 boxes
 
 
-def shrink_until_overflow(field: str, sizes: tuple[int, ...], **fixed: int) -> tuple[int, str]:
+def shrink_until_overflow(field: str, sizes: tuple[int, ...], physics: str = "mujoco-warp",
+                          **fixed: int) -> tuple[int, str]:
     """Halve one buffer (``SimCfg.<field>``) of the 8-box scene until a second of physics
-    overflows it; returns the size that overflowed and the error's message."""
+    overflows it; returns the size that overflowed and the error's message. mujoco-warp's
+    overflow bits by default (MuJoCo's C library has no constraint buffer to overflow: its
+    ``MjData`` arena holds them; its contacts overflow the shared buffer on the way back)."""
     # 5 mm above the floor: no contact at start, 8 boxes x 4 points once they land
     mjm = mujoco.MjModel.from_xml_string(boxes_xml(box_grid(HALF + 0.005)))
     for size in sizes:
-        cfg = SimCfg(decimation=4, overflow_check_interval=1, **{field: size}, **fixed)
+        cfg = SimCfg(decimation=4, overflow_check_interval=1, physics=physics,
+                     **{field: size}, **fixed)
         sim = Simulator(mjm, num_worlds=2, device="cpu", cfg=cfg)
         try:
             run(sim, 10)  # lands within ~0.03 s; checked after every control step
@@ -130,6 +134,14 @@ def test_contact_buffer_overflow_names_the_contact_setting() -> None:
     assert "(naconmax) exceeded with 16 contacts and 512 constraint rows per world" in msg
     assert "raise SimCfg.contacts_per_world (cm-train --contacts-per-world N) and" in msg
     assert "constraints_per_world" not in msg
+
+
+def test_contact_buffer_overflow_with_mujoco_physics_names_the_contact_setting() -> None:
+    size, msg = shrink_until_overflow("contacts_per_world", (32, 16, 8), physics="mujoco")
+    assert size == 16  # the same buffer as mujoco-warp's: 32 contacts a world overflow it
+    assert "\n" not in msg and msg.startswith("contact buffer overflow: ")
+    assert "64 contacts in 2 worlds but the buffer holds 32 (16 per world)" in msg
+    assert "raise SimCfg.contacts_per_world (cm-train --contacts-per-world N) and" in msg
 
 
 def test_constraint_buffer_overflow_names_the_constraint_setting() -> None:

@@ -194,9 +194,12 @@ class ManagerBasedRLEnv(VecEnv):
         self._diverged_in_window += diverged.sum()
         self._time_outs.copy_(self.termination_manager.time_outs)
         self.command_manager.compute(self.step_dt)
-        if self.sim.host_physics is not None and not bool(self._dones.any()):
-            # physics on the host (no device to keep waiting): no world ended, so the masked
-            # reset would change nothing; the commands still re-express the advanced reference
+        if self.num_envs == 1 and self.sim.host_physics is not None and not bool(
+                self._dones.any()):
+            # one world on the host (a live viewer): it did not end, so the masked reset
+            # would change nothing; the commands still re-express the advanced reference.
+            # (With more worlds the reset runs every step, as on mujoco-warp: the random
+            # draws of the other worlds must not depend on whether one ended.)
             self.command_manager.post_reset()
         else:
             self._reset(self._dones)

@@ -106,9 +106,9 @@ def write_contacts(sim: Simulator, lists: ContactLists, pyramidal: bool) -> None
     total = int(sum(lists.count))
     if total > sim.naconmax:
         raise SimulationBufferOverflowError(
-            f"{total} contacts but the buffer holds {sim.naconmax} "
-            f"({sim.contacts_per_world} per world); raise SimCfg.contacts_per_world "
-            "(cm-train --contacts-per-world N) and rerun")
+            f"contact buffer overflow: {total} contacts in {sim.num_worlds} worlds but the "
+            f"buffer holds {sim.naconmax} ({sim.contacts_per_world} per world); raise "
+            "SimCfg.contacts_per_world (cm-train --contacts-per-world N) and rerun")
     sim.nacon[0] = total
     forces = sim.contact_force_w if sim.has_contact_forces else None
     if forces is not None:

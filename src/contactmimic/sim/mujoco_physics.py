@@ -25,7 +25,7 @@ What crosses over, each control step:
 
 A world MuJoCo finds unstable (its bad-qpos/qvel/qacc warning: ``mj_step`` then resets
 that ``MjData``) comes back with a NaN state, so the divergence guard flags and restores it
-as it does a mujoco-warp world that blew up.
+as it does a mujoco-warp world that blew up (and MuJoCo prints nothing).
 """
 
 from __future__ import annotations
@@ -66,9 +66,14 @@ KINEMATICS = ("xpos", "xquat", "xmat", "xipos", "ximat", "xanchor", "xaxis", "ge
               "cdof_dot")
 """What mujoco-warp's kinematics pass (``kinematics``, ``com_pos``, ``com_vel``) writes."""
 
-_UNSTABLE = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
-                                   mujoco.mjtWarning.mjWARN_BADQVEL,
-                                   mujoco.mjtWarning.mjWARN_BADQACC))
+_UNSTABLE = slice(int(mujoco.mjtWarning.mjWARN_BADQPOS),
+                  int(mujoco.mjtWarning.mjWARN_BADQACC) + 1)
+"""MuJoCo's bad qpos / qvel / qacc warnings (consecutive in ``mjtWarning``)."""
+_ARMED = 2
+"""What those warning counts are set to before a step: ``mj_step`` resets an unstable
+``MjData`` (its warnings included) and then counts the warning once, so a count below this
+after the step means the world was reset. (A count that is not zero also keeps MuJoCo from
+printing the warning: the divergence guard reports diverged worlds.)"""
 
 
 def default_threads() -> int:
@@ -111,7 +116,7 @@ class MujocoPhysics:
         self._pose_in = np.zeros((n, mujoco.mj_stateSize(shared, self._spec_pose)))
         self._substeps = 1
         self._time_out = np.zeros(n)
-        self._unstable_seen = np.zeros(n, dtype=np.int64)  # MuJoCo's warning counts
+        self._warnings = [d.warning.number for d in self.datas]  # views into each MjData
         self._unstable = np.zeros(n, dtype=bool)
         self._kin_worlds: list[int] = []
         data = sim.wp_data
@@ -167,12 +172,11 @@ class MujocoPhysics:
         for w in range(lo, hi):
             m, d = models[w], datas[w]
             mujoco.mj_setState(m, d, state[w], spec)
+            warnings = self._warnings[w]
+            warnings[_UNSTABLE] = _ARMED
             for _ in range(substeps):
                 mujoco.mj_step(m, d)
-            # MuJoCo printed the first such warning of this MjData and reset it
-            unstable = int(d.warning.number[list(_UNSTABLE)].sum())
-            if unstable != self._unstable_seen[w]:
-                self._unstable_seen[w] = unstable
+            if warnings[_UNSTABLE].min() < _ARMED:  # mj_step found it unstable and reset it
                 self._unstable[w] = True
             mujoco.mj_kinematics(m, d)
             mujoco.mj_comPos(m, d)
