@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import copy
 import os
+import weakref
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING
@@ -109,6 +110,8 @@ class MujocoPhysics:
         self._chunks = [(lo, min(lo + chunk, n)) for lo in range(0, n, chunk)]
         self._pool = (ThreadPoolExecutor(self.threads - 1, thread_name_prefix="mj-world")
                       if len(self._chunks) > 1 else None)
+        if self._pool is not None:  # its threads end with this object (nothing else holds it)
+            weakref.finalize(self, self._pool.shutdown, wait=False)
         self._pyramidal = int(shared.opt.cone) == int(mujoco.mjtCone.mjCONE_PYRAMIDAL)
         self._spec_in = _state_spec(tuple(name for name, _ in STATE_IN))
         self._spec_pose = _state_spec(POSE_IN)
@@ -135,9 +138,10 @@ class MujocoPhysics:
             self._pool = None
 
     # ------------------------------------------------------------------ model fields
-    def _sync_model(self) -> None:
+    def _sync_model(self) -> torch.Tensor:
         """Copy the per-world model fields of the worlds whose values changed (events write
-        them at startup and resets) into those worlds' models."""
+        them at startup and resets) into those worlds' models; returns those worlds."""
+        any_changed = torch.zeros(self.num_worlds, dtype=torch.bool)
         for (name, field), synced in zip(self._fields, self._synced, strict=True):
             changed = (field != synced).reshape(self.num_worlds, -1).any(1)
             if not bool(changed.any()):
@@ -147,6 +151,8 @@ class MujocoPhysics:
                 target = getattr(self.models[w], name)
                 np.copyto(target, values[w].reshape(target.shape))
             synced.copy_(field)
+            any_changed |= changed
+        return any_changed
 
     # ------------------------------------------------------------------ stepping
     def _pack_state(self, names: tuple[str, ...], out: np.ndarray) -> None:
@@ -229,12 +235,12 @@ class MujocoPhysics:
         return ContactLists()
 
     def kinematics(self) -> None:
-        """The kinematics pass of the worlds whose pose inputs were written since the host
-        last computed them (resets, the divergence guard); the others keep theirs."""
-        changed = self._written_worlds()
+        """The kinematics pass of the worlds whose pose inputs or model fields were written
+        since the host last computed them (resets, events, the divergence guard); the others
+        keep theirs."""
+        changed = self._written_worlds() | self._sync_model()  # a body offset moves it too
         if not bool(changed.any()):
             return
-        self._sync_model()
         self._pack_state(POSE_IN, self._pose_in)
         worlds = self._kin_worlds = torch.nonzero(changed).flatten().tolist()
         size = -(-len(worlds) // self.threads)

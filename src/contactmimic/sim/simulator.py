@@ -14,7 +14,6 @@ world-frame force of every contact in mujoco-warp's contact buffer, read by torc
 from __future__ import annotations
 
 import contextlib
-import weakref
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
@@ -176,8 +175,6 @@ class Simulator:
                 cfg.divergence, self.mj_data.qpos, self.wp_data, num_worlds, self.wp_device)
         self.host_physics = (MujocoPhysics(self, cfg.threads or default_threads())
                              if self.physics == "mujoco" else None)
-        if self.host_physics is not None:
-            weakref.finalize(self, self.host_physics.close)
         self.diverged = (
             self.divergence_guard.diverged if self.divergence_guard is not None
             else torch.zeros(num_worlds, dtype=torch.bool, device=self.device))
