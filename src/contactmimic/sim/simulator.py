@@ -5,6 +5,9 @@ substeps of a control step are captured once as a CUDA graph and replayed on tor
 current stream, so torch writes (actions, resets) and the physics stay ordered without
 host synchronisation.
 
+On the CPU the substeps run on MuJoCo's C library by default (``SimCfg.physics``,
+``sim/mujoco_physics.py``); the mujoco-warp data stays the buffers everything reads.
+
 Contact forces, when a scene asks for them (``enable_contact_forces``), are computed once
 per control step after the last substep, inside the same (captured) function: the 6D
 world-frame force of every contact in mujoco-warp's contact buffer, read by torch reducers
