@@ -54,7 +54,7 @@ def test_check_writes_entries_and_tensorboard_tags(checked_run: Path, tmp_path: 
     assert [c["iteration"] for c in checks] == [0, 1]
     for c in checks:
         assert c["wall_s"] > 0.0 and c["worlds_per_set"] == 2 and c["steps"] == 8
-        assert c["steps_run"] == 8  # under END_CHECK_STEPS: no early end
+        assert c["steps_run"] == 8  # no world fell in 8 steps: no early end
         for name in ("near_on", "near_off"):
             assert set(c[name]) == set(METRICS)
             assert 0.0 <= c[name]["failure_rate"] <= 1.0 and c[name]["mpjpe_cm"] > 0.0

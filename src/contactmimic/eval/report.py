@@ -75,9 +75,10 @@ def write_outputs(result: dict[str, Any], out: Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps(result, indent=2))
     md = out / "results.md"
-    md.write_text(f"# {result['task']} ({plural(result['episodes'], 'episode')} per set, "
-                  f"checkpoint `{result['checkpoint']}`)\n\n{controllability_table(result)}"
-                  f"\n\n{LEGEND}\n")
+    physics = f", physics {result['physics']}" if result.get("physics") else ""
+    md.write_text(f"# {result['task']} ({plural(result['episodes'], 'episode')} per set"
+                  f"{physics}, checkpoint `{result['checkpoint']}`)\n\n"
+                  f"{controllability_table(result)}\n\n{LEGEND}\n")
     return [out / "results.json", md, *arrow_plots([result], out)]
 
 

@@ -204,7 +204,9 @@ def results_page(results: list[Result], md_path: Path) -> str:
         text += (f"## {motion}\n\nCheckpoint `{Path(ours['checkpoint']).name}`: "
                  f"{plural(t['iterations'], 'PPO iteration')}, "
                  f"{t['num_envs']} envs on {t['device']}; "
-                 f"{plural(ours['episodes'], 'episode')} per set; key torque at "
+                 f"{plural(ours['episodes'], 'episode')} per set"
+                 + (f" (physics {ours['physics']})" if ours.get("physics") else "")
+                 + "; key torque at "
                  f"`{ours.get('key_joint', '?')}`"
                  + (f" (the paper's: {p.key})" if p and p.key != "displacement" else "")
                  + f".\n\n{controllability_table(ours)}\n\n")

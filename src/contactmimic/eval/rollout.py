@@ -24,8 +24,6 @@ SETS: dict[str, tuple[bool, bool]] = {
 flip swaps it (ContactMotionCommand)."""
 
 
-END_CHECK_STEPS = 25
-"""``run_sets`` looks every this many steps whether any episode is still running."""
 
 
 def set_spec(cmd: Any, name: str) -> dict[str, bool]:
@@ -76,13 +74,17 @@ def set_steps(cmd: Any, max_steps: int | None = None) -> int:
 def run_set(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], name: str,
             key_joint: str, max_steps: int | None = None,
             on_step: Callable[[Any, Any, torch.Tensor], None] | None = None,
-            progress: Any | None = None) -> Rollout:
+            progress: Any | None = None, stop_when_all_ended: bool = True) -> Rollout:
     """One episode per world over the whole clip (frame 0 to the end). ``progress``: a
-    ``tqdm`` bar told of each step and, now and then, of the episodes ended early."""
+    ``tqdm`` bar told of each step and, now and then, of the episodes ended early.
+
+    Once every episode has ended the set stops (``stop_when_all_ended``): the steps after
+    count for no episode (every metric reads the steps where ``alive``), so the rollout is
+    shorter and the metrics are the same."""
     cmd = env.command_manager.term_of("motion", ContactMotionCommand)
     obs = start_set(env, name)
     return _record(env, policy, obs, set_steps(cmd, max_steps), key_joint, on_step, progress,
-                   stop_when_ended=False)
+                   stop_when_ended=stop_when_all_ended)
 
 
 def run_sets(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor],
@@ -90,7 +92,7 @@ def run_sets(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor],
              max_steps: int | None = None) -> dict[str, Rollout]:
     """Several sets in one rollout of the env, each on its block of worlds
     (``set_worlds``): one episode per world, as ``run_set``. The rollout ends early once
-    every episode has ended (looked at every ``END_CHECK_STEPS`` steps); the metrics are
+    every episode has ended (one host read per step); the metrics are
     those of the whole clip, which count no step after an episode's end."""
     cmd = env.command_manager.term_of("motion", ContactMotionCommand)
     obs = start_sets(env, names)
@@ -115,7 +117,7 @@ def _record(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], obs: 
             progress: Any | None, stop_when_ended: bool) -> Rollout:
     """``steps`` policy steps from ``obs``, recorded on the device and read back once at
     the end (no host sync per step unless ``progress`` shows counts); ``stop_when_ended``:
-    fewer once every episode has ended (one host sync every ``END_CHECK_STEPS`` steps)."""
+    fewer once every episode has ended (one host read per step)."""
     cmd = env.command_manager.term_of("motion", ContactMotionCommand)
     jidx = env.robot.joint_names.index(key_joint)
     pelvis = list(cmd.clip_body_names).index(env.cfg.robot.root_body)
@@ -126,9 +128,7 @@ def _record(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], obs: 
     rec: dict[str, list[torch.Tensor]] = {k: [] for k in
                                           ("alive", "force", "body", "ref", "tau", "obj")}
     with torch.inference_mode():
-        for step in range(steps):
-            if stop_when_ended and step and step % END_CHECK_STEPS == 0 and not alive.any():
-                break
+        for _ in range(steps):
             actions = policy(obs)
             if on_step is not None:
                 on_step(env, obs, alive)
@@ -147,6 +147,11 @@ def _record(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], obs: 
                 progress.update(1)
                 if progress.n % 25 == 0 and not progress.disable:
                     progress.set_postfix(ended=int((~alive).sum()), failed=int(failed.sum()))
+            if stop_when_ended and not bool(alive.any()):
+                if progress is not None:
+                    progress.update(steps - len(rec["alive"]))
+                    progress.set_postfix(ended=env.num_envs, failed=int(failed.sum()))
+                break
 
     def stack(k: str) -> np.ndarray:
         return torch.stack(rec[k]).cpu().numpy()
