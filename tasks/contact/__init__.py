@@ -2,6 +2,6 @@
 motion registering its three ids, and Contact-Clip (any labelled clip, its command in
 ``clip_command.py``)."""
 
-HELPERS = ("recipe", "clip_command")
+HELPERS = ("recipe", "clip_command", "multi_recipe")
 """Modules that build env configs and register no task: the registry leaves them to be
 imported when a task is built (listing the tasks needs no simulator)."""

@@ -40,6 +40,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="Contact-Clip tasks: target contact pairs (default: the clip's)")
     p.add_argument("--mode", default=None, choices=("balanced", "tp_fp"),
                    help="Contact-Clip tasks: contact label reward mode (default: the clip's)")
+    p.add_argument("--clips", nargs="+", default=None, metavar="CLIP.npz",
+                   help="Contact-Multi: the labelled clips trained in one policy")
+    p.add_argument("--mix-contact-groups", nargs="+", default=None, metavar="A:B",
+                   help="Contact-Multi: motions whose contact labels are swapped per episode")
+    p.add_argument("--mix-contact-prob", type=float, default=None, metavar="P",
+                   help="Contact-Multi: probability of a swapped-label episode (default 0.3 "
+                   "with --mix-contact-groups)")
     p.add_argument(
         "--num-envs",
         type=count(),
@@ -317,16 +324,20 @@ def task_options(args: argparse.Namespace, resumed: dict | None) -> dict[str, An
     """The task's options from the command line (a resumed run's where left out); the clip
     path is made absolute, so play and eval find it from any folder."""
     options = dict((resumed or {}).get("task_options") or {})
-    for key in ("clip", "target", "mode"):
-        value = getattr(args, key)
+    for key in ("clip", "target", "mode", "clips", "mix_contact_groups", "mix_contact_prob"):
+        value = getattr(args, key, None)
         if value is not None:
             options[key] = value
-    if options.get("clip"):
-        from contactmimic.mdp.motion_command import resolve_clip_path
+    from contactmimic.mdp.motion_command import resolve_clip_path
 
-        path = resolve_clip_path(options["clip"])
-        if path.exists():
-            options["clip"] = str(path.resolve())
+    def absolute(clip: str) -> str:
+        path = resolve_clip_path(clip)
+        return str(path.resolve()) if path.exists() else clip
+
+    if options.get("clip"):
+        options["clip"] = absolute(options["clip"])
+    if options.get("clips"):
+        options["clips"] = [absolute(c) for c in options["clips"]]
     return options
 
 
