@@ -43,18 +43,15 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
+def evaluate(ckpt: Path, args: argparse.Namespace) -> list[dict[str, Any]]:
+    """The evaluation of a checkpoint: one result, or one per motion of a motion set."""
     from contactmimic.rl.policy_loader import PlaySettings, load_policy, read_run
 
     task = read_run(ckpt)["task"]  # a wrong file is reported before warp and the env
     import torch
 
-    from contactmimic.eval.metrics import summarize
-    from contactmimic.eval.probe import ProbeRecorder
-    from contactmimic.eval.rollout import SETS, run_set, set_steps
     from contactmimic.mdp.contact_command import ContactMotionCommand
     from contactmimic.sim.simulator import resolve_device
-    from contactmimic.utils.progress import progress_bar
 
     device = resolve_device(args.device)
     init_warp(device)
@@ -65,28 +62,47 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> dict[str, Any]:
                             obs_noise=bool(getattr(args, "obs_noise", False)), seed=args.seed)
     loaded = load_policy(ckpt, device, settings,
                          configure=lambda cfg: _require_contact_task(cfg, task))
-    spec, env, run = loaded.spec, loaded.env, loaded.run
-    cmd = env.command_manager.term_of("motion", ContactMotionCommand)
-    from contactmimic.tasks.contact.clip_command import key_joint_for
+    cmd = loaded.env.command_manager.term_of("motion", ContactMotionCommand)
+    motions = getattr(cmd, "motion_names", None)  # a motion set: each motion on its own
+    results = []
+    for motion in motions or (None,):
+        if motion is not None:
+            cmd.focus_motion(motion)  # type: ignore[attr-defined]
+        results.append(_evaluate_sets(loaded, cmd, motion, ckpt, args, settings.obs_noise))
+    return results
 
-    key_joint = spec.info.get("key_joint") or key_joint_for(
+
+def _evaluate_sets(loaded: Any, cmd: Any, motion: str | None, ckpt: Path,
+                   args: argparse.Namespace, obs_noise: bool) -> dict[str, Any]:
+    """The four trajectory sets of the command's (focused) motion."""
+    from contactmimic.eval.metrics import summarize
+    from contactmimic.eval.probe import ProbeRecorder
+    from contactmimic.eval.rollout import SETS, run_set, set_steps
+    from contactmimic.tasks.contact.clip_command import key_joint_for
+    from contactmimic.utils.progress import progress_bar
+
+    spec, env, run = loaded.spec, loaded.env, loaded.run
+    key_joint = (None if motion else spec.info.get("key_joint")) or key_joint_for(
         list(cmd.clip.metadata.get("target_bodies", [])))
+    label = spec.name if motion is None else f"{spec.name}[{motion}]"
     probe = ProbeRecorder(loaded.actor) if args.probe else None
     sets, ref = {}, {}
     for name in SETS:
-        with progress_bar(set_steps(cmd, args.max_steps), f"{spec.name} {name} "
+        with progress_bar(set_steps(cmd, args.max_steps), f"{label} {name} "
                           f"({plural(args.episodes, 'episode')})", quiet=args.quiet) as bar:
             rollout = run_set(env, loaded.policy, name, key_joint, max_steps=args.max_steps,
                               on_step=probe.after_policy if probe else None, progress=bar)
         kernels_ready()  # the first set compiled them: say it is done
         sets[name] = summarize(rollout)
         ref[name] = _reference_count(cmd, name)
-    result = {"task": spec.name, "checkpoint": str(ckpt), "episodes": args.episodes,
+    result = {"task": label, "checkpoint": str(ckpt), "episodes": args.episodes,
               "trained": {"iterations": loaded.iterations, "num_envs": run.get("num_envs"),
                           "device": run.get("device")},
               "seed": args.seed, "key_joint": key_joint, "sets": sets,
               "ref_contact_bodies": ref, "terminations": not args.no_terminations,
-              "obs_noise": settings.obs_noise, "max_steps": args.max_steps}
+              "obs_noise": obs_noise, "max_steps": args.max_steps}
+    if motion is not None:
+        result["motion"] = motion
     if probe is not None:
         result["probe"] = probe.report(seed=args.seed)
     return result
@@ -135,9 +151,11 @@ def main() -> int:
         ckpts = [c for c in (latest_checkpoint(r) for r in runs) if c is not None]
         if not ckpts:
             raise CheckpointError(f"no run folders with checkpoints under {args.all}")
-        results = [evaluate(c, args) for c in ckpts]
-        for c, r in zip(ckpts, results, strict=True):
-            write_outputs(r, c.parent / "eval")
+        per_ckpt = [evaluate(c, args) for c in ckpts]
+        for c, rs in zip(ckpts, per_ckpt, strict=True):
+            for r in rs:
+                write_outputs(r, _eval_folder(c.parent / "eval", r))
+        results = [r for rs in per_ckpt for r in rs]
         if args.results_md:
             from contactmimic.eval.results_doc import results_page
 
@@ -147,7 +165,7 @@ def main() -> int:
         print(f"evaluated {plural(len(results), 'run')}")
         return 0
     if args.compare:
-        results = [evaluate(Path(c), args) for c in args.compare]
+        results = [r for c in args.compare for r in evaluate(Path(c), args)]
         out = Path(args.out or "eval_compare")
         out.mkdir(parents=True, exist_ok=True)
         from contactmimic.eval.report import arrow_plots
@@ -164,15 +182,22 @@ def main() -> int:
         raise CheckpointError("pass --checkpoint model_N.pt, --policy policies/<Task>, "
                               "--compare A.pt B.pt or --all DIR")
     ckpt = policy_file(args.checkpoint, args.policy)
-    result = evaluate(ckpt, args)
     out = Path(args.out) if args.out else ckpt.parent / "eval"
-    paths = write_outputs(result, out)
-    print(controllability_table(result))
-    print(LEGEND)
-    if "probe" in result:
-        print("probe:", json.dumps(result["probe"]))
-    print("wrote " + ", ".join(str(p) for p in paths))
+    for result in evaluate(ckpt, args):
+        paths = write_outputs(result, _eval_folder(out, result))
+        if "motion" in result:
+            print(f"## {result['motion']}")
+        print(controllability_table(result))
+        print(LEGEND)
+        if "probe" in result:
+            print("probe:", json.dumps(result["probe"]))
+        print("wrote " + ", ".join(str(p) for p in paths))
     return 0
+
+
+def _eval_folder(out: Path, result: dict[str, Any]) -> Path:
+    """Where a result's files go: ``out``, or ``out/<motion>`` for a motion of a set."""
+    return out / result["motion"] if "motion" in result else out
 
 
 def entry() -> int:

@@ -35,6 +35,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--keypoints", choices=("near", "far"), default="near",
                    help="contact tasks: follow the clip's keypoints or those of its far "
                    "(inflated-geometry) variant, whose task labels are off (default: near)")
+    p.add_argument("--motion", default=None, metavar="NAME",
+                   help="a policy of several motions: the motion to play (default: the first)")
     p.add_argument("--remove-object", action="store_true",
                    help="contact tasks: the object out of reach, every label off")
     p.add_argument("--augment", action="store_true",
@@ -103,6 +105,12 @@ def main() -> int:
         settings = dataclasses.replace(settings, physics=args.physics)
     loaded = load_policy(ckpt, device, settings)
     spec, env, policy = loaded.spec, loaded.env, loaded.policy
+    if args.motion is not None:
+        focus = getattr(env.command_manager.get_term("motion"), "focus_motion", None)
+        if focus is None:
+            raise CheckpointError(f"--motion is for a policy of several motions; {spec.name} "
+                                  "follows one clip (play it without --motion)")
+        focus(args.motion)  # an unknown name is one error line listing the motions
 
     if args.export_onnx:
         from contactmimic.rl.export import export_onnx

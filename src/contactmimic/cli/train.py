@@ -311,7 +311,8 @@ def training_mix(env: Any, earlier: dict | None) -> dict[str, Any] | None:
         return None
     from contactmimic.mdp.contact_command import VARIANTS
 
-    counts = dict(zip(VARIANTS, cmd.episodes_started.cpu().tolist(), strict=True))
+    kinds = getattr(cmd, "episode_kind_names", VARIANTS)  # a motion set adds ``mixed``
+    counts = dict(zip(kinds, cmd.episodes_started.cpu().tolist(), strict=True))
     for k, v in ((earlier or {}).get("episodes_started") or {}).items():
         counts[k] = counts.get(k, 0.0) + float(v)
     total = sum(counts.values())

@@ -124,6 +124,8 @@ class MultiMotionCommand(ContactMotionCommand):
         """Per motion: the failure rate of its ended episodes (moving average)."""
         self.motion_allowed = torch.ones(m, device=dev)
         self.bin_failed_count = torch.zeros(m, self.max_bins, device=dev)
+        self.episode_kind_names = MULTI_VARIANTS
+        """The kinds of episode, in ``episodes_started`` order."""
         for v in MULTI_VARIANTS:
             self.metrics[f"variant_{v}"] = torch.zeros(n, device=dev)
         self.metrics["far_inflation_m"] = torch.zeros(n, device=dev)
