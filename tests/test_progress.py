@@ -12,6 +12,7 @@ import pytest
 import torch
 
 from contactmimic.rl.progress import ProgressLogger
+from contactmimic.utils.kernel_notice import kernels_ready
 
 
 class _Writer:
@@ -40,6 +41,8 @@ def _log(logger: ProgressLogger, it: int) -> None:
 @pytest.mark.parametrize("world_size", [1, 3])
 def test_one_line_per_iteration(world_size: int, capsys: pytest.CaptureFixture[str]) -> None:
     logger = _logger(world_size)
+    kernels_ready()  # kernels an earlier test compiled: their notice is not this test's
+    capsys.readouterr()
     _log(logger, 0)
     _log(logger, 1)
     lines = capsys.readouterr().out.splitlines()

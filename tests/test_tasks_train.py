@@ -15,10 +15,11 @@ TASKS = [t.name for t in list_tasks() if not t.options]  # Contact-Clip: tests/t
 
 
 def test_thirty_three_contact_tasks_are_registered() -> None:
-    contact = [t for t in TASKS if t != "Track-Stand-Squat"]
+    contact = [t for t in TASKS if t not in ("Track-Stand-Squat", "Chair-Motions")]
     assert len(contact) == 33  # the paper's ten motions and Pick-Box-From-Table, 3 ids each
+    assert "Chair-Motions" in TASKS  # one multi-motion task over three of them
     assert {t.name for t in list_tasks() if t.options} == {
-        "Contact-Clip", "Contact-Clip-Keypoint-Only", "Contact-Clip-No-Aug"}
+        "Contact-Clip", "Contact-Clip-Keypoint-Only", "Contact-Clip-No-Aug", "Contact-Multi"}
     for suffix in ("-Keypoint-Only", "-No-Aug"):
         assert sum(t.endswith(suffix) for t in contact) == 11
 
