@@ -148,6 +148,27 @@ def test_play_writes_video_and_onnx(trained_run: Path, tmp_path: Path) -> None:
     assert sum(w for _, w in layout) == model.graph.input[0].type.tensor_type.shape.dim[1].dim_value
 
 
+def sigterm_after_first_iteration(args: list[str], timeout: float) -> tuple[int, str, str]:
+    """Run ``cm-train ARGS`` and send it SIGTERM once its first progress line is out;
+    returns its exit code, the rest of its stdout and its stderr."""
+    import signal
+
+    env = dict(os.environ)
+    env.setdefault("WARP_CACHE_PATH", str(REPO / ".warp_cache"))
+    proc = subprocess.Popen([sys.executable, "-m", "contactmimic.cli.train", *args], cwd=REPO,
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            if line.startswith("it "):
+                proc.send_signal(signal.SIGTERM)
+                break
+        out, err = proc.communicate(timeout=timeout)
+    finally:
+        proc.kill()
+    return proc.returncode, out, err
+
+
 def train_run(log_dir: Path, task: str, iterations: int) -> Path:
     """The run folder of ``cm-train --task task`` with 2 worlds on the CPU."""
     proc = run("contactmimic.cli.train", "--task", task, "--num-envs", "2",
@@ -306,22 +327,10 @@ def test_sigterm_saves_a_checkpoint_and_says_where(tmp_path: Path) -> None:
 
     import torch
 
-    env = dict(os.environ)
-    env.setdefault("WARP_CACHE_PATH", str(REPO / ".warp_cache"))
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "contactmimic.cli.train", "--num-envs", "2", "--max-iterations",
-         "50", "--device", "cpu", "--log-dir", str(tmp_path)],
-        cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        assert proc.stdout is not None
-        for line in proc.stdout:
-            if line.startswith("it "):
-                proc.send_signal(signal.SIGTERM)
-                break
-        out, err = proc.communicate(timeout=300)
-    finally:
-        proc.kill()
-    assert proc.returncode == 128 + signal.SIGTERM, err
+    returncode, out, err = sigterm_after_first_iteration(
+        ["--num-envs", "2", "--max-iterations", "50", "--device", "cpu", "--log-dir",
+         str(tmp_path)], timeout=300)
+    assert returncode == 128 + signal.SIGTERM, err
     assert "Traceback" not in err and "SIGTERM: stopping and saving" in err
     (run_dir,) = (tmp_path / "track_stand_squat").iterdir()
     last = out.strip().splitlines()[-1]

@@ -5,17 +5,14 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import shutil
 import signal
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
-from test_cli import REPO, one_error_line, run
+from test_cli import one_error_line, run, sigterm_after_first_iteration
 
 from contactmimic.eval.metrics import Rollout
 from contactmimic.eval.rollout import episodes_of, set_worlds, start_sets
@@ -101,22 +98,10 @@ def test_resume_keeps_the_checks_and_a_stop_checks_its_last_iteration(
     due at interval 100)."""
     moved = tmp_path / "moved_run"
     shutil.copytree(checked_run, moved)
-    env = dict(os.environ)
-    env.setdefault("WARP_CACHE_PATH", str(REPO / ".warp_cache"))
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "contactmimic.cli.train", "--resume", str(moved / "resume.pt"),
-         "--max-iterations", "50", "--device", "cpu", "--eval-interval", "100"],
-        cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        assert proc.stdout is not None
-        for line in proc.stdout:
-            if line.startswith("it "):
-                proc.send_signal(signal.SIGTERM)
-                break
-        out, err = proc.communicate(timeout=600)
-    finally:
-        proc.kill()
-    assert proc.returncode == 128 + signal.SIGTERM, err
+    returncode, out, err = sigterm_after_first_iteration(
+        ["--resume", str(moved / "resume.pt"), "--max-iterations", "50", "--device", "cpu",
+         "--eval-interval", "100"], timeout=600)
+    assert returncode == 128 + signal.SIGTERM, err
     assert "Traceback" not in err
     lines = out.strip().splitlines()
     assert lines[-2].startswith("on/off check it 3: contact bodies")
