@@ -31,8 +31,12 @@ from contactmimic.sim.physics_choice import PHYSICS_ENGINES
 
 META = "_meta"
 """The JSON key of what was fingerprinted (the physics), beside the tasks."""
-OPTIONS = {"clip": "data/humoto_clips/sit_on_table.npz"}
-"""The options of the tasks that take them (Contact-Clip: a shipped clip)."""
+OPTIONS = {
+    "clip": "data/humoto_clips/sit_on_table.npz",
+    "clips": ["data/humoto_clips/sit_and_squat.npz", "data/humoto_clips/sit_on_table.npz"],
+}
+"""The options of the tasks that take them (Contact-Clip: a shipped clip; Contact-Multi:
+two shipped clips of different objects)."""
 
 
 def _digest(h: hashlib._Hash, t: torch.Tensor) -> None:
