@@ -150,6 +150,21 @@ def test_task_from_an_installed_package_is_listed(tmp_path: Path) -> None:
     assert "Sit-And-Squat" in proc.stdout  # the shipped tasks are still there
 
 
+def test_a_plugin_that_fails_to_import_is_one_error_line(tmp_path: Path) -> None:
+    """An installed package whose task module does not import: cm-train --list says which
+    package and entry point, in one line, instead of a traceback."""
+    (tmp_path / "broken_cm_tasks.py").write_text("import no_such_module_here\n")
+    fake_distribution(tmp_path, "broken-cm-tasks",
+                      "[contactmimic.tasks]\nbroken = broken_cm_tasks\n")
+    env = dict(os.environ, PYTHONPATH=str(tmp_path))
+    proc = subprocess.run([sys.executable, "-m", "contactmimic.cli.train", "--list"],
+                          cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert proc.returncode == 2 and len(lines) == 1, proc.stderr
+    assert "entry point 'broken = broken_cm_tasks' (contactmimic.tasks)" in lines[0]
+    assert "package broken-cm-tasks" in lines[0] and "no_such_module_here" in lines[0]
+
+
 def test_a_term_of_the_wrong_shape_is_one_error_at_build() -> None:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
     from contactmimic.errors import ContactMimicError

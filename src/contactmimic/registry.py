@@ -81,12 +81,9 @@ def _load_task_modules() -> None:
         helpers = getattr(importlib.import_module(parent), "HELPERS", ())
         if not leaf.startswith("_") and leaf not in helpers:
             importlib.import_module(info.name)
-    from importlib.metadata import entry_points
+    from contactmimic.plugins import load_entry_points
 
-    for ep in entry_points(group=ENTRY_POINT_GROUP):
-        loaded = ep.load()
-        if callable(loaded) and not isinstance(loaded, type(importlib)):
-            loaded()
+    load_entry_points(ENTRY_POINT_GROUP)
 
 
 def list_tasks() -> list[TaskSpec]:

@@ -255,12 +255,9 @@ def object_maker(kind: str) -> Callable[..., ObjectCfg]:
     global _plugins_loaded
     if not _plugins_loaded:
         _plugins_loaded = True
-        from importlib.metadata import entry_points
+        from contactmimic.plugins import load_entry_points
 
-        for ep in entry_points(group=OBJECT_ENTRY_POINT_GROUP):
-            loaded = ep.load()
-            if callable(loaded):
-                loaded()
+        load_entry_points(OBJECT_ENTRY_POINT_GROUP)
     if kind not in OBJECT_MAKERS:
         import difflib
 
