@@ -203,3 +203,37 @@ def test_sigint_stops_learning_and_saves_the_last_iteration(
     saved = runner_module.read_checkpoint(tmp_path / "model_0.pt")
     assert saved["iter"] == 0 and saved["infos"]["task"] == TASK
     assert runner_module.read_checkpoint(tmp_path / RESUME_FILE)["iter"] == 0
+
+
+def test_resume_restores_the_sampling_state(tmp_path: Path,
+                                            tracking_env: ManagerBasedRLEnv) -> None:
+    """A checkpoint keeps the motion command's failure counts per clip bin and loading it
+    puts them back; a checkpoint that keeps the counts alone (``adaptive_sampling``: term
+    name -> counts) loads too, and counts of another shape are left as they are."""
+    env = tracking_env
+    cmd = env.command_manager.get_term("motion")
+    before = cmd.bin_failed_count.clone()
+    try:
+        counts = torch.rand_like(before)
+        cmd.bin_failed_count.copy_(counts)
+        make_runner(env, tmp_path).save(str(tmp_path / "model_3.pt"))
+        saved = runner_module.read_checkpoint(tmp_path / RESUME_FILE)
+        assert torch.equal(saved["infos"]["sampling_state"]["motion"]["bin_failed_count"],
+                           counts)
+        cmd.bin_failed_count.zero_()
+        make_runner(env).load(str(tmp_path / RESUME_FILE))
+        assert torch.equal(cmd.bin_failed_count, counts)
+
+        counts_only = dict(saved)
+        infos = {k: v for k, v in saved["infos"].items() if k != "sampling_state"}
+        counts_only["infos"] = {**infos, "adaptive_sampling": {"motion": counts * 2}}
+        torch.save(counts_only, tmp_path / "counts_only.pt")
+        make_runner(env).load(str(tmp_path / "counts_only.pt"))
+        assert torch.equal(cmd.bin_failed_count, counts * 2)
+
+        counts_only["infos"]["adaptive_sampling"] = {"motion": torch.ones(3)}
+        torch.save(counts_only, tmp_path / "other_clip.pt")
+        make_runner(env).load(str(tmp_path / "other_clip.pt"))
+        assert torch.equal(cmd.bin_failed_count, counts * 2)
+    finally:
+        cmd.bin_failed_count.copy_(before)

@@ -109,8 +109,8 @@ def test_resume_continues_the_run_in_its_folder(trained_run: Path, tmp_path: Pat
     assert len(meta["pieces"]) == 1
     new = torch.load(moved / "model_3.pt", weights_only=False)
     assert new["iter"] == 3 and "learning_rate" in new["infos"]
-    assert new["infos"]["adaptive_sampling"]["motion"].shape == \
-        state["infos"]["adaptive_sampling"]["motion"].shape
+    saved = state["infos"]["sampling_state"]["motion"]["bin_failed_count"]
+    assert new["infos"]["sampling_state"]["motion"]["bin_failed_count"].shape == saved.shape
     line = one_error_line(run("contactmimic.cli.train", "--resume", str(resume), "--task",
                               "Sit-And-Squat", "--device", "cpu"))
     assert "is a Track-Stand-Squat run but --task is Sit-And-Squat" in line

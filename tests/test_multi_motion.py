@@ -140,6 +140,45 @@ def test_focus_motion_names_the_motions(multi_env) -> None:
     cmd.focus_motion(None)
 
 
+def test_resume_restores_the_bins_and_the_motion_weights(multi_env, tmp_path: Path) -> None:
+    """A motion set's checkpoint keeps the failure counts per bin of each motion and the
+    failure rate per motion that weighs the motion draw; loading it puts both back."""
+    from contactmimic.registry import get_task
+    from contactmimic.rl.runner import RESUME_FILE, ContactMimicRunner
+
+    cmd = multi_env.command_manager.get_term("motion")
+    before = {k: v.clone() for k, v in cmd.sampling_state().items()}
+    assert set(before) == {"bin_failed_count", "motion_failure"}
+    cfg = get_task("Contact-Multi").runner_cfg().to_rsl_rl()
+    try:
+        bins, weights = torch.rand_like(cmd.bin_failed_count), torch.tensor([0.7, 0.1])
+        cmd.bin_failed_count.copy_(bins)
+        cmd.motion_failure.copy_(weights)
+        ContactMimicRunner(multi_env, cfg, log_dir=str(tmp_path)).save(
+            str(tmp_path / "model_0.pt"))
+        cmd.bin_failed_count.zero_()
+        cmd.motion_failure.zero_()
+        ContactMimicRunner(multi_env, cfg).load(str(tmp_path / RESUME_FILE))
+        assert torch.equal(cmd.bin_failed_count, bins)
+        assert torch.equal(cmd.motion_failure, weights)
+    finally:
+        for k, v in before.items():
+            cmd.sampling_state()[k].copy_(v)
+
+
+def test_the_training_mix_adds_the_resumed_runs_episodes(multi_env) -> None:
+    """run.json's ``training_mix``: the kinds of episode started (``mixed`` among them),
+    counted over the resumed run's pieces too."""
+    cmd = multi_env.command_manager.get_term("motion")
+    started = dict(zip(cmd.episode_kind_names, cmd.episodes_started.tolist(), strict=True))
+    earlier = {"training_mix": {"episodes_started": {"mixed": 5, "near_on": 2}}}
+    mix = multi_env.command_manager.run_record(earlier)["training_mix"]
+    assert mix["episodes_started"]["mixed"] == int(started["mixed"]) + 5
+    assert mix["episodes_started"]["near_on"] == int(started["near_on"]) + 2
+    assert sum(mix["started"].values()) == pytest.approx(1.0, abs=1e-3)
+    assert set(mix["configured"]) == set(cmd.configured_mix())
+
+
 def test_two_clip_run_trains_resumes_and_evaluates(tmp_path: Path) -> None:
     proc = run("contactmimic.cli.train", "--task", "Contact-Multi", "--clips", *CLIPS,
                "--num-envs", "8", "--max-iterations", "1", "--device", "cpu",

@@ -1,4 +1,5 @@
-"""The progress logger prints one line per iteration, steps/s counting every rank."""
+"""The progress logger prints one line per iteration, steps/s counting every rank; an
+rsl-rl without what the runner's hooks rely on is one error line."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import sys
 import pytest
 import torch
 
-from contactmimic.rl.progress import ProgressLogger
+from contactmimic.rl.rsl_rl_hooks import HookedLogger
 from contactmimic.utils.kernel_notice import kernels_ready
 
 
@@ -20,9 +21,9 @@ class _Writer:
         pass
 
 
-def _logger(world_size: int, verbose: bool = False) -> ProgressLogger:
+def _logger(world_size: int, verbose: bool = False) -> HookedLogger:
     cfg = {"num_steps_per_env": 24, "algorithm": {}}
-    logger = ProgressLogger(log_dir=None, cfg=cfg, env_cfg={}, num_envs=8,
+    logger = HookedLogger(log_dir=None, cfg=cfg, env_cfg={}, num_envs=8,
                             is_distributed=world_size > 1, gpu_world_size=world_size,
                             gpu_global_rank=0, device="cpu")
     logger.writer = _Writer()  # type: ignore[assignment]  # what rank 0 has once learning
@@ -32,7 +33,7 @@ def _logger(world_size: int, verbose: bool = False) -> ProgressLogger:
     return logger
 
 
-def _log(logger: ProgressLogger, it: int) -> None:
+def _log(logger: HookedLogger, it: int) -> None:
     logger.log(it=it, start_it=0, total_it=4, collect_time=0.3, learn_time=0.1,
                loss_dict={"surrogate": 0.5}, learning_rate=1e-3,
                action_std=torch.ones(3), rnd_weight=None)
@@ -115,3 +116,19 @@ def test_a_terminal_of_zero_columns_gets_a_fixed_width_bar() -> None:
     frames = [f.strip() for f in proc.stdout.replace("\n", "\r").split("\r") if f.strip()]
     assert frames and all(f.startswith("deploy check:") for f in frames), proc.stdout
     assert "3/3" in frames[-1]
+
+
+def test_an_rsl_rl_without_a_hooked_method_is_one_error_line(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from rsl_rl.utils.logger import Logger
+
+    from contactmimic.rl.rsl_rl_hooks import TESTED_WITH, RslRlVersionError, check_rsl_rl
+
+    check_rsl_rl()  # the installed one has everything
+    monkeypatch.delattr(Logger, "process_env_step")
+    with pytest.raises(RslRlVersionError) as err:
+        check_rsl_rl()
+    message = str(err.value)
+    assert "no Logger.process_env_step" in message and "stop check" in message
+    assert f"rsl-rl-lib=={TESTED_WITH}" in message and "\n" not in message

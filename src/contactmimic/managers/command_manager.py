@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, TypeVar
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import torch
 
@@ -63,6 +64,27 @@ class CommandTerm:
     def _update(self) -> None:
         raise NotImplementedError
 
+    def sampling_state(self) -> dict[str, torch.Tensor]:
+        """What the term's sampling learns while training (e.g. failure counts per clip
+        bin), by name: the live tensors, which checkpoints copy and a resumed run restores
+        (``load_sampling_state``). Empty by default."""
+        return {}
+
+    def load_sampling_state(self, state: Mapping[str, torch.Tensor]) -> None:
+        """Copy ``state`` into the tensors of ``sampling_state``: each one of the same name
+        and shape (one of another shape, e.g. saved with another clip, is left as it
+        is)."""
+        for name, current in self.sampling_state().items():
+            saved = state.get(name)
+            if saved is not None and saved.shape == current.shape:
+                current.copy_(saved.to(current.device))
+
+    def run_record(self, earlier: Mapping[str, Any]) -> dict[str, Any]:
+        """Entries the term adds to the run's ``run.json`` when a training piece ends
+        (e.g. the kinds of episode it started), given the resumed run's record
+        (``earlier``; empty for a new run). Empty by default."""
+        return {}
+
 
 TermT = TypeVar("TermT", bound=CommandTerm)
 
@@ -116,3 +138,29 @@ class CommandManager:
         for term in self.terms.values():
             logs.update(term.window_logs())
         return logs
+
+    def sampling_state(self) -> dict[str, dict[str, torch.Tensor]]:
+        """Each term's ``sampling_state`` that is not empty, by term name."""
+        states = {name: term.sampling_state() for name, term in self.terms.items()}
+        return {name: state for name, state in states.items() if state}
+
+    def load_sampling_state(self, states: Mapping[str, Mapping[str, torch.Tensor]]) -> None:
+        """Restore the terms' ``sampling_state`` (terms the task lacks are skipped)."""
+        for name, state in states.items():
+            term = self.terms.get(name)
+            if term is not None:
+                term.load_sampling_state(state)
+
+    def run_record(self, earlier: Mapping[str, Any]) -> dict[str, Any]:
+        """The terms' ``run_record`` entries together; two terms giving one key is an
+        error."""
+        record: dict[str, Any] = {}
+        for name, term in self.terms.items():
+            entries = term.run_record(earlier)
+            taken = sorted(set(entries) & set(record))
+            if taken:
+                raise ContactMimicError(
+                    f"command '{name}' records run.json key(s) {taken} another command "
+                    "records too; give each command its own keys")
+            record.update(entries)
+        return record

@@ -24,7 +24,7 @@ not depend on a draw.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -312,6 +312,23 @@ class ContactMotionCommand(MotionCommand):
                 f"unknown contact bodies {unknown}; choose from {', '.join(self.body_names)}")
         idx = [self.body_names.index(b) for b in bodies]
         self.override[:, idx] = -1.0 if value is None else float(value)
+
+    episode_kind_names: tuple[str, ...] = VARIANTS
+    """The kinds of episode, in ``episodes_started`` order."""
+
+    def run_record(self, earlier: Mapping[str, Any]) -> dict[str, Any]:
+        """``training_mix``: the share of each kind of episode its probabilities give and
+        the share actually started, over every piece of the run (``earlier``: the resumed
+        run's record)."""
+        counts = dict(zip(self.episode_kind_names, self.episodes_started.cpu().tolist(),
+                          strict=True))
+        for k, v in ((earlier.get("training_mix") or {}).get("episodes_started") or {}).items():
+            counts[k] = counts.get(k, 0.0) + float(v)
+        total = sum(counts.values())
+        return {"training_mix": {
+            "configured": {k: round(v, 4) for k, v in self.configured_mix().items()},
+            "started": {k: round(v / max(total, 1.0), 4) for k, v in counts.items()},
+            "episodes_started": {k: int(v) for k, v in counts.items()}}}
 
 
 @dataclass(kw_only=True)

@@ -369,6 +369,10 @@ class MotionCommand(CommandTerm):
         """Recompute the robot-relative reference once the reset states are in the sim."""
         self._refresh_relative()
 
+    def sampling_state(self) -> dict[str, torch.Tensor]:
+        """The adaptive start sampling's failure counts per clip bin."""
+        return {"bin_failed_count": self.bin_failed_count}
+
 
 def _check_ranges(name: str, ranges: dict[str, tuple[float, float]]) -> None:
     unknown = [k for k in ranges if k not in _AXES]

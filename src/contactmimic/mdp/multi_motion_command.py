@@ -406,6 +406,11 @@ class MultiMotionCommand(ContactMotionCommand):
         self.removed.masked_fill_(m, removed)
         self._write_object(moved)
 
+    def sampling_state(self) -> dict[str, torch.Tensor]:
+        """The failure counts per bin of each motion, and the failure rate per motion that
+        weighs the motion draw (``motion_sampling="adaptive"``)."""
+        return {**super().sampling_state(), "motion_failure": self.motion_failure}
+
 
 @dataclass(kw_only=True)
 class MultiMotionCommandCfg(MultiMotionSettings):

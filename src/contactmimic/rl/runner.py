@@ -1,8 +1,9 @@
 """rsl-rl's OnPolicyRunner with the training state a run needs to continue elsewhere.
 
 Every checkpoint (``model_N.pt``, rsl-rl's format) also records what rsl-rl does not keep:
-the adaptive learning rate and the env's adaptive-sampling statistics (failure counts per
-clip bin). Beside it the runner keeps one compact ``resume.pt`` (replaced at every save):
+the adaptive learning rate and the command terms' sampling state
+(``CommandTerm.sampling_state``: e.g. failure counts per clip bin, a motion set's failure
+rate per motion). Beside it the runner keeps one compact ``resume.pt`` (replaced at every save):
 actor and critic with their observation normalisers, the iteration and that extra state,
 without the optimizer's moments (Adam's first and second moments triple the size; a resumed
 run starts them at zero, which costs a few iterations of slightly noisier steps). It is what
@@ -13,21 +14,22 @@ from __future__ import annotations
 
 import os
 import tempfile
-from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import torch
-from rsl_rl.runners import OnPolicyRunner
 
 from contactmimic.errors import CheckpointError
-from contactmimic.rl.progress import ProgressLogger
-
-if TYPE_CHECKING:
-    from contactmimic.envs.rl_env import ManagerBasedRLEnv
+from contactmimic.rl.rsl_rl_hooks import HookedRunner
 
 RESUME_FILE = "resume.pt"
 FORMAT = "contactmimic-resume-1"
+SAMPLING_KEY = "sampling_state"
+"""The ``infos`` key of the command terms' sampling state: term name -> state name ->
+tensor (``CommandManager.sampling_state``)."""
+BIN_COUNTS_KEY = "adaptive_sampling"
+"""The ``infos`` key of checkpoints that keep only the bin failure counts: term name ->
+its ``bin_failed_count`` tensor."""
 
 
 def atomic_save(obj: Any, path: str | Path) -> None:
@@ -45,114 +47,11 @@ def atomic_save(obj: Any, path: str | Path) -> None:
         raise
 
 
-class _StopRequested(BaseException):  # not an Exception: no `except Exception` swallows it
-    """Raised inside rsl-rl's loop at the first safe point after ``request_stop``."""
-
-
-class ContactMimicRunner(OnPolicyRunner):
-    """OnPolicyRunner whose checkpoints carry the learning rate and the sampling state,
-    written atomically, plus the compact resume state; in a distributed run it joins the
-    process group that ``rl/distributed.py`` started (NCCL or gloo); ``learn`` can be stopped
-    cleanly (``request_stop``, e.g. from a signal handler), saving the last finished
-    iteration. It prints one progress line per iteration (``rl/progress.py``); ``verbose``
-    prints rsl-rl's block instead."""
-
-    def __init__(self, env: ManagerBasedRLEnv, train_cfg: dict, log_dir: str | None = None,
-                 device: str = "cpu", *, verbose: bool = False) -> None:
-        super().__init__(env, train_cfg, log_dir=log_dir, device=device)
-        # rsl-rl builds its Logger in __init__ and first uses it in learn(): replace it,
-        # with the same arguments, before anything is logged.
-        self.logger = ProgressLogger(
-            log_dir=log_dir, cfg=self.cfg, env_cfg=self.env.cfg, num_envs=self.env.num_envs,
-            is_distributed=self.is_distributed, gpu_world_size=self.gpu_world_size,
-            gpu_global_rank=self.gpu_global_rank, device=self.device)
-        self.logger.verbose = verbose
-        # rsl-rl stores the git diff of the repositories it is told about (its own, which a
-        # pip install does not keep in git: one "Could not find git repository" line per
-        # run). Record this checkout's instead, when it is one.
-        self.logger.git_status_repos = _git_checkouts()
-
-    def _configure_multi_gpu(self) -> None:
-        """rsl-rl's multi-GPU settings for an already started process group.
-
-        rsl-rl's own setup starts an NCCL group and requires ``cuda:LOCAL_RANK``; a group
-        started beforehand (``setup_distributed``: NCCL on the rank's card, or gloo on the
-        CPU) is taken as it is, and the rest of rsl-rl's multi-GPU path (parameter
-        broadcast, gradient and normaliser averaging, logging on rank 0) runs unchanged.
-        """
-        dist = torch.distributed
-        if not (dist.is_available() and dist.is_initialized()):
-            super()._configure_multi_gpu()
-            return
-        self.gpu_world_size = dist.get_world_size()
-        self.gpu_global_rank = dist.get_rank()
-        self.gpu_local_rank = int(os.environ.get("LOCAL_RANK", "0"))
-        self.is_distributed = self.gpu_world_size > 1
-        self.cfg["multi_gpu"] = {
-            "global_rank": self.gpu_global_rank,
-            "local_rank": self.gpu_local_rank,
-            "world_size": self.gpu_world_size,
-        } if self.is_distributed else None
-
-
-    stop_reason: str | None = None
-    """Why ``learn`` was asked to stop (a signal name), else None."""
-    stopped_checkpoint: Path | None = None
-    """The checkpoint ``learn`` saved when it stopped early (None if none was due)."""
-
-    iteration_end: Callable[[int, bool], None] | None = None
-    """Called as ``iteration_end(it, piece_end)`` after iteration ``it`` is logged, and
-    with ``piece_end`` True after the last one of this ``learn`` call (after its save when
-    it stopped early; the call may come twice for that iteration). The on/off contact
-    check (``rl/on_off_check.py``) is one."""
-
-    def request_stop(self, reason: str) -> None:
-        """Stop ``learn`` at the next env step or iteration end (safe to call from a signal
-        handler: it only sets a flag). The networks are those of the last finished
-        iteration, which is saved; a rollout under way is dropped."""
-        self.stop_reason = reason
-
-    def learn(self, num_learning_iterations: int, init_at_random_ep_len: bool = False) -> None:
-        """rsl-rl's loop, checking for a stop request after each env step and iteration."""
-        logger = self.logger
-        log, process_env_step = logger.log, logger.process_env_step
-        finished: list[int] = []
-
-        def check() -> None:
-            if self.stop_reason is not None:
-                raise _StopRequested
-
-        def log_and_check(*args: Any, **kwargs: Any) -> None:
-            log(*args, **kwargs)
-            it = int(kwargs["it"])
-            finished.append(it)
-            check()  # a stop saves first; its iteration_end follows the save (below)
-            if self.iteration_end is not None:
-                self.iteration_end(it, it + 1 == int(kwargs["total_it"]))
-                check()
-
-        def process_and_check(*args: Any, **kwargs: Any) -> None:
-            process_env_step(*args, **kwargs)
-            check()
-
-        # rsl-rl's learn() has no per-step or per-iteration callback: its logger's two calls
-        # are the only points inside the loop, so they are wrapped here, for this call only.
-        logger.log, logger.process_env_step = (  # type: ignore[method-assign]
-            log_and_check, process_and_check)
-        try:
-            check()
-            super().learn(num_learning_iterations, init_at_random_ep_len)
-        except _StopRequested:
-            if finished and logger.log_dir is not None:
-                path = Path(logger.log_dir) / f"model_{finished[-1]}.pt"
-                self.current_learning_iteration = finished[-1]
-                self.save(str(path))
-                self.stopped_checkpoint = path
-                if self.iteration_end is not None:
-                    self.iteration_end(finished[-1], True)
-        finally:
-            logger.log, logger.process_env_step = (  # type: ignore[method-assign]
-                log, process_env_step)
+class ContactMimicRunner(HookedRunner):
+    """rsl-rl's runner (with ``rl/rsl_rl_hooks.py``: one progress line per iteration,
+    ``request_stop``, ``iteration_end``, a process group taken as started) whose
+    checkpoints carry the learning rate and the command terms' sampling state, written
+    atomically, plus the compact resume state."""
 
     task_name: str | None = None
     """The registered task trained (set by the CLIs): saved, and checked on load."""
@@ -166,12 +65,9 @@ class ContactMimicRunner(OnPolicyRunner):
             layout = env.observation_manager.describe()
             state["observation_layout"] = {g: [list(t) for t in ts] for g, ts in layout.items()}
         if hasattr(env, "command_manager"):
-            sampling = {}
-            for name, term in env.command_manager.terms.items():
-                counts = getattr(term, "bin_failed_count", None)
-                if counts is not None:
-                    sampling[name] = counts.detach().cpu().clone()
-            state["adaptive_sampling"] = sampling
+            state[SAMPLING_KEY] = {
+                name: {k: v.detach().cpu().clone() for k, v in term_state.items()}
+                for name, term_state in env.command_manager.sampling_state().items()}
         return state
 
     def save(self, path: str, infos: dict | None = None) -> None:
@@ -214,20 +110,18 @@ class ContactMimicRunner(OnPolicyRunner):
             self.alg.learning_rate = float(lr)
             for group in self.alg.optimizer.param_groups:
                 group["lr"] = float(lr)
-        for name, counts in (infos.get("adaptive_sampling") or {}).items():
-            term = self.env.command_manager.terms.get(name)
-            current = getattr(term, "bin_failed_count", None)
-            if current is not None and current.shape == counts.shape:
-                current.copy_(counts.to(current.device))
+        if hasattr(self.env, "command_manager"):
+            self.env.command_manager.load_sampling_state(sampling_state(infos))
         return infos
 
 
-def _git_checkouts() -> list[str]:
-    """This package's file, if it lives in a git checkout (nothing otherwise)."""
-    import contactmimic
-
-    here = Path(contactmimic.__file__).resolve()
-    return [str(here)] if any((p / ".git").exists() for p in here.parents) else []
+def sampling_state(infos: dict[str, Any]) -> dict[str, dict[str, torch.Tensor]]:
+    """The command terms' sampling state a checkpoint's ``infos`` holds, in either of its
+    two layouts (``SAMPLING_KEY``, or ``BIN_COUNTS_KEY``: the counts alone)."""
+    if SAMPLING_KEY in infos:
+        return dict(infos[SAMPLING_KEY] or {})
+    return {name: {"bin_failed_count": counts}
+            for name, counts in (infos.get(BIN_COUNTS_KEY) or {}).items()}
 
 
 def read_checkpoint(path: str | Path, map_location: str | None = "cpu") -> dict[str, Any]:
