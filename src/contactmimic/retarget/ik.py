@@ -8,8 +8,9 @@ describes the formulation; ``qpos_to_clip`` turns the result into a clip (format
 
 The pieces live in small modules: ``ik_config`` (KeypointTrack, RetargetCfg, RetargetResult,
 defaults), ``ik_terms`` (FramePoint, PositionTask, ObstacleLimit, FloorLimit), ``ik_scene``
-(scene and geom queries) and ``ik_solver`` (the per-frame QP); their public names are
-re-exported here, so ``from contactmimic.retarget.ik import X`` keeps working.
+(scene and geom queries), ``ik_setup`` (the robot's geoms and obstacles, posture costs,
+start pose) and ``ik_solver`` (the per-frame QP); their public names are re-exported
+here, so ``from contactmimic.retarget.ik import X`` keeps working.
 """
 
 from __future__ import annotations

@@ -14,94 +14,17 @@ import mujoco
 import numpy as np
 
 from contactmimic.errors import ContactMimicError
-from contactmimic.motion.fk import joint_qpos_adr, robot_body_ids
 from contactmimic.retarget.ik_config import KeypointTrack, RetargetCfg, RetargetResult
-from contactmimic.retarget.ik_scene import (
-    _geom_ids,
-    _set_object_poses,
-    collision_geoms,
-    object_geom_ids,
+from contactmimic.retarget.ik_scene import _set_object_poses, collision_geoms
+from contactmimic.retarget.ik_setup import (
+    RobotGeometry,
+    initial_qpos,
+    posture_costs,
+    pressed_pairs,
+    robot_geometry,
 )
 from contactmimic.retarget.ik_terms import FloorLimit, ObstacleLimit, PositionTask
 from contactmimic.robots.g1 import constants as g1
-
-
-def _initial_qpos(
-    model: mujoco.MjModel,
-    track: KeypointTrack,
-    cfg: RetargetCfg,
-    root_qadr: int,
-    jadr: np.ndarray,
-) -> np.ndarray:
-    """The G1 default standing pose, moved onto the frame-0 pelvis keypoint and heading."""
-    q = model.qpos0.copy()
-    q[jadr] = np.array(g1.DEFAULT_JOINT_POS if cfg.joint_names == g1.JOINT_NAMES else 0.0)
-    root = np.array([0.0, 0.0, g1.DEFAULT_ROOT_HEIGHT])
-    quat = np.array([1.0, 0.0, 0.0, 0.0])
-    names = track.names
-
-    def kp(name: str) -> np.ndarray | None:
-        if name in names and track.weight(0, names.index(name)) > 0:
-            return track.positions[0, names.index(name)]
-        return None
-
-    pelvis = kp("pelvis")
-    left_hip, right_hip = kp("left_hip"), kp("right_hip")
-    if pelvis is not None:
-        root = pelvis.copy()
-    if "pelvis" in track.orientations:
-        heading = mink.SO3(np.asarray(track.orientations["pelvis"][0], dtype=np.float64))
-        quat = mink.SO3.from_z_radians(heading.compute_yaw_radians()).wxyz
-    elif left_hip is not None and right_hip is not None:
-        left = left_hip - right_hip  # the robot's +y axis
-        quat = mink.SO3.from_z_radians(np.arctan2(left[1], left[0]) - np.pi / 2).wxyz
-    q[root_qadr : root_qadr + 3] = root
-    q[root_qadr + 3 : root_qadr + 7] = quat
-    return q
-
-
-PRESSED_SUFFIX = "/pressed"
-"""An obstacle geom ``X`` may have a twin ``X/pressed``: the same primitive shrunk by the
-press depth (``objects/mjcf.py::pressed_twin_editor``), used only as an obstacle."""
-
-
-def _pressed_pairs(model: mujoco.MjModel, pairs: list[tuple[int, int]],
-                   cfg: RetargetCfg) -> list[tuple[int, int]]:
-    """``pairs`` with each pressed (robot geom, obstacle geom) pair aimed at the obstacle's
-    shrunk twin instead, so the robot geom keeps ``collision_min_distance`` from the twin
-    and rests the press depth closer to the real surface (every distance stays positive:
-    the witness normals of penetrating geoms are unreliable)."""
-    if not cfg.pressed_pairs:
-        return pairs
-    twin: dict[tuple[int, int], int] = {}
-    for robot_names, prefix in cfg.pressed_pairs:
-        robot = [int(model.geom(n).id) for n in robot_names]
-        found = False
-        for g in range(model.ngeom):
-            name = model.geom(g).name or ""
-            if name.startswith(prefix) and not name.endswith(PRESSED_SUFFIX):
-                t = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name + PRESSED_SUFFIX)
-                if t < 0:
-                    raise ContactMimicError(
-                        f"RetargetCfg.pressed_pairs: geom {name} has no twin "
-                        f"{name}{PRESSED_SUFFIX}; compile the scene with pressed_twin_editor")
-                twin.update({(a, g): int(t) for a in robot})
-                found = True
-        if not found:
-            raise ContactMimicError(f"RetargetCfg.pressed_pairs: no geom is named {prefix}*")
-    return [(a, twin.get((a, b), b)) for a, b in pairs]
-
-
-def _posture_costs(model: mujoco.MjModel, cfg: RetargetCfg) -> np.ndarray:
-    """(nv,) posture cost per DoF: ``posture_cost``, ``joint_posture_costs`` where named."""
-    cost = np.full(model.nv, float(cfg.posture_cost))
-    for name, value in cfg.joint_posture_costs.items():
-        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-        if jid < 0:
-            raise ContactMimicError(
-                f"RetargetCfg.joint_posture_costs names joint '{name}', which the model lacks")
-        cost[model.jnt_dofadr[jid]] = float(value)
-    return cost
 
 
 class _Problem:
@@ -119,26 +42,23 @@ class _Problem:
         plant: np.ndarray | None,
     ) -> None:
         self.track, self.model, self.cfg = track, model, cfg
-        T = track.num_frames
         unknown = [n for n in track.names if n not in cfg.keypoint_frames]
         if unknown:
             raise ContactMimicError(
                 f"keypoint(s) {unknown} have no robot frame; add them to "
                 "RetargetCfg.keypoint_frames"
             )
-        robot_bodies = robot_body_ids(model, cfg.root_body)
-        root_jnt = model.body_jntadr[model.body(cfg.root_body).id]
-        if root_jnt < 0 or model.jnt_type[root_jnt] != mujoco.mjtJoint.mjJNT_FREE:
-            raise ContactMimicError(f"robot root body {cfg.root_body!r} has no free joint")
-        jadr = joint_qpos_adr(model, cfg.joint_names)
-        robot_set = set(int(b) for b in robot_bodies)
-        frozen = [d for d in range(model.nv) if int(model.dof_bodyid[d]) not in robot_set]
-        robot_geoms = collision_geoms(model, robot_bodies.tolist())
-        obstacles = _geom_ids(model, obstacle_geoms)
-        for obj in objects:
-            obstacles += object_geom_ids(model, obj)
-        obstacles = sorted(g for g in set(obstacles) - set(robot_geoms)
-                           if not (model.geom(g).name or "").endswith(PRESSED_SUFFIX))
+        robot = robot_geometry(model, cfg, obstacle_geoms, objects)
+        self._take_frames(object_poses, plant)
+        self._build_tasks()
+        self._build_limits(robot)
+        self._build_start(robot, init_qpos)
+
+    def _take_frames(self, object_poses: Mapping[str, np.ndarray] | None,
+                     plant: np.ndarray | None) -> None:
+        """The per-frame inputs beside the keypoints, checked against the track's length:
+        the moving objects' poses and the feet's plant flags."""
+        model, T = self.model, self.track.num_frames
         self.object_poses = dict(object_poses or {})
         for body, poses in self.object_poses.items():
             if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body) < 0:
@@ -147,7 +67,7 @@ class _Problem:
                 raise ContactMimicError(
                     f"object_poses[{body!r}] has shape {np.shape(poses)}, expected ({T}, 7)"
                 )
-        self.feet = tuple(cfg.feet)
+        self.feet = tuple(self.cfg.feet)
         self.plant = None if plant is None else np.asarray(plant, dtype=bool)
         if self.plant is not None and self.plant.shape != (T, len(self.feet)):
             raise ContactMimicError(
@@ -155,7 +75,10 @@ class _Problem:
                 f"({T}, {len(self.feet)}) for feet {self.feet}"
             )
 
-        # Tasks.
+    def _build_tasks(self) -> None:
+        """The keypoint position and orientation tasks, posture, smoothness and the foot
+        pins (with the keypoints each foot carries)."""
+        model, cfg, track = self.model, self.cfg, self.track
         self.pos_tasks = [
             PositionTask(
                 model,
@@ -172,7 +95,7 @@ class _Problem:
             cost = np.broadcast_to(np.asarray(cost, dtype=np.float64), (3,)).copy()
             task = mink.FrameTask(fname, ftype, position_cost=0.0, orientation_cost=cost)
             self.ori_tasks[track.names.index(name)] = (task, cost)
-        self.posture = mink.PostureTask(model, cost=_posture_costs(model, cfg))
+        self.posture = mink.PostureTask(model, cost=posture_costs(model, cfg))
         self.smooth = mink.PostureTask(model, cost=cfg.smoothness_cost)
         self.root_smooth = mink.FrameTask(
             cfg.root_body,
@@ -198,7 +121,10 @@ class _Problem:
             f: {names.index(c) for c in cfg.feet[f][1] if c in names} for f in self.feet
         }
 
-        # Limits and constraints.
+    def _build_limits(self, robot: RobotGeometry) -> None:
+        """The joint, step, obstacle and floor limits, the limits of the fallback level
+        without obstacle and floor, and the frozen non-robot DoFs."""
+        model, cfg = self.model, self.cfg
         self.limits: list[mink.Limit] = []
         if cfg.joint_limits:
             self.limits.append(mink.ConfigurationLimit(model, gain=cfg.joint_limit_gain))
@@ -211,10 +137,11 @@ class _Problem:
                     model,
                     max_linear_velocity=cfg.max_root_step[0] / cfg.dt,
                     max_angular_velocity=cfg.max_root_step[1] / cfg.dt,
-                    joint_name=model.joint(root_jnt).name,
+                    joint_name=model.joint(robot.root_joint).name,
                 )
             )
-        pairs = _pressed_pairs(model, [(a, b) for a in robot_geoms for b in obstacles], cfg)
+        robot_geoms, obstacles = robot.geoms, robot.obstacles
+        pairs = pressed_pairs(model, [(a, b) for a in robot_geoms for b in obstacles], cfg)
         self.obstacle = ObstacleLimit(
             model,
             pairs,
@@ -257,15 +184,20 @@ class _Problem:
             for lim in self.limits
             if not isinstance(lim, (ObstacleLimit, FloorLimit, mink.CollisionAvoidanceLimit))
         ]
+        frozen = robot.frozen_dofs
         self.constraints: list[mink.Task] = [mink.DofFreezingTask(model, frozen)] if frozen else []
         self.foot_geoms = {
             f: collision_geoms(model, [model.body(self.foot_body[f]).id]) for f in self.feet
         }
         self.foot_rows = {f: np.isin(self.floor.geom, self.foot_geoms[f]) for f in self.feet}
 
-        # Start configuration and posture target.
+    def _build_start(self, robot: RobotGeometry, init_qpos: np.ndarray | None) -> None:
+        """The start configuration (``init_qpos``, else the standing pose on the frame-0
+        keypoints) and the posture target."""
+        model, cfg, jadr = self.model, self.cfg, robot.joint_qpos_adr
         if init_qpos is None:
-            q0 = _initial_qpos(model, track, cfg, int(model.jnt_qposadr[root_jnt]), jadr)
+            q0 = initial_qpos(model, self.track, cfg, int(model.jnt_qposadr[robot.root_joint]),
+                              jadr)
         else:
             q0 = np.asarray(init_qpos, dtype=np.float64).copy()
             if q0.shape != (model.nq,):
