@@ -113,9 +113,10 @@ class StopRequested(BaseException):  # not an Exception: no `except Exception` s
 
 
 class HookedLogger(Logger):
-    """rsl-rl's logger (tensorboard, checkpoints, git state unchanged) printing each
-    iteration as one line (``rl/progress.py``) and calling ``on_env_step`` after each env
-    step and ``on_iteration(it, total_it)`` after each iteration is logged, on every rank.
+    """Hook 1 (tested with rsl-rl-lib 5.5.2): rsl-rl's logger (tensorboard, checkpoints,
+    git state unchanged) printing each iteration as one line (``rl/progress.py``) and
+    calling ``on_env_step`` after each env step and ``on_iteration(it, total_it)`` after
+    each iteration is logged, on every rank.
 
     Only rank 0 has a writer, so only it prints. ``verbose`` prints rsl-rl's block
     instead."""
@@ -174,7 +175,8 @@ class HookedRunner(OnPolicyRunner):
         self._finished: list[int] = []
 
     def _configure_multi_gpu(self) -> None:
-        """rsl-rl's multi-GPU settings for an already started process group.
+        """Hook 2 (tested with rsl-rl-lib 5.5.2): rsl-rl's multi-GPU settings for an
+        already started process group.
 
         rsl-rl's own setup starts an NCCL group and requires ``cuda:LOCAL_RANK``; a group
         started beforehand (``setup_distributed``: NCCL on the rank's card, or gloo on the
@@ -224,8 +226,9 @@ class HookedRunner(OnPolicyRunner):
             self._check_stop()
 
     def learn(self, num_learning_iterations: int, init_at_random_ep_len: bool = False) -> None:
-        """rsl-rl's loop, stopping at the first env step or iteration end after
-        ``request_stop`` and saving the last finished iteration."""
+        """Hook 3 (tested with rsl-rl-lib 5.5.2): rsl-rl's loop, stopping at the first env
+        step or iteration end after ``request_stop`` and saving the last finished
+        iteration."""
         self._finished = []
         try:
             self._check_stop()
