@@ -48,19 +48,34 @@ def to_checkout_paths(text: str, pkg: Path) -> str:
     return "".join(lines)
 
 
+def run_mypy(subpackages: list[str], probes: dict[str, str] | None = None,
+             ) -> subprocess.CompletedProcess[str]:
+    """mypy over the linked package (or only ``subpackages``), with ``probes`` (module file
+    name -> source) added to the package first and checked too; the output names the
+    checkout's paths (a probe's as ``src/contactmimic/<name>``)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        pkg = link_tree(Path(tmp))
+        targets = [str(pkg / s) for s in subpackages] or [str(pkg)]
+        for name, source in (probes or {}).items():
+            (pkg / name).write_text(source)
+            if subpackages:
+                targets.append(str(pkg / name))
+        proc = subprocess.run(
+            [sys.executable, "-m", "mypy", "--config-file", str(REPO / "pyproject.toml"),
+             *targets], capture_output=True, text=True, cwd=tmp)
+        proc.stdout = to_checkout_paths(proc.stdout, pkg)
+        proc.stderr = to_checkout_paths(proc.stderr, pkg)
+        return proc
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     parser.add_argument("subpackages", nargs="*", help="e.g. deploy rl (default: everything)")
     args = parser.parse_args()
-    with tempfile.TemporaryDirectory() as tmp:
-        pkg = link_tree(Path(tmp))
-        targets = [str(pkg / s) for s in args.subpackages] or [str(pkg)]
-        proc = subprocess.run(
-            [sys.executable, "-m", "mypy", "--config-file", str(REPO / "pyproject.toml"),
-             *targets], capture_output=True, text=True, cwd=tmp)
-        sys.stdout.write(to_checkout_paths(proc.stdout, pkg))
-        sys.stderr.write(to_checkout_paths(proc.stderr, pkg))
-        return proc.returncode
+    proc = run_mypy(args.subpackages)
+    sys.stdout.write(proc.stdout)
+    sys.stderr.write(proc.stderr)
+    return proc.returncode
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ from contactmimic.rl.runner_cfg import RunnerCfg
 
 if TYPE_CHECKING:  # the registry itself imports no simulator: listing tasks stays fast
     from contactmimic.envs.env_cfg import EnvCfg
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 
 @dataclass(frozen=True)
@@ -25,7 +26,7 @@ class TaskSpec:
     description: str = ""
     info: dict[str, Any] = field(default_factory=dict)
     """Task facts tools need (e.g. ``key_joint`` for cm-eval)."""
-    env_class: type | None = None
+    env_class: type[ManagerBasedRLEnv] | None = None
     """The env class to build (a ``ManagerBasedRLEnv`` subclass); None: the library's."""
     options: tuple[str, ...] = ()
     """The ``cm-train`` options ``env_cfg`` takes (e.g. ``clip``, ``target``, ``mode``); the
@@ -40,7 +41,9 @@ class TaskSpec:
             hint = f" (tasks that take it: {', '.join(takers)})" if takers else ""
             raise UnknownTaskError(f"task '{self.name}' takes no {flags}{hint}")
 
-    def make_env(self, cfg: EnvCfg, num_envs: int, device: str | None = None) -> Any:
+    def make_env(
+        self, cfg: EnvCfg, num_envs: int, device: str | None = None
+    ) -> ManagerBasedRLEnv:
         """The task's env: ``env_class`` (or ``ManagerBasedRLEnv``) built from ``cfg``."""
         from contactmimic.envs.rl_env import ManagerBasedRLEnv
 

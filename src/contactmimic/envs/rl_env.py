@@ -50,6 +50,13 @@ def env_contact_slots(mjm: mujoco.MjModel, cfg: EnvCfg) -> list[ContactSlot]:
 
 
 class ManagerBasedRLEnv(VecEnv):
+    """The manager-based env: the scene's entities, the managers built from ``cfg``, and
+    rsl-rl's ``VecEnv`` interface over them."""
+
+    cfg: EnvCfg
+    device: str
+    """The torch device of every buffer (``cuda:0``, ``cpu``)."""
+
     def __init__(self, cfg: EnvCfg, num_envs: int, device: str | None = None) -> None:
         self.cfg = cfg
         self.num_envs = num_envs

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import torch
 
@@ -15,12 +15,34 @@ if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 
-class JointPositionAction:
+class ActionTerm:
+    """Base of an action term: built once as ``cls(cfg, env)``; each step ``process`` takes
+    its ``dim`` columns of the policy's action and ``apply`` sends them to the robot;
+    ``reset(env_mask)`` clears the worlds whose episode ended."""
+
+    dim: int
+    """How many action entries the term takes."""
+
+    def __init__(self, cfg: ActionTermCfg, env: ManagerBasedRLEnv) -> None:
+        self.cfg = cfg
+        self.env = env
+
+    def process(self, actions: torch.Tensor) -> None:
+        raise NotImplementedError
+
+    def apply(self) -> None:
+        raise NotImplementedError
+
+    def reset(self, env_mask: torch.Tensor) -> None:
+        """Clear the state of the worlds in ``env_mask`` (nothing by default)."""
+
+
+class JointPositionAction(ActionTerm):
     """target_j = offset_j + scale_j * a_j, sent to the position servos."""
 
     def __init__(self, cfg: JointPositionActionCfg, env: ManagerBasedRLEnv) -> None:
-        self.cfg = cfg
-        self.env = env
+        super().__init__(cfg, env)
+        self.cfg: JointPositionActionCfg = cfg
         robot = env.robot
         names = list(cfg.joint_names)
         scale, offset = cfg.scale, cfg.offset
@@ -55,7 +77,7 @@ class JointPositionAction:
 class JointPositionActionCfg(ActionTermCfg):
     """``JointPositionAction``: ``target = offset + scale * action`` per joint."""
 
-    class_type: type[Any] = JointPositionAction
+    class_type: type[ActionTerm] = JointPositionAction
     joint_names: Sequence[str]
     """In the robot's joint order."""
     scale: Sequence[float] | float

@@ -9,7 +9,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
+
+if TYPE_CHECKING:
+    from contactmimic.managers.action_manager import ActionTerm
+    from contactmimic.managers.command_manager import CommandTerm
 
 
 @dataclass
@@ -68,7 +72,7 @@ class CommandTermCfg:
     ``class_type`` (``mdp/motion_command.py::MotionCommandCfg``); ``validate`` runs at
     build and names the first bad field."""
 
-    class_type: type[Any]
+    class_type: type[CommandTerm]
 
     def validate(self) -> None:
         """Raise ``ContactMimicError`` naming a field whose value cannot work."""
@@ -79,7 +83,7 @@ class ActionTermCfg:
     """Base of an action term's typed config, built as ``class_type(cfg, env)``
     (``managers/action_manager.py::JointPositionActionCfg``)."""
 
-    class_type: type[Any]
+    class_type: type[ActionTerm]
 
     def validate(self) -> None:
         """Raise ``ContactMimicError`` naming a field whose value cannot work."""

@@ -114,7 +114,9 @@ def resample_count(num_frames: int, fps_in: float, fps_out: float) -> int:
     return int(np.floor((num_frames - 1) / fps_in * fps_out + 1e-6)) + 1
 
 
-def _resample_index(num_frames: int, fps_in: float, fps_out: float):
+def _resample_index(
+    num_frames: int, fps_in: float, fps_out: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     t = np.arange(resample_count(num_frames, fps_in, fps_out)) / fps_out * fps_in
     i = np.clip(np.floor(t + 1e-9).astype(np.int64), 0, max(num_frames - 2, 0))
     alpha = np.clip(t - i, 0.0, 1.0) if num_frames > 1 else np.zeros_like(t)
