@@ -4,12 +4,12 @@
 
 Times ``Simulator.step`` (decimation substeps, CUDA graph on GPU) of the task's scene with
 the robot at its keyframe, three ways:
-- ``with_sensors``: the contact sensors the env used to have (one MuJoCo contact sensor per
-  floor pair and per (robot geom owner, object part geom), ``contact_sensor_editor``),
-  evaluated by mujoco-warp at every substep;
-- ``with_reduction``: no sensors; the env's contact sensing now: every contact's force once
-  per control step, reduced on device into the same (body, other) slots
-  (``sim/contact_reduction.py``);
+- ``with_sensors``: MuJoCo contact sensors measuring the same pairs (one per pair of the
+  scene's contact sensors and per (robot geom owner, object part geom),
+  ``contact_sensor_editor``), evaluated by mujoco-warp at every substep;
+- ``with_reduction``: no MuJoCo sensors; the env's contact sensing: every contact's force
+  once per control step, reduced on device into the (body, other) slots of the scene's
+  sensors and objects (``sim/contact_reduction.py``);
 - ``no_sensing``: raw physics alone.
 """
 
@@ -23,11 +23,12 @@ from pathlib import Path
 from contactmimic.bench.timing import device_name, timed
 from contactmimic.cli.args import Parser, count, summary
 from contactmimic.cli.common import default_warp_cache
-from contactmimic.envs.rl_env import env_contact_slots
 from contactmimic.registry import get_task
 from contactmimic.sim.contact_reduction import attach_reducer
 from contactmimic.sim.contact_sensors import contact_sensor_editor
-from contactmimic.sim.scene import compile_scene
+from contactmimic.sim.entities import scene_contact_slots
+from contactmimic.sim.object_contacts import object_contact_pairs
+from contactmimic.sim.scene import compile_scene, robot_model
 from contactmimic.sim.simulator import Simulator, resolve_device
 
 
@@ -45,12 +46,9 @@ def main() -> None:
     device = resolve_device(args.device)
     cfg = get_task(args.task).env_cfg()
     scene = cfg.scene
-    pairs = tuple(cfg.contact_pairs)
-    if cfg.object is not None:
-        from contactmimic.sim.object_contacts import object_contact_pairs
-        from contactmimic.sim.scene import robot_model
-
-        pairs += object_contact_pairs(robot_model(), cfg.object, cfg.robot.contact_bodies,
+    pairs = tuple(p for sensor in scene.sensors.values() for p in sensor.pairs)
+    for obj in scene.objects.values():
+        pairs += object_contact_pairs(robot_model(), obj, cfg.robot.contact_bodies,
                                       cfg.robot.contact_geoms)
     result: dict[str, object] = {
         "date": datetime.date.today().isoformat(),
@@ -65,7 +63,7 @@ def main() -> None:
         sensed = dataclasses.replace(scene, editors=(*scene.editors, *extra))
         sim = Simulator(compile_scene(sensed), args.num_envs, device, cfg.sim)
         if label == "with_reduction":
-            slots = env_contact_slots(sim.mj_model, cfg)
+            slots = scene_contact_slots(sim.mj_model, scene)
             attach_reducer(sim, slots)
             result["reduction_slots"] = len(slots)
         for _ in range(args.warmup):

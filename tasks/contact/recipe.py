@@ -27,8 +27,8 @@ from contactmimic.tasks.contact.settings import (  # noqa: F401  (the recipe's n
 )
 from contactmimic.tasks.tracking.recipe import (
     CMD,
+    FLOOR_SENSOR,
     critic_terms,
-    floor_contact_pairs,
     make_tracking_env_cfg,
     paper_actor_terms,
 )
@@ -109,10 +109,9 @@ def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg
     cfg.rewards["contact_distance"] = RewardTermCfg(
         contact_terms.contact_distance, {**CMD, "sigma": 0.2, "delta": 0.05}, weight=3.0
     )
-    floor = floor_contact_pairs()
     cfg.rewards["undesired_contacts"] = RewardTermCfg(
         contact_terms.undesired_contacts_unless_commanded,
-        {**CMD, "pair_names": [p.name for p in floor], "pair_bodies": [p.body for p in floor]},
+        {**CMD, "sensor": FLOOR_SENSOR},
         weight=-0.1,
     )
     return cfg

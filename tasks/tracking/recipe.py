@@ -21,11 +21,13 @@ from contactmimic.mdp import events, observations, rewards, terminations
 from contactmimic.mdp.motion_command import MotionCommandCfg
 from contactmimic.robots.g1 import constants as g1
 from contactmimic.robots.g1 import robot_cfg as g1_robot_cfg
-from contactmimic.sim.contact_sensors import ContactPair
+from contactmimic.sim.contact_sensors import ContactPair, ContactSensorCfg
 from contactmimic.sim.scene import SceneCfg, robot_model
 from contactmimic.sim.simulator import SimCfg
 
 CMD = {"command_name": "motion"}
+FLOOR_SENSOR = "floor_contacts"
+"""The scene's contact sensor of the bodies that must not touch the ground."""
 
 
 def _noise(x: float) -> UniformNoiseCfg:
@@ -107,13 +109,12 @@ def make_tracking_env_cfg(
     actor: str = "beyondmimic",
     joint_reset_range: float = 0.1,
 ) -> EnvCfg:
-    floor_pairs = floor_contact_pairs()
     actor_terms = beyondmimic_actor_terms() if actor == "beyondmimic" else paper_actor_terms()
     return EnvCfg(
-        scene=SceneCfg(robot=g1_robot_cfg()),
+        scene=SceneCfg(robot=g1_robot_cfg(),
+                       sensors={FLOOR_SENSOR: ContactSensorCfg(floor_contact_pairs())}),
         sim=SimCfg(decimation=4),
         episode_length_s=episode_length_s,
-        contact_pairs=floor_pairs,
         observations={
             "actor": ObservationGroupCfg(actor_terms, enable_corruption=True),
             "critic": ObservationGroupCfg(critic_terms(), enable_corruption=False),
@@ -169,7 +170,7 @@ def make_tracking_env_cfg(
             "joint_limit": RewardTermCfg(rewards.joint_pos_limits, weight=-10.0),
             "undesired_contacts": RewardTermCfg(
                 rewards.undesired_contacts,
-                {"pair_names": [p.name for p in floor_pairs], "threshold": 1.0},
+                {"sensor": FLOOR_SENSOR, "threshold": 1.0},
                 weight=-0.1,
             ),
         },

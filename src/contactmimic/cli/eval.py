@@ -116,7 +116,7 @@ def _evaluate_sets(loaded: Any, cmd: Any, motion: str | None, ckpt: Path,
 def _require_contact_task(cfg: Any, task: str) -> None:
     """The trajectory sets need the clip's object and contact labels: refused before the
     env is built."""
-    if cfg.object is None:
+    if not cfg.scene.objects:
         raise CheckpointError(f"cm-eval needs a contact task; {task} has no object (use a "
                               "task from `cm-train --list` with an object)")
 

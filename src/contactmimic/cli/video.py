@@ -25,12 +25,13 @@ def video_camera(env: ManagerBasedRLEnv, distance: float = 3.0,
                  elevation: float = -15.0) -> mujoco.MjvCamera:
     """A camera that follows world 0's pelvis. With an object in the scene it is placed
     from where the robot stands at the first frame: looking ``SIDE_OFFSET`` degrees off the
-    robot-to-object direction (a wall-like board behind the robot's back no longer hides
-    the robot)."""
+    robot-to-object direction, the scene's first object (a wall-like board behind the
+    robot's back does not hide the robot)."""
     cam = tracking_camera(env.robot.root_body_id, distance, elevation)
-    if env.object is not None:
+    first = next(iter(env.scene.objects.values()), None)
+    if first is not None:
         robot = env.sim.xpos[0, env.robot.root_body_id, :2].detach().cpu().numpy()
-        obj = env.sim.xpos[0, env.object.body_id, :2].detach().cpu().numpy()
+        obj = env.sim.xpos[0, first.body_id, :2].detach().cpu().numpy()
         cam.azimuth = side_azimuth(robot, obj)
     return cam
 

@@ -13,8 +13,6 @@ from contactmimic.managers.term_cfg import (
     RewardTermCfg,
     TerminationTermCfg,
 )
-from contactmimic.objects.parts import ObjectCfg
-from contactmimic.sim.contact_sensors import ContactPair
 from contactmimic.sim.robot import RobotCfg
 from contactmimic.sim.scene import SceneCfg
 from contactmimic.sim.simulator import SimCfg
@@ -47,12 +45,10 @@ def _manager(module: str, name: str) -> type:
 @dataclass
 class EnvCfg:
     scene: SceneCfg = field(default_factory=SceneCfg)
-    """The robot (``scene.robot``) and the named objects (``scene.objects``)."""
+    """The robot (``scene.robot``), the named objects (``scene.objects``) and the contact
+    sensors (``scene.sensors``)."""
     sim: SimCfg = field(default_factory=SimCfg)
     episode_length_s: float = 10.0
-    contact_pairs: tuple[ContactPair, ...] = ()
-    """(body, geom/body) pairs whose net contact force is reduced from the contact buffer
-    each step, readable as ``env.contacts``."""
     observations: dict[str, ObservationGroupCfg] = field(default_factory=dict)
     actions: dict[str, ActionTermCfg] = field(default_factory=dict)
     commands: dict[str, CommandTermCfg] = field(default_factory=dict)
@@ -78,8 +74,3 @@ class EnvCfg:
                 "contactmimic.robots.g1.robot_cfg())")
         return self.scene.robot
 
-    @property
-    def object(self) -> ObjectCfg | None:
-        """The scene's first object (the one of a one-object task), None without objects;
-        all of them are ``scene.objects``."""
-        return next(iter(self.scene.objects.values()), None)

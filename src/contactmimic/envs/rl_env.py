@@ -13,7 +13,6 @@ import sys
 from collections.abc import Callable, Hashable
 from typing import Any
 
-import mujoco
 import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
@@ -28,25 +27,11 @@ from contactmimic.managers.observation_manager import ObservationManager
 from contactmimic.managers.reward_manager import RewardManager
 from contactmimic.managers.term_cfg import TerminationTermCfg
 from contactmimic.managers.termination_manager import TerminationManager
-from contactmimic.sim.contact_reduction import ContactSlot, attach_reducer
-from contactmimic.sim.contact_sensors import ContactSensorView, contact_pair_slots
-from contactmimic.sim.entities import Scene
-from contactmimic.sim.object_view import ObjectView
+from contactmimic.sim.contact_reduction import attach_reducer
+from contactmimic.sim.entities import Scene, scene_contact_slots
 from contactmimic.sim.robot import RobotView
 from contactmimic.sim.scene import compile_scene
 from contactmimic.sim.simulator import SimCfg, Simulator, resolve_device
-
-
-def env_contact_slots(mjm: mujoco.MjModel, cfg: EnvCfg) -> list[ContactSlot]:
-    """The contact reduction's slots of an env of ``cfg``: its contact pairs, then one per
-    (contact body, part) of each object, objects in scene order."""
-    from contactmimic.sim.object_contacts import object_contact_slots
-
-    slots = contact_pair_slots(mjm, cfg.contact_pairs)
-    for obj in cfg.scene.objects.values():
-        slots += object_contact_slots(
-            mjm, obj, cfg.robot.contact_bodies, cfg.robot.contact_geoms)
-    return slots
 
 
 class ManagerBasedRLEnv(VecEnv):
@@ -59,15 +44,13 @@ class ManagerBasedRLEnv(VecEnv):
         self.mj_model = compile_scene(cfg.scene)
         cfg.sim.decimation = max(1, cfg.sim.decimation)
         self.sim = Simulator(self.mj_model, num_envs, self.device, self._sim_cfg())
-        # One reduction of the contact buffer per step serves the pair and object views.
-        slots = env_contact_slots(self.mj_model, cfg)
-        self.contact_forces = attach_reducer(self.sim, slots)
-        self.contacts = ContactSensorView(self.contact_forces, cfg.contact_pairs)
-        self.scene = Scene(self.sim, self.contact_forces, cfg.robot, cfg.scene.objects)
-        """The entities: ``scene.robot``, ``scene["<object>"]``, ``scene.contacts``."""
+        # One reduction of the contact buffer per step serves the sensors and the objects.
+        self.contact_forces = attach_reducer(
+            self.sim, scene_contact_slots(self.mj_model, cfg.scene))
+        self.scene = Scene(self.sim, self.contact_forces, cfg.scene)
+        """The entities: ``scene.robot``, ``scene["<object>"]``, ``scene.contacts``,
+        ``scene.sensors["<sensor>"]``."""
         self.robot: RobotView = self.scene.robot
-        self.object: ObjectView | None = next(iter(self.scene.objects.values()), None)
-        """The scene's first object entity (the one of a one-object task), if any."""
         self.step_dt = self.sim.control_dt
         self.max_episode_length_s = cfg.episode_length_s
         self.max_episode_length = round(cfg.episode_length_s / self.step_dt)

@@ -108,25 +108,22 @@ def contact_distance(
 def undesired_contacts_unless_commanded(
     env: ManagerBasedRLEnv,
     command_name: str,
-    pair_names: list[str],
-    pair_bodies: list[str],
+    sensor: str,
     threshold: float = 1.0,
 ) -> torch.Tensor:
-    """Floor contacts of bodies that should not touch the ground, except bodies whose
-    contact label is on (a commanded contact is never undesired)."""
+    """Contacts of the pairs of contact sensor ``sensor`` (``SceneCfg.sensors``, e.g. the
+    floor contacts of bodies that should not touch the ground), except those of bodies
+    whose contact label is on (a commanded contact is never undesired)."""
     cmd = _cmd(env, command_name)
-    idx = env.constant(
-        ("contact_index", tuple(pair_names)),
-        lambda: torch.tensor([env.contacts.names.index(n) for n in pair_names], device=env.device),
-    )
+    contacts = env.scene.sensors[sensor]
     body_col = env.constant(
-        ("label_column", tuple(pair_bodies)),
+        ("label_column", command_name, sensor),
         lambda: torch.tensor(
-            [cmd.body_names.index(b) if b in cmd.body_names else -1 for b in pair_bodies],
+            [cmd.body_names.index(b) if b in cmd.body_names else -1 for b in contacts.bodies],
             device=env.device,
         ),
     )
-    touching = env.contacts.force_magnitude()[:, idx] > threshold
+    touching = contacts.force_magnitude() > threshold
     labels = torch.cat((cmd.contact_command, torch.zeros_like(cmd.contact_command[:, :1])), 1)
     commanded = labels[:, body_col] > 0.5  # -1 picks the zero column
     return (touching & ~commanded).float().sum(-1)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import TYPE_CHECKING, cast
 
 import torch
@@ -82,12 +81,9 @@ def joint_pos_limits(env: ManagerBasedRLEnv) -> torch.Tensor:
 
 
 def undesired_contacts(
-    env: ManagerBasedRLEnv, pair_names: Sequence[str], threshold: float = 1.0,
+    env: ManagerBasedRLEnv, sensor: str, threshold: float = 1.0,
 ) -> torch.Tensor:
-    """Number of listed contact pairs whose net force exceeds ``threshold`` newtons."""
-    idx = env.constant(
-        ("contact_index", tuple(pair_names)),
-        lambda: torch.tensor([env.contacts.names.index(n) for n in pair_names], device=env.device),
-    )
-    force = env.contacts.force_magnitude()[:, idx]
+    """Number of the pairs of contact sensor ``sensor`` (``SceneCfg.sensors``) whose net
+    force exceeds ``threshold`` newtons."""
+    force = env.scene.sensors[sensor].force_magnitude()
     return (force > threshold).float().sum(-1)

@@ -140,8 +140,8 @@ class GeomPairForceReducer:
             return self.names.index(name)
         except ValueError:
             raise ContactMimicError(
-                f"contact slot '{name}' is not reduced here; add it to the scene's contact "
-                "config (EnvCfg.contact_pairs or the object)"
+                f"contact slot '{name}' is not reduced here; declare it in the scene "
+                "(a pair of SceneCfg.sensors, or an object of SceneCfg.objects)"
             ) from None
 
     def slot_indices(self, names: Sequence[str]) -> torch.Tensor:

@@ -1,14 +1,16 @@
-"""Per-pair contact forces: the net contact force between the geoms of a robot body and
-another geom (or body), read from the env's contact reduction (``contact_reduction.py``).
+"""Contact sensors declared in the scene config (``SceneCfg.sensors``): a named set of
+(robot body, other geom or body) pairs, each read as the net contact force between the
+body's geoms and the other's, from the env's contact reduction (``contact_reduction.py``).
+The env reaches them as ``env.scene.sensors["<name>"]``.
 
-The scene carries no contact sensors. ``contact_sensor_editor`` still adds the equivalent
-MuJoCo contact sensors (found + net force) to a spec, and ``contact_sensor_force`` reads
-them, for comparisons with the reduction (``tools/bench_contact_sensing.py`` and the tests).
+``contact_sensor_editor`` adds the equivalent MuJoCo contact sensors (found + net force) to
+a spec, and ``contact_sensor_force`` reads them, for comparisons with the reduction
+(``tools/bench_contact_sensing.py`` and the tests); the env's scene has no MuJoCo sensors.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -21,7 +23,7 @@ from contactmimic.sim.contact_reduction import (
     body_geoms,
     geom_ids,
 )
-from contactmimic.sim.scene import SpecEditor
+from contactmimic.sim.spec_editor import SpecEditor
 
 _DATASPEC = (1 << int(mujoco.mjtConDataField.mjCONDATA_FOUND)) | (
     1 << int(mujoco.mjtConDataField.mjCONDATA_FORCE)
@@ -40,23 +42,52 @@ class ContactPair:
     other_is_body: bool = False
 
 
-def contact_pair_slots(mjm: mujoco.MjModel, pairs: Sequence[ContactPair]) -> list[ContactSlot]:
-    """One reduction slot per pair, named like the pair: side A the geoms of ``body``,
-    side B the ``other`` geom (or the geoms of body ``other``)."""
+@dataclass(frozen=True)
+class ContactSensorCfg:
+    """A contact sensor of the scene: the net contact force of each of its ``pairs``,
+    reduced from the contact buffer once per step; pair names are unique in a sensor."""
+
+    pairs: tuple[ContactPair, ...]
+
+    def __post_init__(self) -> None:
+        names = [p.name for p in self.pairs]
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:
+            raise ContactMimicError(
+                f"contact sensor pairs {twice} are named more than once; give each pair "
+                "of a sensor its own name")
+
+
+def sensor_slot_name(sensor: str, pair: ContactPair) -> str:
+    """The reduction slot of ``pair`` of sensor ``sensor``."""
+    return f"{sensor}/{pair.name}"
+
+
+def contact_sensor_slots(
+    mjm: mujoco.MjModel, sensor: str, cfg: ContactSensorCfg
+) -> list[ContactSlot]:
+    """One reduction slot per pair of the sensor, in pair order: side A the geoms of
+    ``body``, side B the ``other`` geom (or the geoms of body ``other``)."""
     slots = []
-    for p in pairs:
+    for p in cfg.pairs:
         other = body_geoms(mjm, p.other) if p.other_is_body else geom_ids(mjm, [p.other])
-        slots.append(ContactSlot(name=p.name, side_a=body_geoms(mjm, p.body), side_b=other))
+        slots.append(ContactSlot(name=sensor_slot_name(sensor, p),
+                                 side_a=body_geoms(mjm, p.body), side_b=other))
     return slots
 
 
-class ContactSensorView:
-    """Batched net contact forces of a set of pairs (the last physics step's contacts)."""
+class ContactSensor:
+    """One contact sensor across worlds: the net force of each pair (the last physics
+    step's contacts)."""
 
-    def __init__(self, forces: GeomPairForceReducer, pairs: Sequence[ContactPair]) -> None:
+    def __init__(self, name: str, cfg: ContactSensorCfg, forces: GeomPairForceReducer) -> None:
+        self.name = name
+        self.cfg = cfg
+        self.pair_names = tuple(p.name for p in cfg.pairs)
+        self.bodies = tuple(p.body for p in cfg.pairs)
+        """The robot body of each pair."""
         self.forces = forces
-        self.names = tuple(p.name for p in pairs)
-        self._slots = forces.slot_indices(self.names)
+        self._slots = forces.slot_indices([sensor_slot_name(name, p) for p in cfg.pairs])
 
     def force(self) -> torch.Tensor:
         """(N, pairs, 3) net contact force the body exerts on the other, world frame (zero
@@ -66,6 +97,28 @@ class ContactSensorView:
     def force_magnitude(self) -> torch.Tensor:
         """(N, pairs) |F| in newtons."""
         return self.force().norm(dim=-1)
+
+
+class ContactSensors(Mapping[str, ContactSensor]):
+    """The scene's contact sensors by name (``SceneCfg.sensors`` order)."""
+
+    def __init__(self, sensors: Mapping[str, ContactSensor]) -> None:
+        self._sensors = dict(sensors)
+
+    def __getitem__(self, name: str) -> ContactSensor:
+        try:
+            return self._sensors[name]
+        except KeyError:
+            names = ", ".join(self._sensors) or "none"
+            raise ContactMimicError(
+                f"the scene has no contact sensor '{name}' (its sensors: {names}); declare "
+                "it in SceneCfg.sensors") from None
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._sensors)
+
+    def __len__(self) -> int:
+        return len(self._sensors)
 
 
 # --------------------------------------------------------------- MuJoCo contact sensors

@@ -1,60 +1,76 @@
 """The scene as a set of named entities: the robot and each object, reached as
 ``env.scene["box"]`` (``env.scene.robot``, ``env.scene.objects``), each built once from the
-compiled model and knowing its own bodies, geoms, parts and whether it is free.
+compiled model and knowing its own bodies, geoms, parts and whether it is free; and the
+scene's contact sensors, ``env.scene.sensors["<name>"]`` (``SceneCfg.sensors``).
 
 ``SceneContacts`` gathers the robot's contacts with every object into the (body, part)
 arrays the contact terms and labels use: rows the robot's contact bodies
 (``RobotCfg.contact_bodies``), columns the parts of the objects in scene order. With one
 object the columns are its part names (``seat``), with several they are qualified by
 entity (``table/top``, ``box/surface``), as the labels of a clip of that scene are.
+
+One contact reduction per step serves them all: its slots (``scene_contact_slots``) are
+the sensors' pairs, then each object's (contact body, part) pairs, objects in scene order.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterator, Sequence
 
+import mujoco
 import torch
 
 from contactmimic.errors import ClipFormatError, ContactMimicError
-from contactmimic.objects.parts import ObjectCfg, qualified_part_names
-from contactmimic.sim.contact_reduction import GeomPairForceReducer
-from contactmimic.sim.object_view import DistanceKind, ObjectView
+from contactmimic.objects.parts import qualified_part_names
+from contactmimic.sim.contact_array import ContactArray
+from contactmimic.sim.contact_reduction import ContactSlot, GeomPairForceReducer
+from contactmimic.sim.contact_sensors import ContactSensor, ContactSensors, contact_sensor_slots
+from contactmimic.sim.object_contacts import object_contact_slots
+from contactmimic.sim.object_view import ObjectView
 from contactmimic.sim.robot import RobotCfg, RobotView
+from contactmimic.sim.scene import SceneCfg
 from contactmimic.sim.simulator import Simulator
 
 
-class SceneContacts:
+def scene_robot(cfg: SceneCfg) -> RobotCfg:
+    """The scene's robot; one error line without one."""
+    if cfg.robot is None:
+        raise ContactMimicError(
+            "the scene has no robot; set SceneCfg.robot (e.g. "
+            "contactmimic.robots.g1.robot_cfg())")
+    return cfg.robot
+
+
+def scene_contact_slots(mjm: mujoco.MjModel, cfg: SceneCfg) -> list[ContactSlot]:
+    """The contact reduction's slots of a scene of ``cfg``: the pairs of each sensor
+    (``SceneCfg.sensors`` order), then one per (contact body, part) of each object,
+    objects in scene order."""
+    robot = scene_robot(cfg)
+    slots: list[ContactSlot] = []
+    for name, sensor in cfg.sensors.items():
+        slots += contact_sensor_slots(mjm, name, sensor)
+    for obj in cfg.objects.values():
+        slots += object_contact_slots(mjm, obj, robot.contact_bodies, robot.contact_geoms)
+    return slots
+
+
+class SceneContacts(ContactArray):
     """The robot's contacts with all objects of the scene as one (N, B, P) set of arrays,
-    P the parts of every object in scene order (``qualified_part_names``)."""
+    P the parts of every object in scene order (``qualified_part_names``): the objects'
+    reduction slots side by side in one index."""
 
     def __init__(self, objects: Sequence[ObjectView]) -> None:
         if not objects:
             raise ContactMimicError("a scene without objects has no object contacts")
+        first = objects[0]
+        slots = torch.cat([o.slot_index for o in objects], dim=1)
+        distances = [d for o in objects for d in o._distances]
+        super().__init__(first.forces, slots, first.contact_bodies, first.contact_body_ids,
+                         distances)
         self.objects = tuple(objects)
-        self.contact_bodies = objects[0].contact_bodies
-        self.contact_body_ids = objects[0].contact_body_ids
         self.part_names = qualified_part_names([o.cfg for o in objects])
         self.entity_of_part = tuple(o.name for o in objects for _ in o.part_names)
         """The entity each column belongs to."""
-
-    def _cat(self, values: list[torch.Tensor]) -> torch.Tensor:
-        return values[0] if len(values) == 1 else torch.cat(values, dim=-1)
-
-    def force(self) -> torch.Tensor:
-        """(N, B, P) |F|(b, p), newtons (``ObjectView.force`` of each object)."""
-        return self._cat([o.force() for o in self.objects])
-
-    def in_contact(self, threshold: float = 1.0) -> torch.Tensor:
-        """(N, B, P) c(b, p) = |F|(b, p) > threshold newtons."""
-        return self.force() > threshold
-
-    def impulse(self, dt: float) -> torch.Tensor:
-        """(N, B, P) contact impulse of one step, |F| dt (N s)."""
-        return self.force() * dt
-
-    def distance(self, kind: DistanceKind = "origin") -> torch.Tensor:
-        """(N, B, P) d(b, p) in metres (``ObjectView.distance`` of each object)."""
-        return self._cat([o.distance(kind) for o in self.objects])
 
     def part_mask(self, entities: Sequence[str]) -> torch.Tensor:
         """(P,) bool: the columns of the parts of ``entities``."""
@@ -80,24 +96,24 @@ class SceneContacts:
 
 
 class Scene:
-    """The env's entities by name: ``scene.robot`` and ``scene["<object>"]``."""
+    """The env's entities by name: ``scene.robot``, ``scene["<object>"]`` and the contact
+    sensors ``scene.sensors["<sensor>"]``; ``forces`` is the reduction over
+    ``scene_contact_slots(mjm, cfg)``."""
 
-    def __init__(
-        self,
-        sim: Simulator,
-        forces: GeomPairForceReducer,
-        robot: RobotCfg,
-        objects: Mapping[str, ObjectCfg],
-    ) -> None:
+    def __init__(self, sim: Simulator, forces: GeomPairForceReducer, cfg: SceneCfg) -> None:
+        robot = scene_robot(cfg)
         self.robot = RobotView(sim, robot.joint_names, robot.root_body)
         self.objects: dict[str, ObjectView] = {
             name: ObjectView(sim, forces, obj, robot.contact_bodies, robot.contact_geoms)
-            for name, obj in objects.items()
+            for name, obj in cfg.objects.items()
         }
         """The objects by name, in scene order."""
         self.contacts: SceneContacts | None = (
             SceneContacts(list(self.objects.values())) if self.objects else None)
         """The robot's contacts with all objects (None without objects)."""
+        self.sensors = ContactSensors(
+            {name: ContactSensor(name, s, forces) for name, s in cfg.sensors.items()})
+        """The contact sensors by name (``SceneCfg.sensors``)."""
 
     def __getitem__(self, name: str) -> ObjectView:
         try:

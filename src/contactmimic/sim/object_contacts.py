@@ -49,10 +49,10 @@ def object_contact_pairs(
     contact_bodies: Sequence[str],
     body_geoms: Mapping[str, Sequence[str]],
 ) -> tuple[ContactPair, ...]:
-    """The MuJoCo contact sensors the object's contacts used to be read from: one per
-    (robot body owning a geom of b, geom of part p); ``robot`` is a model holding the
-    robot (for the geoms' owners). Only for comparisons with the reduction
-    (``contact_sensor_editor``; the env's scene has no contact sensors)."""
+    """MuJoCo contact sensors that together measure the object's slots: one per (robot
+    body owning a geom of b, geom of part p); ``robot`` is a model holding the robot (for
+    the geoms' owners). Only for comparisons with the reduction (``contact_sensor_editor``;
+    the env's scene has no MuJoCo sensors)."""
 
     def owner_of(geom: str) -> str:
         return robot.body(int(robot.geom_bodyid[robot.geom(geom).id])).name

@@ -1,6 +1,7 @@
-"""The task's object as a scene entity, like ``RobotView`` for the robot: its pose (read,
+"""An object of the scene as an entity, like ``RobotView`` for the robot: its pose (read,
 and masked per-world writes), parking for removal, and its contacts with the robot
-(|F|(b, p) from the contact reduction, c(b, p), d(b, p)), batched on device.
+(a ``ContactArray``: |F|(b, p) from the contact reduction, c(b, p), d(b, p)), batched on
+device.
 
 d(b, p) comes in two kinds. ``origin`` (the paper's, section 3.1, and the contact reward's
 default) is the distance of the origin of body b from the surface of part p, 0 inside it:
@@ -9,10 +10,11 @@ few tensor ops computed when read. ``geometry`` is the gap between b's collision
 p's primitives (``sim/body_part_distance.py``, the distance the reference labels use): a
 warp kernel that runs after every kinematics pass once something has asked for it.
 
-The env builds one from ``EnvCfg.object`` once the scene is compiled; commands and terms
-read and move the object only through it, never through simulator addresses. Writes are
-``torch.where`` over a boolean world mask into the simulator's persistent arrays, so they
-need no host sync and can be captured in a CUDA graph.
+The env builds one per object of ``SceneCfg.objects`` once the scene is compiled
+(``env.scene["<name>"]``); commands and terms read and move the object only through it,
+never through simulator addresses. Writes are ``torch.where`` over a boolean world mask
+into the simulator's persistent arrays, so they need no host sync and can be captured in
+a CUDA graph.
 
 Contact axes: rows are the robot's contact bodies (``RobotCfg.contact_bodies``), columns
 the object's parts in definition order; ``sim/entities.py::SceneContacts`` lays the objects
@@ -22,7 +24,6 @@ of a scene side by side and checks a clip's label axes against them.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Literal
 
 import torch
 
@@ -37,18 +38,17 @@ from contactmimic.objects.mjcf import (
 )
 from contactmimic.objects.parts import ObjectCfg
 from contactmimic.sim.body_part_distance import BodyPartDistance
+from contactmimic.sim.contact_array import DISTANCE_KINDS, ContactArray, DistanceKind
 from contactmimic.sim.contact_reduction import GeomPairForceReducer
 from contactmimic.sim.object_contacts import object_slot_name
 from contactmimic.sim.simulator import Simulator
 
-DistanceKind = Literal["origin", "geometry"]
-DISTANCE_KINDS: tuple[str, ...] = ("origin", "geometry")
 
-
-class ObjectView:
+class ObjectView(ContactArray):
     """One object of the scene across worlds: fixed objects are mocap bodies (pose in
     ``mocap_pos``/``mocap_quat``), free ones have a free joint (pose in ``qpos``, velocity
-    in ``qvel``)."""
+    in ``qvel``). Its contact arrays (``force``, ``in_contact``, ``impulse``,
+    ``distance``) have the columns of its parts."""
 
     def __init__(
         self,
@@ -64,7 +64,6 @@ class ObjectView:
         self.name = obj.name
         self.fixed = obj.fixed
         self.part_names = tuple(obj.part_names)
-        self.contact_bodies = tuple(contact_bodies)
         self.body_id = object_body_id(m, obj)
         self._mocap = object_mocap_id(m, obj) if obj.fixed else -1
         self._qadr = -1 if obj.fixed else object_qpos_adr(m, obj)
@@ -75,12 +74,10 @@ class ObjectView:
         self.park_pose = torch.tensor([*park_pos(obj), *obj.quat], device=dev)
         """(7,) where a removed object goes: out of reach (``objects.mjcf.park_pos``)."""
 
-        self.forces = forces
-        names = [object_slot_name(obj, b, p) for b in self.contact_bodies for p in self.part_names]
-        self._slots = forces.slot_indices(names)
-        self.contact_body_ids = torch.tensor(
-            [m.body(b).id for b in self.contact_bodies], device=dev)
-        """(B,) model body ids of the contact bodies (rows of the contact arrays)."""
+        names = [object_slot_name(obj, b, p) for b in contact_bodies for p in self.part_names]
+        slots = forces.slot_indices(names).view(len(contact_bodies), len(self.part_names))
+        body_ids = torch.tensor([m.body(b).id for b in contact_bodies], device=dev)
+        super().__init__(forces, slots, contact_bodies, body_ids, (self._part_distance,))
         self._body_geoms = body_geoms
         self._geometry_distance: BodyPartDistance | None = None
         self._parts = build_part_geometry(obj, device=dev)
@@ -133,26 +130,9 @@ class ObjectView:
         """Move the object of the worlds in ``env_mask`` out of reach."""
         self.write_pose(env_mask, self.park_pose)
 
-    # ------------------------------------------------------------------ contacts
-    def force(self) -> torch.Tensor:
-        """(N, B, P) magnitude (N) of the net contact force between body b and part p."""
-        f = self.forces.latest_net_force[:, self._slots].norm(dim=-1)
-        return f.view(-1, len(self.contact_bodies), len(self.part_names))
-
-    def in_contact(self, threshold: float = 1.0) -> torch.Tensor:
-        """(N, B, P) c(b, p) = |F|(b, p) > threshold newtons."""
-        return self.force() > threshold
-
-    def impulse(self, dt: float) -> torch.Tensor:
-        """(N, B, P) contact impulse of one step, |F| dt (N s)."""
-        return self.force() * dt
-
-    def distance(self, kind: DistanceKind = "origin") -> torch.Tensor:
-        """(N, B, P) d(b, p) in metres, 0 where b is on or inside part p; current as of the
-        last kinematics pass. ``origin``: from the origin of body b to the surface of part
-        p (the paper's); ``geometry``: the gap between b's collision geoms and p's
-        primitives (the first call starts its kernel, which then runs after every
-        kinematics pass)."""
+    # ------------------------------------------------------------------ distance
+    def _part_distance(self, kind: DistanceKind) -> torch.Tensor:
+        """(N, B, P) d(b, p) of this object's parts (``ContactArray.distance``)."""
         if kind == "origin":
             sim = self.sim
             points = sim.xpos[:, self.contact_body_ids]  # (N, B, 3)

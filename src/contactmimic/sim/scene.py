@@ -1,9 +1,10 @@
-"""Scene assembly with ``mujoco.MjSpec``: robot + ground + the named objects (+ editors)."""
+"""Scene assembly with ``mujoco.MjSpec``: robot + ground + the named objects (+ editors),
+and the scene's contact sensors (``SceneCfg.sensors``, read by the env's entities)."""
 
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -11,19 +12,13 @@ from typing import TYPE_CHECKING
 import mujoco
 
 from contactmimic.errors import ContactMimicError
+from contactmimic.objects.mjcf import object_editor
+from contactmimic.sim.contact_sensors import ContactSensorCfg
+from contactmimic.sim.spec_editor import ENV_CONAFFINITY, ENV_CONTYPE, SpecEditor
 
 if TYPE_CHECKING:
     from contactmimic.objects.parts import ObjectCfg
     from contactmimic.sim.robot import RobotCfg
-
-ENV_CONTYPE = 1
-ENV_CONAFFINITY = 1
-"""Collision bits of everything that is not the robot (floor, terrain, objects): it
-collides with the robot's geoms (a robot's MJCF gives them contype 1, conaffinity 0, so
-the robot does not collide with itself) and with each other."""
-
-SpecEditor = Callable[[mujoco.MjSpec], None]
-"""A function that adds things (an object, sensors) to the scene spec in place."""
 
 
 @dataclass
@@ -39,10 +34,14 @@ class SceneCfg:
     solver_iterations: int = 10
     solver_ls_iterations: int = 20
     editors: Sequence[SpecEditor] = field(default_factory=tuple)
-    """Applied in order after the robot and the floor are in the spec (sensors, props)."""
+    """Applied in order after the robot and the floor are in the spec (props, MuJoCo
+    sensors)."""
     objects: dict[str, ObjectCfg] = field(default_factory=dict)
     """The scene's objects by name (``ObjectCfg.name``), added after the editors; the env
     makes each an entity (``env.scene["box"]``)."""
+    sensors: dict[str, ContactSensorCfg] = field(default_factory=dict)
+    """The scene's contact sensors by name: each a set of (robot body, other) pairs whose
+    net contact force the env reduces once per step, read as ``env.scene.sensors[name]``."""
 
 
 @functools.cache
@@ -107,15 +106,12 @@ def build_scene_spec(cfg: SceneCfg) -> mujoco.MjSpec:
     )
     for edit in cfg.editors:
         edit(spec)
-    if cfg.objects:
-        from contactmimic.objects.mjcf import object_editor
-
-        for name, obj in cfg.objects.items():
-            if name != obj.name:
-                raise ContactMimicError(
-                    f"SceneCfg.objects['{name}'] is the object named '{obj.name}'; key each "
-                    f"object by its name ({{'{obj.name}': obj}})")
-            object_editor(obj)(spec)
+    for name, obj in cfg.objects.items():
+        if name != obj.name:
+            raise ContactMimicError(
+                f"SceneCfg.objects['{name}'] is the object named '{obj.name}'; key each "
+                f"object by its name ({{'{obj.name}': obj}})")
+        object_editor(obj)(spec)
     return spec
 
 
