@@ -50,11 +50,13 @@ def test_pelvis_pressed_on_seat_makes_contact_and_removal_clears_it(sit_env) -> 
     env.robot.set_joint_targets(cmd.joint_pos)
     for _ in range(5):  # 0.1 s: the pelvis settles onto the seat
         env.sim.step()
-    force = env.object.force()[:, PELVIS, SEAT]
+    chair = env.scene["chair"]
+    force = chair.force()[:, PELVIS, SEAT]
     assert force[0] > 1.0, force  # a commanded contact produces force > 1 N
-    assert env.object.in_contact()[0, PELVIS, SEAT]
-    assert env.object.impulse(env.step_dt)[0, PELVIS, SEAT] > 0.0
-    assert force[1] == 0.0 and not env.object.in_contact()[1].any()
+    assert chair.in_contact()[0, PELVIS, SEAT]
+    assert chair.impulse(env.step_dt)[0, PELVIS, SEAT] > 0.0
+    assert force[1] == 0.0 and not chair.in_contact()[1].any()
+    assert torch.equal(env.scene.contacts.force(), chair.force())  # the scene's one object
     # the command: label on where the object is, off where it was removed
     assert cmd.contact_command[0, PELVIS] == 1.0 and cmd.contact_command[1].sum() == 0.0
 
@@ -67,12 +69,13 @@ def test_env_distance_from_the_body_origin_and_from_the_geometry(sit_env) -> Non
     env = sit_env
     frame = seat_frame(env)
     hold_reference_pose(env, frame, removed=[False, True])
+    chair = env.scene["chair"]
     d = contact_terms.body_part_distance(env)  # (N, B, P), origin
-    assert d.shape == (2, len(env.object.contact_bodies), len(env.object.part_names))
-    (seat,) = env.object.cfg.part("seat")  # an axis-aligned box, the chair unrotated
-    centre = env.object.pos_w[0] + torch.tensor(seat.pos)
+    assert d.shape == (2, len(chair.contact_bodies), len(chair.part_names))
+    (seat,) = chair.cfg.part("seat")  # an axis-aligned box, the chair unrotated
+    centre = chair.pos_w[0] + torch.tensor(seat.pos)
     half = torch.tensor(seat.padded_size)
-    pelvis = env.sim.xpos[0, env.object.contact_body_ids[PELVIS]]
+    pelvis = env.sim.xpos[0, chair.contact_body_ids[PELVIS]]
     assert ((pelvis[:2] - centre[:2]).abs() < half[:2]).all()  # over the seat
     by_hand = pelvis[2] - (centre[2] + half[2])
     assert 0.1 < by_hand < 0.3
@@ -84,7 +87,7 @@ def test_env_distance_from_the_body_origin_and_from_the_geometry(sit_env) -> Non
     assert contact_terms.body_part_distance(env)[0, PELVIS, SEAT] > 0.3
     assert contact_terms.body_part_distance(env, "geometry")[0, PELVIS, SEAT] > 0.05
     with pytest.raises(ContactMimicError, match="unknown distance kind 'surface'"):
-        env.object.distance("surface")
+        env.scene.contacts.distance("surface")
 
 
 def test_augmentations_and_override(sit_env) -> None:

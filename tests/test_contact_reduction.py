@@ -1,6 +1,7 @@
 """The contact reduction against MuJoCo's contact sensors, on one scene that has both: the
-Sit-And-Squat chair scene with the sensors the env used to have, the pelvis pressed on the
-seat and the feet on the floor (real simulator, CPU)."""
+Sit-And-Squat chair scene with MuJoCo sensors measuring the same pairs as its contact
+sensors and its object, the pelvis pressed on the seat and the feet on the floor (real
+simulator, CPU)."""
 
 from __future__ import annotations
 
@@ -14,10 +15,12 @@ import torch
 from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.errors import ContactMimicError
+from contactmimic.mdp import contact_terms, rewards
 from contactmimic.registry import get_task
 from contactmimic.sim.contact_reduction import ContactSlot, GeomPairForceReducer, attach_reducer
 from contactmimic.sim.contact_sensors import (
     ContactPair,
+    ContactSensorCfg,
     contact_sensor_editor,
     contact_sensor_force,
 )
@@ -31,21 +34,23 @@ ATOL = 1e-3  # N: the same contacts summed in another order
 
 
 def object_sensor_pairs(cfg: EnvCfg) -> tuple[ContactPair, ...]:
-    assert cfg.object is not None
-    return object_contact_pairs(robot_model(), cfg.object, cfg.robot.contact_bodies,
+    (obj,) = cfg.scene.objects.values()
+    return object_contact_pairs(robot_model(), obj, cfg.robot.contact_bodies,
                                 cfg.robot.contact_geoms)
 
 
 @pytest.fixture(scope="module")
 def sensed_env() -> ManagerBasedRLEnv:
-    """Sit-And-Squat (2 worlds, no pushes) with the feet's floor pairs added and, in the
-    scene, one MuJoCo contact sensor per floor pair and per (geom owner, part geom)."""
+    """Sit-And-Squat (2 worlds, no pushes) with a second contact sensor, the feet on the
+    floor, and, in the scene, one MuJoCo contact sensor per pair of both and per (geom
+    owner, part geom) of the chair."""
     cfg = get_task("Sit-And-Squat").env_cfg()
     cfg.events = {k: v for k, v in cfg.events.items() if v.mode != "interval"}
     cfg.terminations = {}
     feet = tuple(ContactPair(name=f"{b}/floor", body=b, other="floor") for b in FEET)
-    cfg.contact_pairs = (*cfg.contact_pairs, *feet)
-    sensors = contact_sensor_editor((*cfg.contact_pairs, *object_sensor_pairs(cfg)))
+    cfg.scene.sensors["feet"] = ContactSensorCfg(feet)
+    pairs = [p for sensor in cfg.scene.sensors.values() for p in sensor.pairs]
+    sensors = contact_sensor_editor((*pairs, *object_sensor_pairs(cfg)))
     cfg.scene = dataclasses.replace(cfg.scene, editors=(*cfg.scene.editors, sensors))
     return ManagerBasedRLEnv(cfg, num_envs=2, device="cpu")
 
@@ -67,26 +72,28 @@ def press_pelvis_on_seat(env: ManagerBasedRLEnv) -> None:
 def test_fresh_env_reads_zero_force(sensed_env) -> None:
     # runs first in this module: nothing has stepped the env yet
     assert torch.all(sensed_env.contact_forces.latest_net_force == 0.0)
-    assert torch.all(sensed_env.object.force() == 0.0)
+    assert torch.all(sensed_env.scene.contacts.force() == 0.0)
+    assert torch.all(sensed_env.scene.sensors["feet"].force() == 0.0)
 
 
 def test_reduction_matches_the_contact_sensors(sensed_env) -> None:
     env = sensed_env
     press_pelvis_on_seat(env)
-    # floor pairs: one sensor each, same direction convention (body on the floor)
-    pairs = env.cfg.contact_pairs
-    sensed = contact_sensor_force(env.mj_model, env.sim.sensordata, pairs)
-    reduced = env.contacts.force()
-    assert torch.allclose(reduced, sensed, atol=ATOL), (reduced - sensed).abs().max()
-    feet = [env.contacts.names.index(f"{b}/floor") for b in FEET]
+    # sensor pairs: one MuJoCo sensor each, same direction convention (body on the floor)
+    assert list(env.scene.sensors) == ["floor_contacts", "feet"]
+    for sensor in env.scene.sensors.values():
+        sensed = contact_sensor_force(env.mj_model, env.sim.sensordata, sensor.cfg.pairs)
+        reduced = sensor.force()
+        assert torch.allclose(reduced, sensed, atol=ATOL), (reduced - sensed).abs().max()
     # world 1 (chair removed) stands on its feet; world 0's seat carries the pressed pelvis
     # and thighs, its feet may hover a millimetre above the floor
-    assert torch.all(env.contacts.force_magnitude()[1, feet] > 1.0)
-    others = [i for i in range(len(pairs)) if i not in feet]
-    assert torch.all(env.contacts.force_magnitude()[:, others] == 0.0)
+    assert env.scene.sensors["feet"].pair_names == tuple(f"{b}/floor" for b in FEET)
+    assert torch.all(env.scene.sensors["feet"].force_magnitude()[1] > 1.0)
+    assert torch.all(env.scene.sensors["floor_contacts"].force_magnitude() == 0.0)
 
     # object slots: the vector sum of each slot's sensors (one per geom owner and part geom)
-    obj, view = env.cfg.object, env.object
+    (view,) = env.scene.objects.values()
+    obj = view.cfg
     sensor_pairs = object_sensor_pairs(env.cfg)
     per_pair = contact_sensor_force(env.mj_model, env.sim.sensordata, sensor_pairs)
     expected = torch.zeros(env.num_envs, len(view.contact_bodies), len(view.part_names), 3)
@@ -106,11 +113,35 @@ def test_reduction_matches_the_contact_sensors(sensed_env) -> None:
     one = single == 1  # slots read by exactly one sensor, e.g. (pelvis, seat)
     assert one[PELVIS, SEAT]
     magnitude = view.force()
+    assert torch.equal(env.scene.contacts.force(), magnitude)  # one object: its columns
     assert torch.allclose(magnitude[:, one], expected[:, one].norm(dim=-1), atol=ATOL)
     assert magnitude[0, PELVIS, SEAT] > 1.0, magnitude[0]
     touching = magnitude > 0.0
     assert touching[0].sum() >= 1 and not touching[1].any()  # the chair is gone in world 1
     assert torch.all(expected[1] == 0.0)
+
+
+def test_a_term_reading_a_missing_sensor_is_one_line(sensed_env) -> None:
+    message = r"no contact sensor 'hands' \(its sensors: floor_contacts, feet\); declare it in"
+    with pytest.raises(ContactMimicError, match=message):
+        rewards.undesired_contacts(sensed_env, sensor="hands")
+    with pytest.raises(ContactMimicError, match=message):
+        contact_terms.undesired_contacts_unless_commanded(sensed_env, "motion", sensor="hands")
+
+
+def test_undesired_contacts_count_the_sensor_pairs_over_the_threshold(sensed_env) -> None:
+    env = sensed_env
+    press_pelvis_on_seat(env)
+    feet = env.scene.sensors["feet"].force_magnitude()
+    by_hand = torch.tensor([sum(float(f) > 1.0 for f in w) for w in feet])
+    assert by_hand[1] == 2  # world 1 stands on both feet
+    assert torch.equal(rewards.undesired_contacts(env, sensor="feet"), by_hand)
+    # the pairs of bodies whose label is on do not count (the feet's are off: no chair
+    # part under them)
+    cmd = env.command_manager.get_term("motion")
+    feet_on = torch.stack([cmd.contact_command[:, cmd.body_names.index(b)] > 0.5 for b in FEET], 1)
+    unless = contact_terms.undesired_contacts_unless_commanded(env, "motion", sensor="feet")
+    assert torch.equal(unless, ((feet > 1.0) & ~feet_on).float().sum(-1))
 
 
 def box_sim() -> Simulator:

@@ -1,104 +1,99 @@
-"""docs/extending.md as it stands: its code blocks run here, inside a contact task, and
-what they compute is checked against hand computations; a task from an installed package
-is found through the entry-point group."""
+"""docs/extending.md as it stands: its code blocks run here, inside the contact tasks
+Sit-And-Squat (one object) and Pick-Box-From-Table (two), and what they compute is checked
+against hand computations; a task from an installed package is found through the
+entry-point group."""
 
 from __future__ import annotations
 
 import os
-import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 import torch
+from doc_examples import (
+    DOC_TASKS,
+    doc_env,
+    hold_reference,
+    page_namespace,
+    start_worlds,
+    task_contact_frame,
+)
 from policy_helpers import fake_distribution
 
 from contactmimic.registry import get_task
-from contactmimic.robots.g1 import constants as g1
 
 REPO = Path(__file__).resolve().parents[1]
-ACTION_SCALE = torch.tensor(g1.ACTION_SCALE)
-
-
-def doc_blocks() -> list[str]:
-    text = (REPO / "docs" / "extending.md").read_text()
-    return re.findall(r"```python\n(.*?)```", text, flags=re.S)
 
 
 @pytest.fixture(scope="module")
 def doc_namespace() -> dict:
-    """Every block of the page, run in order; config blocks see a fresh ``cfg``."""
-    ns: dict = {}
-    for block in doc_blocks():
-        if re.search(r"^cfg\.", block, flags=re.M):
-            ns["cfg"] = get_task("Sit-And-Squat").env_cfg()
-        exec(compile(block, "docs/extending.md", "exec"), ns)
-    return ns
+    """Every block of the page, run in order (once per session)."""
+    return page_namespace("extending.md")
 
 
 def test_page_blocks_configure_a_contact_task(doc_namespace: dict) -> None:
     from contactmimic.managers.reward_manager import RewardManager
 
-    cfg = doc_namespace["cfg"]  # the last config block: the manager line
-    assert cfg.managers.rewards is doc_namespace["ContactPhaseRewardManager"]
-    assert issubclass(cfg.managers.rewards, RewardManager)
     spec = get_task("My-Sit-And-Squat")
     assert spec.env_class is doc_namespace["CountingEnv"]
-
-
-def test_custom_manager_term_and_env_run_with_hand_checked_values(doc_namespace: dict) -> None:
-    spec = get_task("My-Sit-And-Squat")
     cfg = spec.env_cfg()
-    cfg.events = {k: v for k, v in cfg.events.items() if v.mode != "interval"}
-    env = spec.make_env(cfg, num_envs=4, device="cpu")
+    assert cfg.managers.rewards is doc_namespace["ContactPhaseRewardManager"]
+    assert issubclass(cfg.managers.rewards, RewardManager)
+    assert "contact_hold_time" in cfg.rewards and "joint_damping" in cfg.events
+    motion = cfg.commands["motion"]
+    assert motion.p_remove == 0.5 and motion.p_flip == 0.3  # the replaced settings
+
+
+@pytest.mark.parametrize("task", DOC_TASKS)
+def test_custom_manager_term_and_env_run_with_hand_checked_values(
+    doc_namespace: dict, task: str,
+) -> None:
+    env = doc_env(task)
     assert isinstance(env, doc_namespace["CountingEnv"])
     rm = env.reward_manager
     assert isinstance(rm, doc_namespace["ContactPhaseRewardManager"])
     cmd = env.command_manager.get_term("motion")
-    assert cmd.p_remove == 0.5 and cmd.p_flip == 0.3  # the replaced settings
+    n = env.num_envs
     # the page's event declared dof_damping: one copy per world, each drawn in its range
     damping = env.sim.model_field("dof_damping")[:, env.robot.joint_dof_idx]
-    assert damping.shape == (4, len(env.robot.joint_names))
-    assert damping.min() >= 0.0 and damping.max() <= 0.1 and damping[:, 0].unique().numel() == 4
-    # worlds 0-1 seated (label on), world 2 seated with the label flipped off, 3 standing;
-    # the pelvis carries the weight of a robot held on the reference, its thighs rest 4 mm
-    # above the seat, so only the pelvis label is followed (the thighs' are forced off)
-    seated = torch.nonzero(cmd.orig_labels[:, 0, 0])[:, 0]
-    frame = int(seated[len(seated) // 2])
-    env.reset()
-    for w, (f, flip) in enumerate(((frame, False), (frame, False), (frame, True), (0, False))):
-        cmd.start_episode(torch.arange(4) == w, f, flip=flip)
-    cmd.set_contact_override(0.0, ["left_hip_roll_link", "right_hip_roll_link"])
-    env.refresh_after_state_write(torch.ones(4, dtype=torch.bool))
+    assert damping.shape == (n, len(env.robot.joint_names))
+    assert damping.min() >= 0.0 and damping.max() <= 0.1 and damping[:, 0].unique().numel() == n
+    # worlds 0-1 on the task's contact (label on), world 2 there with the label flipped
+    # off, world 3 standing; only the contacts a robot held on its reference makes are
+    # commanded (the seated pelvis, the wrists on the box)
+    frame = task_contact_frame(cmd)
+    start_worlds(env, task, [(frame, False), (frame, False), (frame, True), (0, False)])
     ended_before = float(env.ended_episodes)
     names = rm.names
     hold_i = names.index("contact_hold_time")
     contact_rows = [names.index("contact_label_match"), names.index("contact_distance")]
-    held = torch.zeros(4)
+    held = torch.zeros(n)
+    most = torch.zeros(n)
     ended = 0
     for _ in range(8):
         target = cmd.target_labels.clone() > 0.5  # what this step scores
-        hold = (cmd.joint_pos - env.default_joint_pos) / ACTION_SCALE  # track the reference
-        _, reward, dones, _ = env.step(hold)
+        _, reward, dones, _ = env.step(hold_reference(env))
         # the manager: the plain sum plus once more the contact terms where commanded
         commanded = target.flatten(1).any(-1)
         plain = rm.step_values.sum(0)
         extra = rm.step_values[contact_rows].sum(0)
-        expected = plain + torch.where(commanded, extra, torch.zeros(4))
+        expected = plain + torch.where(commanded, extra, torch.zeros(n))
         assert torch.allclose(reward, expected, atol=1e-6)
         # the stateful term, counted by hand (it was reset where the episode ended)
-        made = env.object.force() > 1.0
-        for w in range(4):
+        made = env.scene.contacts.force() > 1.0
+        for w in range(n):
             ok = bool(target[w].any()) and bool((made[w] | ~target[w]).all())
             held[w] = held[w] + env.step_dt if ok else 0.0
         value = rm.step_values[hold_i] / (0.1 * env.step_dt)
         assert torch.allclose(value, held, atol=1e-5)
-        held = torch.where(dones, torch.zeros(4), held)
+        most = torch.maximum(most, held)
+        held = torch.where(dones, torch.zeros(n), held)
         ended += int(dones.sum())
     assert float(env.ended_episodes) - ended_before == ended
-    assert (held[:2] > 0).all()  # the seated, commanded worlds held their contact
-    cmd.set_contact_override(None)
+    assert (most[:2] > 0).all()  # the commanded worlds made their contacts
+    assert (most[2:] == 0).all()  # nothing commanded: no hold time
 
 
 def test_an_object_kind_from_outside_is_a_second_entity_with_hand_checked_distance(
@@ -124,6 +119,7 @@ def test_an_object_kind_from_outside_is_a_second_entity_with_hand_checked_distan
     assert (radial > 0).all() and (above > 0).all()
     expected = torch.sqrt(radial**2 + above**2)
     assert torch.allclose(contacts.distance()[:, pelvis, 0], expected, atol=1e-5)
+    assert torch.equal(ottoman.distance(), contacts.distance())  # the one entity's columns
     env.close()
 
 

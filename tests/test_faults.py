@@ -12,7 +12,7 @@ import torch
 
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.sim.contact_reduction import attach_reducer
-from contactmimic.sim.contact_sensors import ContactPair, contact_pair_slots
+from contactmimic.sim.contact_sensors import ContactPair, ContactSensorCfg, contact_sensor_slots
 from contactmimic.sim.simulator import SimCfg, Simulator
 
 FAULT_STEP = 2  # the fault is written after this many steps of the rollout
@@ -73,8 +73,8 @@ def resting_box_forces(fault: float | None, physics: str) -> tuple[Simulator, to
 
     mjm = mujoco.MjModel.from_xml_string(boxes_xml([(0.0, 0.0, HALF)]))
     sim = Simulator(mjm, num_worlds=2, device="cpu", cfg=SimCfg(decimation=4, physics=physics))
-    pairs = [ContactPair(name="box/floor", body="box0", other="floor")]
-    reducer = attach_reducer(sim, contact_pair_slots(mjm, pairs))
+    sensor = ContactSensorCfg((ContactPair(name="box/floor", body="box0", other="floor"),))
+    reducer = attach_reducer(sim, contact_sensor_slots(mjm, "box", sensor))
     sim.step()
     if fault is not None:
         sim.qvel[1, 2] = fault

@@ -62,8 +62,8 @@ def engines() -> Iterator[dict[str, ManagerBasedRLEnv]]:
 
 def pelvis_force(env: ManagerBasedRLEnv) -> torch.Tensor:
     """(parts,) net force of the pelvis on the chair's parts (N)."""
-    obj = env.object
-    return obj.force()[0, obj.contact_bodies.index("pelvis")]
+    chair = env.scene["chair"]
+    return chair.force()[0, chair.contact_bodies.index("pelvis")]
 
 
 def pair_forces(env: ManagerBasedRLEnv) -> dict[tuple[int, int], torch.Tensor]:

@@ -34,8 +34,8 @@ def env(request: pytest.FixtureRequest) -> ManagerBasedRLEnv:
 
 
 def test_pose_write_reads_back_moves_the_body_and_leaves_other_worlds(env) -> None:
-    obj = env.object
-    assert obj is not None and obj.fixed == env.cfg.object.fixed
+    (obj,) = env.scene.objects.values()
+    assert obj is env.scene[obj.name] and obj.fixed == env.cfg.scene.objects[obj.name].fixed
     env.reset()
     before = torch.cat(obj.pose_w, dim=-1).clone()
     half = math.pi / 4  # a quarter turn about z
@@ -63,7 +63,7 @@ def test_pose_write_reads_back_moves_the_body_and_leaves_other_worlds(env) -> No
 
 
 def test_parking_takes_the_object_out_of_reach_and_back(env) -> None:
-    obj = env.object
+    (obj,) = env.scene.objects.values()
     env.reset()
     everyone = torch.ones(env.num_envs, dtype=torch.bool)
     obj.write_pose(everyone, obj.default_pose)
@@ -124,5 +124,6 @@ def test_clip_label_axes_must_match_the_entity(env, tmp_path: Path, axis: str, n
         ContactMotionCommand(cfg, env)
     message = str(err.value)
     assert f"label {names}" in message and "chair_" in message and "\n" not in message
-    ours = env.object.contact_bodies if axis == "bodies" else env.object.part_names
+    contacts = env.scene.contacts
+    ours = contacts.contact_bodies if axis == "bodies" else contacts.part_names
     assert str(list(ours)) in message  # names the entity's axis it should have had

@@ -10,7 +10,12 @@ import torch
 from contactmimic.errors import ContactMimicError, SimulationBufferOverflowError
 from contactmimic.robots.g1 import constants as g1
 from contactmimic.sim.contact_reduction import attach_reducer
-from contactmimic.sim.contact_sensors import ContactPair, ContactSensorView, contact_pair_slots
+from contactmimic.sim.contact_sensors import (
+    ContactPair,
+    ContactSensor,
+    ContactSensorCfg,
+    contact_sensor_slots,
+)
 from contactmimic.sim.robot import RobotView
 from contactmimic.sim.scene import SceneCfg, compile_scene
 from contactmimic.sim.simulator import SimCfg, Simulator
@@ -173,12 +178,12 @@ def test_auto_sized_buffers_do_not_overflow() -> None:
     sim.check_overflow()
 
 
-def test_contact_pair_reads_weight() -> None:
+def test_contact_sensor_reads_weight() -> None:
     mjm = mujoco.MjModel.from_xml_string(boxes_xml([(0.0, 0.0, 0.35)]))
     sim = Simulator(mjm, num_worlds=2, device="cpu", cfg=SimCfg(decimation=4))
-    pairs = [ContactPair(name="box/floor", body="box0", other="floor")]
-    view = ContactSensorView(attach_reducer(sim, contact_pair_slots(mjm, pairs)), pairs)
-    assert view.names == ("box/floor",)
+    cfg = ContactSensorCfg((ContactPair(name="box/floor", body="box0", other="floor"),))
+    view = ContactSensor("box", cfg, attach_reducer(sim, contact_sensor_slots(mjm, "box", cfg)))
+    assert view.pair_names == ("box/floor",) and view.bodies == ("box0",)
     assert torch.all(view.force_magnitude() == 0.0)  # before the first step
     for _ in range(5):  # 0.1 s: 0.05 m of the 0.25 m fall
         sim.step()
@@ -191,15 +196,18 @@ def test_contact_pair_reads_weight() -> None:
     assert torch.allclose(fz, torch.full_like(fz, -MASS * G), rtol=0.05), fz
 
 
-def test_contact_pair_of_unknown_body_or_slot_raises() -> None:
+def test_contact_sensor_of_unknown_body_or_slot_raises() -> None:
     mjm = mujoco.MjModel.from_xml_string(boxes_xml([(0.0, 0.0, 0.5)]))
     sim = Simulator(mjm, num_worlds=2, device="cpu", cfg=SimCfg(decimation=4))
+    unknown = ContactSensorCfg((ContactPair("nope", "no_such_body", "floor"),))
     with pytest.raises(ContactMimicError, match="not in the scene"):
-        contact_pair_slots(mjm, [ContactPair("nope", "no_such_body", "floor")])
-    pairs = [ContactPair(name="box/floor", body="box0", other="floor")]
-    forces = attach_reducer(sim, contact_pair_slots(mjm, pairs))
+        contact_sensor_slots(mjm, "box", unknown)
+    cfg = ContactSensorCfg((ContactPair(name="box/floor", body="box0", other="floor"),))
+    forces = attach_reducer(sim, contact_sensor_slots(mjm, "box", cfg))
     with pytest.raises(ContactMimicError, match="not reduced here"):
-        ContactSensorView(forces, [ContactPair("nope", "box0", "floor")])
+        ContactSensor("box", ContactSensorCfg((ContactPair("nope", "box0", "floor"),)), forces)
+    with pytest.raises(ContactMimicError, match=r"pairs \['a'\] are named more than once"):
+        ContactSensorCfg((ContactPair("a", "box0", "floor"), ContactPair("a", "box1", "floor")))
 
 
 def test_g1_stands_under_pd_at_default_pose() -> None:

@@ -183,8 +183,9 @@ def test_contact_panel_builds_and_shows_the_command(
     server, _ = _server()
     try:
         scene = MujocoScene(server, env.mj_model, s.contact_bodies)
-        legend = part_legend_html(env.mj_model, env.cfg.object)
-        assert all(part in legend for part in env.cfg.object.part_names)
+        (table,) = env.scene.objects.values()
+        legend = part_legend_html(env.mj_model, table.cfg)
+        assert all(part in legend for part in table.part_names)
         controls = PolicyControls(server, s, legend)
         controls._cycle("pelvis")  # what a click on the pelvis button queues
         state = s.state()
