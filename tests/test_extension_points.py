@@ -131,7 +131,7 @@ def test_task_from_an_installed_package_is_listed(tmp_path: Path) -> None:
     """A distribution on the path declaring the entry-point group: cm-train --list shows
     its task (and a second one registered by a function entry)."""
     (tmp_path / "my_cm_tasks.py").write_text(
-        "from contactmimic.tasks.tracking.recipe import make_tracking_env_cfg\n"
+        "from contactmimic.tasks.tracking.config.g1.env_cfg import make_tracking_env_cfg\n"
         "from contactmimic.registry import TaskSpec, register_task\n"
         "from contactmimic.rl.runner_cfg import RunnerCfg\n"
         "register_task(TaskSpec('Track-From-Package', lambda: make_tracking_env_cfg("

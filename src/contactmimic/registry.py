@@ -7,6 +7,7 @@ import importlib
 import pkgutil
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 from contactmimic.errors import UnknownTaskError
@@ -74,19 +75,27 @@ def _load_task_modules() -> None:
     _loaded = True
     import contactmimic.tasks as pkg
 
-    # every module of every family folder (tasks/tracking/, tasks/contact/, ...) but the
-    # helpers a family names in its HELPERS (env recipes, imported when a task is built)
-    for info in pkgutil.walk_packages(pkg.__path__, prefix=f"{pkg.__name__}."):
-        parent, _, leaf = info.name.rpartition(".")
-        helpers = getattr(importlib.import_module(parent), "HELPERS", ())
-        if not leaf.startswith("_") and leaf not in helpers:
-            importlib.import_module(info.name)
+    _import_task_modules(pkg)
     from importlib.metadata import entry_points
 
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         loaded = ep.load()
         if callable(loaded) and not isinstance(loaded, type(importlib)):
             loaded()
+
+
+def _import_task_modules(pkg: ModuleType) -> None:
+    """Every module of every family folder (tasks/tracking/, tasks/contact/, ...) but the
+    helpers a package names in its HELPERS (env recipes, per-robot ``config`` packages:
+    imported when a task is built, never walked into)."""
+    helpers = getattr(pkg, "HELPERS", ())
+    for info in pkgutil.iter_modules(pkg.__path__, prefix=f"{pkg.__name__}."):
+        leaf = info.name.rpartition(".")[2]
+        if leaf.startswith("_") or leaf in helpers:
+            continue
+        module = importlib.import_module(info.name)
+        if info.ispkg:
+            _import_task_modules(module)
 
 
 def list_tasks() -> list[TaskSpec]:

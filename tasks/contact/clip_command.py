@@ -24,7 +24,11 @@ from contactmimic.motion.targets import parse_target_pairs
 from contactmimic.objects.parts import qualified_part_names
 from contactmimic.objects.serialize import scene_objects_from_metadata
 from contactmimic.robots.g1 import constants as g1
-from contactmimic.tasks.contact.recipe import MotionSettings, Variant, make_contact_env_cfg
+from contactmimic.tasks.contact.config.g1.env_cfg import (
+    MotionSettings,
+    Variant,
+    make_contact_env_cfg,
+)
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv

@@ -1,7 +1,7 @@
 """One policy for several motions: ``Contact-Multi`` (``cm-train --task Contact-Multi --clips
 A.npz B.npz ... [--mix-contact-groups A:B --mix-contact-prob 0.3]``) and the registered
 set ``Chair-Motions`` (Sit-And-Squat, Lean-Backrest-I and Step-Foot-Chair in one policy).
-The recipe is ``multi_recipe.py``; docs/tasks.md describes what the policy sees."""
+The recipe is ``config/g1/multi_env_cfg.py``; docs/tasks.md describes what the policy sees."""
 
 from __future__ import annotations
 
@@ -23,13 +23,13 @@ CHAIR_MOTIONS: tuple[MotionSettings, ...] = (SIT_AND_SQUAT, LEAN_BACKREST_I, STE
 
 
 def _clips_env_cfg(**options: Any) -> EnvCfg:
-    from contactmimic.tasks.contact.multi_recipe import make_contact_multi_env_cfg
+    from contactmimic.tasks.contact.config.g1.multi_env_cfg import make_contact_multi_env_cfg
 
     return make_contact_multi_env_cfg(**options)
 
 
 def _set_env_cfg(motions: tuple[MotionSettings, ...]) -> EnvCfg:
-    from contactmimic.tasks.contact.multi_recipe import make_multi_contact_env_cfg
+    from contactmimic.tasks.contact.config.g1.multi_env_cfg import make_multi_contact_env_cfg
 
     return make_multi_contact_env_cfg(motions)
 

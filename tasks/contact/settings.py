@@ -1,6 +1,6 @@
 """What a contact motion module needs to register its tasks, without the simulator: the
 per-motion settings, the three variants and ``register_contact_motion``. The env config is
-built by ``recipe.py`` when a task is made, so ``cm-train --list`` and argument errors
+built by ``config/g1/env_cfg.py`` when a task is made, so ``cm-train --list`` and argument errors
 answer before torch, warp and MuJoCo are imported."""
 
 from __future__ import annotations
@@ -49,8 +49,8 @@ VARIANTS: dict[str, tuple[Variant, str]] = {
 
 
 def contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg:
-    """``recipe.make_contact_env_cfg``, imported when a task is built."""
-    from contactmimic.tasks.contact.recipe import make_contact_env_cfg
+    """``config/g1/env_cfg.make_contact_env_cfg``, imported when a task is built."""
+    from contactmimic.tasks.contact.config.g1.env_cfg import make_contact_env_cfg
 
     return make_contact_env_cfg(m, variant)
 

@@ -15,7 +15,7 @@ CLIP = "data/humoto_clips/stand_squat.npz"
 
 def _env_cfg() -> EnvCfg:
     # the recipe (and with it the simulator) is imported when the task is built
-    from contactmimic.tasks.tracking.recipe import make_tracking_env_cfg
+    from contactmimic.tasks.tracking.config.g1.env_cfg import make_tracking_env_cfg
 
     return make_tracking_env_cfg(CLIP, episode_length_s=10.0)
 

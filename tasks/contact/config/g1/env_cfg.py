@@ -25,7 +25,7 @@ from contactmimic.tasks.contact.settings import (  # noqa: F401  (the recipe's n
     far_clips,
     register_contact_motion,
 )
-from contactmimic.tasks.tracking.recipe import (
+from contactmimic.tasks.tracking.config.g1.env_cfg import (
     CMD,
     critic_terms,
     floor_contact_pairs,

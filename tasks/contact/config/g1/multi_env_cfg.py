@@ -23,8 +23,12 @@ from contactmimic.mdp.multi_motion_cfg import MotionEntry, MotionSampling
 from contactmimic.mdp.multi_motion_command import MultiMotionCommandCfg
 from contactmimic.motion.clip import load_clip_metadata
 from contactmimic.objects.serialize import scene_objects_from_metadata
-from contactmimic.tasks.contact.recipe import MotionSettings, Variant, make_contact_env_cfg
-from contactmimic.tasks.tracking.recipe import CMD
+from contactmimic.tasks.contact.config.g1.env_cfg import (
+    MotionSettings,
+    Variant,
+    make_contact_env_cfg,
+)
+from contactmimic.tasks.tracking.config.g1.env_cfg import CMD
 
 
 def _far_paths(m: MotionSettings) -> tuple[str, ...]:
