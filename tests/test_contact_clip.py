@@ -22,6 +22,7 @@ from contactmimic.objects.serialize import object_from_dict
 from contactmimic.retarget.humoto import G1_LEG_LENGTH_M
 from contactmimic.retarget.labels import contact_distances
 from contactmimic.robots.g1 import constants as g1
+from contactmimic.robots.g1 import robot_cfg
 from contactmimic.sim.scene import SceneCfg, compile_scene
 
 REPO = Path(__file__).resolve().parents[1]
@@ -68,7 +69,7 @@ def _qpos(clip: MotionClip, m: mujoco.MjModel) -> np.ndarray:
 def _robot_object_distance(clip: MotionClip, obj_dict: dict) -> np.ndarray:
     """(T,) smallest signed distance between any robot collision geom and any object geom."""
     obj = object_from_dict(obj_dict)
-    m = compile_scene(SceneCfg(editors=(object_editor(obj),)))
+    m = compile_scene(SceneCfg(robot=robot_cfg(), editors=(object_editor(obj),)))
     d = mujoco.MjData(m)
     robot = {m.body(b).id for b in clip.body_names}
     rgeoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] in robot and m.geom_contype[g]]
@@ -133,7 +134,7 @@ def test_labels_where_the_hand_touches_the_top(imported: Path) -> None:
     label is on exactly where the hand's geometry is within 1 cm of the top."""
     clip = load_clip(imported)
     obj = object_from_dict(clip.metadata["object"])
-    m = compile_scene(SceneCfg(editors=(object_editor(obj),)))
+    m = compile_scene(SceneCfg(robot=robot_cfg(), editors=(object_editor(obj),)))
     dist = contact_distances(m, _qpos(clip, m), obj, distmax=1.0)
     hand = g1.CONTACT_BODIES.index("right_wrist_yaw_link")
     top = obj.part_names.index("top")
@@ -154,7 +155,7 @@ def test_far_variants_keep_their_inflation(imported: Path, name: str, inflation:
     assert far.metadata["variant"] == "inflated"
     assert far.metadata["inflation_m"] == pytest.approx(inflation)
     obj = object_from_dict(far.metadata["object"])  # the original geometry
-    m = compile_scene(SceneCfg(editors=(object_editor(obj),)))
+    m = compile_scene(SceneCfg(robot=robot_cfg(), editors=(object_editor(obj),)))
     dist = contact_distances(m, _qpos(far, m), obj, distmax=1.0)
     hand = g1.CONTACT_BODIES.index("right_wrist_yaw_link")
     assert dist[:, hand, obj.part_names.index("top")].min() >= inflation
@@ -324,7 +325,7 @@ def test_contact_clip_options_are_checked() -> None:
 
 def test_target_option_replaces_the_clip_target(imported: Path) -> None:
     from contactmimic.errors import ContactMimicError
-    from contactmimic.tasks.contact.clip_command import make_contact_clip_env_cfg
+    from contactmimic.tasks.contact.config.g1.clip_env_cfg import make_contact_clip_env_cfg
 
     cfg = make_contact_clip_env_cfg(str(imported), target="left_wrist_yaw:post,pelvis:post",
                                     mode="tp_fp")
@@ -343,7 +344,7 @@ def test_target_option_reaches_the_command(imported: Path) -> None:
     import torch
 
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
-    from contactmimic.tasks.contact.clip_command import make_contact_clip_env_cfg
+    from contactmimic.tasks.contact.config.g1.clip_env_cfg import make_contact_clip_env_cfg
 
     cfg = make_contact_clip_env_cfg(str(imported), target="left_wrist_yaw:post")
     env = ManagerBasedRLEnv(cfg, num_envs=1, device="cpu")

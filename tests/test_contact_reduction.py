@@ -22,7 +22,7 @@ from contactmimic.sim.contact_sensors import (
     contact_sensor_force,
 )
 from contactmimic.sim.object_contacts import object_contact_pairs, object_slot_name
-from contactmimic.sim.scene import robot_model
+from contactmimic.sim.robot import robot_model
 from contactmimic.sim.simulator import SimCfg, Simulator
 
 PELVIS, SEAT = 0, 0  # CONTACT_BODIES[0] is the pelvis; the chair's first part is the seat
@@ -32,7 +32,7 @@ ATOL = 1e-3  # N: the same contacts summed in another order
 
 def object_sensor_pairs(cfg: EnvCfg) -> tuple[ContactPair, ...]:
     assert cfg.object is not None
-    return object_contact_pairs(robot_model(), cfg.object, cfg.robot.contact_bodies,
+    return object_contact_pairs(robot_model(cfg.robot), cfg.object, cfg.robot.contact_bodies,
                                 cfg.robot.contact_geoms)
 
 

@@ -161,6 +161,29 @@ def test_onnx_runtime_actions_equal_the_torch_policy(contact_env: ManagerBasedRL
     np.testing.assert_allclose(got, want, atol=1e-4, rtol=1e-5)
 
 
+def test_the_contract_carries_the_robot_cfg_s_gains(contact_env: ManagerBasedRLEnv) -> None:
+    """kp, kd and effort are the env's RobotCfg numbers (the G1's constants, bit for bit,
+    through the JSON and the deploy side's parsing), the MJCF's servos agree with them, and
+    the action scale is the action term's."""
+    from contactmimic.robots.g1 import constants as g1
+    from contactmimic.sim.robot import GAIN_RTOL
+
+    robot = contact_env.cfg.robot
+    contract = parse_contract(deploy_metadata(contact_env, CONTACT_TASK))
+    for got, cfg_values, constant in ((contract.kp, robot.kp, g1.KP),
+                                      (contract.kd, robot.kd, g1.KD),
+                                      (contract.effort, robot.effort, g1.EFFORT)):
+        assert cfg_values == constant
+        np.testing.assert_array_equal(got, np.array(constant))
+    m, act = contact_env.mj_model, contact_env.robot.actuator_idx.numpy()
+    np.testing.assert_allclose(m.actuator_gainprm[act, 0], contract.kp, rtol=GAIN_RTOL, atol=0)
+    np.testing.assert_allclose(-m.actuator_biasprm[act, 2], contract.kd, rtol=GAIN_RTOL, atol=0)
+    np.testing.assert_array_equal(m.actuator_forcerange[act, 1], contract.effort)
+    scale = contact_env.action_manager.terms["joint_pos"].scale
+    np.testing.assert_array_equal(contract.action_scale, scale.numpy().astype(np.float64))
+    np.testing.assert_allclose(contract.action_scale, robot.action_scale, rtol=1e-6)
+
+
 def test_a_missing_or_unknown_field_is_named(contact_env: ManagerBasedRLEnv) -> None:
     meta = deploy_metadata(contact_env, CONTACT_TASK)
     parse_contract(meta)

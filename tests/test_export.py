@@ -38,6 +38,9 @@ def test_onnx_actions_match_the_torch_policy(tracking_env: ManagerBasedRLEnv,
     np.testing.assert_allclose(got, expected, rtol=1e-4, atol=1e-5)
     meta = {p.key: p.value for p in onnx.load(str(path)).metadata_props}
     assert len(json.loads(meta["action_scale"])) == 29 and meta["task"] == TASK
+    robot = tracking_env.cfg.robot
+    for key, values in (("kp", robot.kp), ("kd", robot.kd), ("effort", robot.effort)):
+        assert json.loads(meta[key]) == list(values)  # the RobotCfg's doubles, bit for bit
 
 
 def test_the_rsl_rl_floor_has_the_export_call_we_make() -> None:

@@ -627,6 +627,7 @@ def test_a_mirror_symmetric_sequence_retargets_symmetrically(tmp_path: Path) -> 
     from contactmimic.retarget.ik import retarget
     from contactmimic.retarget.ik_config import RetargetCfg
     from contactmimic.robots.g1 import constants as g1
+    from contactmimic.robots.g1 import robot_cfg
     from contactmimic.sim.scene import SceneCfg, compile_scene
 
     glb = tmp_path / "mirror.glb"
@@ -634,7 +635,8 @@ def test_a_mirror_symmetric_sequence_retargets_symmetrically(tmp_path: Path) -> 
     kp = humoto.mixamo_keypoints(humoto.read_glb(glb), FPS,
                                  scale_to_robot=humoto.G1_LEG_LENGTH_M).resampled(50.0)
     names = [n for n in kp.names if n in RetargetCfg().keypoint_frames]
-    res = retarget(kp.to_track(names=names, frames=3), compile_scene(SceneCfg()), RetargetCfg())
+    res = retarget(kp.to_track(names=names, frames=3), compile_scene(SceneCfg(robot=robot_cfg())),
+                   RetargetCfg())
     q = res.qpos[:, 7:]
     joints = list(g1.JOINT_NAMES)
     for name in joints:

@@ -24,6 +24,7 @@ from contactmimic.retarget.labels import (
     reference_contact_report,
 )
 from contactmimic.robots.g1 import constants as g1
+from contactmimic.robots.g1 import robot_cfg
 from contactmimic.sim.scene import SceneCfg, compile_scene
 
 SEAT_TOP = 0.45
@@ -39,12 +40,12 @@ FREE_CHAIR = make_chair(fixed=False)
 
 @pytest.fixture(scope="module")
 def fixed_model() -> mujoco.MjModel:
-    return compile_scene(SceneCfg(editors=(object_editor(CHAIR),)))
+    return compile_scene(SceneCfg(robot=robot_cfg(), editors=(object_editor(CHAIR),)))
 
 
 @pytest.fixture(scope="module")
 def free_model() -> mujoco.MjModel:
-    return compile_scene(SceneCfg(editors=(object_editor(FREE_CHAIR),)))
+    return compile_scene(SceneCfg(robot=robot_cfg(), editors=(object_editor(FREE_CHAIR),)))
 
 
 def robot_qpos(x: float, z: float) -> np.ndarray:

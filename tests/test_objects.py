@@ -31,6 +31,7 @@ from contactmimic.objects import (
     part_surface_distance,
     quat_rotate_inverse,
 )
+from contactmimic.robots.g1 import robot_cfg
 from contactmimic.sim.scene import SceneCfg, compile_scene
 
 PROBE_R = 1e-3  # radius of the probe sphere standing in for a point
@@ -97,7 +98,7 @@ def probe_editor(spec: mujoco.MjSpec) -> None:
 @pytest.mark.parametrize("kind", sorted(OBJECT_MAKERS))
 def test_each_object_compiles_with_the_g1(kind: str) -> None:
     obj = OBJECT_MAKERS[kind]()
-    mjm = compile_scene(SceneCfg(editors=(object_editor(obj),)))
+    mjm = compile_scene(SceneCfg(robot=robot_cfg(), editors=(object_editor(obj),)))
     assert mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_BODY, "pelvis") >= 0
     bid = object_body_id(mjm, obj)
     assert mjm.body_parentid[bid] == 0
@@ -158,16 +159,18 @@ def test_all_objects_in_one_scene_and_unique_names() -> None:
         make_whiteboard(pos=(0.0, 2.0, 0.0)),
         make_box(pos=(-1.0, 0.0, 0.15)),
     )
-    mjm = compile_scene(SceneCfg(editors=tuple(object_editor(o) for o in objs)))
+    mjm = compile_scene(SceneCfg(robot=robot_cfg(), editors=tuple(object_editor(o) for o in objs)))
     assert mjm.nmocap == 3
     with pytest.raises(ContactMimicError, match="unique name"):
-        compile_scene(SceneCfg(editors=(object_editor(objs[0]), object_editor(objs[0]))))
+        compile_scene(SceneCfg(robot=robot_cfg(),
+                               editors=(object_editor(objs[0]), object_editor(objs[0]))))
 
 
 def test_fixed_objects_are_static_and_free_box_rests_on_floor() -> None:
     chair = make_chair(pos=(-1.5, 0.0, 0.0))
     box = make_box(pos=(2.0, 0.0, 0.6), quat=yaw_quat(0.4))
-    mjm = compile_scene(SceneCfg(editors=(object_editor(chair), object_editor(box))))
+    mjm = compile_scene(SceneCfg(robot=robot_cfg(),
+                                 editors=(object_editor(chair), object_editor(box))))
     data = mujoco.MjData(mjm)
     adr = object_qpos_adr(mjm, box)
     chair_geoms = set(geom_part_map(mjm, chair))
@@ -220,8 +223,8 @@ def test_inflated_part_grows_by_delta() -> None:
         geo1.geom_distance(pts, pos, quat), geo0.geom_distance(pts, pos, quat) - delta
     )
     # and MuJoCo sees the same clearance change at a point above the seat
-    mjm0 = compile_scene(SceneCfg(editors=(object_editor(chair), probe_editor)))
-    mjm1 = compile_scene(SceneCfg(editors=(object_editor(fat), probe_editor)))
+    mjm0 = compile_scene(SceneCfg(robot=robot_cfg(), editors=(object_editor(chair), probe_editor)))
+    mjm1 = compile_scene(SceneCfg(robot=robot_cfg(), editors=(object_editor(fat), probe_editor)))
     gaps = []
     for mjm in (mjm0, mjm1):
         data = mujoco.MjData(mjm)
@@ -241,7 +244,7 @@ def test_analytic_distance_matches_mj_geom_distance(kind: str) -> None:
     # a random yaw (fixed objects) or a random full rotation (free box, mixed) and offset
     quat = random_quat(rng) if kind in ("box", "mixed") else yaw_quat(float(rng.uniform(-3, 3)))
     obj = base.with_pose((0.3, -0.2, base.pos[2]), quat)
-    mjm = compile_scene(SceneCfg(editors=(object_editor(obj), probe_editor)))
+    mjm = compile_scene(SceneCfg(robot=robot_cfg(), editors=(object_editor(obj), probe_editor)))
     data = mujoco.MjData(mjm)
     probe = mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_GEOM, "probe")
     probe_mocap = int(mjm.body_mocapid[mjm.geom_bodyid[probe]])
@@ -307,7 +310,7 @@ def test_bad_configs_raise_clear_errors() -> None:
     with pytest.raises(ContactMimicError, match="mass"):
         make_box(mass=0.0)
     with pytest.raises(ContactMimicError, match="not in the model"):
-        object_body_id(compile_scene(SceneCfg()), make_box())
+        object_body_id(compile_scene(SceneCfg(robot=robot_cfg())), make_box())
 
 
 def test_an_object_kind_from_outside_is_registered_and_compiles(tmp_path: Path) -> None:
@@ -331,7 +334,7 @@ def test_an_object_kind_from_outside_is_registered_and_compiles(tmp_path: Path) 
     try:
         register_object("stool", make_stool)  # the same maker again: no-op
         stool = object_maker("stool")()
-        m = compile_scene(SceneCfg(editors=[object_editor(stool)]))
+        m = compile_scene(SceneCfg(robot=robot_cfg(), editors=[object_editor(stool)]))
         assert m.geom("stool/seat/0").size[0] == pytest.approx(0.18)
         with pytest.raises(ContactMimicError, match="'chair' is registered already"):
             register_object("chair", make_stool)

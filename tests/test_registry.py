@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import pytest
 
 from contactmimic.envs.env_cfg import EnvCfg
@@ -30,6 +33,18 @@ def test_list_tasks_includes_stand_squat() -> None:
     assert "Track-Stand-Squat" in names
     assert names == sorted(names)
     assert all(isinstance(t, TaskSpec) and t.description for t in tasks)
+
+
+def test_listing_imports_no_recipe_and_no_simulator() -> None:
+    """The per-robot ``config`` packages (a family's HELPERS) are not walked into: listing
+    the tasks imports no recipe, no torch and no MuJoCo."""
+    code = ("import sys; from contactmimic.registry import list_tasks; n = len(list_tasks()); "
+            "print(n, sorted(m for m in sys.modules if '.config' in m or m in "
+            "('torch', 'mujoco', 'warp')))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, check=True)
+    count, loaded = proc.stdout.split(" ", 1)
+    assert int(count) > 30 and loaded.strip() == "[]", proc.stdout
 
 
 def test_task_builds_configs() -> None:

@@ -24,6 +24,7 @@ from contactmimic.retarget.ik import (
     retarget,
 )
 from contactmimic.robots.g1 import constants as g1
+from contactmimic.robots.g1 import robot_cfg
 from contactmimic.sim.scene import SceneCfg, compile_scene
 
 FPS = 50.0
@@ -49,7 +50,7 @@ def _box_editor(
 
 @pytest.fixture(scope="module")
 def model() -> mujoco.MjModel:
-    return compile_scene(SceneCfg())
+    return compile_scene(SceneCfg(robot=robot_cfg()))
 
 
 def _stand(model: mujoco.MjModel) -> np.ndarray:
@@ -116,14 +117,14 @@ def test_box_obstacle_keeps_the_hand_outside() -> None:
     """The left-hand target moves into the middle of a box: with collision avoidance the
     hand geom stops at the surface (penetration < 1 cm, distance < 2 cm); without it the
     hand goes in."""
-    m0 = compile_scene(SceneCfg())
+    m0 = compile_scene(SceneCfg(robot=robot_cfg()))
     data = mujoco.MjData(m0)
     data.qpos[:] = _stand(m0)
     mujoco.mj_kinematics(m0, data)
     palm = data.site("left_palm").xpos.copy()
     wrist = data.body("left_wrist_yaw_link").xpos.copy()
     centre = palm + np.array([0.25, 0.0, 0.0])  # near face 15 cm in front of the palm
-    model = compile_scene(SceneCfg(editors=[_box_editor("crate", centre, 0.1)]))
+    model = compile_scene(SceneCfg(robot=robot_cfg(), editors=[_box_editor("crate", centre, 0.1)]))
 
     T = 6
     track = keypoints_from_qpos(model, np.tile(_stand(model), (T, 1)), FPS)
@@ -165,7 +166,7 @@ def test_a_pressed_pair_rests_press_depth_into_the_obstacle() -> None:
     from contactmimic.objects.mjcf import object_editor, pressed_twin_editor
     from contactmimic.objects.parts import ObjectCfg, PrimitiveGeom
 
-    m0 = compile_scene(SceneCfg())
+    m0 = compile_scene(SceneCfg(robot=robot_cfg()))
     data = mujoco.MjData(m0)
     data.qpos[:] = _stand(m0)
     mujoco.mj_kinematics(m0, data)
@@ -174,7 +175,7 @@ def test_a_pressed_pair_rests_press_depth_into_the_obstacle() -> None:
     mid = 0.5 * (hands["left"][0] + hands["right"][0])
     crate = ObjectCfg(name="crate", kind="box", pos=tuple(mid + np.array([0.3, 0.0, 0.0])),
                       parts={"surface": (PrimitiveGeom("box", (0.15, 0.4, 0.1)),)})
-    model = compile_scene(SceneCfg(editors=[object_editor(crate),
+    model = compile_scene(SceneCfg(robot=robot_cfg(), editors=[object_editor(crate),
                                             pressed_twin_editor(crate, ["surface"], 0.003)]))
     T = 6
     track = keypoints_from_qpos(model, np.tile(_stand(model), (T, 1)), FPS)
@@ -283,7 +284,8 @@ def test_qpos_to_clip_passes_load_clip(tmp_path: Path) -> None:
     """Solved qpos of a scene with a free object -> MotionClip -> save -> load_clip: valid v1,
     the 30 robot bodies only (object excluded), body poses = FK, object pose from FK."""
     centre = np.array([0.6, 0.4, 0.1])
-    model = compile_scene(SceneCfg(editors=[_box_editor("crate", centre, 0.1, mocap=False)]))
+    model = compile_scene(SceneCfg(robot=robot_cfg(),
+                                   editors=[_box_editor("crate", centre, 0.1, mocap=False)]))
     assert model.nq == 36 + 7
     T = 5
     qpos = np.tile(model.key_qpos[0], (T, 1))

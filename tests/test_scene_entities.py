@@ -15,6 +15,7 @@ from contactmimic.objects.library import make_box, make_table
 from contactmimic.objects.parts import qualified_part_names
 from contactmimic.objects.serialize import scene_objects_from_metadata, scene_objects_metadata
 from contactmimic.registry import get_task
+from contactmimic.robots.g1 import robot_cfg
 from contactmimic.sim.scene import SceneCfg, compile_scene
 
 TASK = "Pick-Box-From-Table"
@@ -92,7 +93,7 @@ def test_scene_objects_are_keyed_by_name() -> None:
     box = make_box()
     with pytest.raises(ContactMimicError, match=r"SceneCfg.objects\['crate'\] is the object named "
                        r"'box'; key each object by its name"):
-        compile_scene(SceneCfg(objects={"crate": box}))
+        compile_scene(SceneCfg(robot=robot_cfg(), objects={"crate": box}))
 
 
 def test_clip_metadata_round_trips_the_scene() -> None:

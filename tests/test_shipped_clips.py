@@ -20,6 +20,7 @@ from contactmimic.objects.serialize import object_from_dict, scene_objects_from_
 from contactmimic.retarget.motions import MOTIONS
 from contactmimic.retarget.pipeline import far_key
 from contactmimic.robots.g1 import constants as g1
+from contactmimic.robots.g1 import robot_cfg
 from contactmimic.sim.scene import SceneCfg, compile_scene
 
 CLIPS = Path(__file__).resolve().parents[1] / "data" / "humoto_clips"
@@ -42,7 +43,7 @@ def min_robot_object_distance(clip: MotionClip, stride: int = 5) -> float:
     """The smallest robot-object distance over the clip, against every object of its scene."""
     obj = object_from_dict(clip.metadata["object"])
     objects = scene_objects_from_metadata(clip.metadata)
-    m = compile_scene(SceneCfg(editors=tuple(object_editor(o) for o in objects)))
+    m = compile_scene(SceneCfg(robot=robot_cfg(), editors=tuple(object_editor(o) for o in objects)))
     d = mujoco.MjData(m)
     robot = [g for g in range(m.ngeom) if m.geom_group[g] == g1.COLLISION_GROUP]
     objg = [g for g in range(m.ngeom)

@@ -3,15 +3,19 @@ device): small box scenes built from raw MJCF, and the G1 scene under PD."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import mujoco
+import numpy as np
 import pytest
 import torch
 
 from contactmimic.errors import ContactMimicError, SimulationBufferOverflowError
 from contactmimic.robots.g1 import constants as g1
+from contactmimic.robots.g1 import robot_cfg
 from contactmimic.sim.contact_reduction import attach_reducer
 from contactmimic.sim.contact_sensors import ContactPair, ContactSensorView, contact_pair_slots
-from contactmimic.sim.robot import RobotView
+from contactmimic.sim.robot import GAIN_RTOL, RobotView, check_robot_gains, robot_model
 from contactmimic.sim.scene import SceneCfg, compile_scene
 from contactmimic.sim.simulator import SimCfg, Simulator
 
@@ -202,11 +206,49 @@ def test_contact_pair_of_unknown_body_or_slot_raises() -> None:
         ContactSensorView(forces, [ContactPair("nope", "box0", "floor")])
 
 
+def test_a_scene_without_robot_is_one_clear_line() -> None:
+    with pytest.raises(ContactMimicError, match=r"^the scene has no robot; set SceneCfg.robot "
+                       r"\(e.g. contactmimic.robots.g1.robot_cfg\(\)\)$"):
+        compile_scene(SceneCfg())
+
+
+def test_robot_gains_are_checked_against_the_compiled_mjcf() -> None:
+    """The G1's RobotCfg gains are the constants' doubles: none is the MJCF's 9-digit number
+    bit for bit, all agree within GAIN_RTOL; a cfg gain off by 1 % is one line naming the
+    joint, the MJCF's value and the cfg's."""
+    robot = robot_cfg()
+    m = compile_scene(SceneCfg(robot=robot))  # checks the gains
+    act = [m.actuator(j).id for j in robot.joint_names]
+    kp, kd = m.actuator_gainprm[act, 0], -m.actuator_biasprm[act, 2]
+    assert not np.any(kp == np.array(robot.kp)) and not np.any(kd == np.array(robot.kd))
+    np.testing.assert_allclose(kp, robot.kp, rtol=GAIN_RTOL, atol=0)
+    np.testing.assert_allclose(kd, robot.kd, rtol=GAIN_RTOL, atol=0)
+    check_robot_gains(m, robot)
+    knee = robot.joint_names.index("left_knee_joint")
+    for field, values in (("kp", robot.kp), ("kd", robot.kd), ("effort", robot.effort)):
+        bad = list(values)
+        bad[knee] *= 1.01
+        with pytest.raises(ContactMimicError) as err:
+            check_robot_gains(m, dataclasses.replace(robot, **{field: tuple(bad)}))
+        msg = str(err.value)
+        assert "\n" not in msg and msg.startswith("joint 'left_knee_joint': the MJCF ")
+        assert f"gives {field} " in msg and f"RobotCfg.{field} {bad[knee]!r}" in msg
+    with pytest.raises(ContactMimicError, match=r"RobotCfg.kp has 28 values for 29 joints"):
+        dataclasses.replace(robot, kp=robot.kp[:-1])
+
+
+def test_robot_model_is_the_robot_s_mjcf_compiled_once() -> None:
+    robot = robot_cfg()
+    m = robot_model(robot)
+    assert robot_model(robot_cfg()) is m
+    assert m.njnt == 1 + len(robot.joint_names) and m.body(robot.anchor_body).id > 0
+
+
 def test_g1_stands_under_pd_at_default_pose() -> None:
     """Position servos at the default pose hold the stand keyframe for 0.75 s, and the
     batched mujoco-warp worlds follow C MuJoCo. (Pure PD at these gains tips forward at
     ~1.1 s, see the xfail in test_g1_model.py, so 2 s would test the gains, not the sim.)"""
-    mjm = compile_scene(SceneCfg())
+    mjm = compile_scene(SceneCfg(robot=robot_cfg()))
     sim = Simulator(mjm, num_worlds=2, device="cpu", cfg=SimCfg(decimation=4))
     robot = RobotView(sim, g1.JOINT_NAMES, "pelvis")
     # starts from the "stand" keyframe

@@ -42,10 +42,11 @@ def test_first_frame_shows_the_robot_in_front_of_the_board(whiteboard_env) -> No
 
 def test_video_frames_show_a_sky_over_the_horizon() -> None:
     """The top fifth of a frame from the video camera is sky, not black."""
+    from contactmimic.robots.g1 import robot_cfg
     from contactmimic.sim.scene import SceneCfg, build_scene_spec
     from contactmimic.utils.render import open_renderer, tracking_camera
 
-    model = build_scene_spec(SceneCfg()).compile()
+    model = build_scene_spec(SceneCfg(robot=robot_cfg())).compile()
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     renderer = open_renderer(model, 240, 320)

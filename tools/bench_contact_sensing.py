@@ -48,9 +48,9 @@ def main() -> None:
     pairs = tuple(cfg.contact_pairs)
     if cfg.object is not None:
         from contactmimic.sim.object_contacts import object_contact_pairs
-        from contactmimic.sim.scene import robot_model
+        from contactmimic.sim.robot import robot_model
 
-        pairs += object_contact_pairs(robot_model(), cfg.object, cfg.robot.contact_bodies,
+        pairs += object_contact_pairs(robot_model(cfg.robot), cfg.object, cfg.robot.contact_bodies,
                                       cfg.robot.contact_geoms)
     result: dict[str, object] = {
         "date": datetime.date.today().isoformat(),

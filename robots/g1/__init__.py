@@ -7,12 +7,22 @@ from contactmimic.sim.robot import RobotCfg
 
 
 def robot_cfg() -> RobotCfg:
-    """The G1 as the env sees it: its 29 joints, default pose, root and contact bodies."""
+    """The G1 as the env sees it: its MJCF, 29 joints, default pose, PD gains, action scale,
+    anchor and tracked bodies, contact bodies and the bodies the recipes name."""
     return RobotCfg(
+        mjcf=constants.MJCF_PATH,
         joint_names=constants.JOINT_NAMES,
         root_body="pelvis",
         default_joint_pos=constants.DEFAULT_JOINT_POS,
         default_root_height=constants.DEFAULT_ROOT_HEIGHT,
+        kp=constants.KP,
+        kd=constants.KD,
+        effort=constants.EFFORT,
+        action_scale=constants.ACTION_SCALE,
+        anchor_body=constants.ANCHOR_BODY,
+        tracked_bodies=constants.TRACKED_BODIES,
         contact_bodies=constants.CONTACT_BODIES,
         contact_geoms=constants.CONTACT_GEOMS,
+        end_effector_bodies=constants.END_EFFECTOR_BODIES,
+        undesired_contact_exempt=constants.UNDESIRED_CONTACT_EXEMPT,
     )

@@ -1,57 +1,33 @@
-"""The generic contact task: ContactMimic on any labelled clip with its object (e.g. one made
-by ``tools/import_humoto.py``), with the settings read from the clip's metadata and the
-command line (``cm-train --task Contact-Clip --clip my.npz [--target ...] [--mode ...]``).
+"""The generic contact task's clip and command: ContactMimic on any labelled clip with its
+object (e.g. one made by ``tools/import_humoto.py``), with the settings read from the clip's
+metadata and the command line (``cm-train --task Contact-Clip --clip my.npz [--target ...]
+[--mode ...]``; the env recipe per robot is ``config/<robot>/clip_env_cfg.py``).
 
 A clip is checked before anything is built: every missing piece is one error line naming it
 and the command that makes a complete clip."""
 
 from __future__ import annotations
 
-import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any
 
 import torch
 
-from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.errors import ClipFormatError, ContactMimicError
 from contactmimic.mdp.contact_command import ContactMotionCommand, ContactMotionCommandCfg
 from contactmimic.mdp.motion_command import resolve_clip_path
 from contactmimic.motion.clip import MotionClip, load_clip
 from contactmimic.motion.far_variants import far_variant_paths
-from contactmimic.motion.targets import parse_target_pairs
 from contactmimic.objects.parts import qualified_part_names
 from contactmimic.objects.serialize import scene_objects_from_metadata
-from contactmimic.robots.g1 import constants as g1
-from contactmimic.tasks.contact.config.g1.env_cfg import (
-    MotionSettings,
-    Variant,
-    make_contact_env_cfg,
-)
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 MODES = ("balanced", "tp_fp")
 MAKE_CLIP = "python tools/import_humoto.py SEQ.glb --part-map map.json --out {clip}"
-
-KEY_JOINTS: dict[str, str] = {
-    "pelvis": "left_hip_pitch_joint",
-    "torso_link": "waist_pitch_joint",
-    **{
-        f"{s}_{body}": f"{s}_{joint}"
-        for s in ("left", "right")
-        for body, joint in (
-            ("hip_roll_link", "hip_pitch_joint"),
-            ("knee_link", "knee_joint"),
-            ("ankle_roll_link", "knee_joint"),
-            ("shoulder_roll_link", "shoulder_pitch_joint"),
-            ("wrist_yaw_link", "shoulder_pitch_joint"),
-        )
-    },
-}
-"""The joint cm-eval reports the torque of, by the first target body (as the ten tasks)."""
 
 
 def _incomplete(path: Path, what: str) -> ClipFormatError:
@@ -61,15 +37,16 @@ def _incomplete(path: Path, what: str) -> ClipFormatError:
     )
 
 
-def check_contact_clip(path: str | Path) -> MotionClip:
-    """Load ``path`` and check that it holds what a contact task needs: contact labels, the
-    object description matching the part names, the target pairs."""
+def check_contact_clip(path: str | Path, joint_names: Sequence[str]) -> MotionClip:
+    """Load ``path`` and check that it holds what a contact task needs: the robot's
+    ``joint_names``, contact labels, the object description matching the part names, the
+    target pairs."""
     p = resolve_clip_path(path)
     if not p.is_file():
         raise ClipFormatError(
             f"--clip {path}: no such file; make the clip with `{MAKE_CLIP.format(clip=path)}`"
         )
-    clip = load_clip(p, expected_joint_names=g1.JOINT_NAMES)
+    clip = load_clip(p, expected_joint_names=joint_names)
     if clip.contact_labels is None:
         raise _incomplete(p, "has no contact_labels")
     if not clip.object_name or "object" not in clip.metadata:
@@ -92,7 +69,7 @@ def far_clip_for(clip: MotionClip, path: Path) -> tuple[str, ...] | None:
     """The far clips the env samples from: every variant of ``metadata["far_variants"]``
     (5, 7.5 and 10 cm for an import), else the shipped clips' ``<stem>_far_<mm>mm.npz``
     beside the clip, else None (no far augmentation). A listed variant that is missing, or
-    one of another length or without labels, is an error."""
+    one of other joints, another length or without labels, is an error."""
     fars = far_variant_paths(path, clip.metadata)
     if not fars:
         return None
@@ -102,7 +79,7 @@ def far_clip_for(clip: MotionClip, path: Path) -> tuple[str, ...] | None:
                 f"clip {path} lists the far variant {far.name} but {far} does not exist; "
                 f"write it again with `{MAKE_CLIP.format(clip=path)}`"
             )
-        other = load_clip(far, expected_joint_names=g1.JOINT_NAMES)
+        other = load_clip(far, expected_joint_names=clip.joint_names)
         if other.num_frames != clip.num_frames or other.contact_labels is None:
             raise ClipFormatError(
                 f"far clip {far} has {other.num_frames} frames"
@@ -138,46 +115,3 @@ class ClipContactCommandCfg(ContactMotionCommandCfg):
     class_type: type[Any] = ClipContactCommand
     target_bodies: list[str] | None = None
     target_parts: list[str] | None = None
-
-
-def make_contact_clip_env_cfg(
-    clip: str | None = None,
-    target: str | None = None,
-    mode: Literal["balanced", "tp_fp"] | None = None,
-    variant: Variant = "full",
-) -> EnvCfg:
-    """The env config of ``Contact-Clip`` (``variant`` as the ten tasks' three ids)."""
-    if not clip:
-        raise ContactMimicError(
-            "Contact-Clip needs --clip CLIP.npz (a labelled clip with its object; make one with "
-            f"`{MAKE_CLIP.format(clip='data/my/NAME.npz')}`)"
-        )
-    data = check_contact_clip(clip)
-    path = resolve_clip_path(clip)
-    mode = mode or data.metadata.get("mode", "balanced")
-    if mode not in MODES:
-        raise ContactMimicError(f"--mode {mode!r}: use one of {', '.join(MODES)}")
-    bodies, parts = list(data.metadata["target_bodies"]), list(data.metadata["target_parts"])
-    if target is not None:
-        bodies, parts = parse_target_pairs(target, data.contact_body_names, data.object_part_names)
-    settings = MotionSettings(
-        name=str(data.metadata.get("name") or path.stem),
-        clip=str(path),
-        far_clip=far_clip_for(data, path),
-        mode=mode,
-        key_joint=key_joint_for(bodies),
-    )
-    cfg = make_contact_env_cfg(settings, variant)
-    motion = cfg.commands["motion"]
-    assert isinstance(motion, ContactMotionCommandCfg)  # make_contact_env_cfg's
-    fields = {f.name: getattr(motion, f.name) for f in dataclasses.fields(motion)
-              if f.name != "class_type"}
-    cfg.commands["motion"] = ClipContactCommandCfg(**fields, target_bodies=bodies,
-                                                   target_parts=parts)
-    return cfg
-
-
-def key_joint_for(target_bodies: list[str]) -> str:
-    """The key joint (cm-eval) of a target, by its first body (``KEY_JOINTS``)."""
-    return KEY_JOINTS.get(target_bodies[0], "waist_pitch_joint") if target_bodies else (
-        "waist_pitch_joint")

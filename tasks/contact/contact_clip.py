@@ -18,8 +18,9 @@ if TYPE_CHECKING:
 
 
 def _env_cfg(variant: Variant, **options: Any) -> EnvCfg:
-    """``clip_command.make_contact_clip_env_cfg``, imported when the task is built."""
-    from contactmimic.tasks.contact.clip_command import make_contact_clip_env_cfg
+    """``config/g1/clip_env_cfg.make_contact_clip_env_cfg``, imported when the task is
+    built."""
+    from contactmimic.tasks.contact.config.g1.clip_env_cfg import make_contact_clip_env_cfg
 
     return make_contact_clip_env_cfg(variant=variant, **options)
 

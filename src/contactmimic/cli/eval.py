@@ -82,7 +82,7 @@ def _evaluate_sets(loaded: Any, cmd: Any, motion: str | None, ckpt: Path,
     from contactmimic.eval.metrics import summarize
     from contactmimic.eval.probe import ProbeRecorder
     from contactmimic.eval.rollout import SETS, run_set, set_steps
-    from contactmimic.tasks.contact.clip_command import key_joint_for
+    from contactmimic.tasks.contact.config.g1.key_joints import key_joint_for
     from contactmimic.utils.progress import progress_bar
 
     spec, env, run = loaded.spec, loaded.env, loaded.run

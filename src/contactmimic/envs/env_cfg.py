@@ -16,7 +16,7 @@ from contactmimic.managers.term_cfg import (
 from contactmimic.objects.parts import ObjectCfg
 from contactmimic.sim.contact_sensors import ContactPair
 from contactmimic.sim.robot import RobotCfg
-from contactmimic.sim.scene import SceneCfg
+from contactmimic.sim.scene import NO_ROBOT, SceneCfg
 from contactmimic.sim.simulator import SimCfg
 
 __all__ = ["EnvCfg", "ManagerClassesCfg", "RobotCfg"]
@@ -73,9 +73,7 @@ class EnvCfg:
     def robot(self) -> RobotCfg:
         """The scene's robot (``scene.robot``)."""
         if self.scene.robot is None:
-            raise ContactMimicError(
-                "the env config has no robot; set EnvCfg.scene.robot (e.g. "
-                "contactmimic.robots.g1.robot_cfg())")
+            raise ContactMimicError(NO_ROBOT)
         return self.scene.robot
 
     @property

@@ -24,6 +24,7 @@ from contactmimic.retarget.ik import RetargetCfg, RetargetResult, qpos_to_clip, 
 from contactmimic.retarget.labels import contact_distances, extract_contact_labels
 from contactmimic.retarget.pipeline import CONTACT_GAP, support_check
 from contactmimic.robots.g1 import constants as g1
+from contactmimic.robots.g1 import robot_cfg
 from contactmimic.sim.scene import SceneCfg, compile_scene
 
 FAR_INFLATIONS_M: tuple[float, ...] = (0.05, 0.075, 0.10)
@@ -49,7 +50,7 @@ def _solve(track: Any, obj: ObjectCfg, poses: np.ndarray | None,
     """Retarget around the target ``obj`` (moving along ``poses`` when free) and the fixed
     ``others``, keeping the robot out of all of them."""
     objects = (obj, *others)
-    m = compile_scene(SceneCfg(editors=tuple(object_editor(o) for o in objects)))
+    m = compile_scene(SceneCfg(robot=robot_cfg(), editors=tuple(object_editor(o) for o in objects)))
     res = retarget(
         track,
         m,

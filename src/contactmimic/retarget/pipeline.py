@@ -19,6 +19,7 @@ from contactmimic.retarget.authoring import MotionScript, SketchModel, min_jerk,
 from contactmimic.retarget.ik import RetargetCfg, RetargetResult, qpos_to_clip, retarget
 from contactmimic.retarget.labels import extract_contact_labels, reference_contact_report
 from contactmimic.robots.g1 import constants as g1
+from contactmimic.robots.g1 import robot_cfg
 from contactmimic.sim.scene import SceneCfg, SpecEditor, compile_scene
 
 CONTACT_GAP = 0.001
@@ -45,7 +46,8 @@ class AuthoredClips:
 
 
 def _scene(objects: Sequence[ObjectCfg]) -> mujoco.MjModel:
-    return compile_scene(SceneCfg(editors=tuple(object_editor(o) for o in objects)))
+    return compile_scene(SceneCfg(robot=robot_cfg(),
+                                  editors=tuple(object_editor(o) for o in objects)))
 
 
 def _column(script: MotionScript, part: str) -> str:
@@ -108,7 +110,7 @@ def _solve(
     editors: tuple[SpecEditor, ...] = tuple(object_editor(o) for o in objects)
     if press:
         editors += (pressed_twin_editor(obj, script.target_parts, PRESS_DEPTH),)
-    solve_model = compile_scene(SceneCfg(editors=editors))
+    solve_model = compile_scene(SceneCfg(robot=robot_cfg(), editors=editors))
     init = sketch_q0 if poses is None else np.concatenate((sketch_q0, poses[0]))
     plant = planted_feet(track)
     res = retarget(

@@ -70,7 +70,6 @@ def _json(value: Any) -> str:
 def deploy_metadata(env: ManagerBasedRLEnv, task: str) -> dict[str, str]:
     """Every metadata field of the contract for a policy of ``env``."""
     from contactmimic.objects.mjcf import part_geom_ids
-    from contactmimic.robots.g1 import constants as g1
 
     cmd = env.command_manager.term_of("motion", MotionCommand)
     m = env.mj_model
@@ -85,9 +84,9 @@ def deploy_metadata(env: ManagerBasedRLEnv, task: str) -> dict[str, str]:
         "contract_version": CONTRACT_VERSION,
         "task": task,
         "joint_names": ",".join(env.robot.joint_names),
-        "kp": _json(list(g1.KP)),
-        "kd": _json(list(g1.KD)),
-        "effort": _json(list(g1.EFFORT)),
+        "kp": _json(list(env.cfg.robot.kp)),
+        "kd": _json(list(env.cfg.robot.kd)),
+        "effort": _json(list(env.cfg.robot.effort)),
         "action_scale": _json(
             [float(x) for x in env.action_manager.terms["joint_pos"].scale.tolist()]),
         "default_joint_pos": _json(list(env.cfg.robot.default_joint_pos)),

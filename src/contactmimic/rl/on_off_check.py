@@ -111,7 +111,7 @@ def check_key_joint(spec: TaskSpec, env: ManagerBasedRLEnv) -> str:
     """The joint whose torque the rollout records: the task's key joint, as ``cm-eval``
     chooses it (the check reports no torque, but records what ``cm-eval`` records)."""
     from contactmimic.mdp.contact_command import ContactMotionCommand
-    from contactmimic.tasks.contact.clip_command import key_joint_for
+    from contactmimic.tasks.contact.config.g1.key_joints import key_joint_for
 
     cmd = env.command_manager.term_of("motion", ContactMotionCommand)
     return str(spec.info.get("key_joint") or key_joint_for(

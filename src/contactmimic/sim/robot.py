@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,23 +18,57 @@ from contactmimic.utils.math import quat_apply_inverse
 _GRAVITY_W = (0.0, 0.0, -1.0)
 
 
-@dataclass
-class RobotCfg:
-    """A floating-base robot: its MJCF, joints, default pose and the bodies that make
-    contact; the scene's ``SceneCfg.robot``. The robot package (``robots/g1``) gives its
-    own (``robot_cfg()``)."""
+GAIN_RTOL = 1e-7
+"""Relative tolerance of ``check_robot_gains``: the MJCF writes each gain with 9 significant
+digits, so a gain parsed from it and the same gain computed in double precision differ by up
+to 5e-9 of their value (the G1: 2.1e-9 at most)."""
 
+
+@dataclass(kw_only=True)
+class RobotCfg:
+    """A floating-base robot: its MJCF, joints, default pose, PD gains and the bodies the
+    recipes name; the scene's ``SceneCfg.robot``. Each robot package gives its own
+    (``robot_cfg()``); the recipes read the robot's facts from here.
+
+    The MJCF is what the simulator runs: its position servos carry the gains. ``kp``, ``kd``
+    and ``effort`` are the same numbers for what runs outside the simulator (the deploy
+    contract) and are checked against the compiled model when a scene compiles
+    (``check_robot_gains``), not written into it: the MJCF's text holds 9 significant digits,
+    so no gain parsed from it equals the double-precision value bit for bit (the G1: 0 of 29
+    kp, 0 of 29 kd; the efforts are whole numbers and agree). Written into the spec, the
+    gains leave mujoco-warp's float32 model unchanged but change MuJoCo's float64 one (the
+    ``mujoco`` physics steps differently in its last bits), and the exported scene.xml would
+    no longer be the shipped MJCF's numbers."""
+
+    mjcf: Path
+    """The robot's MJCF (position servos, one per joint)."""
     joint_names: tuple[str, ...]
+    """The actuated joints, in action order."""
     root_body: str
+    """The body of the free joint."""
     default_joint_pos: tuple[float, ...]
     default_root_height: float
+    kp: tuple[float, ...]
+    """Per joint, the servo's stiffness (N m/rad): the MJCF's actuator ``kp``."""
+    kd: tuple[float, ...]
+    """Per joint, the servo's damping (N m s/rad): the MJCF's actuator ``kv``."""
+    effort: tuple[float, ...]
+    """Per joint, the torque limit (N m): the MJCF's actuator ``forcerange``."""
+    action_scale: tuple[float, ...]
+    """Per joint, the joint-position action's scale (rad per unit action)."""
+    anchor_body: str
+    """The body whose pose the tracking reference is anchored to."""
+    tracked_bodies: tuple[str, ...]
+    """The keypoint bodies the tracking rewards and observations follow."""
     soft_joint_limit_factor: float = 0.9
     contact_bodies: tuple[str, ...] = ()
     """The contact-capable bodies B: the rows of every (body, part) contact array."""
     contact_geoms: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     """Per contact body, the collision geoms whose contacts count as that body's."""
-    mjcf: Path | None = None
-    """The robot's MJCF; None: the default robot's (``contactmimic.robots``)."""
+    end_effector_bodies: tuple[str, ...] = ()
+    """Feet and hands: the bodies whose height ends a tracking episode."""
+    undesired_contact_exempt: tuple[str, ...] = ()
+    """Bodies with collision geometry that may touch the floor (the rest is penalised)."""
 
     def __post_init__(self) -> None:
         missing = [b for b in self.contact_bodies if not self.contact_geoms.get(b)]
@@ -40,6 +76,54 @@ class RobotCfg:
             raise ContactMimicError(
                 f"RobotCfg: contact bodies {missing} have no collision geoms; list them in "
                 "RobotCfg.contact_geoms")
+        n = len(self.joint_names)
+        for name in ("default_joint_pos", "kp", "kd", "effort", "action_scale"):
+            if len(getattr(self, name)) != n:
+                raise ContactMimicError(
+                    f"RobotCfg.{name} has {len(getattr(self, name))} values for "
+                    f"{n} joints; give one per RobotCfg.joint_names entry")
+
+
+@functools.cache
+def _compiled(mjcf: str) -> mujoco.MjModel:
+    return mujoco.MjModel.from_xml_path(mjcf)
+
+
+def robot_model(cfg: RobotCfg) -> mujoco.MjModel:
+    """The robot's MJCF alone, compiled once per file: for name and geometry lookups at
+    config time (read it, do not change it)."""
+    path = Path(cfg.mjcf)
+    if not path.is_file():
+        raise ContactMimicError(
+            f"robot model {path} not found; pass an existing MJCF path in RobotCfg.mjcf")
+    return _compiled(str(path.resolve()))
+
+
+def check_robot_gains(model: mujoco.MjModel, cfg: RobotCfg) -> None:
+    """One error line unless each joint's actuator in ``model`` is a position servo with the
+    cfg's kp, kd (relative ``GAIN_RTOL``) and effort limit."""
+    for i, joint in enumerate(cfg.joint_names):
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint)
+        act = [a for a in range(model.nu) if model.actuator_trnid[a, 0] == jid]
+        if jid < 0 or len(act) != 1:
+            raise ContactMimicError(
+                f"joint '{joint}' needs exactly one actuator in {cfg.mjcf}; add a position "
+                "servo for it")
+        a = act[0]
+        lo, hi = ((-float(model.actuator_forcerange[a, 0]), float(model.actuator_forcerange[a, 1]))
+                  if model.actuator_forcelimited[a] else (math.inf, math.inf))
+        for what, mjcf_value, cfg_value in (
+            ("kp", float(model.actuator_gainprm[a, 0]), cfg.kp[i]),
+            ("kp", -float(model.actuator_biasprm[a, 1]), cfg.kp[i]),
+            ("kd", -float(model.actuator_biasprm[a, 2]), cfg.kd[i]),
+            ("effort", hi, cfg.effort[i]),
+            ("effort", lo, cfg.effort[i]),
+        ):
+            if not math.isclose(mjcf_value, cfg_value, rel_tol=GAIN_RTOL):
+                raise ContactMimicError(
+                    f"joint '{joint}': the MJCF {cfg.mjcf} gives {what} {mjcf_value!r}, "
+                    f"RobotCfg.{what} {cfg_value!r}; rebuild the MJCF from the robot's "
+                    f"constants (tools/build_g1_mjcf.py for the G1) or fix RobotCfg.{what}")
 
 
 class RobotView:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,6 +21,10 @@ ENV_CONAFFINITY = 1
 collides with the robot's geoms (a robot's MJCF gives them contype 1, conaffinity 0, so
 the robot does not collide with itself) and with each other."""
 
+NO_ROBOT = ("the scene has no robot; set SceneCfg.robot (e.g. "
+            "contactmimic.robots.g1.robot_cfg())")
+"""The error of a scene without a robot."""
+
 SpecEditor = Callable[[mujoco.MjSpec], None]
 """A function that adds things (an object, sensors) to the scene spec in place."""
 
@@ -31,9 +34,9 @@ class SceneCfg:
     """What goes into the simulated scene: the robot, the floor, the named objects."""
 
     robot: RobotCfg | None = None
-    """The robot entity (its MJCF, joints, contact bodies; ``robots/g1::robot_cfg()``). An
-    env needs one; None compiles the default robot's MJCF (``contactmimic.robots``: the G1)
-    for tools that only need the model."""
+    """The robot entity (its MJCF, joints, gains, contact bodies; a robot package's
+    ``robot_cfg()``). Every scene needs one: None is an error when the scene is built
+    (``NO_ROBOT``)."""
     timestep: float = 0.005
     floor_friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
     solver_iterations: int = 10
@@ -45,23 +48,11 @@ class SceneCfg:
     makes each an entity (``env.scene["box"]``)."""
 
 
-@functools.cache
-def robot_model() -> mujoco.MjModel:
-    """The default robot alone (compiled once): for name and geometry lookups at config
-    time."""
-    return mujoco.MjModel.from_xml_path(str(default_robot_mjcf()))
-
-
-def default_robot_mjcf() -> Path:
-    from contactmimic.robots import default_robot_mjcf as default
-
-    return default()
-
-
 def build_scene_spec(cfg: SceneCfg) -> mujoco.MjSpec:
     """Robot + floor + light (+ editors) as an editable spec."""
-    mjcf = cfg.robot.mjcf if cfg.robot is not None else None
-    path = Path(mjcf) if mjcf is not None else default_robot_mjcf()
+    if cfg.robot is None:
+        raise ContactMimicError(NO_ROBOT)
+    path = Path(cfg.robot.mjcf)
     if not path.is_file():
         raise ContactMimicError(
             f"robot model {path} not found; pass an existing MJCF path in RobotCfg.mjcf"
@@ -120,11 +111,17 @@ def build_scene_spec(cfg: SceneCfg) -> mujoco.MjSpec:
 
 
 def compile_scene(cfg: SceneCfg) -> mujoco.MjModel:
-    """Compile the scene to a host MjModel (the source of the device model)."""
+    """Compile the scene to a host MjModel (the source of the device model), its robot's gains
+    checked against ``SceneCfg.robot`` (``sim/robot.py::check_robot_gains``)."""
+    from contactmimic.sim.robot import check_robot_gains
+
     spec = build_scene_spec(cfg)
     try:
-        return spec.compile()
+        model = spec.compile()
     except ValueError as exc:  # MuJoCo's compiler error
         raise ContactMimicError(
             f"scene failed to compile: {exc}; fix the MJCF or the editor"
         ) from exc
+    assert cfg.robot is not None  # build_scene_spec's check
+    check_robot_gains(model, cfg.robot)
+    return model

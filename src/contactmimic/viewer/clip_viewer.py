@@ -15,6 +15,7 @@ from contactmimic.motion.clip import MotionClip, load_clip
 from contactmimic.motion.far_variants import EVAL_INFLATION_M, far_clip_stem
 from contactmimic.motion.fk import clip_frame_qpos
 from contactmimic.robots.g1 import constants as g1
+from contactmimic.robots.g1 import robot_cfg as g1_robot_cfg
 from contactmimic.viewer.controls import short
 from contactmimic.viewer.policy_session import WorldState
 from contactmimic.viewer.server import DEFAULT_HOST, DEFAULT_PORT
@@ -37,7 +38,7 @@ def build_model(clip: MotionClip) -> tuple[mujoco.MjModel, Any]:
         from contactmimic.objects.mjcf import object_editor
 
         editors = (object_editor(obj),)
-    return compile_scene(SceneCfg(editors=editors)), obj
+    return compile_scene(SceneCfg(robot=g1_robot_cfg(), editors=editors)), obj
 
 
 def set_frame(m: mujoco.MjModel, d: mujoco.MjData, clip: MotionClip, t: int, obj: Any) -> None:

@@ -1,8 +1,11 @@
-"""The ContactMimic recipe: the tracking recipe plus the object, the contact command and
-its augmentations, contact observations and the contact-aware rewards (paper 3.1-3.2,
-appendix B; weights and parameters from the paper's tables)."""
+"""The ContactMimic recipe for the G1: the tracking recipe plus the objects, the contact
+command and its augmentations, contact observations and the contact-aware rewards (paper
+3.1-3.2, appendix B; weights and parameters from the paper's tables), one function per
+manager's additions."""
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.errors import ClipFormatError
@@ -16,8 +19,10 @@ from contactmimic.mdp import contact_terms, events
 from contactmimic.mdp.contact_command import ContactMotionCommandCfg
 from contactmimic.mdp.motion_command import MotionCommandCfg, resolve_clip_path
 from contactmimic.motion.clip import load_clip_metadata
+from contactmimic.objects.parts import ObjectCfg
 from contactmimic.objects.serialize import scene_objects_from_metadata
-from contactmimic.tasks.contact.settings import (  # noqa: F401  (the recipe's names, as before)
+from contactmimic.sim.robot import RobotCfg
+from contactmimic.tasks.contact.settings import (  # noqa: F401  (re-exported: the recipe's names)
     VARIANTS,
     MotionSettings,
     Variant,
@@ -34,10 +39,10 @@ from contactmimic.tasks.tracking.config.g1.env_cfg import (
 )
 
 
-def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg:
-    """``full``: ContactMimic; ``keypoint_only``: the BeyondMimic baseline (no contact obs
-    or rewards, contact clip only); ``no_aug``: contact obs and rewards, no augmentation."""
-    # Only the object description: the env loads the clip itself, once (the command).
+def clip_objects(m: MotionSettings) -> tuple[tuple[ObjectCfg, ...], ObjectCfg]:
+    """The objects the motion's clip describes and the one it moves (its first without a
+    name in the metadata). Only the object description is read: the env loads the clip
+    itself, once (the command)."""
     meta = load_clip_metadata(resolve_clip_path(m.clip))
     objects = scene_objects_from_metadata(meta)
     if not objects:
@@ -45,18 +50,16 @@ def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg
             f"clip {m.clip} describes no object; contact tasks need a clip from "
             "tools/make_clips.py")
     moving_name = (meta.get("object") or {}).get("name")
-    moving = next((o for o in objects if o.name == moving_name), objects[0])
-    cfg = make_tracking_env_cfg(
-        m.clip,
-        episode_length_s=15.0,
-        actor="beyondmimic" if variant == "keypoint_only" else "paper",
-        joint_reset_range=0.35,
-    )
-    cfg.scene.objects = {obj.name: obj for obj in objects}
+    return objects, next((o for o in objects if o.name == moving_name), objects[0])
+
+
+def contact_command(
+    motion: MotionCommandCfg, m: MotionSettings, variant: Variant
+) -> ContactMotionCommandCfg:
+    """The tracking recipe's motion command with the contact command and its augmentations
+    (off unless ``variant`` is ``full``)."""
     aug = variant == "full"
-    motion = cfg.commands["motion"]
-    assert isinstance(motion, MotionCommandCfg)  # the tracking recipe's
-    cfg.commands["motion"] = ContactMotionCommandCfg.of(
+    return ContactMotionCommandCfg.of(
         motion,
         far_clip_path=m.far_clip,
         p_remove=m.p_remove if aug else 0.0,
@@ -64,55 +67,102 @@ def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg
         p_far=m.p_far if aug else 0.0,
         stand_ratio=m.stand_ratio,
     )
-    cfg.events["link_masses"] = EventTermCfg(
-        events.randomize_body_mass, {"body_names": None, "scale_range": (0.9, 1.1)}, mode="startup"
-    )
-    cfg.events["joint_friction"] = EventTermCfg(
-        events.randomize_joint_friction, {"range": (0.0, 0.3)}, mode="startup"
-    )
-    cfg.events["object_friction"] = EventTermCfg(
-        events.randomize_geom_friction,
-        {
-            "geom_names": [
-                f"{obj.name}/{p}/{i}"
-                for obj in objects for p, g in obj.parts.items() for i in range(len(g))
-            ],
-            "static_range": (0.4, 1.2),
-        },
-        mode="startup",
-    )
+
+
+def contact_events(objects: Sequence[ObjectCfg]) -> dict[str, EventTermCfg]:
+    """Start-up randomisation beyond the tracking recipe's: link masses, joint friction,
+    the objects' friction and the free objects' masses."""
+    out = {
+        "link_masses": EventTermCfg(
+            events.randomize_body_mass,
+            {"body_names": None, "scale_range": (0.9, 1.1)},
+            mode="startup",
+        ),
+        "joint_friction": EventTermCfg(
+            events.randomize_joint_friction, {"range": (0.0, 0.3)}, mode="startup"
+        ),
+        "object_friction": EventTermCfg(
+            events.randomize_geom_friction,
+            {
+                "geom_names": [
+                    f"{obj.name}/{p}/{i}"
+                    for obj in objects for p, g in obj.parts.items() for i in range(len(g))
+                ],
+                "static_range": (0.4, 1.2),
+            },
+            mode="startup",
+        ),
+    }
     free = [obj.name for obj in objects if not obj.fixed]
     if free:
-        cfg.events["object_mass"] = EventTermCfg(
+        out["object_mass"] = EventTermCfg(
             events.randomize_body_mass,
             {"body_names": free, "scale_range": (0.7, 1.3)},
             mode="startup",
         )
-    if variant == "keypoint_only":
-        return cfg
+    return out
 
+
+def contact_actor_terms() -> dict[str, ObservationTermCfg]:
+    """The paper's actor observation with the (noisy) contact command."""
     actor = paper_actor_terms()
     actor["contact_command"] = ObservationTermCfg(
         contact_terms.contact_command, CMD, noise=UniformNoiseCfg(-0.1, 0.1)
     )
-    cfg.observations["actor"].terms = actor
+    return actor
+
+
+def contact_critic_terms(moving: ObjectCfg) -> dict[str, ObservationTermCfg]:
+    """The tracking critic with the contact command, the actual contacts, the episode kind
+    and (for a free ``moving`` object) the object's pose."""
     critic = critic_terms()
     critic["contact_command"] = ObservationTermCfg(contact_terms.contact_command, CMD)
     critic["actual_contact"] = ObservationTermCfg(contact_terms.actual_contact_state)
     critic["episode_kind"] = ObservationTermCfg(contact_terms.episode_kind, CMD)
     if not moving.fixed:  # the state of the object the clip moves
         critic["object_pose_b"] = ObservationTermCfg(contact_terms.object_pose_b, CMD)
-    cfg.observations["critic"].terms = critic
-    cfg.rewards["contact_label_match"] = RewardTermCfg(
-        contact_terms.contact_label_match, {**CMD, "mode": m.mode, "fp_weight": 1.0}, weight=4.0
+    return critic
+
+
+def contact_rewards(m: MotionSettings, robot: RobotCfg) -> dict[str, RewardTermCfg]:
+    """The contact rewards (label match in the motion's mode, distance) and the floor-contact
+    penalty that spares the commanded contacts (it replaces the tracking recipe's)."""
+    floor = floor_contact_pairs(robot)
+    return {
+        "contact_label_match": RewardTermCfg(
+            contact_terms.contact_label_match,
+            {**CMD, "mode": m.mode, "fp_weight": 1.0},
+            weight=4.0,
+        ),
+        "contact_distance": RewardTermCfg(
+            contact_terms.contact_distance, {**CMD, "sigma": 0.2, "delta": 0.05}, weight=3.0
+        ),
+        "undesired_contacts": RewardTermCfg(
+            contact_terms.undesired_contacts_unless_commanded,
+            {**CMD, "pair_names": [p.name for p in floor], "pair_bodies": [p.body for p in floor]},
+            weight=-0.1,
+        ),
+    }
+
+
+def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg:
+    """``full``: ContactMimic; ``keypoint_only``: the BeyondMimic baseline (no contact obs
+    or rewards, contact clip only); ``no_aug``: contact obs and rewards, no augmentation."""
+    objects, moving = clip_objects(m)
+    cfg = make_tracking_env_cfg(
+        m.clip,
+        episode_length_s=15.0,
+        actor="beyondmimic" if variant == "keypoint_only" else "paper",
+        joint_reset_range=0.35,
     )
-    cfg.rewards["contact_distance"] = RewardTermCfg(
-        contact_terms.contact_distance, {**CMD, "sigma": 0.2, "delta": 0.05}, weight=3.0
-    )
-    floor = floor_contact_pairs()
-    cfg.rewards["undesired_contacts"] = RewardTermCfg(
-        contact_terms.undesired_contacts_unless_commanded,
-        {**CMD, "pair_names": [p.name for p in floor], "pair_bodies": [p.body for p in floor]},
-        weight=-0.1,
-    )
+    cfg.scene.objects = {obj.name: obj for obj in objects}
+    motion = cfg.commands["motion"]
+    assert isinstance(motion, MotionCommandCfg)  # the tracking recipe's
+    cfg.commands["motion"] = contact_command(motion, m, variant)
+    cfg.events.update(contact_events(objects))
+    if variant == "keypoint_only":
+        return cfg
+    cfg.observations["actor"].terms = contact_actor_terms()
+    cfg.observations["critic"].terms = contact_critic_terms(moving)
+    cfg.rewards.update(contact_rewards(m, cfg.robot))
     return cfg

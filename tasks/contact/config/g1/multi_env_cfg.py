@@ -14,8 +14,8 @@ from collections.abc import Sequence
 
 from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.errors import ContactMimicError
-from contactmimic.managers.term_cfg import EventTermCfg, ObservationTermCfg
-from contactmimic.mdp import contact_terms, events, multi_motion_terms
+from contactmimic.managers.term_cfg import ObservationTermCfg
+from contactmimic.mdp import contact_terms, multi_motion_terms
 from contactmimic.mdp.contact_command import ContactMotionCommandCfg
 from contactmimic.mdp.motion_command import resolve_clip_path
 from contactmimic.mdp.motion_set import layout_motion_set
@@ -23,9 +23,11 @@ from contactmimic.mdp.multi_motion_cfg import MotionEntry, MotionSampling
 from contactmimic.mdp.multi_motion_command import MultiMotionCommandCfg
 from contactmimic.motion.clip import load_clip_metadata
 from contactmimic.objects.serialize import scene_objects_from_metadata
+from contactmimic.robots.g1 import robot_cfg
 from contactmimic.tasks.contact.config.g1.env_cfg import (
     MotionSettings,
     Variant,
+    contact_events,
     make_contact_env_cfg,
 )
 from contactmimic.tasks.tracking.config.g1.env_cfg import CMD
@@ -57,18 +59,8 @@ def make_multi_contact_env_cfg(
     layout = layout_motion_set(objects, names)
     cfg = make_contact_env_cfg(motions[0], variant)
     cfg.scene.objects = {obj.name: obj for obj in layout.entities}
-    cfg.events["object_friction"] = EventTermCfg(
-        events.randomize_geom_friction,
-        {"geom_names": [f"{o.name}/{p}/{i}" for o in layout.entities
-                        for p, g in o.parts.items() for i in range(len(g))],
-         "static_range": (0.4, 1.2)},
-        mode="startup")
-    free = [o.name for o in layout.entities if not o.fixed]
-    cfg.events.pop("object_mass", None)
-    if free:
-        cfg.events["object_mass"] = EventTermCfg(
-            events.randomize_body_mass, {"body_names": free, "scale_range": (0.7, 1.3)},
-            mode="startup")
+    cfg.events.pop("object_mass", None)  # the first motion's: the set's objects instead
+    cfg.events.update(contact_events(layout.entities))
     contact = cfg.commands["motion"]
     assert isinstance(contact, ContactMotionCommandCfg)  # make_contact_env_cfg's
     fields = {f.name: getattr(contact, f.name) for f in dataclasses.fields(contact)
@@ -99,15 +91,13 @@ def make_multi_contact_env_cfg(
 def clip_motions(clips: Sequence[str]) -> list[MotionSettings]:
     """The motions of ``--clips``: each labelled clip with its object and far variants
     (``clip_command.check_contact_clip``), named by its metadata (or file stem)."""
-    from contactmimic.tasks.contact.clip_command import (
-        check_contact_clip,
-        far_clip_for,
-        key_joint_for,
-    )
+    from contactmimic.tasks.contact.clip_command import check_contact_clip, far_clip_for
+    from contactmimic.tasks.contact.config.g1.key_joints import key_joint_for
 
+    joint_names = robot_cfg().joint_names
     motions: list[MotionSettings] = []
     for clip in clips:
-        data = check_contact_clip(clip)
+        data = check_contact_clip(clip, joint_names)
         path = resolve_clip_path(clip)
         name = str(data.metadata.get("name") or path.stem)
         if name in [m.name for m in motions]:

@@ -1,15 +1,18 @@
 """The BeyondMimic keypoint-tracking recipe for the G1 (facts: rewards, observations,
-terminations, pushes, start-up randomisation). Tasks call ``make_tracking_env_cfg`` and
-then change what they need."""
+terminations, pushes, start-up randomisation), one function per manager's terms. The robot's
+numbers (action scale, anchor, tracked and end-effector bodies) come from the ``RobotCfg``
+the recipe puts in the scene. Tasks call ``make_tracking_env_cfg`` and then change what they
+need."""
 
 from __future__ import annotations
 
-import functools
 import math
 
 from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.managers.action_manager import JointPositionActionCfg
 from contactmimic.managers.term_cfg import (
+    ActionTermCfg,
+    CommandTermCfg,
     EventTermCfg,
     ObservationGroupCfg,
     ObservationTermCfg,
@@ -19,10 +22,10 @@ from contactmimic.managers.term_cfg import (
 )
 from contactmimic.mdp import events, observations, rewards, terminations
 from contactmimic.mdp.motion_command import MotionCommandCfg
-from contactmimic.robots.g1 import constants as g1
 from contactmimic.robots.g1 import robot_cfg as g1_robot_cfg
 from contactmimic.sim.contact_sensors import ContactPair
-from contactmimic.sim.scene import SceneCfg, robot_model
+from contactmimic.sim.robot import RobotCfg, robot_model
+from contactmimic.sim.scene import SceneCfg
 from contactmimic.sim.simulator import SimCfg
 
 CMD = {"command_name": "motion"}
@@ -32,10 +35,9 @@ def _noise(x: float) -> UniformNoiseCfg:
     return UniformNoiseCfg(-x, x)
 
 
-@functools.cache
-def robot_collision_bodies() -> tuple[str, ...]:
-    """Bodies of the G1 that carry collision geometry, in model order."""
-    m = robot_model()
+def robot_collision_bodies(robot: RobotCfg) -> tuple[str, ...]:
+    """Bodies of the robot that carry collision geometry, in model order."""
+    m = robot_model(robot)
     ids = sorted(
         {
             int(m.geom_bodyid[g])
@@ -46,13 +48,13 @@ def robot_collision_bodies() -> tuple[str, ...]:
     return tuple(m.body(i).name for i in ids)
 
 
-def floor_contact_pairs() -> tuple[ContactPair, ...]:
+def floor_contact_pairs(robot: RobotCfg) -> tuple[ContactPair, ...]:
     """One floor-contact pair per robot body with collision geometry that must not touch
-    the ground (all but feet and hands)."""
-    exempt = set(g1.UNDESIRED_CONTACT_EXEMPT)
+    the ground (all but ``RobotCfg.undesired_contact_exempt``: feet and hands)."""
+    exempt = set(robot.undesired_contact_exempt)
     return tuple(
         ContactPair(name=f"{b}/floor", body=b, other="floor")
-        for b in robot_collision_bodies()
+        for b in robot_collision_bodies(robot)
         if b not in exempt
     )
 
@@ -101,123 +103,156 @@ def critic_terms() -> dict[str, ObservationTermCfg]:
     return terms
 
 
+_ROOT_VELOCITY_RANGE = {
+    "x": (-0.5, 0.5),
+    "y": (-0.5, 0.5),
+    "z": (-0.2, 0.2),
+    "roll": (-0.52, 0.52),
+    "pitch": (-0.52, 0.52),
+    "yaw": (-0.78, 0.78),
+}
+"""Root velocity of a reset (about the reference's) and of a push: the same ranges."""
+
+
+def tracking_observations(actor: str = "beyondmimic") -> dict[str, ObservationGroupCfg]:
+    """The actor (``beyondmimic`` or ``paper``, with corruption) and the critic groups."""
+    actor_terms = beyondmimic_actor_terms() if actor == "beyondmimic" else paper_actor_terms()
+    return {
+        "actor": ObservationGroupCfg(actor_terms, enable_corruption=True),
+        "critic": ObservationGroupCfg(critic_terms(), enable_corruption=False),
+    }
+
+
+def tracking_actions(robot: RobotCfg) -> dict[str, ActionTermCfg]:
+    """Joint-position targets about the default pose, scaled per joint."""
+    return {
+        "joint_pos": JointPositionActionCfg(
+            joint_names=robot.joint_names, scale=robot.action_scale)
+    }
+
+
+def tracking_commands(
+    robot: RobotCfg, clip_path: str, joint_reset_range: float
+) -> dict[str, CommandTermCfg]:
+    """The motion command: the clip's reference at the robot's anchor and tracked bodies,
+    with the randomised start (pose, root velocity, joint offsets up to
+    ``joint_reset_range``)."""
+    return {
+        "motion": MotionCommandCfg(
+            clip_path=clip_path,
+            anchor_body=robot.anchor_body,
+            body_names=robot.tracked_bodies,
+            pose_range={
+                "x": (-0.05, 0.05),
+                "y": (-0.05, 0.05),
+                "z": (-0.01, 0.01),
+                "roll": (-0.1, 0.1),
+                "pitch": (-0.1, 0.1),
+                "yaw": (-0.2, 0.2),
+            },
+            velocity_range=dict(_ROOT_VELOCITY_RANGE),
+            joint_position_range=(-joint_reset_range, joint_reset_range),
+        )
+    }
+
+
+def tracking_rewards(floor_pairs: tuple[ContactPair, ...]) -> dict[str, RewardTermCfg]:
+    """The tracking rewards, the action-rate and joint-limit penalties and the penalty of
+    the floor contacts ``floor_pairs``."""
+    return {
+        "motion_global_anchor_pos": RewardTermCfg(
+            rewards.motion_anchor_position_error_exp, {**CMD, "std": 0.3}, weight=0.5
+        ),
+        "motion_global_anchor_ori": RewardTermCfg(
+            rewards.motion_anchor_orientation_error_exp, {**CMD, "std": 0.4}, weight=0.5
+        ),
+        "motion_body_pos": RewardTermCfg(
+            rewards.motion_body_position_error_exp, {**CMD, "std": 0.3}, weight=1.0
+        ),
+        "motion_body_ori": RewardTermCfg(
+            rewards.motion_body_orientation_error_exp, {**CMD, "std": 0.4}, weight=1.0
+        ),
+        "motion_body_lin_vel": RewardTermCfg(
+            rewards.motion_body_lin_vel_error_exp, {**CMD, "std": 1.0}, weight=1.0
+        ),
+        "motion_body_ang_vel": RewardTermCfg(
+            rewards.motion_body_ang_vel_error_exp, {**CMD, "std": math.pi}, weight=1.0
+        ),
+        "action_rate_l2": RewardTermCfg(rewards.action_rate_l2, weight=-0.15),
+        "joint_limit": RewardTermCfg(rewards.joint_pos_limits, weight=-10.0),
+        "undesired_contacts": RewardTermCfg(
+            rewards.undesired_contacts,
+            {"pair_names": [p.name for p in floor_pairs], "threshold": 1.0},
+            weight=-0.1,
+        ),
+    }
+
+
+def tracking_terminations(robot: RobotCfg) -> dict[str, TerminationTermCfg]:
+    """Time-outs (episode length, end of the clip) and failures: the anchor's height or
+    orientation, or an end effector's height, too far from the reference."""
+    return {
+        "time_out": TerminationTermCfg(terminations.time_out, time_out=True),
+        "motion_ended": TerminationTermCfg(terminations.motion_ended, CMD, time_out=True),
+        "anchor_pos": TerminationTermCfg(
+            terminations.bad_anchor_height, {**CMD, "threshold": 0.25}
+        ),
+        "anchor_ori": TerminationTermCfg(
+            terminations.bad_anchor_orientation, {**CMD, "threshold": 0.8}
+        ),
+        "ee_body_pos": TerminationTermCfg(
+            terminations.bad_body_height,
+            {**CMD, "body_names": robot.end_effector_bodies, "threshold": 0.25},
+        ),
+    }
+
+
+def tracking_events() -> dict[str, EventTermCfg]:
+    """Start-up randomisation (friction, torso CoM, default pose) and the pushes."""
+    return {
+        "physics_material": EventTermCfg(
+            events.randomize_geom_friction,
+            {"geom_names": None, "static_range": (0.3, 1.6)},
+            mode="startup",
+        ),
+        "torso_com": EventTermCfg(
+            events.randomize_body_com,
+            {
+                "body_name": "torso_link",
+                "ranges": {"x": (-0.025, 0.025), "y": (-0.05, 0.05), "z": (-0.05, 0.05)},
+            },
+            mode="startup",
+        ),
+        "default_joint_pos": EventTermCfg(
+            events.randomize_default_joint_pos, {"offset_range": (-0.01, 0.01)}, mode="startup"
+        ),
+        "push_robot": EventTermCfg(
+            events.push_by_setting_velocity,
+            {"velocity_range": dict(_ROOT_VELOCITY_RANGE)},
+            mode="interval",
+            interval_range_s=(1.0, 3.0),
+        ),
+    }
+
+
 def make_tracking_env_cfg(
     clip_path: str,
     episode_length_s: float = 10.0,
     actor: str = "beyondmimic",
     joint_reset_range: float = 0.1,
 ) -> EnvCfg:
-    floor_pairs = floor_contact_pairs()
-    actor_terms = beyondmimic_actor_terms() if actor == "beyondmimic" else paper_actor_terms()
+    """The G1 tracking ``clip_path`` (the actor: ``beyondmimic`` or ``paper``)."""
+    robot = g1_robot_cfg()
+    floor_pairs = floor_contact_pairs(robot)
     return EnvCfg(
-        scene=SceneCfg(robot=g1_robot_cfg()),
+        scene=SceneCfg(robot=robot),
         sim=SimCfg(decimation=4),
         episode_length_s=episode_length_s,
         contact_pairs=floor_pairs,
-        observations={
-            "actor": ObservationGroupCfg(actor_terms, enable_corruption=True),
-            "critic": ObservationGroupCfg(critic_terms(), enable_corruption=False),
-        },
-        actions={
-            "joint_pos": JointPositionActionCfg(
-                joint_names=g1.JOINT_NAMES, scale=g1.ACTION_SCALE)
-        },
-        commands={
-            "motion": MotionCommandCfg(
-                clip_path=clip_path,
-                anchor_body=g1.ANCHOR_BODY,
-                body_names=g1.TRACKED_BODIES,
-                pose_range={
-                    "x": (-0.05, 0.05),
-                    "y": (-0.05, 0.05),
-                    "z": (-0.01, 0.01),
-                    "roll": (-0.1, 0.1),
-                    "pitch": (-0.1, 0.1),
-                    "yaw": (-0.2, 0.2),
-                },
-                velocity_range={
-                    "x": (-0.5, 0.5),
-                    "y": (-0.5, 0.5),
-                    "z": (-0.2, 0.2),
-                    "roll": (-0.52, 0.52),
-                    "pitch": (-0.52, 0.52),
-                    "yaw": (-0.78, 0.78),
-                },
-                joint_position_range=(-joint_reset_range, joint_reset_range),
-            )
-        },
-        rewards={
-            "motion_global_anchor_pos": RewardTermCfg(
-                rewards.motion_anchor_position_error_exp, {**CMD, "std": 0.3}, weight=0.5
-            ),
-            "motion_global_anchor_ori": RewardTermCfg(
-                rewards.motion_anchor_orientation_error_exp, {**CMD, "std": 0.4}, weight=0.5
-            ),
-            "motion_body_pos": RewardTermCfg(
-                rewards.motion_body_position_error_exp, {**CMD, "std": 0.3}, weight=1.0
-            ),
-            "motion_body_ori": RewardTermCfg(
-                rewards.motion_body_orientation_error_exp, {**CMD, "std": 0.4}, weight=1.0
-            ),
-            "motion_body_lin_vel": RewardTermCfg(
-                rewards.motion_body_lin_vel_error_exp, {**CMD, "std": 1.0}, weight=1.0
-            ),
-            "motion_body_ang_vel": RewardTermCfg(
-                rewards.motion_body_ang_vel_error_exp, {**CMD, "std": math.pi}, weight=1.0
-            ),
-            "action_rate_l2": RewardTermCfg(rewards.action_rate_l2, weight=-0.15),
-            "joint_limit": RewardTermCfg(rewards.joint_pos_limits, weight=-10.0),
-            "undesired_contacts": RewardTermCfg(
-                rewards.undesired_contacts,
-                {"pair_names": [p.name for p in floor_pairs], "threshold": 1.0},
-                weight=-0.1,
-            ),
-        },
-        terminations={
-            "time_out": TerminationTermCfg(terminations.time_out, time_out=True),
-            "motion_ended": TerminationTermCfg(terminations.motion_ended, CMD, time_out=True),
-            "anchor_pos": TerminationTermCfg(
-                terminations.bad_anchor_height, {**CMD, "threshold": 0.25}
-            ),
-            "anchor_ori": TerminationTermCfg(
-                terminations.bad_anchor_orientation, {**CMD, "threshold": 0.8}
-            ),
-            "ee_body_pos": TerminationTermCfg(
-                terminations.bad_body_height,
-                {**CMD, "body_names": g1.END_EFFECTOR_BODIES, "threshold": 0.25},
-            ),
-        },
-        events={
-            "physics_material": EventTermCfg(
-                events.randomize_geom_friction,
-                {"geom_names": None, "static_range": (0.3, 1.6)},
-                mode="startup",
-            ),
-            "torso_com": EventTermCfg(
-                events.randomize_body_com,
-                {
-                    "body_name": "torso_link",
-                    "ranges": {"x": (-0.025, 0.025), "y": (-0.05, 0.05), "z": (-0.05, 0.05)},
-                },
-                mode="startup",
-            ),
-            "default_joint_pos": EventTermCfg(
-                events.randomize_default_joint_pos, {"offset_range": (-0.01, 0.01)}, mode="startup"
-            ),
-            "push_robot": EventTermCfg(
-                events.push_by_setting_velocity,
-                {
-                    "velocity_range": {
-                        "x": (-0.5, 0.5),
-                        "y": (-0.5, 0.5),
-                        "z": (-0.2, 0.2),
-                        "roll": (-0.52, 0.52),
-                        "pitch": (-0.52, 0.52),
-                        "yaw": (-0.78, 0.78),
-                    }
-                },
-                mode="interval",
-                interval_range_s=(1.0, 3.0),
-            ),
-        },
+        observations=tracking_observations(actor),
+        actions=tracking_actions(robot),
+        commands=tracking_commands(robot, clip_path, joint_reset_range),
+        rewards=tracking_rewards(floor_pairs),
+        terminations=tracking_terminations(robot),
+        events=tracking_events(),
     )
