@@ -28,7 +28,8 @@ from contactmimic.sim.contact_reduction import attach_reducer
 from contactmimic.sim.contact_sensors import contact_sensor_editor
 from contactmimic.sim.entities import scene_contact_slots
 from contactmimic.sim.object_contacts import object_contact_pairs
-from contactmimic.sim.scene import compile_scene, robot_model
+from contactmimic.sim.robot import robot_model
+from contactmimic.sim.scene import compile_scene
 from contactmimic.sim.simulator import Simulator, resolve_device
 
 
@@ -48,7 +49,7 @@ def main() -> None:
     scene = cfg.scene
     pairs = tuple(p for sensor in scene.sensors.values() for p in sensor.pairs)
     for obj in scene.objects.values():
-        pairs += object_contact_pairs(robot_model(), obj, cfg.robot.contact_bodies,
+        pairs += object_contact_pairs(robot_model(cfg.robot), obj, cfg.robot.contact_bodies,
                                       cfg.robot.contact_geoms)
     result: dict[str, object] = {
         "date": datetime.date.today().isoformat(),
