@@ -12,8 +12,8 @@ import torch
 
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.errors import ContactMimicError
-from contactmimic.mdp import contact_terms
 from contactmimic.registry import get_task
+from contactmimic.tasks.contact.mdp import contact_terms
 
 CLIPS = Path(__file__).resolve().parents[1] / "data" / "humoto_clips"
 PELVIS, SEAT = 0, 0  # CONTACT_BODIES[0] is the pelvis; the chair's first part is the seat

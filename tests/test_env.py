@@ -12,8 +12,8 @@ import torch
 
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.errors import ContactMimicError
-from contactmimic.mdp.motion_command import MotionCommand
 from contactmimic.robots.g1 import constants as g1
+from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand
 
 ACTOR_DIM = 160  # command 58 + anchor pos 3 + anchor ori 6 + lin 3 + ang 3 + 29 + 29 + 29
 CRITIC_DIM = 286  # actor terms without noise + 14 body positions (3) + orientations (6)

@@ -11,9 +11,9 @@ import pytest
 import torch
 
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
-from contactmimic.mdp import contact_terms
-from contactmimic.mdp.episode_kind_stats import EpisodeKindStats
 from contactmimic.registry import get_task
+from contactmimic.tasks.contact.mdp import contact_terms
+from contactmimic.tasks.contact.mdp.episode_kind_stats import EpisodeKindStats
 
 PELVIS, SEAT = 0, 0
 

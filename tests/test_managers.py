@@ -394,7 +394,7 @@ def test_class_terms_are_built_once_and_reset() -> None:
 
 
 def test_motion_command_configs_name_the_bad_field() -> None:
-    from contactmimic.mdp.contact_command import ContactMotionCommandCfg
+    from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommandCfg
 
     base = {"clip_path": "c.npz", "anchor_body": "torso_link", "body_names": ("pelvis",)}
     ContactMotionCommandCfg(**base, p_flip=0.2).validate()

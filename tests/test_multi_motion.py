@@ -14,11 +14,11 @@ import torch
 from test_cli import one_error_line, run
 
 from contactmimic.errors import ContactMimicError
-from contactmimic.mdp.motion_set import layout_motion_set
-from contactmimic.mdp.motion_stats import MotionStats
-from contactmimic.mdp.multi_motion_cfg import parse_mix_groups
 from contactmimic.motion.clip import load_clip
 from contactmimic.objects.serialize import scene_objects_from_metadata
+from contactmimic.tasks.contact.mdp.motion_set import layout_motion_set
+from contactmimic.tasks.contact.mdp.motion_stats import MotionStats
+from contactmimic.tasks.contact.mdp.multi_motion_cfg import parse_mix_groups
 
 CLIPS = ("data/humoto_clips/sit_and_squat.npz", "data/humoto_clips/lean_backrest_i.npz")
 REPO = Path(__file__).resolve().parents[1]

@@ -155,8 +155,8 @@ def test_both_sets_share_one_env_half_each() -> None:
     """near_on on the first half of the worlds, near_off (the label flipped) on the other,
     all at frame 0 of the near keypoints; a rollout splits back by those blocks."""
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
-    from contactmimic.mdp.contact_command import ContactMotionCommand
     from contactmimic.registry import get_task
+    from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
 
     assert set_worlds(4, ("near_on", "near_off")) == {"near_on": slice(0, 2),
                                                        "near_off": slice(2, 4)}

@@ -110,8 +110,8 @@ def test_clip_metadata_round_trips_the_scene() -> None:
 
 
 def test_one_object_clip_on_a_two_object_scene_is_one_line(env, tmp_path) -> None:
-    from contactmimic.mdp.contact_command import ContactMotionCommand
     from contactmimic.motion.clip import save_clip
+    from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
 
     cmd = env.command_manager.get_term("motion")
     clip = dataclasses.replace(cmd.clip, object_part_names=("surface",),

@@ -10,9 +10,9 @@ import pytest
 import torch
 
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
-from contactmimic.mdp.contact_command import ContactMotionCommand
-from contactmimic.mdp.start_clearance import StartClearance, StartClearanceCfg
 from contactmimic.registry import get_task
+from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
+from contactmimic.tasks.contact.mdp.start_clearance import StartClearance, StartClearanceCfg
 
 NUM_WORLDS = 16
 CLEARED_ROUNDS = 128

@@ -16,15 +16,18 @@ import torch
 
 from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.errors import ClipFormatError, ContactMimicError
-from contactmimic.mdp.contact_command import ContactMotionCommand, ContactMotionCommandCfg
-from contactmimic.mdp.motion_command import resolve_clip_path
 from contactmimic.motion.clip import MotionClip, load_clip
 from contactmimic.motion.far_variants import far_variant_paths
 from contactmimic.motion.targets import parse_target_pairs
 from contactmimic.objects.parts import qualified_part_names
 from contactmimic.objects.serialize import scene_objects_from_metadata
 from contactmimic.robots.g1 import constants as g1
+from contactmimic.tasks.contact.mdp.contact_command import (
+    ContactMotionCommand,
+    ContactMotionCommandCfg,
+)
 from contactmimic.tasks.contact.recipe import MotionSettings, Variant, make_contact_env_cfg
+from contactmimic.tasks.tracking.mdp.motion_command import resolve_clip_path
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv

@@ -15,15 +15,16 @@ from collections.abc import Sequence
 from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.errors import ContactMimicError
 from contactmimic.managers.term_cfg import EventTermCfg, ObservationTermCfg
-from contactmimic.mdp import contact_terms, events, multi_motion_terms
-from contactmimic.mdp.contact_command import ContactMotionCommandCfg
-from contactmimic.mdp.motion_command import resolve_clip_path
-from contactmimic.mdp.motion_set import layout_motion_set
-from contactmimic.mdp.multi_motion_cfg import MotionEntry, MotionSampling
-from contactmimic.mdp.multi_motion_command import MultiMotionCommandCfg
+from contactmimic.mdp import events
 from contactmimic.motion.clip import load_clip_metadata
 from contactmimic.objects.serialize import scene_objects_from_metadata
+from contactmimic.tasks.contact.mdp import contact_terms, multi_motion_terms
+from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommandCfg
+from contactmimic.tasks.contact.mdp.motion_set import layout_motion_set
+from contactmimic.tasks.contact.mdp.multi_motion_cfg import MotionEntry, MotionSampling
+from contactmimic.tasks.contact.mdp.multi_motion_command import MultiMotionCommandCfg
 from contactmimic.tasks.contact.recipe import MotionSettings, Variant, make_contact_env_cfg
+from contactmimic.tasks.tracking.mdp.motion_command import resolve_clip_path
 from contactmimic.tasks.tracking.recipe import CMD
 
 

@@ -12,11 +12,11 @@ from contactmimic.managers.term_cfg import (
     RewardTermCfg,
     UniformNoiseCfg,
 )
-from contactmimic.mdp import contact_terms, events
-from contactmimic.mdp.contact_command import ContactMotionCommandCfg
-from contactmimic.mdp.motion_command import MotionCommandCfg, resolve_clip_path
+from contactmimic.mdp import events
 from contactmimic.motion.clip import load_clip_metadata
 from contactmimic.objects.serialize import scene_objects_from_metadata
+from contactmimic.tasks.contact.mdp import contact_terms
+from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommandCfg
 from contactmimic.tasks.contact.settings import (  # noqa: F401  (the recipe's names, as before)
     VARIANTS,
     MotionSettings,
@@ -25,6 +25,7 @@ from contactmimic.tasks.contact.settings import (  # noqa: F401  (the recipe's n
     far_clips,
     register_contact_motion,
 )
+from contactmimic.tasks.tracking.mdp.motion_command import MotionCommandCfg, resolve_clip_path
 from contactmimic.tasks.tracking.recipe import (
     CMD,
     critic_terms,

@@ -18,12 +18,12 @@ from contactmimic.managers.term_cfg import (
     UniformNoiseCfg,
 )
 from contactmimic.mdp import events, observations, rewards, terminations
-from contactmimic.mdp.motion_command import MotionCommandCfg
 from contactmimic.robots.g1 import constants as g1
 from contactmimic.robots.g1 import robot_cfg as g1_robot_cfg
 from contactmimic.sim.contact_sensors import ContactPair
 from contactmimic.sim.scene import SceneCfg, robot_model
 from contactmimic.sim.simulator import SimCfg
+from contactmimic.tasks.tracking.mdp.motion_command import MotionCommandCfg
 
 CMD = {"command_name": "motion"}
 

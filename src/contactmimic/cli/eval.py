@@ -51,9 +51,9 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> list[dict[str, Any]]:
     task = read_run(ckpt)["task"]  # a wrong file is reported before warp and the env
     import torch
 
-    from contactmimic.mdp.contact_command import ContactMotionCommand
     from contactmimic.sim.physics_choice import check_physics
     from contactmimic.sim.simulator import resolve_device
+    from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
 
     device = resolve_device(args.device)
     physics = check_physics(getattr(args, "physics", None), device)

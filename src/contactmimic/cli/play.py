@@ -83,7 +83,7 @@ def main() -> int:
 
     ckpt = policy_file(args.checkpoint, args.policy)
     read_run(ckpt)  # a wrong file is reported before warp and the env are set up
-    from contactmimic.mdp.contact_command import ContactMotionCommand
+    from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
     from contactmimic.viewer.policy_session import VIEWER_SETTINGS
 
     default_warp_cache()

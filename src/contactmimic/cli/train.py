@@ -318,7 +318,7 @@ def training_mix(env: Any, earlier: dict | None) -> dict[str, Any] | None:
     cmd = env.command_manager.terms.get("motion")
     if cmd is None or not hasattr(cmd, "configured_mix"):
         return None
-    from contactmimic.mdp.contact_command import VARIANTS
+    from contactmimic.tasks.contact.mdp.contact_command import VARIANTS
 
     kinds = getattr(cmd, "episode_kind_names", VARIANTS)  # a motion set adds ``mixed``
     counts = dict(zip(kinds, cmd.episodes_started.cpu().tolist(), strict=True))
@@ -338,7 +338,7 @@ def task_options(args: argparse.Namespace, resumed: dict | None) -> dict[str, An
         value = getattr(args, key, None)
         if value is not None:
             options[key] = value
-    from contactmimic.mdp.motion_command import resolve_clip_path
+    from contactmimic.tasks.tracking.mdp.motion_command import resolve_clip_path
 
     def absolute(clip: str) -> str:
         path = resolve_clip_path(clip)

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import torch
 
-from contactmimic.mdp.contact_command import ContactMotionCommand
+from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv

@@ -28,7 +28,7 @@ import torch
 
 from contactmimic.errors import ContactMimicError
 from contactmimic.mdp import contact_math
-from contactmimic.mdp.contact_command import ContactMotionCommand
+from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ import torch
 
 from contactmimic.envs.episode_start import start_episodes
 from contactmimic.eval.metrics import Rollout
-from contactmimic.mdp.contact_command import ContactMotionCommand
+from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv

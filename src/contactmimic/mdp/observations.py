@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING, cast
 
 import torch
 
-from contactmimic.mdp.motion_command import MotionCommand
+from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand
 from contactmimic.utils.math import matrix_first_two_columns, quat_apply_inverse, subtract_frame
 
 if TYPE_CHECKING:

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, cast
 
 import torch
 
-from contactmimic.mdp.motion_command import MotionCommand
+from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand
 from contactmimic.utils.math import quat_apply_inverse
 
 if TYPE_CHECKING:

@@ -13,9 +13,10 @@ from typing import TYPE_CHECKING, Any
 
 import mujoco
 
-from contactmimic.mdp import contact_terms, observations, terminations
-from contactmimic.mdp.contact_command import ContactMotionCommand
-from contactmimic.mdp.motion_command import MotionCommand, MotionCommandCfg
+from contactmimic.mdp import observations, terminations
+from contactmimic.tasks.contact.mdp import contact_terms
+from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
+from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand, MotionCommandCfg
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv

@@ -82,7 +82,7 @@ def on_off_ratio(on: float, off: float, floor: float) -> float:
 def require_contact_task(cfg: Any, task: str) -> None:
     """The check's sets need the contact command (its labels and the clip's object): one
     error line, before anything is built, for a task without it."""
-    from contactmimic.mdp.contact_command import ContactMotionCommandCfg
+    from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommandCfg
 
     if not isinstance(cfg.commands.get("motion"), ContactMotionCommandCfg):
         raise ContactMimicError(
@@ -110,8 +110,8 @@ def build_check_env(spec: TaskSpec, run: dict[str, Any], cfg: OnOffCheckCfg,
 def check_key_joint(spec: TaskSpec, env: ManagerBasedRLEnv) -> str:
     """The joint whose torque the rollout records: the task's key joint, as ``cm-eval``
     chooses it (the check reports no torque, but records what ``cm-eval`` records)."""
-    from contactmimic.mdp.contact_command import ContactMotionCommand
     from contactmimic.tasks.contact.clip_command import key_joint_for
+    from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
 
     cmd = env.command_manager.term_of("motion", ContactMotionCommand)
     return str(spec.info.get("key_joint") or key_joint_for(
@@ -172,7 +172,7 @@ class OnOffCheck:
         """Run the sets with the current policy; log, record and return the entry."""
         from contactmimic.eval.metrics import summarize
         from contactmimic.eval.rollout import run_sets, set_steps
-        from contactmimic.mdp.contact_command import ContactMotionCommand
+        from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
 
         start = time.monotonic()
         actor = self.runner.alg.get_policy()

@@ -18,8 +18,8 @@ import torch
 
 from contactmimic.envs.episode_start import restart_episodes, start_episodes
 from contactmimic.errors import ContactMimicError
-from contactmimic.mdp.contact_command import ContactMotionCommand
-from contactmimic.mdp.motion_command import MotionCommand
+from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
+from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv

@@ -16,10 +16,10 @@ import torch
 
 from contactmimic.envs.episode_start import start_episodes
 from contactmimic.errors import ContactMimicError
-from contactmimic.mdp.contact_command import ContactMotionCommand
-from contactmimic.mdp.motion_command import MotionCommand
 from contactmimic.rl.playback import PlayTrajectory, clip_start
 from contactmimic.rl.policy_loader import PlaySettings, load_policy
+from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
+from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv

@@ -28,14 +28,14 @@ from typing import TYPE_CHECKING, Any
 import torch
 
 from contactmimic.errors import ContactMimicError
-from contactmimic.mdp.contact_command import VARIANTS, ContactMotionCommand
-from contactmimic.mdp.episode_kind_stats import EpisodeKindStats
-from contactmimic.mdp.motion_command import MotionCommand
-from contactmimic.mdp.motion_contacts import MotionContacts
-from contactmimic.mdp.motion_stats import MotionStats
-from contactmimic.mdp.multi_motion_cfg import MultiMotionSettings, parse_mix_groups
-from contactmimic.mdp.multi_motion_pack import PackedMotions, pack_motions
-from contactmimic.mdp.start_clearance import start_clearance_of
+from contactmimic.tasks.contact.mdp.contact_command import VARIANTS, ContactMotionCommand
+from contactmimic.tasks.contact.mdp.episode_kind_stats import EpisodeKindStats
+from contactmimic.tasks.contact.mdp.motion_contacts import MotionContacts
+from contactmimic.tasks.contact.mdp.motion_stats import MotionStats
+from contactmimic.tasks.contact.mdp.multi_motion_cfg import MultiMotionSettings, parse_mix_groups
+from contactmimic.tasks.contact.mdp.multi_motion_pack import PackedMotions, pack_motions
+from contactmimic.tasks.contact.mdp.start_clearance import start_clearance_of
+from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from contactmimic.errors import ContactMimicError
-from contactmimic.mdp.contact_command import ContactMotionCommandCfg
+from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommandCfg
 
 MotionSampling = Literal["uniform", "adaptive"]
 

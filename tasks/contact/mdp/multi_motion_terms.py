@@ -8,7 +8,7 @@ import torch
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
-    from contactmimic.mdp.multi_motion_command import MultiMotionCommand
+    from contactmimic.tasks.contact.mdp.multi_motion_command import MultiMotionCommand
 
 
 def _cmd(env: ManagerBasedRLEnv, command_name: str) -> MultiMotionCommand:

@@ -32,10 +32,10 @@ import numpy as np
 import torch
 
 from contactmimic.errors import ClipFormatError, ContactMimicError
-from contactmimic.mdp.episode_kind_stats import EpisodeKindStats
-from contactmimic.mdp.motion_command import MotionCommand, MotionCommandCfg
-from contactmimic.mdp.start_clearance import StartClearanceCfg, start_clearance_of
 from contactmimic.motion.far_variants import EVAL_INFLATION_M
+from contactmimic.tasks.contact.mdp.episode_kind_stats import EpisodeKindStats
+from contactmimic.tasks.contact.mdp.start_clearance import StartClearanceCfg, start_clearance_of
+from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand, MotionCommandCfg
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv

@@ -12,14 +12,14 @@ import numpy as np
 import torch
 
 from contactmimic.errors import ClipFormatError
-from contactmimic.mdp.motion_set import MotionSetLayout, layout_motion_set
 from contactmimic.motion.clip import MotionClip
 from contactmimic.motion.far_variants import EVAL_INFLATION_M
 from contactmimic.objects.serialize import scene_objects_from_metadata
+from contactmimic.tasks.contact.mdp.motion_set import MotionSetLayout, layout_motion_set
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
-    from contactmimic.mdp.multi_motion_cfg import MotionEntry
+    from contactmimic.tasks.contact.mdp.multi_motion_cfg import MotionEntry
 
 
 def motion_set_layout(clips: Sequence[MotionClip], names: Sequence[str]) -> MotionSetLayout:
