@@ -6,7 +6,7 @@ import pytest
 
 from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.errors import ContactMimicError, UnknownTaskError
-from contactmimic.registry import TaskSpec, get_task, list_tasks, register_task
+from contactmimic.registry import TaskSpec, get_task, list_tasks, register_task, task_modules
 from contactmimic.rl.runner_cfg import RunnerCfg
 
 
@@ -48,3 +48,31 @@ def test_registering_a_different_spec_twice_fails() -> None:
     clash = TaskSpec(name=spec.name, env_cfg=spec.env_cfg, runner_cfg=spec.runner_cfg)
     with pytest.raises(ValueError, match="registered twice"):
         register_task(clash)
+
+
+def test_task_modules_skip_helpers_and_a_familys_subpackages(tmp_path, monkeypatch) -> None:
+    """Listing tasks imports a family's task modules only: its HELPERS and its subpackages
+    (``mdp/``, ``config/``: commands, terms, recipes) wait until a task is built."""
+    root = tmp_path / "listed_tasks"
+    family = root / "fam"
+    (family / "mdp").mkdir(parents=True)
+    (root / "__init__.py").write_text("")
+    (family / "__init__.py").write_text('HELPERS = ("recipe",)\n')
+    (family / "motion_a.py").write_text("")
+    (family / "_private.py").write_text("")
+    (family / "recipe.py").write_text("raise ImportError('a recipe is not a task module')\n")
+    (family / "mdp" / "__init__.py").write_text("raise ImportError('mdp/ is not listed')\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import listed_tasks
+
+    assert list(task_modules(listed_tasks.__path__, "listed_tasks")) == [
+        "listed_tasks.fam.motion_a"]
+
+
+def test_the_shipped_families_list_no_mdp_module() -> None:
+    import contactmimic.tasks as pkg
+
+    names = list(task_modules(pkg.__path__, pkg.__name__))
+    assert "contactmimic.tasks.contact.sit_and_squat" in names
+    assert "contactmimic.tasks.tracking.track_stand_squat" in names
+    assert not [n for n in names if ".mdp" in n or n.endswith(("recipe", "clip_command"))]

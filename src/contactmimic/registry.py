@@ -5,7 +5,7 @@ from __future__ import annotations
 import difflib
 import importlib
 import pkgutil
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -67,6 +67,23 @@ names a module (or a callable) that calls ``register_task`` when loaded, e.g. in
 pyproject.toml ``[project.entry-points."contactmimic.tasks"] my_tasks = "my_pkg.tasks"``."""
 
 
+def task_modules(path: Iterable[str], package: str) -> Iterator[str]:
+    """The task modules of the family folders in ``path`` (``tasks/tracking/``,
+    ``tasks/contact/``, ...): the modules directly in each folder, but the helpers a family
+    names in its ``HELPERS``. A family's subpackages (``mdp/``, ``config/``) hold the
+    commands, terms and recipes its tasks are built with: they are imported when a task is
+    built, never to list the tasks (which needs no simulator)."""
+    for family in pkgutil.iter_modules(path, prefix=f"{package}."):
+        if not family.ispkg or family.name.rpartition(".")[2].startswith("_"):
+            continue
+        folder = importlib.import_module(family.name)
+        helpers = getattr(folder, "HELPERS", ())
+        for info in pkgutil.iter_modules(folder.__path__, prefix=f"{family.name}."):
+            leaf = info.name.rpartition(".")[2]
+            if not info.ispkg and not leaf.startswith("_") and leaf not in helpers:
+                yield info.name
+
+
 def _load_task_modules() -> None:
     global _loaded
     if _loaded:
@@ -74,13 +91,8 @@ def _load_task_modules() -> None:
     _loaded = True
     import contactmimic.tasks as pkg
 
-    # every module of every family folder (tasks/tracking/, tasks/contact/, ...) but the
-    # helpers a family names in its HELPERS (env recipes, imported when a task is built)
-    for info in pkgutil.walk_packages(pkg.__path__, prefix=f"{pkg.__name__}."):
-        parent, _, leaf = info.name.rpartition(".")
-        helpers = getattr(importlib.import_module(parent), "HELPERS", ())
-        if not leaf.startswith("_") and leaf not in helpers:
-            importlib.import_module(info.name)
+    for name in task_modules(pkg.__path__, pkg.__name__):
+        importlib.import_module(name)
     from importlib.metadata import entry_points
 
     for ep in entry_points(group=ENTRY_POINT_GROUP):
