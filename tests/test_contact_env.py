@@ -173,9 +173,9 @@ def test_each_far_episode_draws_one_variant_and_sees_its_keypoints(box_env) -> N
     """The three far variants (5 / 7.5 / 10 cm) are drawn about equally often at reset
     (fixed seed), and a far world's keypoint observation is that variant's clip, read from
     its file, around the robot."""
-    from contactmimic.mdp import observations
     from contactmimic.motion.clip import load_clip
     from contactmimic.motion.far_variants import far_clip_paths
+    from contactmimic.tasks.tracking.mdp import observations
     from contactmimic.utils.math import quat_apply_inverse
 
     env = box_env
@@ -216,7 +216,7 @@ def test_each_far_episode_draws_one_variant_and_sees_its_keypoints(box_env) -> N
 def test_actor_keypoints_show_the_offset_from_the_reference(sit_env) -> None:
     """A robot standing 10 cm beside its reference sees every keypoint 10 cm away from
     where its own body is (the relative keypoints, re-expressed around it, do not)."""
-    from contactmimic.mdp import observations
+    from contactmimic.tasks.tracking.mdp import observations
 
     env = sit_env
     cmd = env.command_manager.get_term("motion")

@@ -14,10 +14,9 @@ import torch
 
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.errors import ClipFormatError
-from contactmimic.motion.clip import load_clip, save_clip
+from contactmimic.motion.clip import load_clip, resolve_clip_path, save_clip
 from contactmimic.registry import get_task
 from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
-from contactmimic.tasks.tracking.mdp.motion_command import resolve_clip_path
 
 
 def quiet_env(task: str) -> ManagerBasedRLEnv:

@@ -5,11 +5,11 @@ from __future__ import annotations
 import difflib
 import importlib
 import pkgutil
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from contactmimic.errors import UnknownTaskError
+from contactmimic.errors import ContactMimicError, UnknownTaskError
 from contactmimic.rl.runner_cfg import RunnerCfg
 
 if TYPE_CHECKING:  # the registry itself imports no simulator: listing tasks stays fast
@@ -30,6 +30,23 @@ class TaskSpec:
     options: tuple[str, ...] = ()
     """The ``cm-train`` options ``env_cfg`` takes (e.g. ``clip``, ``target``, ``mode``); the
     run records them (``run.json`` ``task_options``) so play and eval rebuild the env."""
+    key_joint: Callable[[Mapping[str, Any]], str] | None = None
+    """The joint whose torque cm-eval reports for a clip of the task, from the clip's
+    metadata (the contact family's: by the first target body); None: ``info["key_joint"]``
+    alone names it."""
+
+    def clip_key_joint(self, metadata: Mapping[str, Any], motion: str | None = None) -> str:
+        """The key joint of the task's clip: ``info["key_joint"]``, else ``key_joint`` of
+        the clip's ``metadata``; for ``motion`` (one motion of a set) ``key_joint`` of that
+        motion's clip."""
+        fixed = None if motion else self.info.get("key_joint")
+        if fixed:
+            return str(fixed)
+        if self.key_joint is None:
+            raise ContactMimicError(
+                f"task '{self.name}' names no key joint for cm-eval; give its TaskSpec "
+                "info={'key_joint': JOINT} or key_joint=a function of the clip's metadata")
+        return self.key_joint(metadata)
 
     def check_options(self, options: dict[str, Any]) -> None:
         """One error line for an option this task does not take."""

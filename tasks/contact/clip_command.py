@@ -16,7 +16,7 @@ import torch
 
 from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.errors import ClipFormatError, ContactMimicError
-from contactmimic.motion.clip import MotionClip, load_clip
+from contactmimic.motion.clip import MotionClip, load_clip, resolve_clip_path
 from contactmimic.motion.far_variants import far_variant_paths
 from contactmimic.motion.targets import parse_target_pairs
 from contactmimic.objects.parts import qualified_part_names
@@ -27,7 +27,7 @@ from contactmimic.tasks.contact.mdp.contact_command import (
     ContactMotionCommandCfg,
 )
 from contactmimic.tasks.contact.recipe import MotionSettings, Variant, make_contact_env_cfg
-from contactmimic.tasks.tracking.mdp.motion_command import resolve_clip_path
+from contactmimic.tasks.contact.settings import key_joint_for
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
@@ -35,22 +35,6 @@ if TYPE_CHECKING:
 MODES = ("balanced", "tp_fp")
 MAKE_CLIP = "python tools/import_humoto.py SEQ.glb --part-map map.json --out {clip}"
 
-KEY_JOINTS: dict[str, str] = {
-    "pelvis": "left_hip_pitch_joint",
-    "torso_link": "waist_pitch_joint",
-    **{
-        f"{s}_{body}": f"{s}_{joint}"
-        for s in ("left", "right")
-        for body, joint in (
-            ("hip_roll_link", "hip_pitch_joint"),
-            ("knee_link", "knee_joint"),
-            ("ankle_roll_link", "knee_joint"),
-            ("shoulder_roll_link", "shoulder_pitch_joint"),
-            ("wrist_yaw_link", "shoulder_pitch_joint"),
-        )
-    },
-}
-"""The joint cm-eval reports the torque of, by the first target body (as the ten tasks)."""
 
 
 def _incomplete(path: Path, what: str) -> ClipFormatError:
@@ -174,9 +158,3 @@ def make_contact_clip_env_cfg(
     cfg.commands["motion"] = ClipContactCommandCfg(**fields, target_bodies=bodies,
                                                    target_parts=parts)
     return cfg
-
-
-def key_joint_for(target_bodies: list[str]) -> str:
-    """The key joint (cm-eval) of a target, by its first body (``KEY_JOINTS``)."""
-    return KEY_JOINTS.get(target_bodies[0], "waist_pitch_joint") if target_bodies else (
-        "waist_pitch_joint")

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 from contactmimic.registry import TaskSpec, register_task
 from contactmimic.rl.runner_cfg import RunnerCfg
-from contactmimic.tasks.contact.settings import VARIANTS, Variant
+from contactmimic.tasks.contact.settings import VARIANTS, Variant, clip_key_joint
 
 if TYPE_CHECKING:
     from contactmimic.envs.env_cfg import EnvCfg
@@ -34,5 +34,6 @@ for _suffix, (_variant, _what) in VARIANTS.items():
             description=f"any labelled clip (--clip): {_what}",
             info={"variant": _variant},
             options=("clip", "target", "mode"),
+            key_joint=clip_key_joint,
         )
     )

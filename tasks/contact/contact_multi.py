@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 from contactmimic.registry import TaskSpec, register_task
 from contactmimic.rl.runner_cfg import RunnerCfg
 from contactmimic.tasks.contact.lean_backrest_i import LEAN_BACKREST_I
-from contactmimic.tasks.contact.settings import MotionSettings
+from contactmimic.tasks.contact.settings import MotionSettings, clip_key_joint
 from contactmimic.tasks.contact.sit_and_squat import SIT_AND_SQUAT
 from contactmimic.tasks.contact.step_foot_chair import STEP_FOOT_CHAIR
 
@@ -41,6 +41,7 @@ register_task(TaskSpec(
     description="several labelled clips (--clips) in one policy",
     info={"variant": "full", "multi_motion": True},
     options=("clips", "mix_contact_groups", "mix_contact_prob"),
+    key_joint=clip_key_joint,
 ))
 
 register_task(TaskSpec(
@@ -50,4 +51,5 @@ register_task(TaskSpec(
     description="Sit-And-Squat, Lean-Backrest-I and Step-Foot-Chair in one policy",
     info={"key_joint": "left_hip_pitch_joint", "variant": "full", "multi_motion": True,
           "motions": [m.name for m in CHAIR_MOTIONS]},
+    key_joint=clip_key_joint,
 ))

@@ -16,7 +16,7 @@ from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.errors import ContactMimicError
 from contactmimic.managers.term_cfg import EventTermCfg, ObservationTermCfg
 from contactmimic.mdp import events
-from contactmimic.motion.clip import load_clip_metadata
+from contactmimic.motion.clip import load_clip_metadata, resolve_clip_path
 from contactmimic.objects.serialize import scene_objects_from_metadata
 from contactmimic.tasks.contact.mdp import contact_terms, multi_motion_terms
 from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommandCfg
@@ -24,7 +24,7 @@ from contactmimic.tasks.contact.mdp.motion_set import layout_motion_set
 from contactmimic.tasks.contact.mdp.multi_motion_cfg import MotionEntry, MotionSampling
 from contactmimic.tasks.contact.mdp.multi_motion_command import MultiMotionCommandCfg
 from contactmimic.tasks.contact.recipe import MotionSettings, Variant, make_contact_env_cfg
-from contactmimic.tasks.tracking.mdp.motion_command import resolve_clip_path
+from contactmimic.tasks.contact.settings import key_joint_for
 from contactmimic.tasks.tracking.recipe import CMD
 
 
@@ -96,11 +96,7 @@ def make_multi_contact_env_cfg(
 def clip_motions(clips: Sequence[str]) -> list[MotionSettings]:
     """The motions of ``--clips``: each labelled clip with its object and far variants
     (``clip_command.check_contact_clip``), named by its metadata (or file stem)."""
-    from contactmimic.tasks.contact.clip_command import (
-        check_contact_clip,
-        far_clip_for,
-        key_joint_for,
-    )
+    from contactmimic.tasks.contact.clip_command import check_contact_clip, far_clip_for
 
     motions: list[MotionSettings] = []
     for clip in clips:

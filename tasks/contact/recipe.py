@@ -13,7 +13,7 @@ from contactmimic.managers.term_cfg import (
     UniformNoiseCfg,
 )
 from contactmimic.mdp import events
-from contactmimic.motion.clip import load_clip_metadata
+from contactmimic.motion.clip import load_clip_metadata, resolve_clip_path
 from contactmimic.objects.serialize import scene_objects_from_metadata
 from contactmimic.tasks.contact.mdp import contact_terms
 from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommandCfg
@@ -25,7 +25,7 @@ from contactmimic.tasks.contact.settings import (  # noqa: F401  (the recipe's n
     far_clips,
     register_contact_motion,
 )
-from contactmimic.tasks.tracking.mdp.motion_command import MotionCommandCfg, resolve_clip_path
+from contactmimic.tasks.tracking.mdp.motion_command import MotionCommandCfg
 from contactmimic.tasks.tracking.recipe import (
     CMD,
     critic_terms,

@@ -1,13 +1,15 @@
 """What a contact motion module needs to register its tasks, without the simulator: the
-per-motion settings, the three variants and ``register_contact_motion``. The env config is
-built by ``recipe.py`` when a task is made, so ``cm-train --list`` and argument errors
-answer before torch, warp and MuJoCo are imported."""
+per-motion settings, the three variants, ``register_contact_motion`` (and with it the list
+of the family's motions, ``registered_motions``) and the key joint of a clip. The env
+config is built by ``recipe.py`` when a task is made, so ``cm-train --list`` and argument
+errors answer before torch, warp and MuJoCo are imported."""
 
 from __future__ import annotations
 
 import functools
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from contactmimic.motion.far_variants import FAR_INFLATIONS_M, far_clip_stem
 
@@ -48,6 +50,50 @@ VARIANTS: dict[str, tuple[Variant, str]] = {
 }
 
 
+KEY_JOINTS: dict[str, str] = {
+    "pelvis": "left_hip_pitch_joint",
+    "torso_link": "waist_pitch_joint",
+    **{
+        f"{s}_{body}": f"{s}_{joint}"
+        for s in ("left", "right")
+        for body, joint in (
+            ("hip_roll_link", "hip_pitch_joint"),
+            ("knee_link", "knee_joint"),
+            ("ankle_roll_link", "knee_joint"),
+            ("shoulder_roll_link", "shoulder_pitch_joint"),
+            ("wrist_yaw_link", "shoulder_pitch_joint"),
+        )
+    },
+}
+"""The joint cm-eval reports the torque of, by the first target body (as the ten tasks)."""
+
+
+def key_joint_for(target_bodies: list[str]) -> str:
+    """The key joint (cm-eval) of a target, by its first body (``KEY_JOINTS``)."""
+    return KEY_JOINTS.get(target_bodies[0], "waist_pitch_joint") if target_bodies else (
+        "waist_pitch_joint")
+
+
+def clip_key_joint(metadata: Mapping[str, Any]) -> str:
+    """The key joint of a clip of the family's tasks, from its metadata's target bodies
+    (``TaskSpec.key_joint``)."""
+    return key_joint_for(list(metadata.get("target_bodies", [])))
+
+
+MOTIONS: dict[str, MotionSettings] = {}
+"""Every motion registered with ``register_contact_motion``, by name (``registered_motions``
+imports the motion modules first)."""
+
+
+def registered_motions() -> tuple[MotionSettings, ...]:
+    """The family's motions (one module each, three task ids per motion), sorted by name:
+    the one list of them that tools and tests read."""
+    from contactmimic.registry import list_tasks
+
+    list_tasks()  # imports every task module, so every motion module registers
+    return tuple(MOTIONS[name] for name in sorted(MOTIONS))
+
+
 def contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg:
     """``recipe.make_contact_env_cfg``, imported when a task is built."""
     from contactmimic.tasks.contact.recipe import make_contact_env_cfg
@@ -69,8 +115,10 @@ def register_contact_motion(m: MotionSettings) -> None:
                     RunnerCfg, experiment_name=(m.name + suffix).lower().replace("-", "_")),
                 description=f"{m.name}: {what}",
                 info={"key_joint": m.key_joint, "motion": m.name, "variant": variant},
+                key_joint=clip_key_joint,
             )
         )
+    MOTIONS[m.name] = m
 
 
 def clip_path(stem: str) -> str:

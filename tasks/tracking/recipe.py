@@ -23,6 +23,9 @@ from contactmimic.robots.g1 import robot_cfg as g1_robot_cfg
 from contactmimic.sim.contact_sensors import ContactPair
 from contactmimic.sim.scene import SceneCfg, robot_model
 from contactmimic.sim.simulator import SimCfg
+from contactmimic.tasks.tracking.mdp import observations as motion_obs
+from contactmimic.tasks.tracking.mdp import rewards as motion_rewards
+from contactmimic.tasks.tracking.mdp import terminations as motion_terminations
 from contactmimic.tasks.tracking.mdp.motion_command import MotionCommandCfg
 
 CMD = {"command_name": "motion"}
@@ -62,10 +65,10 @@ def beyondmimic_actor_terms() -> dict[str, ObservationTermCfg]:
     return {
         "command": ObservationTermCfg(observations.generated_commands, CMD),
         "motion_anchor_pos_b": ObservationTermCfg(
-            observations.motion_anchor_pos_b, CMD, noise=_noise(0.25)
+            motion_obs.motion_anchor_pos_b, CMD, noise=_noise(0.25)
         ),
         "motion_anchor_ori_b": ObservationTermCfg(
-            observations.motion_anchor_ori_b, CMD, noise=_noise(0.05)
+            motion_obs.motion_anchor_ori_b, CMD, noise=_noise(0.05)
         ),
         "base_lin_vel": ObservationTermCfg(observations.base_lin_vel, noise=_noise(0.5)),
         "base_ang_vel": ObservationTermCfg(observations.base_ang_vel, noise=_noise(0.2)),
@@ -83,21 +86,21 @@ def paper_actor_terms() -> dict[str, ObservationTermCfg]:
     return {
         "command": ObservationTermCfg(observations.generated_commands, CMD),
         "motion_anchor_ori_b": ObservationTermCfg(
-            observations.motion_anchor_ori_b, CMD, noise=_noise(0.05)
+            motion_obs.motion_anchor_ori_b, CMD, noise=_noise(0.05)
         ),
         "joint_pos": ObservationTermCfg(observations.joint_pos_rel, noise=_noise(0.01)),
         "joint_vel": ObservationTermCfg(observations.joint_vel, noise=_noise(0.5)),
         "base_ang_vel": ObservationTermCfg(observations.base_ang_vel, noise=_noise(0.2)),
         "projected_gravity": ObservationTermCfg(observations.projected_gravity, noise=_noise(0.05)),
-        "keypoints_b": ObservationTermCfg(observations.motion_keypoints_b, CMD, noise=_noise(0.05)),
+        "keypoints_b": ObservationTermCfg(motion_obs.motion_keypoints_b, CMD, noise=_noise(0.05)),
         "actions": ObservationTermCfg(observations.last_action),
     }
 
 
 def critic_terms() -> dict[str, ObservationTermCfg]:
     terms = {k: ObservationTermCfg(v.func, v.params) for k, v in beyondmimic_actor_terms().items()}
-    terms["body_pos_b"] = ObservationTermCfg(observations.robot_body_pos_b, CMD)
-    terms["body_ori_b"] = ObservationTermCfg(observations.robot_body_ori_b, CMD)
+    terms["body_pos_b"] = ObservationTermCfg(motion_obs.robot_body_pos_b, CMD)
+    terms["body_ori_b"] = ObservationTermCfg(motion_obs.robot_body_ori_b, CMD)
     return terms
 
 
@@ -148,22 +151,22 @@ def make_tracking_env_cfg(
         },
         rewards={
             "motion_global_anchor_pos": RewardTermCfg(
-                rewards.motion_anchor_position_error_exp, {**CMD, "std": 0.3}, weight=0.5
+                motion_rewards.motion_anchor_position_error_exp, {**CMD, "std": 0.3}, weight=0.5
             ),
             "motion_global_anchor_ori": RewardTermCfg(
-                rewards.motion_anchor_orientation_error_exp, {**CMD, "std": 0.4}, weight=0.5
+                motion_rewards.motion_anchor_orientation_error_exp, {**CMD, "std": 0.4}, weight=0.5
             ),
             "motion_body_pos": RewardTermCfg(
-                rewards.motion_body_position_error_exp, {**CMD, "std": 0.3}, weight=1.0
+                motion_rewards.motion_body_position_error_exp, {**CMD, "std": 0.3}, weight=1.0
             ),
             "motion_body_ori": RewardTermCfg(
-                rewards.motion_body_orientation_error_exp, {**CMD, "std": 0.4}, weight=1.0
+                motion_rewards.motion_body_orientation_error_exp, {**CMD, "std": 0.4}, weight=1.0
             ),
             "motion_body_lin_vel": RewardTermCfg(
-                rewards.motion_body_lin_vel_error_exp, {**CMD, "std": 1.0}, weight=1.0
+                motion_rewards.motion_body_lin_vel_error_exp, {**CMD, "std": 1.0}, weight=1.0
             ),
             "motion_body_ang_vel": RewardTermCfg(
-                rewards.motion_body_ang_vel_error_exp, {**CMD, "std": math.pi}, weight=1.0
+                motion_rewards.motion_body_ang_vel_error_exp, {**CMD, "std": math.pi}, weight=1.0
             ),
             "action_rate_l2": RewardTermCfg(rewards.action_rate_l2, weight=-0.15),
             "joint_limit": RewardTermCfg(rewards.joint_pos_limits, weight=-10.0),
@@ -175,15 +178,17 @@ def make_tracking_env_cfg(
         },
         terminations={
             "time_out": TerminationTermCfg(terminations.time_out, time_out=True),
-            "motion_ended": TerminationTermCfg(terminations.motion_ended, CMD, time_out=True),
+            "motion_ended": TerminationTermCfg(
+                motion_terminations.motion_ended, CMD, time_out=True
+            ),
             "anchor_pos": TerminationTermCfg(
-                terminations.bad_anchor_height, {**CMD, "threshold": 0.25}
+                motion_terminations.bad_anchor_height, {**CMD, "threshold": 0.25}
             ),
             "anchor_ori": TerminationTermCfg(
-                terminations.bad_anchor_orientation, {**CMD, "threshold": 0.8}
+                motion_terminations.bad_anchor_orientation, {**CMD, "threshold": 0.8}
             ),
             "ee_body_pos": TerminationTermCfg(
-                terminations.bad_body_height,
+                motion_terminations.bad_body_height,
                 {**CMD, "body_names": g1.END_EFFECTOR_BODIES, "threshold": 0.25},
             ),
         },

@@ -11,6 +11,7 @@ from typing import Any
 from contactmimic.cli.args import SEED, Parser, add_physics_options, check_physics_option, count
 from contactmimic.cli.common import check_device, default_warp_cache, init_warp, run_cli
 from contactmimic.errors import CheckpointError
+from contactmimic.managers.command_protocols import ContactReference, MotionSetCommand
 from contactmimic.utils.kernel_notice import kernels_ready
 from contactmimic.utils.text import plural
 
@@ -53,7 +54,6 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> list[dict[str, Any]]:
 
     from contactmimic.sim.physics_choice import check_physics
     from contactmimic.sim.simulator import resolve_device
-    from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
 
     device = resolve_device(args.device)
     physics = check_physics(getattr(args, "physics", None), device)
@@ -66,28 +66,26 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> list[dict[str, Any]]:
                             physics=physics, threads=getattr(args, "threads", None))
     loaded = load_policy(ckpt, device, settings,
                          configure=lambda cfg: _require_contact_task(cfg, task))
-    cmd = loaded.env.command_manager.term_of("motion", ContactMotionCommand)
-    motions = getattr(cmd, "motion_names", None)  # a motion set: each motion on its own
+    cmd = loaded.env.command_manager.find(ContactReference)
+    motion_set = cmd if isinstance(cmd, MotionSetCommand) else None  # each motion on its own
     results = []
-    for motion in motions or (None,):
-        if motion is not None:
-            cmd.focus_motion(motion)  # type: ignore[attr-defined]
+    for motion in motion_set.motion_names if motion_set is not None else (None,):
+        if motion_set is not None:
+            motion_set.focus_motion(motion)
         results.append(_evaluate_sets(loaded, cmd, motion, ckpt, args, settings.obs_noise))
     return results
 
 
-def _evaluate_sets(loaded: Any, cmd: Any, motion: str | None, ckpt: Path,
+def _evaluate_sets(loaded: Any, cmd: ContactReference, motion: str | None, ckpt: Path,
                    args: argparse.Namespace, obs_noise: bool) -> dict[str, Any]:
     """The four trajectory sets of the command's (focused) motion."""
     from contactmimic.eval.metrics import summarize
     from contactmimic.eval.probe import ProbeRecorder
     from contactmimic.eval.rollout import SETS, run_set, set_steps
-    from contactmimic.tasks.contact.clip_command import key_joint_for
     from contactmimic.utils.progress import progress_bar
 
     spec, env, run = loaded.spec, loaded.env, loaded.run
-    key_joint = (None if motion else spec.info.get("key_joint")) or key_joint_for(
-        list(cmd.clip.metadata.get("target_bodies", [])))
+    key_joint = spec.clip_key_joint(cmd.clip.metadata, motion)
     label = spec.name if motion is None else f"{spec.name}[{motion}]"
     probe = ProbeRecorder(loaded.actor) if args.probe else None
     sets, ref = {}, {}
@@ -121,7 +119,7 @@ def _require_contact_task(cfg: Any, task: str) -> None:
                               "task from `cm-train --list` with an object)")
 
 
-def _reference_count(cmd: Any, set_name: str) -> float:
+def _reference_count(cmd: ContactReference, set_name: str) -> float:
     """The clip's Ref: mean number of bodies on the target part in the reference labels of
     the keypoints this set tracks (0 for far keypoints)."""
     from contactmimic.eval.rollout import set_spec

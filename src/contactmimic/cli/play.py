@@ -10,6 +10,7 @@ from pathlib import Path
 from contactmimic.cli.args import PORT, Parser, add_physics_options, check_physics_option, count
 from contactmimic.cli.common import check_device, default_warp_cache, init_warp, run_cli
 from contactmimic.errors import CheckpointError
+from contactmimic.managers.command_protocols import ContactReference, MotionSetCommand
 from contactmimic.utils.gl_backend import choose_offscreen_gl
 from contactmimic.utils.kernel_notice import kernels_ready
 from contactmimic.utils.text import plural
@@ -83,7 +84,6 @@ def main() -> int:
 
     ckpt = policy_file(args.checkpoint, args.policy)
     read_run(ckpt)  # a wrong file is reported before warp and the env are set up
-    from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
     from contactmimic.viewer.policy_session import VIEWER_SETTINGS
 
     default_warp_cache()
@@ -106,11 +106,11 @@ def main() -> int:
     loaded = load_policy(ckpt, device, settings)
     spec, env, policy = loaded.spec, loaded.env, loaded.policy
     if args.motion is not None:
-        focus = getattr(env.command_manager.get_term("motion"), "focus_motion", None)
-        if focus is None:
+        motion_set = env.command_manager.find_optional(MotionSetCommand)
+        if motion_set is None:
             raise CheckpointError(f"--motion is for a policy of several motions; {spec.name} "
                                   "follows one clip (play it without --motion)")
-        focus(args.motion)  # an unknown name is one error line listing the motions
+        motion_set.focus_motion(args.motion)  # an unknown name is one error listing them
 
     if args.export_onnx:
         from contactmimic.rl.export import export_onnx
@@ -130,9 +130,9 @@ def main() -> int:
     playback = None if args.augment else ClipPlayback(
         env, PlayTrajectory(far=args.keypoints == "far", removed=args.remove_object), spec.name)
     obs = env.reset() if playback is None else playback.start()
-    command = env.command_manager.get_term("motion")
     if args.contact != "clip" or args.contact_bodies:
-        if not isinstance(command, ContactMotionCommand):
+        command = env.command_manager.find_optional(ContactReference)
+        if command is None:
             raise CheckpointError(f"--contact needs a contact task; {spec.name} has no contact "
                                   "command")
         bodies = args.contact_bodies or command.clip.metadata.get("target_bodies")

@@ -338,7 +338,7 @@ def task_options(args: argparse.Namespace, resumed: dict | None) -> dict[str, An
         value = getattr(args, key, None)
         if value is not None:
             options[key] = value
-    from contactmimic.tasks.tracking.mdp.motion_command import resolve_clip_path
+    from contactmimic.motion.clip import resolve_clip_path
 
     def absolute(clip: str) -> str:
         path = resolve_clip_path(clip)

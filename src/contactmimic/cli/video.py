@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 import torch
 
+from contactmimic.managers.command_protocols import ContactReference, ReferenceCommand
 from contactmimic.utils.render import (  # noqa: F401  (re-exported for the video tools)
     DEFAULT_AZIMUTH,
     SIDE_OFFSET,
@@ -86,23 +87,21 @@ class VideoRecorder:
         return write_mp4(self.path, self.frames, fps)
 
 
-def reference_markers(env: ManagerBasedRLEnv,
-                      command_name: str = "motion") -> list[tuple[np.ndarray, Any]]:
+def reference_markers(env: ManagerBasedRLEnv) -> list[tuple[np.ndarray, Any]]:
     """Green spheres at the reference keypoints of world 0 (re-expressed around the robot)."""
-    term = env.command_manager.terms.get(command_name)
-    if term is None or not hasattr(term, "body_pos_relative_w"):
+    term = env.command_manager.find_optional(ReferenceCommand)
+    if term is None:
         return []
     pts: torch.Tensor = term.body_pos_relative_w[0].detach().cpu()
     return [(p.numpy(), (0.1, 0.9, 0.2, 0.6)) for p in pts]
 
 
-def contact_markers(env: ManagerBasedRLEnv,
-                    command_name: str = "motion") -> list[tuple[np.ndarray, Any]]:
+def contact_markers(env: ManagerBasedRLEnv) -> list[tuple[np.ndarray, Any]]:
     """World 0 of a contact task: a yellow sphere above each body whose contact is commanded,
     a red one on each body actually touching the object (|F| > 1 N)."""
-    term = env.command_manager.terms.get(command_name)
+    term = env.command_manager.find_optional(ContactReference)
     contacts = env.scene.contacts
-    if contacts is None or term is None or not hasattr(term, "contact_command"):
+    if contacts is None or term is None:
         return []
     pos = env.robot.body_pos_w(contacts.contact_body_ids)[0].detach().cpu().numpy()
     commanded = term.contact_command[0].detach().cpu().numpy() > 0.5

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import torch
 
-from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
+from contactmimic.managers.command_protocols import ContactReference
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
@@ -65,7 +65,7 @@ class ProbeRecorder:
 
     def after_policy(self, env: ManagerBasedRLEnv, obs: Any, alive: torch.Tensor) -> None:
         """Record the step of every world whose episode is still running."""
-        cmd = env.command_manager.term_of("motion", ContactMotionCommand)
+        cmd = env.command_manager.find(ContactReference)
         keep = alive.cpu().numpy()
         mask = cmd.task_mask.bool()
         touching = cmd.contacts.in_contact()[:, mask].any(-1)

@@ -27,8 +27,8 @@ import numpy as np
 import torch
 
 from contactmimic.errors import ContactMimicError
+from contactmimic.managers.command_protocols import ContactReference
 from contactmimic.mdp import contact_math
-from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
 
 
 @dataclass(frozen=True)
@@ -87,7 +87,7 @@ def hold_on_reference(env: Any, frames: np.ndarray, flip: np.ndarray,
                       settle_steps: int = SETTLE_STEPS) -> None:
     """World i exactly on ``frames[i]`` of the near clip (``flip[i]``: task labels off),
     servos at the reference joints, then ``settle_steps`` control steps of physics."""
-    cmd = env.command_manager.term_of("motion", ContactMotionCommand)
+    cmd = env.command_manager.find(ContactReference)
     env.reset()
     for f in np.unique(frames):
         for fl in (False, True):
@@ -123,7 +123,7 @@ def score_reference(env: Any, task: str) -> ReferenceScore:
     penalty), the next n hold n evenly spread frames of those with a task label on, with
     the labels on, and the last n the same frames with the task labels flipped (the flip
     is judged where it changes the command, however short the task contact is)."""
-    cmd = env.command_manager.term_of("motion", ContactMotionCommand)
+    cmd = env.command_manager.find(ContactReference)
     n = env.num_envs // 3
     frames = np.linspace(0, cmd.num_frames - 1, n).round().astype(int)
     task_on = ((cmd.orig_labels * cmd.task_mask).flatten(1).amax(1) > 0).cpu().numpy()

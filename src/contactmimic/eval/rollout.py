@@ -11,7 +11,7 @@ import torch
 
 from contactmimic.envs.episode_start import start_episodes
 from contactmimic.eval.metrics import Rollout
-from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
+from contactmimic.managers.command_protocols import ContactReference, ReferenceCommand
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
@@ -21,12 +21,12 @@ SETS: dict[str, tuple[bool, bool]] = {
     "near_off": (False, True), "far_on": (True, True),
 }
 """Set -> (far keypoints, flip): near keypoints carry the label on, far ones off, and the
-flip swaps it (ContactMotionCommand)."""
+flip swaps it (the contact command, ``ContactReference``)."""
 
 
 
 
-def set_spec(cmd: Any, name: str) -> dict[str, bool]:
+def set_spec(cmd: ContactReference, name: str) -> dict[str, bool]:
     """The command settings of a set. Without a far clip (Sit-And-Squat, whose no-contact
     version is the chair removed rather than an inflated one) the far sets follow the near
     keypoints with the object kept, as the paper evaluates them: far_off with the task
@@ -53,7 +53,7 @@ def set_worlds(num_envs: int, names: Sequence[str]) -> dict[str, slice]:
 def start_sets(env: ManagerBasedRLEnv, names: Sequence[str]) -> Any:
     """Each set's block of worlds (``set_worlds``) at frame 0 of its trajectory; returns
     the first observations."""
-    cmd = env.command_manager.term_of("motion", ContactMotionCommand)
+    cmd = env.command_manager.find(ContactReference)
     blocks = set_worlds(env.num_envs, names)
 
     def place(worlds: torch.Tensor) -> None:
@@ -66,7 +66,7 @@ def start_sets(env: ManagerBasedRLEnv, names: Sequence[str]) -> Any:
     return start_episodes(env, place)
 
 
-def set_steps(cmd: Any, max_steps: int | None = None) -> int:
+def set_steps(cmd: ReferenceCommand, max_steps: int | None = None) -> int:
     """Control steps of one trajectory set: the whole clip, or ``max_steps`` of it."""
     return cmd.num_frames - 1 if max_steps is None else min(max_steps, cmd.num_frames - 1)
 
@@ -81,7 +81,7 @@ def run_set(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], name:
     Once every episode has ended the set stops (``stop_when_all_ended``): the steps after
     count for no episode (every metric reads the steps where ``alive``), so the rollout is
     shorter and the metrics are the same."""
-    cmd = env.command_manager.term_of("motion", ContactMotionCommand)
+    cmd = env.command_manager.find(ContactReference)
     obs = start_set(env, name)
     return _record(env, policy, obs, set_steps(cmd, max_steps), key_joint, on_step, progress,
                    stop_when_ended=stop_when_all_ended)
@@ -94,7 +94,7 @@ def run_sets(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor],
     (``set_worlds``): one episode per world, as ``run_set``. The rollout ends early once
     every episode has ended (one host read per step); the metrics are
     those of the whole clip, which count no step after an episode's end."""
-    cmd = env.command_manager.term_of("motion", ContactMotionCommand)
+    cmd = env.command_manager.find(ContactReference)
     obs = start_sets(env, names)
     rollout = _record(env, policy, obs, set_steps(cmd, max_steps), key_joint, None, None,
                       stop_when_ended=True)
@@ -118,7 +118,7 @@ def _record(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], obs: 
     """``steps`` policy steps from ``obs``, recorded on the device and read back once at
     the end (no host sync per step unless ``progress`` shows counts); ``stop_when_ended``:
     fewer once every episode has ended (one host read per step)."""
-    cmd = env.command_manager.term_of("motion", ContactMotionCommand)
+    cmd = env.command_manager.find(ContactReference)
     jidx = env.robot.joint_names.index(key_joint)
     pelvis = list(cmd.clip_body_names).index(env.cfg.robot.root_body)
     parts = tuple(cmd.part_names.index(p) for p in cmd.clip.metadata["target_parts"])

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, TypeVar
+from typing import TYPE_CHECKING, TypeVar, cast
 
 import torch
 
@@ -65,6 +65,7 @@ class CommandTerm:
 
 
 TermT = TypeVar("TermT", bound=CommandTerm)
+T = TypeVar("T")
 
 
 class CommandManager:
@@ -79,7 +80,7 @@ class CommandManager:
         return self.terms[name]
 
     def term_of(self, name: str, kind: type[TermT]) -> TermT:
-        """Term ``name``, checked to be a ``kind`` (e.g. ``ContactMotionCommand``): one
+        """Term ``name``, checked to be a ``kind`` (a command term class): one
         error naming what the task has instead, for code that needs that kind of term."""
         term = self.terms.get(name)
         if not isinstance(term, kind):
@@ -87,6 +88,34 @@ class CommandManager:
             raise ContactMimicError(
                 f"this needs command '{name}' to be a {kind.__name__}, but the task has "
                 f"{have}; use a task built on it (e.g. a ContactMimic task for contacts)")
+        return term
+
+    def find_name(self, kind: type) -> str | None:
+        """The name of the one term that is a ``kind`` (a class, or a runtime-checkable
+        protocol of ``command_protocols.py`` the term provides), None when no term is; two
+        or more are one error naming them."""
+        names = [name for name, term in self.terms.items() if isinstance(term, kind)]
+        if len(names) > 1:
+            raise ContactMimicError(
+                f"the task has {len(names)} command terms that are a {kind.__name__} "
+                f"({', '.join(names)}); this needs exactly one")
+        return names[0] if names else None
+
+    def find_optional(self, kind: type[T]) -> T | None:
+        """The one term that is a ``kind`` (``find_name``), None when no term is."""
+        name = self.find_name(kind)
+        return None if name is None else cast(T, self.terms[name])
+
+    def find(self, kind: type[T]) -> T:
+        """The one term that is a ``kind`` (``find_name``): one error naming the task's
+        command terms when none is."""
+        term = self.find_optional(kind)
+        if term is None:
+            have = ", ".join(f"{n} ({type(t).__name__})" for n, t in self.terms.items())
+            raise ContactMimicError(
+                f"this needs a command term that is a {kind.__name__}, but the task's command "
+                f"terms are {have or 'none'}; use a task built on one (e.g. a ContactMimic "
+                "task for contacts)")
         return term
 
     def get_command(self, name: str) -> torch.Tensor:

@@ -1,21 +1,14 @@
-"""Termination terms ``f(env, **params) -> (num_envs,) bool``."""
+"""Termination terms ``f(env, **params) -> (num_envs,) bool`` of any task: the time-out
+and a diverged physics step."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING
 
 import torch
 
-from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand
-from contactmimic.utils.math import quat_apply_inverse
-
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
-
-
-def _motion(env: ManagerBasedRLEnv, command_name: str) -> MotionCommand:
-    return cast(MotionCommand, env.command_manager.get_term(command_name))
 
 
 def time_out(env: ManagerBasedRLEnv) -> torch.Tensor:
@@ -26,37 +19,3 @@ def diverged(env: ManagerBasedRLEnv) -> torch.Tensor:
     """The world's physics blew up in the last step (non-finite or out-of-bound state, see
     ``sim/divergence.py``); the guard already put it at rest, the reset restarts it."""
     return env.sim.diverged
-
-
-def motion_ended(env: ManagerBasedRLEnv, command_name: str) -> torch.Tensor:
-    """The reference clip reached its last frame (a time-out, not a failure)."""
-    return _motion(env, command_name).at_end
-
-
-def bad_anchor_height(env: ManagerBasedRLEnv, command_name: str, threshold: float) -> torch.Tensor:
-    cmd = _motion(env, command_name)
-    return (cmd.anchor_pos_w[:, 2] - cmd.robot_anchor_pos_w[:, 2]).abs() > threshold
-
-
-def bad_anchor_orientation(
-    env: ManagerBasedRLEnv, command_name: str, threshold: float,
-) -> torch.Tensor:
-    """Difference of the z component of gravity projected into reference and robot anchor."""
-    cmd = _motion(env, command_name)
-    g = env.robot.gravity_w
-    ref = quat_apply_inverse(cmd.anchor_quat_w, g)
-    robot = quat_apply_inverse(cmd.robot_anchor_quat_w, g)
-    return (ref[:, 2] - robot[:, 2]).abs() > threshold
-
-
-def bad_body_height(
-    env: ManagerBasedRLEnv, command_name: str, body_names: Sequence[str], threshold: float
-) -> torch.Tensor:
-    """Any listed tracked body (end effectors) off its reference height by > threshold."""
-    cmd = _motion(env, command_name)
-    idx = env.constant(
-        ("tracked_index", tuple(body_names)),
-        lambda: torch.tensor([cmd.clip_body_names.index(b) for b in body_names], device=env.device),
-    )
-    err = (cmd.body_pos_relative_w[:, idx, 2] - cmd.robot_body_pos_w[:, idx, 2]).abs()
-    return (err > threshold).any(-1)

@@ -13,54 +13,21 @@ from typing import TYPE_CHECKING, Any
 
 import mujoco
 
-from contactmimic.mdp import observations, terminations
-from contactmimic.tasks.contact.mdp import contact_terms
-from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
-from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand, MotionCommandCfg
+from contactmimic.managers.command_protocols import ContactReference, ReferenceCommand
+from contactmimic.rl.deploy_terms import failure_fields, observation_kind
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 CONTRACT_VERSION = "1"
 
-OBSERVATION_KINDS: dict[Any, str] = {
-    observations.generated_commands: "reference_joint_command",
-    observations.motion_anchor_pos_b: "reference_anchor_pos_b",
-    observations.motion_anchor_ori_b: "reference_anchor_ori_b",
-    observations.base_lin_vel: "base_lin_vel_b",
-    observations.base_ang_vel: "base_ang_vel_b",
-    observations.projected_gravity: "projected_gravity_b",
-    observations.joint_pos_rel: "joint_pos_rel",
-    observations.joint_pos: "joint_pos",
-    observations.joint_vel: "joint_vel",
-    observations.last_action: "last_action",
-    observations.motion_keypoints_b: "reference_keypoints_b",
-    observations.motion_keypoints_relative_b: "reference_keypoints_relative_b",
-    contact_terms.contact_command: "contact_command",
-}
-"""Observation function -> the name the contract gives it (docs/deploy.md defines each)."""
-
-
-def observation_kind(func: Any) -> str:
-    """The contract name of an observation term, or ``python:<module>.<name>`` for a term
-    the contract does not define (a deploy check then names it as unsupported)."""
-    kind = OBSERVATION_KINDS.get(func)
-    if kind is not None:
-        return kind
-    return f"python:{getattr(func, '__module__', '?')}.{getattr(func, '__qualname__', func)}"
-
 
 def _failure(env: ManagerBasedRLEnv) -> dict[str, Any]:
-    """The termination thresholds the deploy check judges failure by (those it knows)."""
+    """The termination thresholds the deploy check judges failure by: the fields each
+    termination term declares (``@deploy_failure``), in the task's order."""
     out: dict[str, Any] = {}
     for term in env.cfg.terminations.values():
-        if term.func is terminations.bad_anchor_height:
-            out["anchor_height_m"] = float(term.params["threshold"])
-        elif term.func is terminations.bad_anchor_orientation:
-            out["anchor_gravity_z"] = float(term.params["threshold"])
-        elif term.func is terminations.bad_body_height:
-            out["body_height_m"] = float(term.params["threshold"])
-            out["body_height_bodies"] = list(term.params["body_names"])
+        out.update(failure_fields(term.func, term.params))
     return out
 
 
@@ -73,7 +40,7 @@ def deploy_metadata(env: ManagerBasedRLEnv, task: str) -> dict[str, str]:
     from contactmimic.objects.mjcf import part_geom_ids
     from contactmimic.robots.g1 import constants as g1
 
-    cmd = env.command_manager.term_of("motion", MotionCommand)
+    cmd = env.command_manager.find(ReferenceCommand)
     m = env.mj_model
     layout = env.observation_manager.describe()["actor"]
     group = env.cfg.observations["actor"]
@@ -104,7 +71,7 @@ def deploy_metadata(env: ManagerBasedRLEnv, task: str) -> dict[str, str]:
         "clip": str(cmd_clip_path(env)),
         "failure": _json(_failure(env)),
     }
-    if isinstance(cmd, ContactMotionCommand):
+    if isinstance(cmd, ContactReference):
         obj = cmd.object
         several = len(env.scene) > 1
         part_geoms = {f"{o.name}/{p}" if several else p: [m.geom(int(i)).name for i in ids]
@@ -125,10 +92,11 @@ def deploy_metadata(env: ManagerBasedRLEnv, task: str) -> dict[str, str]:
 
 
 def cmd_clip_path(env: ManagerBasedRLEnv) -> str:
-    """The main clip of the env's motion command, as the task names it (a path relative to
-    the working directory or the repository, or absolute)."""
-    motion = env.cfg.commands["motion"]
-    return str(motion.clip_path) if isinstance(motion, MotionCommandCfg) else ""
+    """The main clip of the env's reference command, as the task names it (a path relative
+    to the working directory or the repository, or absolute)."""
+    name = env.command_manager.find_name(ReferenceCommand)
+    path = None if name is None else getattr(env.cfg.commands[name], "clip_path", None)
+    return "" if path is None else str(path)
 
 
 def write_scene_xml(env: ManagerBasedRLEnv, path: Path) -> Path:

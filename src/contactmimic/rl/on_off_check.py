@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, Any
 import torch
 
 from contactmimic.errors import ContactMimicError
+from contactmimic.managers.command_protocols import ContactReference, class_may_provide
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
@@ -80,11 +81,10 @@ def on_off_ratio(on: float, off: float, floor: float) -> float:
 
 
 def require_contact_task(cfg: Any, task: str) -> None:
-    """The check's sets need the contact command (its labels and the clip's object): one
-    error line, before anything is built, for a task without it."""
-    from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommandCfg
-
-    if not isinstance(cfg.commands.get("motion"), ContactMotionCommandCfg):
+    """The check's sets need a contact command (its labels and the clip's object,
+    ``ContactReference``): one error line, before anything is built, for a task without
+    one."""
+    if not any(class_may_provide(c.class_type, ContactReference) for c in cfg.commands.values()):
         raise ContactMimicError(
             f"--eval-interval needs a contact task; {task} has no contact command (the "
             "on/off check runs the near_on and near_off sets, which need its contact labels); "
@@ -110,12 +110,8 @@ def build_check_env(spec: TaskSpec, run: dict[str, Any], cfg: OnOffCheckCfg,
 def check_key_joint(spec: TaskSpec, env: ManagerBasedRLEnv) -> str:
     """The joint whose torque the rollout records: the task's key joint, as ``cm-eval``
     chooses it (the check reports no torque, but records what ``cm-eval`` records)."""
-    from contactmimic.tasks.contact.clip_command import key_joint_for
-    from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
-
-    cmd = env.command_manager.term_of("motion", ContactMotionCommand)
-    return str(spec.info.get("key_joint") or key_joint_for(
-        list(cmd.clip.metadata.get("target_bodies", []))))
+    cmd = env.command_manager.find(ContactReference)
+    return spec.clip_key_joint(cmd.clip.metadata)
 
 
 @contextlib.contextmanager
@@ -172,7 +168,6 @@ class OnOffCheck:
         """Run the sets with the current policy; log, record and return the entry."""
         from contactmimic.eval.metrics import summarize
         from contactmimic.eval.rollout import run_sets, set_steps
-        from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
 
         start = time.monotonic()
         actor = self.runner.alg.get_policy()
@@ -185,7 +180,7 @@ class OnOffCheck:
         for name, rollout in rollouts.items():
             summary = summarize(rollout)
             sets[name] = {k: _finite(summary[k]["mean"]) for k in REPORTED}
-        cmd = self.env.command_manager.term_of("motion", ContactMotionCommand)
+        cmd = self.env.command_manager.find(ContactReference)
         steps = set_steps(cmd, self.cfg.max_steps)
         entry = {"iteration": iteration, "wall_s": round(time.monotonic() - start, 2),
                  "worlds_per_set": self.cfg.worlds_per_set, "steps": steps,

@@ -18,8 +18,7 @@ import torch
 
 from contactmimic.envs.episode_start import restart_episodes, start_episodes
 from contactmimic.errors import ContactMimicError
-from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
-from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand
+from contactmimic.managers.command_protocols import ContactReference, ReferenceCommand
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
@@ -40,8 +39,8 @@ def clip_start(env: ManagerBasedRLEnv, trajectory: PlayTrajectory = PlayTrajecto
                task: str = "this task") -> Callable[[torch.Tensor], None]:
     """``place(worlds)``: the worlds at frame 0 of ``trajectory``, on the reference, labels
     as the clip has them (no flip). A trajectory the task does not have is one error."""
-    cmd = env.command_manager.term_of("motion", MotionCommand)
-    if not isinstance(cmd, ContactMotionCommand) or env.scene.contacts is None:
+    cmd = env.command_manager.find(ReferenceCommand)
+    if not isinstance(cmd, ContactReference) or env.scene.contacts is None:
         if trajectory.far or trajectory.removed:
             raise ContactMimicError(
                 f"{task} has no contact command and object: far keypoints and object "

@@ -16,10 +16,9 @@ import torch
 
 from contactmimic.envs.episode_start import start_episodes
 from contactmimic.errors import ContactMimicError
+from contactmimic.managers.command_protocols import ContactReference, ReferenceCommand
 from contactmimic.rl.playback import PlayTrajectory, clip_start
 from contactmimic.rl.policy_loader import PlaySettings, load_policy
-from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
-from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
@@ -59,8 +58,8 @@ class PolicySession:
             raise ContactMimicError("the viewer runs one world; build the env with num_envs=1")
         self.env = env
         self.policy = policy
-        self.command = env.command_manager.term_of("motion", MotionCommand)
-        self._contact = (self.command if isinstance(self.command, ContactMotionCommand)
+        self.command = env.command_manager.find(ReferenceCommand)
+        self._contact = (self.command if isinstance(self.command, ContactReference)
                          and env.scene.contacts is not None else None)
         self.has_contacts = self._contact is not None
         self.everyone = torch.ones(1, dtype=torch.bool, device=env.device)
@@ -80,7 +79,7 @@ class PolicySession:
 
     # ------------------------------------------------------------------ contact bodies
     @property
-    def contact_term(self) -> ContactMotionCommand:
+    def contact_term(self) -> ContactReference:
         """The contact command (contact tasks only)."""
         if self._contact is None:
             raise ContactMimicError("this task has no contact command or object")

@@ -10,6 +10,7 @@ import torch
 
 from contactmimic.errors import ContactMimicError
 from contactmimic.mdp import contact_math
+from contactmimic.rl.deploy_terms import deploy_observation
 from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
 from contactmimic.utils.math import matrix_first_two_columns, subtract_frame
 
@@ -43,6 +44,7 @@ def body_part_distance(env: ManagerBasedRLEnv, kind: DistanceKind = "origin") ->
 
 
 # observations ------------------------------------------------------------------
+@deploy_observation("contact_command")
 def contact_command(env: ManagerBasedRLEnv, command_name: str) -> torch.Tensor:
     """(N, B) the reference contact label c̄[t, b] the policy is conditioned on."""
     return _cmd(env, command_name).contact_command
