@@ -4,6 +4,7 @@ the shipped clips, and the label / far-clip facts the contact rewards rely on.""
 from __future__ import annotations
 
 from functools import cache
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -22,20 +23,10 @@ from contactmimic.sim.body_part_distance import BodyPartDistance
 from contactmimic.sim.robot import RobotView
 from contactmimic.sim.scene import compile_scene
 from contactmimic.sim.simulator import SimCfg, Simulator
+from contactmimic.tasks.contact.settings import registered_motions
 
-MOTIONS = {  # task -> (clip, has far variants)
-    "Sit-And-Squat": ("sit_and_squat", False),
-    "Sit-Front-Table": ("sit_front_table", True),
-    "Lean-Backrest-I": ("lean_backrest_i", True),
-    "Lean-Backrest-II": ("lean_backrest_ii", True),
-    "Step-Foot-Chair": ("step_foot_chair", True),
-    "Sit-On-Table": ("sit_on_table", True),
-    "Lean-Against-Table": ("lean_against_table", True),
-    "Kick-Chair": ("kick_chair", True),
-    "Pick-Up-Box": ("pick_up_box", True),
-    "Wipe-Whiteboard": ("wipe_whiteboard", True),
-    "Pick-Box-From-Table": ("pick_box_from_table", True),
-}
+MOTIONS = {m.name: (Path(m.clip).stem, m.far_clip is not None) for m in registered_motions()}
+"""Task -> (clip stem, has far variants), for every motion of the contact family."""
 FRAMES = 24  # frames per clip evaluated (worlds of one simulator)
 
 

@@ -20,10 +20,9 @@ from contactmimic.eval.reference_score import (
     score_reference,
 )
 from contactmimic.mdp import contact_math
+from contactmimic.tasks.contact.settings import registered_motions
 
-MOTIONS = ("Sit-And-Squat", "Sit-Front-Table", "Lean-Backrest-I", "Lean-Backrest-II",
-           "Step-Foot-Chair", "Sit-On-Table", "Lean-Against-Table", "Kick-Chair",
-           "Pick-Up-Box", "Wipe-Whiteboard", "Pick-Box-From-Table")
+MOTIONS = tuple(m.name for m in registered_motions())
 FRAMES = 16  # as the table of docs/contact_terms.md (tools/reference_scores.py)
 HELD_POSE_MISSES_ITS_CONTACT: dict[str, str] = {
     # Motions whose held reference does not make its task contact (none today), with the

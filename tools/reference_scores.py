@@ -1,6 +1,6 @@
 """Print how the reference of each contact task scores on its own contact rewards.
 
-    python tools/reference_scores.py                 # every shipped motion
+    python tools/reference_scores.py                 # every motion of the contact family
     python tools/reference_scores.py --task Pick-Up-Box --frames 32
     python tools/reference_scores.py --task Contact-Clip --clip data/my/NAME.npz
 
@@ -15,10 +15,7 @@ import sys
 from contactmimic.cli.args import Parser, count, summary
 from contactmimic.cli.common import default_warp_cache, init_warp, run_cli
 from contactmimic.eval.reference_score import TABLE_HEAD, reference_env, score_reference
-
-MOTIONS = ("Sit-And-Squat", "Sit-Front-Table", "Lean-Backrest-I", "Lean-Backrest-II",
-           "Step-Foot-Chair", "Sit-On-Table", "Lean-Against-Table", "Kick-Chair",
-           "Pick-Up-Box", "Wipe-Whiteboard")
+from contactmimic.tasks.contact.settings import registered_motions
 
 
 def main() -> int:
@@ -32,7 +29,7 @@ def main() -> int:
     options = {"clip": args.clip} if args.clip else {}
     print(TABLE_HEAD)
     ok = True
-    for task in args.task or MOTIONS:
+    for task in args.task or [m.name for m in registered_motions()]:
         score = score_reference(reference_env(task, args.frames, **options), task)
         print(score.row(), flush=True)
         ok &= score.passes
