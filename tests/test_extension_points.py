@@ -45,6 +45,7 @@ def test_page_blocks_configure_a_contact_task(doc_namespace: dict) -> None:
     assert issubclass(cfg.managers.rewards, RewardManager)
     spec = get_task("My-Sit-And-Squat")
     assert spec.env_class is doc_namespace["CountingEnv"]
+    assert spec.clip_key_joint({}) == "left_hip_pitch_joint"  # cm-eval's, from its info
 
 
 def test_custom_manager_term_and_env_run_with_hand_checked_values(doc_namespace: dict) -> None:

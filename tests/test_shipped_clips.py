@@ -21,6 +21,7 @@ from contactmimic.retarget.motions import MOTIONS
 from contactmimic.retarget.pipeline import far_key
 from contactmimic.robots.g1 import constants as g1
 from contactmimic.sim.scene import SceneCfg, compile_scene
+from contactmimic.tasks.contact.settings import registered_motions
 
 CLIPS = Path(__file__).resolve().parents[1] / "data" / "humoto_clips"
 REPORT = json.loads((CLIPS / "report.json").read_text())
@@ -97,6 +98,17 @@ def test_every_contact_motion_ships_the_paper_range_of_far_variants() -> None:
         assert REPORT[name]["inflations_m"] == pytest.approx(want)
         assert sorted(CLIPS.glob(f"{snake(name)}_far*.npz")) == sorted(
             CLIPS / f"{far_clip_stem(snake(name), d)}.npz" for d in want)
+
+
+def test_the_contact_family_trains_on_every_authored_motion() -> None:
+    """The authoring scripts (``retarget/motions.py``) and the contact family's motions
+    (``registered_motions``) are the same motions: each task trains on the clip its script
+    writes, with the far variants shipped beside it."""
+    motions = {m.name: m for m in registered_motions()}
+    assert sorted(motions) == sorted(MOTIONS)
+    for name, m in motions.items():
+        assert Path(m.clip) == Path("data/humoto_clips") / f"{snake(name)}.npz"
+        assert (m.far_clip is None) == (not REPORT[name]["inflations_m"]), name
 
 
 def seated_on(clip: MotionClip, bodies: list[str], part: str) -> np.ndarray:
