@@ -46,6 +46,9 @@ the object removed, or standing still at frame 0 (the stand-still curriculum).""
 
 
 class ContactMotionCommand(MotionCommand):
+    episode_kind_names: tuple[str, ...] = VARIANTS
+    """The kinds of episode, in ``episodes_started`` order."""
+
     def __init__(self, cfg: ContactMotionCommandCfg, env: ManagerBasedRLEnv) -> None:
         """``cfg.far_clip_path``: one far clip or several (its variants, e.g. one per
         inflation); each episode with far keypoints follows one of them."""
