@@ -1,5 +1,6 @@
 """Registered tasks, one folder per task family: ``tracking/`` (keypoint tracking) and
-``contact/`` (contact-conditioned tracking), each with its env recipe per robot
-(``config/<robot>/``, e.g. ``config/g1/``), its task-specific commands and one small module
-per motion. The registry imports every module
-of every family (generic terms live in ``contactmimic.mdp``)."""
+``contact/`` (contact-conditioned tracking). A family folder holds one small module per
+task (or motion) that registers it, its commands and terms in ``mdp/`` and its env recipe
+per robot in ``config/<robot>/`` (e.g. ``config/g1/``). The registry imports the task modules
+of every family (``registry.task_modules``); ``mdp/`` and ``config/`` are imported when a
+task is built. Robot-generic terms live in ``contactmimic.mdp``."""

@@ -15,7 +15,7 @@ import torch
 from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.errors import ContactMimicError
-from contactmimic.mdp import contact_terms, rewards
+from contactmimic.mdp import rewards
 from contactmimic.registry import get_task
 from contactmimic.sim.contact_reduction import ContactSlot, GeomPairForceReducer, attach_reducer
 from contactmimic.sim.contact_sensors import (
@@ -27,6 +27,7 @@ from contactmimic.sim.contact_sensors import (
 from contactmimic.sim.object_contacts import object_contact_pairs, object_slot_name
 from contactmimic.sim.robot import robot_model
 from contactmimic.sim.simulator import SimCfg, Simulator
+from contactmimic.tasks.contact.mdp import contact_terms
 
 PELVIS, SEAT = 0, 0  # CONTACT_BODIES[0] is the pelvis; the chair's first part is the seat
 FEET = ("left_ankle_roll_link", "right_ankle_roll_link")

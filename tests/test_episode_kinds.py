@@ -1,5 +1,5 @@
-"""Label on vs off per kind of episode (``mdp/episode_kind_stats.py``), the stand-still
-curriculum and the critic's episode kind, against counts made by hand: first on tensors
+"""Label on vs off per kind of episode (``tasks/contact/mdp/episode_kind_stats.py``), the
+stand-still curriculum and the critic's episode kind, against counts made by hand: first on tensors
 alone, then in Sit-And-Squat on CPU (the reference pose held on the seat with the label on
 in one world and flipped off in the other)."""
 
@@ -11,9 +11,9 @@ import pytest
 import torch
 
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
-from contactmimic.mdp import contact_terms
-from contactmimic.mdp.episode_kind_stats import EpisodeKindStats
 from contactmimic.registry import get_task
+from contactmimic.tasks.contact.mdp import contact_terms
+from contactmimic.tasks.contact.mdp.episode_kind_stats import EpisodeKindStats
 
 PELVIS, SEAT = 0, 0
 

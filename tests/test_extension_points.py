@@ -38,6 +38,7 @@ def test_page_blocks_configure_a_contact_task(doc_namespace: dict) -> None:
 
     spec = get_task("My-Sit-And-Squat")
     assert spec.env_class is doc_namespace["CountingEnv"]
+    assert spec.clip_key_joint({}) == "left_hip_pitch_joint"  # cm-eval's, from its info
     cfg = spec.env_cfg()
     assert cfg.managers.rewards is doc_namespace["ContactPhaseRewardManager"]
     assert issubclass(cfg.managers.rewards, RewardManager)

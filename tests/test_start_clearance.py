@@ -1,5 +1,5 @@
-"""Episode starts clear of the object (``mdp/start_clearance.py``), on the real backend
-(CPU): Sit-And-Squat's sampled starts no longer press the chair with kilonewtons in their
+"""Episode starts clear of the object (``tasks/contact/mdp/start_clearance.py``), on the real
+backend (CPU): Sit-And-Squat's sampled starts no longer press the chair with kilonewtons in their
 first control step, and the separation moves exactly the penetrating worlds of the mask."""
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ import pytest
 import torch
 
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
-from contactmimic.mdp.contact_command import ContactMotionCommand
-from contactmimic.mdp.start_clearance import StartClearance, StartClearanceCfg
 from contactmimic.registry import get_task
+from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
+from contactmimic.tasks.contact.mdp.start_clearance import StartClearance, StartClearanceCfg
 
 NUM_WORLDS = 16
 CLEARED_ROUNDS = 128

@@ -5,12 +5,11 @@ from __future__ import annotations
 import difflib
 import importlib
 import pkgutil
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
-from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
-from contactmimic.errors import UnknownTaskError
+from contactmimic.errors import ContactMimicError, UnknownTaskError
 from contactmimic.rl.runner_cfg import RunnerCfg
 
 if TYPE_CHECKING:  # the registry itself imports no simulator: listing tasks stays fast
@@ -32,6 +31,23 @@ class TaskSpec:
     options: tuple[str, ...] = ()
     """The ``cm-train`` options ``env_cfg`` takes (e.g. ``clip``, ``target``, ``mode``); the
     run records them (``run.json`` ``task_options``) so play and eval rebuild the env."""
+    key_joint: Callable[[Mapping[str, Any]], str] | None = None
+    """The joint whose torque cm-eval reports for a clip of the task, from the clip's
+    metadata (the contact family's: by the first target body); None: ``info["key_joint"]``
+    alone names it."""
+
+    def clip_key_joint(self, metadata: Mapping[str, Any], motion: str | None = None) -> str:
+        """The key joint of the task's clip: ``info["key_joint"]``, else ``key_joint`` of
+        the clip's ``metadata``; for ``motion`` (one motion of a set) ``key_joint`` of that
+        motion's clip."""
+        fixed = None if motion else self.info.get("key_joint")
+        if fixed:
+            return str(fixed)
+        if self.key_joint is None:
+            raise ContactMimicError(
+                f"task '{self.name}' names no key joint for cm-eval; give its TaskSpec "
+                "info={'key_joint': JOINT} or key_joint=a function of the clip's metadata")
+        return self.key_joint(metadata)
 
     def check_options(self, options: dict[str, Any]) -> None:
         """One error line for an option this task does not take."""
@@ -71,6 +87,23 @@ names a module (or a callable) that calls ``register_task`` when loaded, e.g. in
 pyproject.toml ``[project.entry-points."contactmimic.tasks"] my_tasks = "my_pkg.tasks"``."""
 
 
+def task_modules(path: Iterable[str], package: str) -> Iterator[str]:
+    """The task modules of the family folders in ``path`` (``tasks/tracking/``,
+    ``tasks/contact/``, ...): the modules directly in each folder, but the helpers a family
+    names in its ``HELPERS``. A family's subpackages (``mdp/``, ``config/``) hold the
+    commands, terms and recipes its tasks are built with: they are imported when a task is
+    built, never to list the tasks (which needs no simulator)."""
+    for family in pkgutil.iter_modules(path, prefix=f"{package}."):
+        if not family.ispkg or family.name.rpartition(".")[2].startswith("_"):
+            continue
+        folder = importlib.import_module(family.name)
+        helpers = getattr(folder, "HELPERS", ())
+        for info in pkgutil.iter_modules(folder.__path__, prefix=f"{family.name}."):
+            leaf = info.name.rpartition(".")[2]
+            if not info.ispkg and not leaf.startswith("_") and leaf not in helpers:
+                yield info.name
+
+
 def _load_task_modules() -> None:
     global _loaded
     if _loaded:
@@ -78,24 +111,11 @@ def _load_task_modules() -> None:
     _loaded = True
     import contactmimic.tasks as pkg
 
-    _import_task_modules(pkg)
+    for name in task_modules(pkg.__path__, pkg.__name__):
+        importlib.import_module(name)
     from contactmimic.plugins import load_entry_points
 
     load_entry_points(ENTRY_POINT_GROUP)
-
-
-def _import_task_modules(pkg: ModuleType) -> None:
-    """Every module of every family folder (tasks/tracking/, tasks/contact/, ...) but the
-    helpers a package names in its HELPERS (env recipes, per-robot ``config`` packages:
-    imported when a task is built, never walked into)."""
-    helpers = getattr(pkg, "HELPERS", ())
-    for info in pkgutil.iter_modules(pkg.__path__, prefix=f"{pkg.__name__}."):
-        leaf = info.name.rpartition(".")[2]
-        if leaf.startswith("_") or leaf in helpers:
-            continue
-        module = importlib.import_module(info.name)
-        if info.ispkg:
-            _import_task_modules(module)
 
 
 def list_tasks() -> list[TaskSpec]:

@@ -11,17 +11,20 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import torch
 
 from contactmimic.errors import ClipFormatError, ContactMimicError
-from contactmimic.mdp.contact_command import ContactMotionCommand, ContactMotionCommandCfg
-from contactmimic.mdp.motion_command import resolve_clip_path
-from contactmimic.motion.clip import MotionClip, load_clip
+from contactmimic.managers.command_manager import CommandTerm
+from contactmimic.motion.clip import MotionClip, load_clip, resolve_clip_path
 from contactmimic.motion.far_variants import far_variant_paths
 from contactmimic.objects.parts import qualified_part_names
 from contactmimic.objects.serialize import scene_objects_from_metadata
+from contactmimic.tasks.contact.mdp.contact_command import (
+    ContactMotionCommand,
+    ContactMotionCommandCfg,
+)
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
@@ -112,6 +115,6 @@ class ClipContactCommand(ContactMotionCommand):
 class ClipContactCommandCfg(ContactMotionCommandCfg):
     """``ClipContactCommand``: the contact command with the target pairs given."""
 
-    class_type: type[Any] = ClipContactCommand
+    class_type: type[CommandTerm] = ClipContactCommand
     target_bodies: list[str] | None = None
     target_parts: list[str] | None = None

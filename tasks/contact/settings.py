@@ -1,13 +1,15 @@
 """What a contact motion module needs to register its tasks, without the simulator: the
-per-motion settings, the three variants and ``register_contact_motion``. The env config is
-built by ``config/g1/env_cfg.py`` when a task is made, so ``cm-train --list`` and argument errors
-answer before torch, warp and MuJoCo are imported."""
+per-motion settings, the three variants, ``register_contact_motion`` (and with it the list
+of the family's motions, ``registered_motions``) and the key joint of a clip. The env
+config is built by ``config/g1/env_cfg.py`` when a task is made, so ``cm-train --list`` and
+argument errors answer before torch, warp and MuJoCo are imported."""
 
 from __future__ import annotations
 
 import functools
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from contactmimic.motion.far_variants import FAR_INFLATIONS_M, far_clip_stem
 
@@ -48,6 +50,28 @@ VARIANTS: dict[str, tuple[Variant, str]] = {
 }
 
 
+def clip_key_joint(metadata: Mapping[str, Any]) -> str:
+    """The key joint of a clip of the family's tasks, from its metadata's target bodies
+    (``TaskSpec.key_joint``; the G1's table, ``config/g1/key_joints.py``)."""
+    from contactmimic.tasks.contact.config.g1.key_joints import key_joint_for
+
+    return key_joint_for(list(metadata.get("target_bodies", [])))
+
+
+MOTIONS: dict[str, MotionSettings] = {}
+"""Every motion registered with ``register_contact_motion``, by name (``registered_motions``
+imports the motion modules first)."""
+
+
+def registered_motions() -> tuple[MotionSettings, ...]:
+    """The family's motions (one module each, three task ids per motion), sorted by name:
+    the one list of them that tools and tests read."""
+    from contactmimic.registry import list_tasks
+
+    list_tasks()  # imports every task module, so every motion module registers
+    return tuple(MOTIONS[name] for name in sorted(MOTIONS))
+
+
 def contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg:
     """``config/g1/env_cfg.make_contact_env_cfg``, imported when a task is built."""
     from contactmimic.tasks.contact.config.g1.env_cfg import make_contact_env_cfg
@@ -69,8 +93,10 @@ def register_contact_motion(m: MotionSettings) -> None:
                     RunnerCfg, experiment_name=(m.name + suffix).lower().replace("-", "_")),
                 description=f"{m.name}: {what}",
                 info={"key_joint": m.key_joint, "motion": m.name, "variant": variant},
+                key_joint=clip_key_joint,
             )
         )
+    MOTIONS[m.name] = m
 
 
 def clip_path(stem: str) -> str:

@@ -21,14 +21,18 @@ body origin).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 import torch
 
 from contactmimic.errors import ContactMimicError
+from contactmimic.managers.command_protocols import ContactReference
 from contactmimic.mdp import contact_math
-from contactmimic.mdp.contact_command import ContactMotionCommand
+from contactmimic.sim.contact_array import DISTANCE_KINDS, DistanceKind
+
+if TYPE_CHECKING:
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 
 @dataclass(frozen=True)
@@ -67,15 +71,22 @@ TABLE_HEAD = ("| task | frames | label match (>= 0.9) | r_cd- (= 0) | task-pair 
               "task labels flipped | passes |\n|---|---|---|---|---|---|")
 
 
-def _reward_params(env: Any, task: str) -> tuple[str, float, float, str]:
+def _reward_params(
+    env: ManagerBasedRLEnv, task: str
+) -> tuple[str, float, float, DistanceKind]:
     if not {"contact_label_match", "contact_distance"} <= set(env.cfg.rewards):
         raise ContactMimicError(
             f"{task} has no contact rewards to score its reference on; pick a ContactMimic "
             "task (not a -Keypoint-Only one)")
     lm = env.cfg.rewards["contact_label_match"].params
     cd = env.cfg.rewards["contact_distance"].params
+    kind = cd.get("distance", "origin")
+    if kind not in DISTANCE_KINDS:
+        raise ContactMimicError(
+            f"{task}: contact_distance has distance {kind!r}; use one of "
+            f"{', '.join(DISTANCE_KINDS)}")
     return (lm.get("mode", "balanced"), float(lm.get("fp_weight", 1.0)),
-            float(cd.get("delta", 0.05)), cd.get("distance", "origin"))
+            float(cd.get("delta", 0.05)), cast(DistanceKind, kind))
 
 
 SETTLE_STEPS = 3
@@ -83,11 +94,11 @@ SETTLE_STEPS = 3
 above a surface falls onto it in 40 ms."""
 
 
-def hold_on_reference(env: Any, frames: np.ndarray, flip: np.ndarray,
+def hold_on_reference(env: ManagerBasedRLEnv, frames: np.ndarray, flip: np.ndarray,
                       settle_steps: int = SETTLE_STEPS) -> None:
     """World i exactly on ``frames[i]`` of the near clip (``flip[i]``: task labels off),
     servos at the reference joints, then ``settle_steps`` control steps of physics."""
-    cmd = env.command_manager.term_of("motion", ContactMotionCommand)
+    cmd = env.command_manager.find(ContactReference)
     env.reset()
     for f in np.unique(frames):
         for fl in (False, True):
@@ -99,31 +110,34 @@ def hold_on_reference(env: Any, frames: np.ndarray, flip: np.ndarray,
     settle(env, settle_steps)
 
 
-def touched_while_held(env: Any, steps: int = SETTLE_STEPS) -> torch.Tensor:
+def touched_while_held(env: ManagerBasedRLEnv, steps: int = SETTLE_STEPS) -> torch.Tensor:
     """(N, B, P) the pairs in contact (|F| > 1 N) after any of ``steps`` control steps of
     holding: a contact the reference presses into touches in the first step (and may push
     the held robot off it), one that rests a millimetre off comes down onto it later."""
-    touched = torch.zeros_like(env.scene.contacts.in_contact())
+    contacts = env.scene.contacts
+    if contacts is None:
+        raise ContactMimicError("the scene has no objects to touch; score a contact task")
+    touched = torch.zeros_like(contacts.in_contact())
     for _ in range(steps):
         env.sim.step()
-        touched |= env.scene.contacts.in_contact()
+        touched |= contacts.in_contact()
     return touched
 
 
-def settle(env: Any, steps: int = SETTLE_STEPS) -> None:
+def settle(env: ManagerBasedRLEnv, steps: int = SETTLE_STEPS) -> None:
     """``steps`` control steps of physics with the servo targets as they are."""
     for _ in range(steps):
         env.sim.step()
 
 
-def score_reference(env: Any, task: str) -> ReferenceScore:
+def score_reference(env: ManagerBasedRLEnv, task: str) -> ReferenceScore:
     """Score the near reference of ``env``'s clip on its contact rewards. ``env`` is the
     task's env (no pushes, no terminations) with 3 n worlds (``reference_env``): the first
     n hold n evenly spread frames of the clip with its labels (label match, keep-away
     penalty), the next n hold n evenly spread frames of those with a task label on, with
     the labels on, and the last n the same frames with the task labels flipped (the flip
     is judged where it changes the command, however short the task contact is)."""
-    cmd = env.command_manager.term_of("motion", ContactMotionCommand)
+    cmd = env.command_manager.find(ContactReference)
     n = env.num_envs // 3
     frames = np.linspace(0, cmd.num_frames - 1, n).round().astype(int)
     task_on = ((cmd.orig_labels * cmd.task_mask).flatten(1).amax(1) > 0).cpu().numpy()
@@ -154,7 +168,9 @@ def score_reference(env: Any, task: str) -> ReferenceScore:
         on_label_match=float(on.mean()) if k else float("nan"))
 
 
-def reference_env(task: str, frames: int = 16, device: str = "cpu", **options: Any) -> Any:
+def reference_env(
+    task: str, frames: int = 16, device: str = "cpu", **options: Any
+) -> ManagerBasedRLEnv:
     """The task's env for ``score_reference``: 3 x ``frames`` worlds, no pushes, no
     terminations (a held robot must not be reset)."""
     from contactmimic.registry import get_task

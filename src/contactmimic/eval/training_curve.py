@@ -31,8 +31,8 @@ KIND_TAGS = tuple(
     f"Kind/{kind}/{rate}"
     for rate in ("hit_rate", "false_contact", "failure_rate", "episode_length_s")
     for kind in ("near_on", "far_on", "near_off", "far_off", "removed", "stand"))
-"""Label on vs off per kind of episode (``mdp/episode_kind_stats.py``), the order of the
-second table of a contact task's curve."""
+"""Label on vs off per kind of episode (``tasks/contact/mdp/episode_kind_stats.py``), the
+order of the second table of a contact task's curve."""
 
 Scalars = dict[str, list[tuple[int, float]]]
 

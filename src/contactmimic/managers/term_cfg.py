@@ -69,8 +69,8 @@ class EventTermCfg(TermCfg):
 class CommandTermCfg:
     """Base of a command term's typed config: the manager builds ``class_type(cfg, env)``.
     A term's config subclasses it with its own fields and its class as the default
-    ``class_type`` (``mdp/motion_command.py::MotionCommandCfg``); ``validate`` runs at
-    build and names the first bad field."""
+    ``class_type`` (``tasks/tracking/mdp/motion_command.py::MotionCommandCfg``);
+    ``validate`` runs at build and names the first bad field."""
 
     class_type: type[CommandTerm]
 

@@ -9,8 +9,7 @@ from typing import Literal
 
 from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.errors import ContactMimicError
-from contactmimic.mdp.contact_command import ContactMotionCommandCfg
-from contactmimic.mdp.motion_command import resolve_clip_path
+from contactmimic.motion.clip import resolve_clip_path
 from contactmimic.motion.targets import parse_target_pairs
 from contactmimic.robots.g1 import robot_cfg
 from contactmimic.tasks.contact.clip_command import (
@@ -22,6 +21,7 @@ from contactmimic.tasks.contact.clip_command import (
 )
 from contactmimic.tasks.contact.config.g1.env_cfg import make_contact_env_cfg
 from contactmimic.tasks.contact.config.g1.key_joints import key_joint_for
+from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommandCfg
 from contactmimic.tasks.contact.settings import MotionSettings, Variant
 
 

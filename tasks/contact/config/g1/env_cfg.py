@@ -15,12 +15,12 @@ from contactmimic.managers.term_cfg import (
     RewardTermCfg,
     UniformNoiseCfg,
 )
-from contactmimic.mdp import contact_terms, events
-from contactmimic.mdp.contact_command import ContactMotionCommandCfg
-from contactmimic.mdp.motion_command import MotionCommandCfg, resolve_clip_path
-from contactmimic.motion.clip import load_clip_metadata
+from contactmimic.mdp import events
+from contactmimic.motion.clip import load_clip_metadata, resolve_clip_path
 from contactmimic.objects.parts import ObjectCfg
 from contactmimic.objects.serialize import scene_objects_from_metadata
+from contactmimic.tasks.contact.mdp import contact_terms
+from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommandCfg
 from contactmimic.tasks.contact.settings import (  # noqa: F401  (re-exported: the recipe's names)
     VARIANTS,
     MotionSettings,
@@ -36,6 +36,7 @@ from contactmimic.tasks.tracking.config.g1.env_cfg import (
     make_tracking_env_cfg,
     paper_actor_terms,
 )
+from contactmimic.tasks.tracking.mdp.motion_command import MotionCommandCfg
 
 
 def clip_objects(m: MotionSettings) -> tuple[tuple[ObjectCfg, ...], ObjectCfg]:

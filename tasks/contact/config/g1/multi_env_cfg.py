@@ -15,13 +15,7 @@ from collections.abc import Sequence
 from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.errors import ContactMimicError
 from contactmimic.managers.term_cfg import ObservationTermCfg
-from contactmimic.mdp import contact_terms, multi_motion_terms
-from contactmimic.mdp.contact_command import ContactMotionCommandCfg
-from contactmimic.mdp.motion_command import resolve_clip_path
-from contactmimic.mdp.motion_set import layout_motion_set
-from contactmimic.mdp.multi_motion_cfg import MotionEntry, MotionSampling
-from contactmimic.mdp.multi_motion_command import MultiMotionCommandCfg
-from contactmimic.motion.clip import load_clip_metadata
+from contactmimic.motion.clip import load_clip_metadata, resolve_clip_path
 from contactmimic.objects.serialize import scene_objects_from_metadata
 from contactmimic.robots.g1 import robot_cfg
 from contactmimic.tasks.contact.config.g1.env_cfg import (
@@ -30,6 +24,11 @@ from contactmimic.tasks.contact.config.g1.env_cfg import (
     contact_events,
     make_contact_env_cfg,
 )
+from contactmimic.tasks.contact.mdp import contact_terms, multi_motion_terms
+from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommandCfg
+from contactmimic.tasks.contact.mdp.motion_set import layout_motion_set
+from contactmimic.tasks.contact.mdp.multi_motion_cfg import MotionEntry, MotionSampling
+from contactmimic.tasks.contact.mdp.multi_motion_command import MultiMotionCommandCfg
 from contactmimic.tasks.tracking.config.g1.env_cfg import CMD
 
 

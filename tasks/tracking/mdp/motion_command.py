@@ -390,7 +390,7 @@ class MotionCommandCfg(CommandTermCfg):
     """``MotionCommand``: the clip, the tracked bodies, reset noise and adaptive sampling
     (BeyondMimic's settings by default)."""
 
-    class_type: type[Any] = MotionCommand
+    class_type: type[CommandTerm] = MotionCommand
     clip_path: str
     """The clip (``data/humoto_clips/<stem>.npz``: relative to the working directory or the
     repository, or absolute)."""

@@ -32,10 +32,11 @@ import numpy as np
 import torch
 
 from contactmimic.errors import ClipFormatError, ContactMimicError
-from contactmimic.mdp.episode_kind_stats import EpisodeKindStats
-from contactmimic.mdp.motion_command import MotionCommand, MotionCommandCfg
-from contactmimic.mdp.start_clearance import StartClearanceCfg, start_clearance_of
+from contactmimic.managers.command_manager import CommandTerm
 from contactmimic.motion.far_variants import EVAL_INFLATION_M
+from contactmimic.tasks.contact.mdp.episode_kind_stats import EpisodeKindStats
+from contactmimic.tasks.contact.mdp.start_clearance import StartClearanceCfg, start_clearance_of
+from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand, MotionCommandCfg
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
@@ -46,6 +47,9 @@ the object removed, or standing still at frame 0 (the stand-still curriculum).""
 
 
 class ContactMotionCommand(MotionCommand):
+    episode_kind_names: tuple[str, ...] = VARIANTS
+    """The kinds of episode, in ``episodes_started`` order."""
+
     def __init__(self, cfg: ContactMotionCommandCfg, env: ManagerBasedRLEnv) -> None:
         """``cfg.far_clip_path``: one far clip or several (its variants, e.g. one per
         inflation); each episode with far keypoints follows one of them."""
@@ -313,9 +317,6 @@ class ContactMotionCommand(MotionCommand):
         idx = [self.body_names.index(b) for b in bodies]
         self.override[:, idx] = -1.0 if value is None else float(value)
 
-    episode_kind_names: tuple[str, ...] = VARIANTS
-    """The kinds of episode, in ``episodes_started`` order."""
-
     def run_record(self, earlier: Mapping[str, Any]) -> dict[str, Any]:
         """``training_mix``: the share of each kind of episode its probabilities give and
         the share actually started, over every piece of the run (``earlier``: the resumed
@@ -336,7 +337,7 @@ class ContactMotionCommandCfg(MotionCommandCfg):
     """``ContactMotionCommand``: the motion command's settings plus the far clips and the
     per-episode augmentation probabilities (paper section 3.2)."""
 
-    class_type: type[Any] = ContactMotionCommand
+    class_type: type[CommandTerm] = ContactMotionCommand
     far_clip_path: str | Sequence[str] | None = None
     """The far (inflated-geometry) clip, or its variants; None: no far keypoints."""
     p_remove: float = 0.0
