@@ -22,6 +22,9 @@ REPO = Path(__file__).resolve().parents[1]
 PAGES = {"contact_terms.md": "", "extending.md": "", "objects.md": "## In the env"}
 """The pages and the section of each whose blocks run (all of the page where empty: the
 other sections of docs/objects.md show calls on arguments they do not build)."""
+FILE_SECTIONS = {"extending.md": "## A newcomer's three changes"}
+"""The sections whose blocks are files and lines a reader adds in place: they run as such in
+tests/test_newcomer_changes.py (``section_blocks``), not in the page's namespace here."""
 DOC_TASKS = ("Sit-And-Squat", "Pick-Box-From-Table")
 NUM_ENVS = 4
 HELD_CONTACTS = {
@@ -33,14 +36,35 @@ the seated pelvis carries the robot's weight (its thighs rest 4 mm above the sea
 wrists hold the box."""
 
 
-def code_blocks(page: str) -> list[str]:
-    """The python blocks of ``page`` (of its section in ``PAGES``), in order."""
-    text = (REPO / "docs" / page).read_text()
-    section = PAGES[page]
-    if section:
-        text = text[text.index(section):]
-        text = text[: text.find("\n## ", 1) if "\n## " in text else len(text)]
+def _section(text: str, heading: str) -> tuple[int, int]:
+    """Where the section ``heading`` (a ``## `` line) of ``text`` starts and ends."""
+    start = text.index(heading)
+    end = text.find("\n## ", start + 1)
+    return start, len(text) if end < 0 else end
+
+
+def _python_blocks(text: str) -> list[str]:
     return re.findall(r"```python\n(.*?)```", text, flags=re.S)
+
+
+def code_blocks(page: str) -> list[str]:
+    """The python blocks of ``page`` (of its section in ``PAGES``, less its section in
+    ``FILE_SECTIONS``), in order."""
+    text = (REPO / "docs" / page).read_text()
+    if page in FILE_SECTIONS:
+        start, end = _section(text, FILE_SECTIONS[page])
+        text = text[:start] + text[end:]
+    if PAGES[page]:
+        start, end = _section(text, PAGES[page])
+        text = text[start:end]
+    return _python_blocks(text)
+
+
+def section_blocks(page: str, heading: str) -> list[str]:
+    """The python blocks of the section ``heading`` of ``page``, in order."""
+    text = (REPO / "docs" / page).read_text()
+    start, end = _section(text, heading)
+    return _python_blocks(text[start:end])
 
 
 def is_config(block: str) -> bool:
