@@ -22,7 +22,8 @@ REPO = Path(__file__).resolve().parents[1]
 PAGES = [*sorted((REPO / "docs").glob("*.md")), REPO / "README.md"]
 SKIP_DIRS = {".git", ".venv", "logs", "__pycache__", ".warp_cache", "node_modules"}
 
-_INLINE = re.compile(r"`([^`\n]+)`")
+_INLINE = re.compile(r"`([^`]+)`")
+"""An inline code span (it may run over a line break, as Markdown's do)."""
 _PATH = re.compile(r"^(?P<path>[\w./-]+\.(?:py|md|xml|toml))(?:::(?P<name>[\w.]+)(?:\(\))?)?$")
 
 
@@ -35,7 +36,7 @@ def named_paths(page: Path) -> list[tuple[str, str | None]]:
     """(path, name after ``::`` or None) of every backticked file path of ``page``."""
     out = []
     for token in _INLINE.findall(_prose(page.read_text())):
-        m = _PATH.match(token.strip())
+        m = _PATH.match(" ".join(token.split()))
         if m is None:
             continue
         parts = m["path"].split("/")
