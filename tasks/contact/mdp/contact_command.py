@@ -54,7 +54,6 @@ class ContactMotionCommand(MotionCommand):
         """``cfg.far_clip_path``: one far clip or several (its variants, e.g. one per
         inflation); each episode with far keypoints follows one of them."""
         far_clip_path, clip_path = cfg.far_clip_path, cfg.clip_path
-        p_remove, p_flip, p_far = cfg.p_remove, cfg.p_flip, cfg.p_far
         if far_clip_path is None:
             extra: tuple[str, ...] = ()
         elif isinstance(far_clip_path, str):
@@ -99,22 +98,13 @@ class ContactMotionCommand(MotionCommand):
             for p in clip.metadata["target_parts"]:
                 task[self.body_names.index(b), parts.index(p)] = 1.0
         self.task_mask = task
-        self.p_remove, self.p_flip = p_remove, p_flip
-        self.p_far = p_far if extra else 0.0
+        self.p_far = cfg.p_far if extra else 0.0
         self.far_inflations_m = tuple(float(c.metadata.get("inflation_m", 0.0))
                                       for c in self.clips[1:])
         """Inflation (m) of each far variant, clip_index 1..K."""
         self.eval_far_index = self._eval_far_index()
         """The clip index of the far variant that evaluation and the viewer follow."""
-        n = self.num_envs
-        self.removed = torch.zeros(n, dtype=torch.bool, device=dev)
-        self._never = torch.zeros(n, dtype=torch.bool, device=dev)
-        self.flip = torch.zeros(n, dtype=torch.bool, device=dev)
-        self.stand = torch.zeros(n, dtype=torch.bool, device=dev)
-        """Per world: a stand episode (reference held at frame 0, object in place)."""
-        self.stand_ratio = cfg.stand_ratio
-        self.override = torch.full((n, len(self.body_names)), -1.0, device=dev)
-        """Test-time per-body command override: -1 follow the clip, 0 off, 1 on."""
+        self._init_episode_state(cfg)
         poses = clip.object_pose
         if poses is None:
             poses = np.tile(self.object.default_pose.cpu().numpy(), (clip.num_frames, 1))
@@ -127,21 +117,42 @@ class ContactMotionCommand(MotionCommand):
                                             for c in self.clips[1:]])
         self.ref_object_pose = torch.as_tensor(stacked, dtype=torch.float32, device=dev)
         """(C * T, 7) object pose (position, quaternion w, x, y, z) per clip and frame."""
-        for v in VARIANTS:
-            self.metrics[f"variant_{v}"] = torch.zeros(n, device=dev)
         self._clip_inflation = torch.tensor([0.0, *self.far_inflations_m], device=dev)
+        self._init_episode_kinds(env)
+        self.start_clearance = start_clearance_of(cfg.start_clearance, env, self.metrics)
+        """Moves reset robots out of the objects (``mdp/start_clearance.py``); None: off."""
+
+    def _init_episode_state(self, cfg: ContactMotionCommandCfg) -> None:
+        """The augmentations' per-world state (all off) and their probabilities, once
+        ``body_names`` is known."""
+        n, dev = self.num_envs, self.device
+        self.p_remove, self.p_flip = cfg.p_remove, cfg.p_flip
+        self.removed = torch.zeros(n, dtype=torch.bool, device=dev)
+        self._never = torch.zeros(n, dtype=torch.bool, device=dev)
+        self.flip = torch.zeros(n, dtype=torch.bool, device=dev)
+        self.stand = torch.zeros(n, dtype=torch.bool, device=dev)
+        """Per world: a stand episode (reference held at frame 0, object in place)."""
+        self.stand_ratio = cfg.stand_ratio
+        self.override = torch.full((n, len(self.body_names)), -1.0, device=dev)
+        """Test-time per-body command override: -1 follow the clip, 0 off, 1 on."""
+
+    def _init_episode_kinds(self, env: ManagerBasedRLEnv) -> None:
+        """The per-episode kind metrics, the counts of episodes started per kind
+        (``episode_kind_names`` order) and the per-kind statistics of the log window, once
+        the probabilities are set (``configured_mix``)."""
+        n, dev, kinds = self.num_envs, self.device, self.episode_kind_names
+        for v in kinds:
+            self.metrics[f"variant_{v}"] = torch.zeros(n, device=dev)
         self.metrics["far_inflation_m"] = torch.zeros(n, device=dev)
         """Inflation of the followed far variant per world (0 near), logged per episode."""
-        self.episodes_started = torch.zeros(len(VARIANTS), device=dev)
-        """Episodes started per kind (``VARIANTS`` order) since the env was built."""
-        self._started_in_window = torch.zeros(len(VARIANTS), device=dev)
-        self._window_mix = torch.zeros(len(VARIANTS), device=dev)
+        self.episodes_started = torch.zeros(len(kinds), device=dev)
+        """Episodes started per kind since the env was built."""
+        self._started_in_window = torch.zeros(len(kinds), device=dev)
+        self._window_mix = torch.zeros(len(kinds), device=dev)
         self.kind_stats = EpisodeKindStats(
             kinds=tuple(k for k, share in self.configured_mix().items() if share > 0),
             num_envs=n, step_dt=env.step_dt, device=dev)
         """The per-kind contact and failure statistics of the log window (``Kind/...``)."""
-        self.start_clearance = start_clearance_of(cfg.start_clearance, env, self.metrics)
-        """Moves reset robots out of the objects (``mdp/start_clearance.py``); None: off."""
 
     def _eval_far_index(self) -> int:
         if not self.far_inflations_m:

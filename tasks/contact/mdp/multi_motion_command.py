@@ -30,7 +30,6 @@ import torch
 from contactmimic.errors import ContactMimicError
 from contactmimic.managers.command_manager import CommandTerm
 from contactmimic.tasks.contact.mdp.contact_command import VARIANTS, ContactMotionCommand
-from contactmimic.tasks.contact.mdp.episode_kind_stats import EpisodeKindStats
 from contactmimic.tasks.contact.mdp.motion_contacts import MotionContacts
 from contactmimic.tasks.contact.mdp.motion_stats import MotionStats
 from contactmimic.tasks.contact.mdp.multi_motion_cfg import MultiMotionSettings, parse_mix_groups
@@ -113,12 +112,8 @@ class MultiMotionCommand(ContactMotionCommand):
         self.partner = torch.tensor(partner, device=dev)
         self.has_partner = self.partner != torch.arange(m, device=dev)
         self.mix_prob = cfg.mix_contact_prob
-        self.p_remove, self.p_flip, self.p_far = cfg.p_remove, cfg.p_flip, cfg.p_far
-        self.stand_ratio = cfg.stand_ratio
-        self.removed = torch.zeros(n, dtype=torch.bool, device=dev)
-        self.flip = torch.zeros(n, dtype=torch.bool, device=dev)
-        self.stand = torch.zeros(n, dtype=torch.bool, device=dev)
-        self.override = torch.full((n, len(self.body_names)), -1.0, device=dev)
+        self._init_episode_state(cfg)
+        self.p_far = cfg.p_far
         self.motion_sampling = cfg.motion_sampling
         self.motion_alpha, self.motion_uniform = cfg.motion_adaptive_alpha, cfg.motion_uniform_ratio
         self.motion_failure = torch.zeros(m, device=dev)
@@ -127,15 +122,7 @@ class MultiMotionCommand(ContactMotionCommand):
         self.bin_failed_count = torch.zeros(m, self.max_bins, device=dev)
         self.episode_kind_names = MULTI_VARIANTS
         """The kinds of episode, in ``episodes_started`` order."""
-        for v in MULTI_VARIANTS:
-            self.metrics[f"variant_{v}"] = torch.zeros(n, device=dev)
-        self.metrics["far_inflation_m"] = torch.zeros(n, device=dev)
-        self.episodes_started = torch.zeros(len(MULTI_VARIANTS), device=dev)
-        self._started_in_window = torch.zeros(len(MULTI_VARIANTS), device=dev)
-        self._window_mix = torch.zeros(len(MULTI_VARIANTS), device=dev)
-        self.kind_stats = EpisodeKindStats(
-            kinds=tuple(k for k, share in self.configured_mix().items() if share > 0),
-            num_envs=n, step_dt=env.step_dt, device=dev)
+        self._init_episode_kinds(env)
         self.motion_stats = MotionStats(self.motion_names, n, env.step_dt, dev)
         self.start_clearance = start_clearance_of(cfg.start_clearance, env, self.metrics)
         self.focus: int | None = None
