@@ -144,7 +144,8 @@ def object_body_id(mjm: mujoco.MjModel, obj: ObjectCfg) -> int:
     bid = mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_BODY, obj.name)
     if bid < 0:
         raise ContactMimicError(
-            f"object '{obj.name}' is not in the model; add object_editor(obj) to SceneCfg.editors"
+            f"object '{obj.name}' is not in the model; put it in SceneCfg.objects (or add "
+            "object_editor(obj) to SceneCfg.editors for a bare model)"
         )
     return int(bid)
 

@@ -160,7 +160,7 @@ def _check_task(path: str | Path, saved: str | None, task: str | None) -> None:
 def _check_layout(path: str | Path, saved: dict[str, list] | None,
                   current: dict[str, list[tuple[str, int]]]) -> None:
     """Name the first observation term that differs between the checkpoint and the env
-    (checkpoints from before the layout was saved are checked by the networks' shapes)."""
+    (a checkpoint that carries no layout is checked by the networks' shapes)."""
     if saved is None:
         return
     for group, terms in current.items():
