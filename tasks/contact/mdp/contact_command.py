@@ -117,7 +117,8 @@ class ContactMotionCommand(MotionCommand):
                                             for c in self.clips[1:]])
         self.ref_object_pose = torch.as_tensor(stacked, dtype=torch.float32, device=dev)
         """(C * T, 7) object pose (position, quaternion w, x, y, z) per clip and frame."""
-        self._clip_inflation = torch.tensor([0.0, *self.far_inflations_m], device=dev)
+        self.clip_inflation = torch.tensor([0.0, *self.far_inflations_m], device=dev)
+        """(C,) inflation (m) of each clip's geometry, 0 for the near clip."""
         self._init_episode_kinds(env)
         self.start_clearance = start_clearance_of(cfg.start_clearance, env, self.metrics)
         """Moves reset robots out of the objects (``mdp/start_clearance.py``); None: off."""
@@ -246,13 +247,20 @@ class ContactMotionCommand(MotionCommand):
         clip_index = torch.where(far, variant, 0)
         self.clip_index.copy_(torch.where(env_mask, clip_index, self.clip_index))
         super()._resample(env_mask)
+        self._place_and_count(env_mask)
+
+    def _place_and_count(self, env_mask: torch.Tensor) -> None:
+        """Once the reference state of the worlds in ``env_mask`` is written: their objects
+        placed (or parked), the robots moved out of them, and their episode kinds recorded
+        in the per-episode metrics and the counts of episodes started."""
         self._write_object(env_mask)
         if self.start_clearance is not None:
             self.start_clearance.apply(env_mask, self.write_reference_state_without_noise)
         for k, v in self._episode_kinds().items():
             self.metrics[f"variant_{k}"].copy_(v.float())
-        self.metrics["far_inflation_m"].copy_(self._clip_inflation[self.clip_index])
-        started = torch.stack([self.metrics[f"variant_{v}"] for v in VARIANTS]) @ env_mask.float()
+        self.metrics["far_inflation_m"].copy_(self.clip_inflation[self.clip_index])
+        started = torch.stack(
+            [self.metrics[f"variant_{v}"] for v in self.episode_kind_names]) @ env_mask.float()
         self._started_in_window.add_(started)
         self.episodes_started.add_(started)
 

@@ -284,16 +284,7 @@ class MultiMotionCommand(ContactMotionCommand):
                                        self.columns))
         self._sample_start_frames(env_mask)
         self._write_reference_state(env_mask)
-        self._write_object(env_mask)
-        if self.start_clearance is not None:
-            self.start_clearance.apply(env_mask, self.write_reference_state_without_noise)
-        for k, v in self._episode_kinds().items():
-            self.metrics[f"variant_{k}"].copy_(v.float())
-        self.metrics["far_inflation_m"].copy_(self.clip_inflation[self.clip_index])
-        started = torch.stack([self.metrics[f"variant_{v}"] for v in MULTI_VARIANTS]) @ (
-            env_mask.float())
-        self._started_in_window.add_(started)
-        self.episodes_started.add_(started)
+        self._place_and_count(env_mask)
         self.motion_stats.count_starts(self.motion, env_mask)
 
     def _count_failures(self, failed: torch.Tensor, ended: torch.Tensor) -> None:
