@@ -73,7 +73,7 @@ TABLE_HEAD = ("| task | frames | label match (>= 0.9) | r_cd- (= 0) | task-pair 
 
 def _reward_params(
     env: ManagerBasedRLEnv, task: str
-) -> tuple[str, float, float, DistanceKind]:
+) -> tuple[str, float, float, DistanceKind, str]:
     if not {"contact_label_match", "contact_distance"} <= set(env.cfg.rewards):
         raise ContactMimicError(
             f"{task} has no contact rewards to score its reference on; pick a ContactMimic "
@@ -86,7 +86,7 @@ def _reward_params(
             f"{task}: contact_distance has distance {kind!r}; use one of "
             f"{', '.join(DISTANCE_KINDS)}")
     return (lm.get("mode", "balanced"), float(lm.get("fp_weight", 1.0)),
-            float(cd.get("delta", 0.05)), cast(DistanceKind, kind))
+            float(cd.get("delta", 0.05)), cast(DistanceKind, kind), lm.get("over", "pair"))
 
 
 SETTLE_STEPS = 3
@@ -145,7 +145,7 @@ def score_reference(env: ManagerBasedRLEnv, task: str) -> ReferenceScore:
     k = len(on_frames)
     task_frames = on_frames[np.linspace(0, k - 1, n).round().astype(int)] if k else frames
     flip = np.repeat([False, False, True], n)
-    mode, fp_weight, delta, kind = _reward_params(env, task)
+    mode, fp_weight, delta, kind, over = _reward_params(env, task)
     # the distance term is a function of the pose: scored on the reference pose itself
     hold_on_reference(env, np.concatenate((frames, task_frames, task_frames)), flip,
                       settle_steps=0)
@@ -154,7 +154,8 @@ def score_reference(env: ManagerBasedRLEnv, task: str) -> ReferenceScore:
     # contact needs force: a pair is in contact if it touches in any step of the hold
     actual = touched_while_held(env)
     target = cmd.target_labels
-    lm = contact_math.label_match(target, actual, mode=mode, fp_weight=fp_weight)
+    match = contact_math.body_label_match if over == "body" else contact_math.label_match
+    lm = match(target, actual, mode=mode, fp_weight=fp_weight)  # as the reward computes it
     # the flip is judged on the task pairs, where it changes the command: over all pairs
     # one false positive among ~40 true negatives hardly moves a balanced accuracy
     task_lm = contact_math.label_match(target, actual, mode=mode, fp_weight=fp_weight,

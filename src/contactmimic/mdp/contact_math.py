@@ -53,6 +53,29 @@ def label_match(target: torch.Tensor, actual: torch.Tensor, mode: str = "balance
     raise ValueError(f"label_match mode '{mode}': use 'balanced' or 'tp_fp'")
 
 
+def body_labels(target: torch.Tensor, actual: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(target, actual) per body from (N, B, P) pairs: a body is labelled on where any of its
+    parts is, and counts as in contact where it touches a part labelled on (label on) or any
+    part at all (label off). So a labelled body is right only on its labelled part, and an
+    unlabelled one only where it touches nothing: the balanced accuracy over bodies of the
+    authors' release (its ``contact_label_match``), where the pair form would dilute one
+    wrong body over all of its parts."""
+    on = target > 0.5
+    touching = actual > 0.5
+    body_on = on.any(-1)
+    hit = (on & touching).any(-1)
+    body_touching = torch.where(body_on, hit, touching.any(-1))
+    return body_on.float(), body_touching.float()
+
+
+def body_label_match(target: torch.Tensor, actual: torch.Tensor, mode: str = "balanced",
+                     fp_weight: float = 1.0) -> torch.Tensor:
+    """r_lm over bodies (``body_labels``) instead of (body, part) pairs; the same modes and
+    empty-set rule as ``label_match``."""
+    body_target, body_actual = body_labels(target, actual)
+    return label_match(body_target, body_actual, mode=mode, fp_weight=fp_weight)
+
+
 def contact_distance(target: torch.Tensor, distance: torch.Tensor, sigma: float = 0.2,
                      delta: float = 0.05, valid: torch.Tensor | None = None) -> torch.Tensor:
     """r_cd = r+ + r-: r+ = mean over S+ of exp(-d^2 / (2 sigma^2)); r- = -(fraction of S-

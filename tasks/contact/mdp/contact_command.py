@@ -13,7 +13,13 @@ original clip's task labels on the far keypoints).
 A share ``stand_ratio`` of the episodes are *stand* episodes (the authors' released sitting
 config; the paper is silent): the world starts at frame 0 (the standing pose) with the
 object in place and its reference held there for the whole episode, so the policy also
-learns to stand still in the scene. Stand episodes take no other augmentation.
+learns to stand still in the scene. Stand episodes take no other augmentation. A stand
+episode lasts as long as the motion episode it replaces would: the start frame is drawn as
+for a motion episode and the stand episode ends (a time-out) after the clip's frames left
+from there. So stand worlds take ``stand_ratio`` of the env steps, as in the release, where
+every world runs whole episodes (a motion world draws a new start at the clip's end instead
+of ending); held for the whole 15 s episode instead, they would take about half of all steps
+while a motion episode ends with its clip (``Kind/<kind>/step_share`` logs the shares).
 
 The clips are stacked along time (``MotionCommand``): ``clip_index`` 0 is the original,
 1..K the far variants in the order given. Evaluation and the viewer use one fixed variant,
@@ -134,6 +140,11 @@ class ContactMotionCommand(MotionCommand):
         self.stand = torch.zeros(n, dtype=torch.bool, device=dev)
         """Per world: a stand episode (reference held at frame 0, object in place)."""
         self.stand_ratio = cfg.stand_ratio
+        self.stand_steps_left = torch.zeros(n, dtype=torch.long, device=dev)
+        """Per world: control steps left in its stand episode (the clip's frames left from
+        the start frame drawn as for a motion episode); a stand episode ends at 0."""
+        self._steps_to_end = torch.zeros(n, dtype=torch.long, device=dev)
+        """The last reset draw's clip frames left from each world's drawn start frame."""
         self.override = torch.full((n, len(self.body_names)), -1.0, device=dev)
         """Test-time per-body command override: -1 follow the clip, 0 off, 1 on."""
 
@@ -208,10 +219,31 @@ class ContactMotionCommand(MotionCommand):
         """Advance the reference by one frame; stand episodes stay at frame 0."""
         advanced = torch.clamp(self.time_steps + 1, max=self.num_frames - 1)
         self.time_steps.copy_(torch.where(self.stand, 0, advanced))
+        self._count_stand_step()
         self.refresh_frame()
 
+    def _count_stand_step(self) -> None:
+        """One control step of every stand episode gone."""
+        self.stand_steps_left.sub_(self.stand.long()).clamp_(min=0)
+
+    @property
+    def at_end(self) -> torch.Tensor:
+        """The clip's last frame, or a stand episode's drawn length, reached."""
+        return super().at_end | self.stand_over
+
+    @property
+    def stand_over(self) -> torch.Tensor:
+        """(N,) bool: a stand episode that has lasted its drawn length."""
+        return self.stand & (self.stand_steps_left <= 0)
+
+    def _last_frames(self) -> torch.Tensor | int:
+        """The last frame of the clip each world follows."""
+        return self.num_frames - 1
+
     def _start_frames(self, frames: torch.Tensor) -> torch.Tensor:
-        """Stand episodes start at frame 0."""
+        """Stand episodes start at frame 0; the clip's frames left from the drawn start are
+        kept for their length."""
+        self._steps_to_end.copy_(self._last_frames() - frames)
         return torch.where(self.stand, 0, frames)
 
     # ------------------------------------------------------------------ resets
@@ -254,6 +286,8 @@ class ContactMotionCommand(MotionCommand):
         placed (or parked), the robots moved out of them, and their episode kinds recorded
         in the per-episode metrics and the counts of episodes started."""
         self._write_object(env_mask)
+        self.stand_steps_left.copy_(torch.where(env_mask & self.stand, self._steps_to_end,
+                                                self.stand_steps_left))
         if self.start_clearance is not None:
             self.start_clearance.apply(env_mask, self.write_reference_state_without_noise)
         for k, v in self._episode_kinds().items():

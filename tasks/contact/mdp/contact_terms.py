@@ -4,7 +4,7 @@ commanded labels c̄[b, p] and the robot's contacts with the scene's objects
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING, Literal, cast
 
 import torch
 
@@ -74,19 +74,29 @@ def object_pose_b(env: ManagerBasedRLEnv, command_name: str) -> torch.Tensor:
 
 
 # rewards -----------------------------------------------------------------------
+LabelMatchOver = Literal["body", "pair"]
+
+
 def contact_label_match(
     env: ManagerBasedRLEnv,
     command_name: str,
     mode: str = "balanced",
     fp_weight: float = 1.0,
     threshold: float = 1.0,
+    over: LabelMatchOver = "body",
 ) -> torch.Tensor:
-    """r_lm over all (body, part) pairs: ``balanced`` (TPR + TNR) / 2 or ``tp_fp``
-    TPR - fp_weight * FPR; empty sets count as rate 1."""
+    """r_lm: ``balanced`` (TPR + TNR) / 2 or ``tp_fp`` TPR - fp_weight * FPR; empty sets
+    count as rate 1. ``over="body"`` (the authors' release): the rates over the contact
+    bodies, a labelled body right where it touches its labelled part, an unlabelled one where
+    it touches nothing (``contact_math.body_labels``); ``"pair"``: over every (body, part)
+    pair, where one body on the seat against its label costs 1 / (bodies x parts)."""
     target = _cmd(env, command_name).target_labels
-    return contact_math.label_match(
-        target, actual_contact(env, threshold), mode=mode, fp_weight=fp_weight
-    )
+    actual = actual_contact(env, threshold)
+    if over == "body":
+        return contact_math.body_label_match(target, actual, mode=mode, fp_weight=fp_weight)
+    if over == "pair":
+        return contact_math.label_match(target, actual, mode=mode, fp_weight=fp_weight)
+    raise ContactMimicError(f"contact_label_match over={over!r}: use 'body' or 'pair'")
 
 
 def contact_distance(

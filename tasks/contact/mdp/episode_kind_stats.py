@@ -10,7 +10,10 @@ that separate label on from label off. Per kind of episode (``near_on``, ``near_
 - ``Kind/<kind>/false_contact``: of the task pairs whose label is off, the share in contact;
 - ``Kind/<kind>/failure_rate``: of the episodes of that kind that ended in the window, the
   share ended by a termination (not the time-out);
-- ``Kind/<kind>/episode_length_s``: their mean length.
+- ``Kind/<kind>/episode_length_s``: their mean length;
+- ``Kind/<kind>/step_share``: the share of the window's env steps (world-steps) taken by
+  episodes of that kind, what the policy is taught (a short kind of episode gets fewer steps
+  than its share of episodes).
 
 Counts are pair-steps: a step with two task pairs labelled on counts twice. A rate whose
 count is zero in a window repeats the last window's value (NaN before the first). Only the
@@ -42,7 +45,10 @@ class EpisodeKindStats:
         of those in contact."""
         self.episodes = torch.zeros(k, 3, device=device)
         """(K, 3) per kind: episodes ended, of those failed, their summed length (steps)."""
+        self.world_steps = torch.zeros(k, device=device)
+        """(K,) per kind: world-steps counted in the window."""
         self._last = torch.full((k, 4), float("nan"), device=device)
+        self._last_share = torch.full((k,), float("nan"), device=device)
         self._names = [self._rate_names(kind) for kind in kinds]
 
     @staticmethod
@@ -67,7 +73,9 @@ class EpisodeKindStats:
         off = ~(labels > 0.5) & task
         counts = torch.stack((on.sum((1, 2)), (on & contact).sum((1, 2)),
                               off.sum((1, 2)), (off & contact).sum((1, 2))), dim=1)
-        self.pair_steps.add_(self._one_hot(kinds).T @ counts.float())
+        hot = self._one_hot(kinds)
+        self.pair_steps.add_(hot.T @ counts.float())
+        self.world_steps.add_(hot.sum(0))
 
     def count_episodes(self, kinds: dict[str, torch.Tensor], ended: torch.Tensor,
                        failed: torch.Tensor, length_steps: torch.Tensor) -> None:
@@ -84,11 +92,16 @@ class EpisodeKindStats:
         den = torch.stack((p[:, 0], p[:, 2], e[:, 0], e[:, 0]), dim=1)
         rates = num / den.clamp(min=1.0)
         self._last.copy_(torch.where(den > 0, rates, self._last))
+        steps = self.world_steps.sum()
+        self._last_share.copy_(torch.where(steps > 0, self.world_steps / steps.clamp(min=1.0),
+                                           self._last_share))
         self.pair_steps.zero_()
         self.episodes.zero_()
+        self.world_steps.zero_()
         logs: dict[str, torch.Tensor] = {}
         for i, names in enumerate(self._names):
             for j, name in enumerate(names):
                 if name is not None:
                     logs[name] = self._last[i, j]
+            logs[f"Kind/{self.kinds[i]}/step_share"] = self._last_share[i]
         return logs

@@ -167,12 +167,16 @@ class MultiMotionCommand(ContactMotionCommand):
 
     @property
     def at_end(self) -> torch.Tensor:
-        return self.time_steps >= self.clip_length[self.clip_index] - 1
+        return (self.time_steps >= self.clip_length[self.clip_index] - 1) | self.stand_over
+
+    def _last_frames(self) -> torch.Tensor | int:
+        return self.clip_length[self.clip_index] - 1
 
     def _update(self) -> None:
         last = self.clip_length[self.clip_index] - 1
         advanced = torch.minimum(self.time_steps + 1, last)
         self.time_steps.copy_(torch.where(self.stand, 0, advanced))
+        self._count_stand_step()
         self.refresh_frame()
 
     @property

@@ -130,7 +130,7 @@ def contact_rewards(m: MotionSettings) -> dict[str, RewardTermCfg]:
     return {
         "contact_label_match": RewardTermCfg(
             contact_terms.contact_label_match,
-            {**CMD, "mode": m.mode, "fp_weight": 1.0},
+            {**CMD, "mode": m.mode, "fp_weight": 1.0, "over": "body"},
             weight=4.0,
         ),
         "contact_distance": RewardTermCfg(
