@@ -61,11 +61,11 @@ def main() -> None:
     p.add_argument("--profile-steps", type=count(), default=5)
     graph = p.add_mutually_exclusive_group()
     graph.add_argument("--step-graph", dest="step_graph", action="store_true", default=None,
-                       help="CUDA, experimental: replay the whole env step as one CUDA graph "
-                       "(off by default, as EnvCfg.capture_step_graph)")
+                       help="CUDA: replay the whole env step as one CUDA graph (the default, "
+                       "as EnvCfg.capture_step_graph)")
     graph.add_argument("--eager-step", dest="step_graph", action="store_false",
                        help="CUDA: launch the env step's torch work eagerly, only the physics "
-                       "substeps as a graph (the default)")
+                       "substeps as a graph")
     p.add_argument("--physics", nargs="+", choices=PHYSICS_ENGINES, default=None,
                    help="the engines to time, in turn (default: the device's)")
     p.add_argument("--threads", type=count(), default=None,

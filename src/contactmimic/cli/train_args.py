@@ -64,12 +64,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     graph = p.add_mutually_exclusive_group()
     graph.add_argument("--step-graph", dest="step_graph", action="store_true", default=None,
-                       help="CUDA, experimental: replay the whole env step as one CUDA graph "
-                       "(off by default: EnvCfg.capture_step_graph is False until verified on "
-                       "a GPU, docs/benchmarks.md)")
+                       help="CUDA: replay the whole env step as one CUDA graph (the default, "
+                       "EnvCfg.capture_step_graph; a step that cannot be captured runs eagerly "
+                       "with a one-line warning)")
     graph.add_argument("--eager-step", dest="step_graph", action="store_false",
                        help="CUDA: launch the env step's torch work eagerly, only the physics "
-                       "substeps as a graph (the default)")
+                       "substeps as a graph")
     p.add_argument("--eval-interval", type=count(0), default=None, metavar="N",
                    help="contact tasks: every N iterations and at the end of each training "
                    "piece, the on/off contact check (the deterministic policy on near_on and "

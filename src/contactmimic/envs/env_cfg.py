@@ -61,9 +61,10 @@ class EnvCfg:
     seed: int = 0
     managers: ManagerClassesCfg = field(default_factory=ManagerClassesCfg)
     """Which manager classes the env builds (defaults: the library's)."""
-    capture_step_graph: bool = False
-    """On CUDA, replay the whole env step as one CUDA graph (after 3 eager steps).
-    Experimental: off by default until verified on a GPU (docs/benchmarks.md)."""
+    capture_step_graph: bool = True
+    """On CUDA, replay the whole env step as one CUDA graph (after 3 eager steps); a step
+    that cannot be captured runs eagerly, with a one-line warning naming why. False: the
+    eager step (only the physics substeps as graphs). No effect on the CPU."""
 
     @property
     def robot(self) -> RobotCfg:
