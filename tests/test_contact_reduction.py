@@ -17,7 +17,12 @@ from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.errors import ContactMimicError
 from contactmimic.mdp import rewards
 from contactmimic.registry import get_task
-from contactmimic.sim.contact_reduction import ContactSlot, GeomPairForceReducer, attach_reducer
+from contactmimic.sim.contact_reduction import (
+    ContactSlot,
+    GeomPairForceReducer,
+    attach_reducer,
+    slot_tables,
+)
 from contactmimic.sim.contact_sensors import (
     ContactPair,
     ContactSensorCfg,
@@ -200,3 +205,41 @@ def test_contact_forces_off_until_enabled_and_enabling_drops_captured_graphs() -
     assert not sim._graphs
     assert sim.contact_force_w.shape == (sim.naconmax, 6)
     assert torch.all(sim.contact_force_w == 0.0)  # before the first step
+
+
+def torch_net_force(reducer: GeomPairForceReducer) -> torch.Tensor:
+    """The reduction as torch computed it before its kernel: gathers and one ``index_add_``
+    over the whole buffer, entries past ``nacon`` weighted 0 (the reference the kernel must
+    match bit for bit on the CPU, where it adds in buffer order)."""
+    c = reducer.contacts
+    slot_of, sign_of = (torch.as_tensor(t.reshape(-1))
+                        for t in slot_tables(reducer.ngeom, reducer.slots))
+    geom = c.contact_geom.clamp(0, reducer.ngeom - 1)
+    pair = geom[:, 0] * reducer.ngeom + geom[:, 1]
+    live = torch.arange(c.naconmax, dtype=torch.int32) < c.nacon
+    weight = sign_of[pair] * live
+    row = (c.contact_worldid.clamp(0, reducer.num_worlds - 1) * reducer.num_slots
+           + slot_of.clip(min=0)[pair])
+    sums = torch.zeros(reducer.num_worlds * reducer.num_slots, 3)
+    sums.index_add_(0, row, c.contact_force_w[:, :3] * weight.unsqueeze(1))
+    return sums.view(reducer.num_worlds, reducer.num_slots, 3)
+
+
+def test_the_kernel_matches_the_torch_reduction_bit_for_bit(sensed_env) -> None:
+    env = sensed_env
+    press_pelvis_on_seat(env)
+    reducer = env.contact_forces
+    sim = env.sim
+    n = int(sim.nacon[0])
+    assert n > 10 and (reducer.latest_net_force != 0).any(dim=-1).sum() >= 5
+    # entries past nacon are stale: a slot's pair with a large force there counts for nothing
+    slot_of, _ = slot_tables(reducer.ngeom, reducer.slots)
+    geom = sim.contact_geom[:n].long()
+    i = int(torch.nonzero(torch.as_tensor(slot_of)[geom[:, 0], geom[:, 1]] >= 0)[0])
+    sim.contact_geom[n:] = sim.contact_geom[i]
+    sim.contact_worldid[n:] = 0
+    sim.contact_force_w[n:] = 1e6
+    expected = torch_net_force(reducer)
+    reduced = reducer.net_force().clone()
+    assert torch.equal(reduced, expected)
+    assert torch.equal(reducer.net_force(), expected)  # the sums start from zero each time

@@ -6,22 +6,29 @@ The simulator computes every contact's world-frame force after the last substep
 a slot is a pair of geom sets (side A, side B), and its value is the net force side A
 exerts on side B (MuJoCo's contact-sensor "netforce" convention: a contact counts with
 sign +1 when its first geom is on side A, -1 when the order is reversed). The geom-pair ->
-slot and sign tables are built once; a reduction is a few gathers and one ``index_add_``
-over the whole buffer, with no host synchronisation and nothing that breaks CUDA-graph
-capture.
+slot and sign tables are built once; a reduction zeroes the (world, slot) sums and runs one
+warp kernel, a thread per entry of the contact buffer that returns at once past ``nacon``
+(the slot and sign lookup, the signed force, an atomic add into its (world, slot) row): its
+work follows the live contacts, not the buffer's capacity, with no host synchronisation and
+nothing that breaks CUDA-graph capture. On warp's CPU device the threads run in order, so
+each row sums its contacts in buffer order (as a sequential ``index_add_`` does); on a card
+the atomic adds may sum a row's contacts in another order (float sums differ in the last
+bits).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
 
 import mujoco
 import numpy as np
 import torch
+import warp as wp
 
 from contactmimic.errors import ContactMimicError
+from contactmimic.sim.contact_kernels import reduce_slots
 
 if TYPE_CHECKING:
     from contactmimic.sim.simulator import Simulator
@@ -47,6 +54,8 @@ class ContactBuffer(Protocol):
 
     @property
     def contact_force_w(self) -> torch.Tensor: ...
+
+    def launch(self, name: str, fn: Callable[[], None]) -> None: ...
 
 
 def body_geoms(mjm: mujoco.MjModel, body: str) -> tuple[int, ...]:
@@ -124,16 +133,21 @@ class GeomPairForceReducer:
         self.ngeom = int(mjm.ngeom)
         dev = contacts.nacon.device
         slot_of, sign_of = slot_tables(self.ngeom, self.slots)
-        # pairs of no interest point at slot 0 with sign 0: they add zero
-        self._slot_of_pair = torch.as_tensor(slot_of.reshape(-1).clip(min=0), device=dev)
-        self._sign_of_pair = torch.as_tensor(sign_of.reshape(-1), device=dev)
-        self._contact_index = torch.arange(contacts.naconmax, dtype=torch.int32, device=dev)
+        # -1: a pair of no interest, which the kernel skips
+        self._slot_of_pair = wp.from_torch(
+            torch.as_tensor(slot_of.reshape(-1).astype(np.int32), device=dev))
+        self._sign_of_pair = wp.from_torch(torch.as_tensor(sign_of.reshape(-1), device=dev))
         self.num_worlds = contacts.num_worlds
         self.num_slots = len(self.slots)
-        # one row per (world, slot); contacts of no interest add zero (their sign is 0) to
-        # their world's first slot, which spreads them over the rows instead of one hot row
-        self._sums = torch.zeros(self.num_worlds * self.num_slots, 3, device=dev)
-        self.latest_net_force = self._sums.view(self.num_worlds, self.num_slots, 3)
+        # one row per (world, slot)
+        self._sums_t = torch.zeros(self.num_worlds * self.num_slots, 3, device=dev)
+        self._sums = wp.from_torch(self._sums_t)
+        self.latest_net_force = self._sums_t.view(self.num_worlds, self.num_slots, 3)
+        self._inputs: list[object] | None = None
+        """The kernel's inputs, views of the buffer (made at the first reduction: the forces
+        exist once the simulator computes them)."""
+        self._launch_name = f"contact_reduction_{id(self)}"
+        """This reducer's own name for the simulator's cached graph of its launch."""
 
     def slot_index(self, name: str) -> int:
         try:
@@ -155,18 +169,21 @@ class GeomPairForceReducer:
     def net_force(self) -> torch.Tensor:
         """Reduce the contact buffer now: (N, S, 3) net force side A exerts on side B, in
         the world frame. Returns ``latest_net_force`` (overwritten by the next call)."""
-        c = self.contacts
         if self.num_slots == 0:
             return self.latest_net_force
-        geom = c.contact_geom.clamp(0, self.ngeom - 1)  # in range past nacon too
-        pair = geom[:, 0] * self.ngeom + geom[:, 1]
-        live = self._contact_index < c.nacon  # device compare, no sync
-        weight = self._sign_of_pair[pair] * live  # +-1 for a live contact of a slot, else 0
-        world = c.contact_worldid.clamp(0, self.num_worlds - 1)
-        row = world * self.num_slots + self._slot_of_pair[pair]
-        self._sums.zero_()
-        self._sums.index_add_(0, row, c.contact_force_w[:, :3] * weight.unsqueeze(1))
+        if self._inputs is None:
+            c = self.contacts
+            self._inputs = [
+                wp.from_torch(c.nacon), wp.from_torch(c.contact_geom),
+                wp.from_torch(c.contact_worldid), wp.from_torch(c.contact_force_w),
+                self._slot_of_pair, self._sign_of_pair, self.ngeom, self.num_worlds,
+                self.num_slots, self._sums]
+        self.contacts.launch(self._launch_name, self._reduce)
         return self.latest_net_force
+
+    def _reduce(self) -> None:
+        self._sums.zero_()
+        wp.launch(reduce_slots, dim=self.contacts.naconmax, inputs=self._inputs)
 
 
 def attach_reducer(sim: Simulator, slots: Sequence[ContactSlot]) -> GeomPairForceReducer:

@@ -239,8 +239,9 @@ class Simulator:
     @property
     def contact_force_w(self) -> torch.Tensor:
         """(naconmax, 6) world-frame force xyz and torque xyz of each contact of the last
-        step, the force acting on ``contact_geom[:, 1]`` from ``contact_geom[:, 0]``; zero
-        at and beyond ``nacon``. Needs ``enable_contact_forces``."""
+        step, the force acting on ``contact_geom[:, 1]`` from ``contact_geom[:, 0]``; entries
+        at and beyond ``nacon`` are stale (zero before the first step). Needs
+        ``enable_contact_forces``."""
         if self._contact_force_w is None:
             raise ContactMimicError(
                 "contact forces are off; call Simulator.enable_contact_forces() before stepping"
@@ -262,7 +263,7 @@ class Simulator:
     def _contact_forces(self) -> None:
         if self._contact_force is None or self._contact_ids is None:
             return
-        self._contact_force.zero_()  # the kernel skips entries >= nacon
+        # the kernel writes every entry below nacon and skips the rest (stale, unread)
         # mujoco-warp 4.0 exports contact_force (mujoco_warp._src.support); pinned to 4.0.x
         mjw.contact_force(self.wp_model, self.wp_data, self._contact_ids, True, self._contact_force)
 

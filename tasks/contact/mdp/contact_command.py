@@ -34,8 +34,9 @@ import torch
 from contactmimic.errors import ClipFormatError, ContactMimicError
 from contactmimic.managers.command_manager import CommandTerm
 from contactmimic.motion.far_variants import EVAL_INFLATION_M
+from contactmimic.sim.start_clearance import StartClearanceCfg
 from contactmimic.tasks.contact.mdp.episode_kind_stats import EpisodeKindStats
-from contactmimic.tasks.contact.mdp.start_clearance import StartClearanceCfg, start_clearance_of
+from contactmimic.tasks.contact.mdp.start_clearance import start_clearance_of
 from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand, MotionCommandCfg
 
 if TYPE_CHECKING:
@@ -121,7 +122,7 @@ class ContactMotionCommand(MotionCommand):
         """(C,) inflation (m) of each clip's geometry, 0 for the near clip."""
         self._init_episode_kinds(env)
         self.start_clearance = start_clearance_of(cfg.start_clearance, env, self.metrics)
-        """Moves reset robots out of the objects (``mdp/start_clearance.py``); None: off."""
+        """Moves reset robots out of the objects (``sim/start_clearance.py``); None: off."""
 
     def _init_episode_state(self, cfg: ContactMotionCommandCfg) -> None:
         """The augmentations' per-world state (all off) and their probabilities, once
@@ -368,7 +369,7 @@ class ContactMotionCommandCfg(MotionCommandCfg):
     """Share of the episodes that stand still at frame 0 with the object in place (the
     stand-still curriculum of the authors' release: 0.2 there; 0 turns it off)."""
     start_clearance: StartClearanceCfg = field(default_factory=StartClearanceCfg)
-    """How reset worlds start clear of the objects (``mdp/start_clearance.py``)."""
+    """How reset worlds start clear of the objects (``sim/start_clearance.py``)."""
 
     def validate(self) -> None:
         super().validate()
