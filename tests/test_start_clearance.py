@@ -282,8 +282,8 @@ def test_no_reset_runs_no_clearance(env: ManagerBasedRLEnv, monkeypatch) -> None
 
     assert calls == []  # the CPU skips it all
     monkeypatch.undo()
-    still = clearance.separate(nobody)  # a card's path without a graph: it runs, masked
-    assert not still.any() and int(clearance._any_t[0]) == 0  # the graph branch's flag: off
+    still = clearance.separate(nobody)  # a card's path: it runs, masked
+    assert not still.any()
     assert torch.equal(sim.qpos, qpos) and torch.equal(sim.geom_xpos, xpos)
     assert torch.equal(clearance.shift_m, shift)
     assert torch.equal(clearance.on_reference, on_reference)

@@ -31,15 +31,21 @@ physics step left it once the clearance is done, so whatever reads it after a st
 step's contacts and their forces) sees the step's contacts, not the clearance's.
 
 The whole clearance (the kinematics pass, the ``passes + 1`` collision passes and the
-kernels) runs only on steps where some world resets. On the CPU the host reads the mask (a
-host read is cheap there). On a card, inside a captured graph (the env step's torch graph,
-or the simulator's own warp graph of this launch), it is the body of a conditional graph
-node (``wp.capture_if``) on a device flag "a world resets this step": the step stays one
-graph with no host synchronisation, and the branch holds warp work only; the torch work of
-the clearance (the flag, the masked bookkeeping, the fallback's reference write) is outside
-it and costs a few (N,)-sized kernels every step. On a card without a capture (warp graphs
-off) a branch would need a host read of the flag, so the clearance runs every step there,
-its masks keeping the worlds that do not reset as they are.
+kernels) is one launch of warp work (``Simulator.launch``: a cached warp graph on a card, or
+part of the env step's captured graph), its torch bookkeeping (the masked metrics, the
+fallback's reference write) around it. On the CPU a step where no world resets skips it by
+a host read of the mask (cheap there). On a card it runs every step, its masks keeping the
+worlds that do not reset as they are: a skip there would need either a host read of the
+mask (a synchronisation every step) or a conditional graph node (``wp.capture_if``) around
+the launch, and mujoco-warp's collision (4.0) allocates its context and convex-collision
+scratch on every call (21 arrays in the contact scenes), which CUDA does not allow inside a
+conditional node's body (no memory nodes there; mujoco-warp keeps its own conditional loops
+free of allocations for the same reason). Nor would a skip pay at a card's scale: an
+episode lasts at most 750 control steps (15 s at 50 Hz), so 4096 worlds reset at least 5.5
+times a step on average once their episodes are spread out, and a step without a reset
+comes about e^-5.5, 0.4% of the time, or less (failures end episodes sooner). What the card
+saves over the torch form is the work over the buffer's capacity: the kernels scale with
+the live contacts, and the buffer is kept aside and put back for the live entries only.
 """
 
 from __future__ import annotations
@@ -106,8 +112,6 @@ class StartClearance:
             self._robot_weight = wp.array(robot_geom.astype(np.float32), dtype=wp.float32)
             self._mask = wp.zeros(n, dtype=wp.bool)
             """The worlds being cleared (a persistent copy: graphs read it by address)."""
-            self._any = wp.zeros(1, dtype=wp.int32)
-            """1 when a world of ``_mask`` resets: the condition of the graph's branch."""
             self._up = wp.zeros((n, 3), dtype=wp.float32)
             self._down = wp.zeros((n, 3), dtype=wp.float32)
             self._total = wp.zeros((n, 3), dtype=wp.float32)
@@ -119,7 +123,6 @@ class StartClearance:
             its own."""
             self._kept = tuple(wp.empty_like(a) for a in self._buffer)
         self._mask_t = wp.to_torch(self._mask)
-        self._any_t = wp.to_torch(self._any)
         self._total_t = wp.to_torch(self._total)
         self._penetrating_t = wp.to_torch(self._penetrating)
         dev = sim.device
@@ -155,9 +158,9 @@ class StartClearance:
                           self.robot.root_qpos_adr, d.qpos, d.geom_xpos, self._total])
 
     def _clear(self) -> None:
-        """The clearance of the worlds in ``_mask``, warp work only (a graph branch's
-        body): keep the step's contacts, pose, ``passes`` moves, the last detection and
-        its penetration flags, the step's contacts back."""
+        """The clearance of the worlds in ``_mask``, warp work only: keep the step's
+        contacts, pose, ``passes`` moves, the last detection and its penetration flags, the
+        step's contacts back."""
         sim = self.sim
         wp.launch(k.copy_live_contacts, dim=sim.naconmax, inputs=[*self._buffer, *self._kept])
         mjw.kinematics(sim.wp_model, sim.wp_data)
@@ -167,15 +170,6 @@ class StartClearance:
         mjw.collision(sim.wp_model, sim.wp_data)
         self._flag_penetrating()
         wp.launch(k.copy_live_contacts, dim=sim.naconmax, inputs=[*self._kept, *self._buffer])
-
-    def _clear_if_any(self) -> None:
-        """``_clear`` as a conditional node of the graph being captured; eagerly where
-        nothing is (see the module docstring)."""
-        dev = wp.get_device()
-        if dev.is_cuda and dev.captures.get(dev.stream) is not None:
-            wp.capture_if(self._any, on_true=self._clear)
-        else:
-            self._clear()
 
     # ------------------------------------------------------------------ torch side
     def penetrating(self) -> torch.Tensor:
@@ -190,9 +184,7 @@ class StartClearance:
         Kinematics are stale afterwards (only the robot's geom poses were moved with the
         root): the caller refreshes them (the env does after a reset)."""
         self._mask_t.copy_(env_mask)
-        self._any_t.copy_(env_mask.any().view(1))
-        self.sim.launch("start_clearance", self._clear_if_any)
-        # where no world resets the branch did not run: the mask keeps its stale values out
+        self.sim.launch("start_clearance", self._clear)
         self.shift_m.copy_(torch.where(self._mask_t, self._total_t.norm(dim=-1), self.shift_m))
         return self._mask_t & (self._penetrating_t > 0)
 
@@ -201,7 +193,8 @@ class StartClearance:
         """Clear the starts of the worlds in ``env_mask``: move them out of the objects,
         and put those still penetrating on the noiseless reference (``write_reference(mask)``
         writes it). On the CPU a step with no world to clear returns at once (a host read is
-        cheap there); on a card the warp work is skipped inside the graph."""
+        cheap there); on a card the whole clearance runs every step, inside the step's CUDA
+        graph (see the module docstring)."""
         if self.sim.device.type == "cpu" and not bool(env_mask.any()):
             return
         still = self.separate(env_mask)
