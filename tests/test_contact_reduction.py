@@ -21,6 +21,8 @@ from contactmimic.sim.contact_reduction import (
     ContactSlot,
     GeomPairForceReducer,
     attach_reducer,
+    body_geoms,
+    geom_ids,
     slot_tables,
 )
 from contactmimic.sim.contact_sensors import (
@@ -243,3 +245,24 @@ def test_the_kernel_matches_the_torch_reduction_bit_for_bit(sensed_env) -> None:
     reduced = reducer.net_force().clone()
     assert torch.equal(reduced, expected)
     assert torch.equal(reducer.net_force(), expected)  # the sums start from zero each time
+
+
+def test_the_kernel_matches_the_torch_reduction_on_mujoco_warps_buffer(
+        warp_tracking_env: ManagerBasedRLEnv) -> None:
+    """The buffer as mujoco-warp's own collision fills it (entries past ``nacon`` left from
+    earlier steps), on the suite's shared env: its own slots and the feet on the floor, both
+    orders."""
+    env = warp_tracking_env
+    sim = env.sim
+    floor = geom_ids(sim.mj_model, ["floor"])
+    left, right = (body_geoms(sim.mj_model, b) for b in FEET)
+    feet = [ContactSlot("left/floor", left, floor), ContactSlot("floor/right", floor, right)]
+    extra = GeomPairForceReducer(sim.mj_model, feet, sim)
+    env.reset()
+    gen = torch.Generator().manual_seed(3)
+    for _ in range(4):
+        env.step(torch.randn(env.num_envs, env.num_actions, generator=gen) * 0.5)
+        reducer = env.contact_forces
+        assert torch.equal(reducer.latest_net_force, torch_net_force(reducer))
+        assert torch.equal(extra.net_force(), torch_net_force(extra))
+        assert (extra.latest_net_force[:, :2].norm(dim=-1) > 1.0).any()  # feet on the floor
