@@ -50,3 +50,18 @@ def warp_tracking_env() -> Iterator[ManagerBasedRLEnv]:
     env = ManagerBasedRLEnv(cfg, num_envs=TRACKING_NUM_ENVS, device="cpu")
     yield env
     env.close()
+
+
+@pytest.fixture(scope="session")
+def sit_eval_env() -> Iterator[ManagerBasedRLEnv]:
+    """ONE Sit-And-Squat env (2 worlds, CPU) as cm-eval builds it (no observation noise, no
+    pushes), shared by the evaluation tests of the session; each trajectory set starts its
+    episodes itself."""
+    from contactmimic.rl.policy_loader import PlaySettings, env_cfg_for_run
+
+    torch.manual_seed(0)
+    spec = get_task("Sit-And-Squat")
+    cfg = env_cfg_for_run(spec, {}, PlaySettings(num_envs=2, obs_noise=False))
+    env = ManagerBasedRLEnv(cfg, num_envs=2, device="cpu")
+    yield env
+    env.close()

@@ -346,3 +346,33 @@ def test_a_changed_physics_step_drops_the_captured_step_graph(
         env._step_graph, env._step_graph_epoch, env._eager_steps_before_capture = saved
     assert callable(env._capture_step)
     env.reset()
+
+
+def test_before_reset_hooks_see_the_ended_episode_and_drop_the_step_graph(
+        tracking_env: ManagerBasedRLEnv) -> None:
+    """A before-reset hook is called in the step with its terminations, before the ended
+    worlds are reset (what cm-eval records as an episode's last state); adding or removing
+    one drops a captured step graph, whose replay would not call it."""
+    env = tracking_env
+    env.reset()
+    seen: list[tuple[torch.Tensor, int]] = []
+    hook = lambda dones: seen.append((dones.clone(), int(env.episode_length_buf[0])))  # noqa: E731
+    saved = env._step_graph
+    env._step_graph = object()  # type: ignore[assignment]  # a captured graph stands in
+    remove = env.add_before_reset_hook(hook)
+    assert env._step_graph is None
+    try:
+        env.episode_length_buf[0] = env.max_episode_length - 1  # world 0 times out now
+        _, _, dones, _ = env.step(zeros(env))
+        ((hooked, length),) = seen
+        assert torch.equal(hooked, dones) and bool(dones[0])
+        assert length == env.max_episode_length  # before the reset ...
+        assert int(env.episode_length_buf[0]) == 0  # ... which followed it
+    finally:
+        env._step_graph = object()  # type: ignore[assignment]
+        remove()
+        assert env._step_graph is None
+        env._step_graph = saved
+    env.step(zeros(env))
+    assert len(seen) == 1  # removed
+    env.reset()

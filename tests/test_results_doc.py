@@ -27,7 +27,9 @@ def _result(task: str, bodies: dict[str, float], impulse: dict[str, float],
     return {"task": task, "checkpoint": str(checkpoint), "episodes": 16,
             "key_joint": "left_hip_pitch_joint",
             "trained": {"iterations": 1000, "num_envs": 4096, "device": "cuda"},
-            "sets": sets, "ref_contact_bodies": {s: 1.2 for s in SETS}}
+            "sets": sets, "ref_contact_bodies": {s: 1.2 for s in SETS},
+            "set_keypoints": {s: s.split("_")[0] for s in SETS},
+            "set_seeds": {s: i for i, s in enumerate(SETS)}}
 
 
 def _on_off(on: float, off: float) -> dict[str, float]:
@@ -118,3 +120,32 @@ def test_a_motion_the_paper_does_not_evaluate_says_so(tmp_path: Path) -> None:
     ours = _result("Pick-Box-From-Table", _on_off(0.6, 0.1), _on_off(1.0, 0.1), tmp_path / "p.pt")
     page = results_page([ours], tmp_path / "results.md")
     assert "The paper:" not in page and "the paper has no figure" in page
+
+
+def test_far_sets_on_the_near_keypoints_are_named_and_counted_once(tmp_path: Path) -> None:
+    """Sit-And-Squat has no far variant: its far sets run the near keypoints (cm-eval's
+    ``set_keypoints``), each on its own episodes. The page says which sets repeat which and
+    why, and label on minus off is one finding per figure, the far pair's beside it."""
+    ours = _result("Sit-And-Squat", {"near_on": 0.6, "near_off": 0.1, "far_on": 0.5,
+                                     "far_off": 0.2}, _on_off(1.0, 0.1), tmp_path / "p.pt")
+    ours["set_keypoints"] = {s: "near" for s in SETS}
+    page = results_page([ours], tmp_path / "results.md")
+    assert ("far + off repeats near + off (the same keypoints, label off) and far + on "
+            "repeats near + on (the same keypoints, label on)") in page
+    assert "Each set runs episodes of its own" in page and "count each such pair once" in page
+    lines = direction_findings(ours, PAPER["Sit-And-Squat"], None, None)
+    assert len(lines) == 2 and not any(s.startswith("Far sets") for s in lines)
+    assert lines[0] == ("Same keypoints, label on minus off, contact bodies: ours higher "
+                        "(+0.50), paper higher (+0.45): matches the paper; the far sets, the "
+                        "same keypoints on other episodes: ours +0.30, paper +0.80.")
+    # a results.json from before cm-eval recorded the keypoints: told by the far sets' Ref
+    del ours["set_keypoints"], ours["set_seeds"]
+    page = results_page([ours], tmp_path / "results.md")
+    assert "these rows replay the near rows' very episodes" in page
+    assert "- Far sets" not in page
+    far_clip = _result("Sit-Front-Table", _on_off(0.6, 0.1), _on_off(1.0, 0.1), tmp_path / "q.pt")
+    far_clip["ref_contact_bodies"] = {**far_clip["ref_contact_bodies"], "far_on": 0.0,
+                                      "far_off": 0.0}
+    del far_clip["set_keypoints"]
+    page = results_page([far_clip], tmp_path / "results.md")
+    assert "repeats" not in page and page.count("- Far sets") == 2

@@ -81,26 +81,30 @@ def _evaluate_sets(loaded: Any, cmd: ContactReference, motion: str | None, ckpt:
     """The four trajectory sets of the command's (focused) motion."""
     from contactmimic.eval.metrics import summarize
     from contactmimic.eval.probe import ProbeRecorder
-    from contactmimic.eval.rollout import SETS, run_set, set_steps
+    from contactmimic.eval.rollout import SETS, run_set, seed_of_set, set_spec, set_steps
     from contactmimic.utils.progress import progress_bar
 
     spec, env, run = loaded.spec, loaded.env, loaded.run
     key_joint = spec.clip_key_joint(cmd.clip.metadata, motion)
     label = spec.name if motion is None else f"{spec.name}[{motion}]"
     probe = ProbeRecorder(loaded.actor) if args.probe else None
-    sets, ref = {}, {}
+    sets, ref, seeds = {}, {}, {}
     for name in SETS:
+        seeds[name] = seed_of_set(args.seed, name)  # every set on episodes of its own
         with progress_bar(set_steps(cmd, args.max_steps), f"{label} {name} "
                           f"({plural(args.episodes, 'episode')})", quiet=args.quiet) as bar:
             rollout = run_set(env, loaded.policy, name, key_joint, max_steps=args.max_steps,
-                              on_step=probe.after_policy if probe else None, progress=bar)
+                              on_step=probe.after_policy if probe else None, progress=bar,
+                              seed=seeds[name])
         kernels_ready()  # the first set compiled them: say it is done
         sets[name] = summarize(rollout)
         ref[name] = _reference_count(cmd, name)
     result = {"task": label, "checkpoint": str(ckpt), "episodes": args.episodes,
               "trained": {"iterations": loaded.iterations, "num_envs": run.get("num_envs"),
                           "device": run.get("device")},
-              "seed": args.seed, "key_joint": key_joint, "sets": sets,
+              "seed": args.seed, "set_seeds": seeds,
+              "set_keypoints": {s: "far" if set_spec(cmd, s)["far"] else "near" for s in SETS},
+              "key_joint": key_joint, "sets": sets,
               "ref_contact_bodies": ref, "terminations": not args.no_terminations,
               "obs_noise": obs_noise, "max_steps": args.max_steps,
               "physics": env.sim.physics}

@@ -1,7 +1,8 @@
 """Manager-based RL environment implementing rsl-rl's ``VecEnv`` on mujoco-warp.
 
 One ``step``: actions -> servos -> ``decimation`` physics substeps and a kinematics pass ->
-terminations -> rewards (both against the command the policy was given) -> commands
+terminations -> rewards (both against the command the policy was given) -> the
+before-reset hooks (evaluation's, ``add_before_reset_hook``; none in training) -> commands
 advance -> masked auto-reset -> interval events -> observations. Resets work on boolean
 world masks, so the step never waits on the host.
 """
@@ -95,6 +96,7 @@ class ManagerBasedRLEnv(VecEnv):
         self.capture_failure: str | None = None
         """Why the step-graph capture failed (the env then steps eagerly), else None."""
         self.obs_buf: TensorDict | None = None
+        self._before_reset_hooks: list[Callable[[torch.Tensor], None]] = []
 
         check_term_shapes(self)
         self.event_manager.apply("startup")
@@ -183,6 +185,8 @@ class ManagerBasedRLEnv(VecEnv):
         self._rewards.masked_fill_(diverged, 0.0)  # also what a subclass added on top
         self._diverged_in_window += diverged.sum()
         self._time_outs.copy_(self.termination_manager.time_outs)
+        for hook in self._before_reset_hooks:  # none in training
+            hook(self._dones)
         self.command_manager.compute(self.step_dt)
         if self.num_envs == 1 and self.sim.host_physics is not None and not bool(
                 self._dones.any()):
@@ -279,6 +283,31 @@ class ManagerBasedRLEnv(VecEnv):
         terminate; ``log`` adds their episodes to the logged statistics. The observations
         are not recomputed: call ``refresh_observations`` before the next action."""
         self._reset(env_mask, log=log)
+
+    def add_before_reset_hook(self, hook: Callable[[torch.Tensor], None]
+                              ) -> Callable[[], None]:
+        """Call ``hook(dones)`` in every step after the terminations and rewards and before
+        the commands advance and the ended worlds are reset: the state it sees is the one
+        the step's rewards scored, the last state of the episodes that end in this step
+        (the state ``step`` leaves for them is their next episode's first). It must only
+        read, and write into buffers it owns (on CUDA it is part of the captured step
+        graph, replayed every step). Returns the function that removes it. Training adds
+        none: the observations and rewards do not change."""
+        self._before_reset_hooks.append(hook)
+        self._drop_step_graph()
+
+        def remove() -> None:
+            if hook in self._before_reset_hooks:
+                self._before_reset_hooks.remove(hook)
+                self._drop_step_graph()
+
+        return remove
+
+    def _drop_step_graph(self) -> None:
+        """Forget a captured step graph (the step changed): the next step runs eagerly and
+        the one after captures the new step."""
+        if self._step_graph is not None:
+            self._step_graph, self._eager_steps_before_capture = None, 1
 
     @property
     def step_graph_active(self) -> bool:

@@ -135,6 +135,43 @@ def ablation_table(ours: Result, no_aug: Result, p: PaperMotion | None) -> str:
     return "\n".join(rows)
 
 
+SHARED_PAIRS = {"far_off": "near_off", "far_on": "near_on"}
+"""A far set and the near set it repeats when it runs the near keypoints: same keypoints,
+same label."""
+
+
+def repeated_sets(r: Result) -> dict[str, str]:
+    """The far sets of ``r`` that run the near keypoints (a motion without a far variant,
+    ``eval/rollout.py`` ``set_spec``), each with the near set it repeats on other episodes.
+    Results without ``set_keypoints`` (written before cm-eval recorded it) tell it by the
+    far sets' Ref, which is 0 for far keypoints."""
+    kinds = r.get("set_keypoints")
+    if kinds is not None:
+        return {f: n for f, n in SHARED_PAIRS.items() if kinds.get(f) == "near"}
+    ref = r["ref_contact_bodies"]
+    return {f: n for f, n in SHARED_PAIRS.items() if ref[f] > 0 and ref[f] == ref[n]}
+
+
+def shared_keypoints_note(r: Result) -> str:
+    """One paragraph naming the sets that share keypoints, and why (empty when none)."""
+    rep = repeated_sets(r)
+    if not rep:
+        return ""
+    pairs = " and ".join(
+        f"{SET_LABELS[f]} repeats {SET_LABELS[n]} (the same keypoints, label "
+        f"{n.split('_')[1]})" for f, n in rep.items())
+    own = ("Each set runs episodes of its own (its own seed stream: `set_seeds` in "
+           "results.json), as the paper evaluates its four sets, so these rows are a second "
+           "sample of the near ones" if "set_seeds" in r else
+           "This evaluation predates per-set seeds, so these rows replay the near rows' very "
+           "episodes: a repeat")
+    return (f"This motion has no far (inflated-geometry) variant (its no-contact version is "
+            f"the object removed, as in the paper, whose Ref is the same in all four of its "
+            f"rows), so its far sets run the near keypoints with the object kept: {pairs}. "
+            f"{own}, not a further comparison: the directions below count each such pair "
+            f"once.\n\n")
+
+
 def _sign(d: float, tol: float) -> int:
     return 0 if abs(d) <= tol else (1 if d > 0 else -1)
 
@@ -142,27 +179,41 @@ def _sign(d: float, tol: float) -> int:
 def direction_findings(ours: Result, p: PaperMotion | None, keypoint_only: Result | None,
                        no_aug: Result | None) -> list[str]:
     """One sentence per comparison the paper draws: does our difference point the same way
-    as the paper's? Differences within 0.02 bodies / 0.01 N s count as none."""
+    as the paper's? Differences within 0.02 bodies / 0.01 N s count as none. Where the far
+    sets run the near keypoints (``repeated_sets``) label on minus off is one comparison,
+    counted once, with the far sets' difference beside it."""
     out: list[str] = []
 
-    def compare(what: str, ours_d: float, paper_d: float | None, tol: float) -> None:
+    def compare(what: str, ours_d: float, paper_d: float | None, tol: float,
+                tail: str = "") -> None:
         a = _sign(ours_d, tol)
         word = {1: "higher", -1: "lower", 0: "about equal"}
         if paper_d is None:
-            out.append(f"{what}: ours {word[a]} ({ours_d:+.2f}); the paper has no figure.")
+            out.append(f"{what}: ours {word[a]} ({ours_d:+.2f}); the paper has no figure"
+                       f"{tail}.")
             return
         b = _sign(paper_d, tol)
         verdict = "matches the paper" if a == b else "does not match the paper"
         out.append(f"{what}: ours {word[a]} ({ours_d:+.2f}), paper {word[b]} "
-                   f"({paper_d:+.2f}): {verdict}.")
+                   f"({paper_d:+.2f}): {verdict}{tail}.")
 
+    shared = repeated_sets(ours).keys() == SHARED_PAIRS.keys()
+    episodes = "other episodes" if "set_seeds" in ours else "the same episodes"
     for key, label, tol, attr in (("contact_bodies", "contact bodies", 0.02, "contact_bodies"),
                                   ("contact_impulse_Ns", "impulse per step", 0.01, "impulse")):
-        for sets, on, off in (("Same keypoints", "near_on", "near_off"),
-                              ("Far sets", "far_on", "far_off")):
-            compare(f"{sets}, label on minus off, {label}",
-                    _diff(ours, on, off, key),
-                    _paper_diff(p.sets, on, off, attr) if p else None, tol)
+        near = (_diff(ours, "near_on", "near_off", key),
+                _paper_diff(p.sets, "near_on", "near_off", attr) if p else None)
+        if shared:  # the far pair repeats the near pair: one comparison, two samples
+            paper_far = (f", paper {_paper_diff(p.sets, 'far_on', 'far_off', attr):+.2f}"
+                         if p else "")
+            compare(f"Same keypoints, label on minus off, {label}", *near, tol,
+                    tail=f"; the far sets, the same keypoints on {episodes}: ours "
+                         f"{_diff(ours, 'far_on', 'far_off', key):+.2f}{paper_far}")
+            continue
+        compare(f"Same keypoints, label on minus off, {label}", *near, tol)
+        compare(f"Far sets, label on minus off, {label}",
+                _diff(ours, "far_on", "far_off", key),
+                _paper_diff(p.sets, "far_on", "far_off", attr) if p else None, tol)
     if keypoint_only is not None:
         d = _mean(ours, "near_on", "contact_bodies") - _mean(keypoint_only, "near_on",
                                                              "contact_bodies")
@@ -209,7 +260,7 @@ def results_page(results: list[Result], md_path: Path) -> str:
                  + "; key torque at "
                  f"`{ours.get('key_joint', '?')}`"
                  + (f" (the paper's: {p.key})" if p and p.key != "displacement" else "")
-                 + f".\n\n{controllability_table(ours)}\n\n")
+                 + f".\n\n{controllability_table(ours)}\n\n{shared_keypoints_note(ours)}")
         if p:
             text += f"The paper:\n\n{paper_table(p)}\n\n"
         text += f"### Contact control\n\n{on_off_table(ours, p)}\n\n"

@@ -24,6 +24,22 @@ SETS: dict[str, tuple[bool, bool]] = {
 flip swaps it (the contact command, ``ContactReference``)."""
 
 
+def seed_of_set(seed: int, name: str) -> int:
+    """The seed of a set's episodes: one stream per (evaluation seed, the set's index in
+    ``SETS``), so that two sets that run the same keypoints and label (Sit-And-Squat's far
+    sets, ``set_spec``) are still different episodes, and every set's episodes are the same
+    whichever sets run before it."""
+    state = np.random.SeedSequence((seed, list(SETS).index(name))).generate_state(1)
+    return int(state[0])
+
+
+def reseed_episodes(env: ManagerBasedRLEnv, seed: int) -> None:
+    """Seed torch's generators with ``seed`` and draw every world's start-up randomisation
+    (masses, frictions, the centre-of-mass and calibration offsets: the env's ``startup``
+    events) again: what makes one episode of a trajectory set differ from another (the
+    start is the reference's frame 0, without noise)."""
+    torch.manual_seed(seed)
+    env.event_manager.apply("startup")
 
 
 def set_spec(cmd: ContactReference, name: str) -> dict[str, bool]:
@@ -74,14 +90,19 @@ def set_steps(cmd: ReferenceCommand, max_steps: int | None = None) -> int:
 def run_set(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], name: str,
             key_joint: str, max_steps: int | None = None,
             on_step: Callable[[Any, Any, torch.Tensor], None] | None = None,
-            progress: Any | None = None, stop_when_all_ended: bool = True) -> Rollout:
+            progress: Any | None = None, stop_when_all_ended: bool = True,
+            seed: int | None = None) -> Rollout:
     """One episode per world over the whole clip (frame 0 to the end). ``progress``: a
     ``tqdm`` bar told of each step and, now and then, of the episodes ended early.
+    ``seed``: the worlds' randomisation drawn again from it first (``reseed_episodes``;
+    cm-eval passes ``seed_of_set``), else the worlds keep the randomisation they have.
 
     Once every episode has ended the set stops (``stop_when_all_ended``): the steps after
     count for no episode (every metric reads the steps where ``alive``), so the rollout is
     shorter and the metrics are the same."""
     cmd = env.command_manager.find(ContactReference)
+    if seed is not None:
+        reseed_episodes(env, seed)
     obs = start_set(env, name)
     return _record(env, policy, obs, set_steps(cmd, max_steps), key_joint, on_step, progress,
                    stop_when_ended=stop_when_all_ended)
@@ -111,51 +132,81 @@ def episodes_of(r: Rollout, worlds: slice) -> Rollout:
         object_pos=None if r.object_pos is None else r.object_pos[:, worlds])
 
 
+class _LastState:
+    """What a rollout records of each step, read by the env's before-reset hook
+    (``ManagerBasedRLEnv.add_before_reset_hook``): the state the step's rewards scored,
+    which for an episode that ends in the step is its own last state, not the first of the
+    episode the env's auto-reset starts in its world. Written into buffers allocated here
+    (on CUDA the hook is part of the captured step graph); ``take`` copies them out."""
+
+    def __init__(self, env: ManagerBasedRLEnv, cmd: ContactReference, key_joint: int) -> None:
+        self.env, self.cmd, self.key_joint = env, cmd, key_joint
+        self.free = env.scene.free_objects  # object displacement: every object contact moves
+        self.values = {k: v.clone() for k, v in self._read().items()}
+
+    def _read(self) -> dict[str, torch.Tensor]:
+        cmd, env = self.cmd, self.env
+        out = {"force": cmd.contacts.force(), "body": cmd.robot_body_pos_w,
+               # the reference frame the step's rewards score (the commands advance after)
+               "ref": cmd.reference_around_robot(cmd.frame)[0],
+               "tau": env.robot.applied_torque[:, self.key_joint]}
+        if self.free:
+            out["obj"] = torch.stack([o.pos_w for o in self.free], dim=1)  # (N, K, 3)
+        return out
+
+    def __call__(self, dones: torch.Tensor) -> None:
+        for k, v in self._read().items():
+            self.values[k].copy_(v)
+
+    def take(self) -> dict[str, torch.Tensor]:
+        return {k: v.clone() for k, v in self.values.items()}
+
+
 def _record(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], obs: Any,
             steps: int, key_joint: str,
             on_step: Callable[[Any, Any, torch.Tensor], None] | None,
             progress: Any | None, stop_when_ended: bool) -> Rollout:
     """``steps`` policy steps from ``obs``, recorded on the device and read back once at
     the end (no host sync per step unless ``progress`` shows counts); ``stop_when_ended``:
-    fewer once every episode has ended (one host read per step)."""
+    fewer once every episode has ended (one host read per step). Each step records the
+    state before the env's auto-reset (``_LastState``)."""
     cmd = env.command_manager.find(ContactReference)
-    jidx = env.robot.joint_names.index(key_joint)
     pelvis = list(cmd.clip_body_names).index(env.cfg.robot.root_body)
     parts = tuple(cmd.part_names.index(p) for p in cmd.clip.metadata["target_parts"])
     alive = torch.ones(env.num_envs, dtype=torch.bool, device=env.device)
     failed = torch.zeros_like(alive)
-    free = env.scene.free_objects  # object displacement: every object contact can move
-    rec: dict[str, list[torch.Tensor]] = {k: [] for k in
-                                          ("alive", "force", "body", "ref", "tau", "obj")}
-    with torch.inference_mode():
-        for _ in range(steps):
-            actions = policy(obs)
-            if on_step is not None:
-                on_step(env, obs, alive)
-            tracked = cmd.frame.clone()  # the frame this step's rewards score
-            obs, _, dones, extras = env.step(actions)
-            rec["alive"].append(alive.clone())
-            rec["force"].append(cmd.contacts.force())
-            rec["body"].append(cmd.robot_body_pos_w.clone())
-            rec["ref"].append(cmd.reference_around_robot(tracked)[0])
-            rec["tau"].append(env.robot.applied_torque[:, jidx].clone())
-            if free:
-                rec["obj"].append(torch.stack([o.pos_w for o in free], dim=1))  # (N, K, 3)
-            failed |= alive & dones & ~extras["time_outs"]
-            alive &= ~dones
-            if progress is not None:
-                progress.update(1)
-                if progress.n % 25 == 0 and not progress.disable:
-                    progress.set_postfix(ended=int((~alive).sum()), failed=int(failed.sum()))
-            if stop_when_ended and not bool(alive.any()):
+    last = _LastState(env, cmd, env.robot.joint_names.index(key_joint))
+    rec: dict[str, list[torch.Tensor]] = {k: [] for k in ("alive", *last.values)}
+    remove_hook = env.add_before_reset_hook(last)
+    try:
+        with torch.inference_mode():
+            for _ in range(steps):
+                actions = policy(obs)
+                if on_step is not None:
+                    on_step(env, obs, alive)
+                obs, _, dones, extras = env.step(actions)
+                rec["alive"].append(alive.clone())
+                for k, v in last.take().items():
+                    rec[k].append(v)
+                failed |= alive & dones & ~extras["time_outs"]
+                alive &= ~dones
                 if progress is not None:
-                    progress.update(steps - len(rec["alive"]))
-                    progress.set_postfix(ended=env.num_envs, failed=int(failed.sum()))
-                break
+                    progress.update(1)
+                    if progress.n % 25 == 0 and not progress.disable:
+                        progress.set_postfix(ended=int((~alive).sum()),
+                                             failed=int(failed.sum()))
+                if stop_when_ended and not bool(alive.any()):
+                    if progress is not None:
+                        progress.update(steps - len(rec["alive"]))
+                        progress.set_postfix(ended=env.num_envs, failed=int(failed.sum()))
+                    break
+    finally:
+        remove_hook()
 
     def stack(k: str) -> np.ndarray:
         return torch.stack(rec[k]).cpu().numpy()
 
+    free = "obj" in rec
     return Rollout(dt=env.step_dt, alive=stack("alive"), failed=failed.cpu().numpy(),
                    force=stack("force"), target_parts=parts, body_pos=stack("body"),
                    ref_body_pos=stack("ref"), pelvis_index=pelvis, key_torque=stack("tau"),
