@@ -106,7 +106,7 @@ def test_resume_continues_the_run_in_its_folder(trained_run: Path, tmp_path: Pat
     assert set(moved.glob("events.out.tfevents.*")) > events_before
     meta = json.loads((moved / "run.json").read_text())
     assert meta["task"] == "Track-Stand-Squat" and meta["num_envs"] == 4
-    assert len(meta["pieces"]) == 1
+    assert [p["iterations"] for p in meta["pieces"]] == [2, 4]  # rl/run_pieces.py
     new = torch.load(moved / "model_3.pt", weights_only=False)
     assert new["iter"] == 3 and "learning_rate" in new["infos"]
     saved = state["infos"]["sampling_state"]["motion"]["bin_failed_count"]

@@ -2,7 +2,7 @@
 holds): what ``cm-play --policy`` and ``cm-eval --policy`` load on a CPU with no training.
 
     python tools/ship_policy.py logs/sit_and_squat/<run> [--checkpoint model_N.pt]
-        [--out policies/Sit-And-Squat] [--keep-resume]
+        [--out policies/Sit-And-Squat] [--keep-resume] [--earlier-pieces RUN_JSON]
 """
 
 from __future__ import annotations
@@ -22,8 +22,13 @@ def main() -> int:
     p.add_argument("--out", type=Path, default=None, help="default: policies/<Task>")
     p.add_argument("--keep-resume", action="store_true",
                    help="also copy resume.pt, to continue training later")
+    p.add_argument("--earlier-pieces", type=Path, default=None, metavar="RUN_JSON",
+                   help="a run.json whose pieces precede the run's first (one that resumed a "
+                        "state whose run.json did not travel with it), e.g. the replaced "
+                        "policies/<Task>/run.json")
     args = p.parse_args()
-    out, run = ship_run(args.run, args.checkpoint, args.out, args.keep_resume)
+    out, run = ship_run(args.run, args.checkpoint, args.out, args.keep_resume,
+                        args.earlier_pieces)
     print(f"shipped {run['task']} ({plural(int(run['iterations']), 'iteration')}) to {out}")
     return 0
 

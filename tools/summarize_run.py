@@ -1,5 +1,6 @@
 """Key numbers of a training run's curve from its tensorboard events, as Markdown
-(``contactmimic.eval.training_curve``; ``--per-step`` is explained there).
+(``contactmimic.eval.training_curve``; ``--per-step`` is explained there), and the run's
+pieces from its run.json (``contactmimic.rl.run_pieces``).
 
 python tools/summarize_run.py logs/track_stand_squat/<run> --every 50
 python tools/summarize_run.py logs/sit_and_squat/<run> --per-step \
@@ -14,6 +15,7 @@ from pathlib import Path
 from contactmimic.cli.args import Parser, count, summary
 from contactmimic.cli.common import run_cli
 from contactmimic.eval.training_curve import DEFAULT_TAGS, run_curve, run_on_off_section
+from contactmimic.rl.run_pieces import earlier_pieces, pieces_section, resolve_commits
 
 
 def main() -> int:
@@ -27,6 +29,10 @@ def main() -> int:
     args = p.parse_args()
     table, series = run_curve(args.run_dir, args.every, args.tags, args.per_step)
     print(table, end="")
+    run_json = args.run_dir / "run.json"
+    if run_json.is_file():  # every piece of the run, commits found where this is a checkout
+        run = json.loads(run_json.read_text())
+        print(pieces_section(resolve_commits(earlier_pieces(run))), end="")
     print(run_on_off_section(args.run_dir), end="")  # cm-train --eval-interval runs
     if args.json:
         args.json.write_text(json.dumps(series))

@@ -26,16 +26,13 @@ def run_cli(main: Callable[[], int | None]) -> int:
 
 
 def checkout_commit() -> str:
-    """The short commit of this checkout; outside a git checkout ``CONTACTMIMIC_COMMIT``
-    (set where the tree was copied without its history), else ``unknown``."""
-    import subprocess
+    """The short commit of this code: its git checkout's, outside one ``CONTACTMIMIC_COMMIT``
+    (set where the tree was copied without its history), else ``unknown``
+    (``utils/code_version.py``; cm-train also knows it from an earlier piece of the run that
+    ran the same sources)."""
+    from contactmimic.utils.code_version import code_commit
 
-    try:
-        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                             text=True, check=True, cwd=Path(__file__).resolve().parent)
-        return out.stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return os.environ.get("CONTACTMIMIC_COMMIT", "unknown")
+    return code_commit()[0]
 
 
 def default_warp_cache() -> None:

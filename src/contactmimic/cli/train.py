@@ -17,7 +17,6 @@ from typing import TYPE_CHECKING, Any
 from contactmimic.cli.args import check_physics_option
 from contactmimic.cli.common import (
     check_device,
-    checkout_commit,
     default_warp_cache,
     init_warp,
     quiet_stdout,
@@ -28,6 +27,7 @@ from contactmimic.cli.common import (
 from contactmimic.cli.train_args import build_parser
 from contactmimic.errors import CheckpointError, ContactMimicError
 from contactmimic.rl.distributed import DistContext, check_launch, setup_distributed
+from contactmimic.rl.run_pieces import begin_iterations, end_piece, start_piece
 
 if TYPE_CHECKING:  # the types only: torch, warp and MuJoCo load after the arguments' checks
     from contactmimic.envs.env_cfg import EnvCfg
@@ -87,16 +87,23 @@ def main() -> int:
     start = runner.current_learning_iteration
     remaining = runner_cfg.max_iterations - start
     if remaining <= 0:
+        run.record["pieces"].pop()  # this call trains nothing: no piece
+        if run.ranks.is_main:
+            write_json(run.run_dir / "run.json", run.record)
         print(f"nothing to do: the run already has {start} of {runner_cfg.max_iterations} "
               "iterations (raise --max-iterations)")
         return 0
+    begin_iterations(run.record["pieces"], start)
+    if run.ranks.is_main:
+        write_json(run.run_dir / "run.json", run.record)
     t0 = time.monotonic()
     with stop_on_signals(runner):
         runner.learn(num_learning_iterations=remaining, init_at_random_ep_len=True)
     run.record.update(env.command_manager.run_record(run.resumed or {}))
-    run.record["wall_time_s"] = round(time.monotonic() - t0, 1) + float(
+    piece_s = time.monotonic() - t0
+    run.record["wall_time_s"] = round(piece_s, 1) + float(
         (run.resumed or {}).get("wall_time_s", 0.0))
-    return _finish(run, runner)
+    return _finish(run, runner, piece_s)
 
 
 def _checked_run(args: argparse.Namespace) -> _Run:
@@ -146,13 +153,13 @@ def _run_dir(args: argparse.Namespace, resumed: bool, experiment: str) -> Path:
 def _run_record(args: argparse.Namespace, run: _Run, env_cfg: EnvCfg,
                 runner_cfg: RunnerCfg) -> dict[str, Any]:
     """What ``run.json`` keeps of the run before training (play, eval and --resume read
-    it); a resumed run's earlier checks and pieces go on."""
+    it); a resumed run's earlier checks and pieces go on (``rl/run_pieces.py``)."""
     import torch
 
     device, resumed, check_cfg = run.ranks.device, run.resumed, run.check_cfg
     record = {
         "task": run.spec.name,
-        "commit": checkout_commit(),
+        "commit": None,  # this piece's (start_piece)
         "card": torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu",
         "num_envs": run.num_envs,
         "device": device,
@@ -170,12 +177,7 @@ def _run_record(args: argparse.Namespace, run: _Run, env_cfg: EnvCfg,
     earlier_checks = list((resumed or {}).get("on_off_checks") or [])
     if earlier_checks or check_cfg is not None:
         record["on_off_checks"] = earlier_checks
-    if resumed is not None:
-        record["pieces"] = [*resumed.get("pieces", []), {"resume": args.resume,
-                                                          "device": device,
-                                                          "num_envs": run.num_envs,
-                                                          "physics": run.physics,
-                                                          "world_size": run.ranks.world_size}]
+    record["pieces"] = start_piece(record, resumed, str(run.run_dir), run.ranks.world_size)
     return record
 
 
@@ -211,12 +213,15 @@ def _build(args: argparse.Namespace, run: _Run, env_cfg: EnvCfg, runner_cfg: Run
     return env, runner
 
 
-def _finish(run: _Run, runner: ContactMimicRunner) -> int:
-    """``run.json`` at the end of the piece and the exit code: 0 when it ran to the end,
-    128 + the signal's number when a signal stopped it."""
+def _finish(run: _Run, runner: ContactMimicRunner, piece_s: float) -> int:
+    """``run.json`` at the end of the piece (``piece_s`` seconds of training) and the exit
+    code: 0 when it ran to the end, 128 + the signal's number when a signal stopped it."""
     from contactmimic.rl.runner import RESUME_FILE
 
     record, run_dir, is_main = run.record, run.run_dir, run.ranks.is_main
+    done = (runner.current_learning_iteration + 1
+            if runner.stop_reason is None or runner.stopped_checkpoint is not None else None)
+    end_piece(record["pieces"], done, piece_s, runner.stop_reason)
     if runner.stop_reason is None:
         record["iterations"] = runner.current_learning_iteration + 1
         if is_main:

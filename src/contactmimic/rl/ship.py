@@ -3,9 +3,10 @@
 
 The folder holds ``policy.pt`` (the actor with its observation normaliser, the iteration
 and the training infos; no critic, no optimizer), ``policy.onnx`` (rsl-rl's export with the
-task's metadata, ``rl/export.py``), ``run.json`` (the run's, plus iterations and the
-checkpoint's name), the run's ``env_cfg.json`` / ``agent_cfg.json``, ``curve.md`` (the
-curve's key numbers), for a task trained on a clip of the user's (``Contact-Clip
+task's metadata, ``rl/export.py``), ``run.json`` (the run's, plus iterations, the
+checkpoint's name and every training piece, ``rl/run_pieces.py``), the run's
+``env_cfg.json`` / ``agent_cfg.json``, ``curve.md`` (the curve's key numbers and the
+pieces), for a task trained on a clip of the user's (``Contact-Clip
 --clip``) that clip and its far variants in ``clip/``, and, when asked, the run's
 ``resume.pt`` (to continue training later: ``cm-train --resume policies/<Task>/resume.pt``).
 """
@@ -27,6 +28,12 @@ from contactmimic.rl.policy_loader import (
     load_policy,
     read_run,
 )
+from contactmimic.rl.run_pieces import (
+    earlier_pieces,
+    join_earlier,
+    pieces_section,
+    resolve_commits,
+)
 from contactmimic.rl.runner import RESUME_FILE, read_checkpoint
 from contactmimic.utils.text import plural
 
@@ -34,9 +41,12 @@ POLICY_FORMAT = "contactmimic-policy-1"
 
 
 def ship_run(run_dir: Path, checkpoint: Path | None = None, out: Path | None = None,
-             keep_resume: bool = False) -> tuple[Path, dict]:
+             keep_resume: bool = False, earlier_pieces_of: Path | None = None
+             ) -> tuple[Path, dict]:
     """Write the shipped folder of ``run_dir`` (default checkpoint: the latest
-    ``model_N.pt``; default folder: ``policies/<Task>``); returns it and its run record."""
+    ``model_N.pt``; default folder: ``policies/<Task>``); returns it and its run record.
+    ``earlier_pieces_of``: a ``run.json`` whose pieces come before the run's first (one
+    that resumed a state whose record was lost, ``run_pieces.join_earlier``)."""
     ckpt = checkpoint or latest_checkpoint(run_dir)
     if ckpt is None or ckpt.name == POLICY_FILE:
         raise CheckpointError(f"no model_N.pt in {run_dir}; pass a cm-train run folder")
@@ -48,6 +58,11 @@ def ship_run(run_dir: Path, checkpoint: Path | None = None, out: Path | None = N
               "iter": state["iter"], "infos": state.get("infos") or {}}
     torch.save(policy, out / POLICY_FILE)
     run = {**run, "iterations": int(state["iter"]) + 1, "checkpoint": ckpt.name}
+    pieces = earlier_pieces(run)
+    if earlier_pieces_of is not None:
+        pieces = join_earlier(pieces, json.loads(Path(earlier_pieces_of).read_text()))
+    run["pieces"] = resolve_commits(pieces)  # every piece, commits found
+    run["commit"] = run["pieces"][-1].get("commit", run.get("commit"))
     if (run.get("task_options") or {}).get("clip"):
         run["task_options"] = {**run["task_options"],
                                "clip": ship_clip(Path(run["task_options"]["clip"]), out)}
@@ -96,7 +111,8 @@ def write_curve(run_dir: Path, path: Path, run: dict) -> None:
     head = (f"# {run['task']}: training curve\n\n`{run['checkpoint']}`: "
             f"{plural(iterations, 'PPO iteration')}{of_max} ({run.get('num_envs', '?')} envs on "
             f"{run.get('device', '?')}{ended}); the rows stop at the shipped iteration.\n\n")
-    path.write_text(head + table + run_on_off_section(run_dir, last=iterations - 1))
+    path.write_text(head + table + pieces_section(run.get("pieces") or [])
+                    + run_on_off_section(run_dir, last=iterations - 1))
 
 
 def export_shipped_onnx(out: Path) -> Path:
