@@ -14,8 +14,6 @@ import torch
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.eval.metrics import summarize
 from contactmimic.eval.rollout import SETS, run_set, seed_of_set, set_spec, set_steps
-from contactmimic.registry import get_task
-from contactmimic.rl.policy_loader import PlaySettings, env_cfg_for_run
 
 
 def flailing(env: ManagerBasedRLEnv) -> Any:
@@ -28,14 +26,12 @@ def flailing(env: ManagerBasedRLEnv) -> Any:
     return policy
 
 
-def test_a_set_stops_when_every_episode_ended_with_the_same_numbers() -> None:
-    spec = get_task("Sit-And-Squat")
-    cfg = env_cfg_for_run(spec, {}, PlaySettings(num_envs=2, obs_noise=False))
-    env = ManagerBasedRLEnv(cfg, num_envs=2, device="cpu")
+def test_a_set_stops_when_every_episode_ended_with_the_same_numbers(
+        sit_eval_env: ManagerBasedRLEnv) -> None:
+    env = sit_eval_env
     cmd = env.command_manager.get_term("motion")
     steps = set_steps(cmd, 200)
-    # (the same random stream for both: the step an episode ends in records the world after
-    # the env's reset, drawn at random)
+    # (the same random stream for both: the two rollouts agree step for step)
     torch.manual_seed(0)
     stopped = run_set(env, flailing(env), "near_on", "left_hip_pitch_joint", max_steps=steps)
     torch.manual_seed(0)
@@ -51,7 +47,6 @@ def test_a_set_stops_when_every_episode_ended_with_the_same_numbers() -> None:
         for stat in ("mean", "std"):
             x, y = a[metric][stat], b[metric][stat]
             assert (math.isnan(x) and math.isnan(y)) or x == y, (metric, stat, x, y)
-    env.close()
 
 
 def still(env: ManagerBasedRLEnv) -> Any:
