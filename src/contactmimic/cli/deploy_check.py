@@ -75,13 +75,20 @@ def main() -> int:
         choose_offscreen_gl()
     from contactmimic.deploy.check import (
         DeployCheck,
+        eval_physics,
         eval_results,
         eval_source,
         report_table,
         resolve_files,
         resolve_onnx,
     )
-    from contactmimic.deploy.episode import LabelSchedule, OnnxPolicy, parse_toggle
+    from contactmimic.deploy.episode import (
+        LabelSchedule,
+        OnnxPolicy,
+        check_toggles,
+        parse_toggle,
+    )
+    from contactmimic.rl.shipped import output_folder
     from contactmimic.utils.progress import progress_bar
 
     onnx = resolve_onnx(args.policy, args.onnx)
@@ -89,6 +96,8 @@ def main() -> int:
     files = resolve_files(onnx, args.clip, args.scene, policy.metadata.get("clip", ""))
     check = DeployCheck.load(files, policy, args.pd_rate)
     toggles = tuple(parse_toggle(t) for t in args.toggle)
+    check_toggles(toggles, check.steps(args.max_steps), check.contract.control_dt,
+                  check.steps(None))
     if check.contract.contact is None:
         if args.contact or toggles:
             raise ContactMimicError(f"policy {files.onnx} has no contact command; drop "
@@ -128,7 +137,7 @@ def main() -> int:
                              "metrics": metrics})
     evaluation = eval_results(args.policy, args.eval_json)
     table = report_table(rows, evaluation)
-    out = args.out or ((args.policy / "deploy") if args.policy else files.onnx.parent / "deploy")
+    out, note = output_folder(args.policy or files.onnx.parent, "deploy", args.out)
     out.mkdir(parents=True, exist_ok=True)
     c = check.contract
     head = (f"# Deploy check: {c.task}\n\n`{files.onnx}` in C MuJoCo, PD loop "
@@ -142,7 +151,7 @@ def main() -> int:
                  f"{plural(int(evaluation.get('episodes', 0)), 'episode')} per set, "
                  + ("the whole clip" if evaluation.get("max_steps") is None
                     else f"at most {evaluation['max_steps']} steps")
-                 + " (mujoco-warp, training's servos).\n\n")
+                 + f", {eval_physics(evaluation)}.\n\n")
     (out / "deploy.md").write_text(head + table + "\n")
     (out / "deploy.json").write_text(json.dumps(
         {"task": c.task, "onnx": str(files.onnx), "pd_rate_hz": args.pd_rate,
@@ -153,6 +162,8 @@ def main() -> int:
     if video is not None:
         written.append(video.save(1.0 / c.control_dt))
     print("wrote " + ", ".join(str(p) for p in written))
+    if note:
+        print(note)
     return 0
 
 

@@ -141,9 +141,11 @@ def main() -> int:
         LEGEND,
         comparison_table,
         controllability_table,
+        result_header,
         write_outputs,
     )
     from contactmimic.rl.policy_loader import latest_checkpoint, policy_file
+    from contactmimic.rl.shipped import output_folder
 
     if args.results_md and not args.all:
         raise CheckpointError("--results-md writes the page of `--all RUNS_DIR`; add --all "
@@ -187,16 +189,19 @@ def main() -> int:
         raise CheckpointError("pass --checkpoint model_N.pt, --policy policies/<Task>, "
                               "--compare A.pt B.pt or --all DIR")
     ckpt = policy_file(args.checkpoint, args.policy)
-    out = Path(args.out) if args.out else ckpt.parent / "eval"
+    out, note = output_folder(ckpt.parent, "eval", args.out)
     for result in evaluate(ckpt, args):
         paths = write_outputs(result, _eval_folder(out, result))
         if "motion" in result:
             print(f"## {result['motion']}")
+        print(result_header(result))
         print(controllability_table(result))
         print(LEGEND)
         if "probe" in result:
             print("probe:", json.dumps(result["probe"]))
         print("wrote " + ", ".join(str(p) for p in paths))
+    if note:
+        print(note)
     return 0
 
 

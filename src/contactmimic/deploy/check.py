@@ -142,6 +142,12 @@ def eval_results(policy_dir: Path | None, path: Path | None) -> dict[str, Any] |
         raise ContactMimicError(f"{p} is not cm-eval's JSON ({exc}); rerun cm-eval") from exc
 
 
+def eval_physics(evaluation: dict[str, Any]) -> str:
+    """The physics a cm-eval result records, as the deploy check's header names it."""
+    physics = evaluation.get("physics")
+    return f"physics {physics}" if physics else "physics not recorded in them"
+
+
 def _cell(stats: dict[str, Any] | None, key: str) -> str:
     if not stats or key not in stats:
         return "-"

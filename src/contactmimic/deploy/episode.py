@@ -86,6 +86,26 @@ def parse_toggle(text: str) -> tuple[float, str]:
     return t, mode
 
 
+def check_toggles(toggles: Sequence[tuple[float, str]], steps: int, control_dt: float,
+                  clip_steps: int) -> None:
+    """One error line for a toggle that no step of the run reaches: past the clip's end
+    (``clip_steps`` control steps of ``control_dt``), or past the ``steps`` a --max-steps
+    cap leaves."""
+    for t, mode in toggles:
+        if t <= (steps - 1) * control_dt + 1e-9:
+            continue
+        clip_s, last_s = clip_steps * control_dt, (steps - 1) * control_dt
+        if steps >= clip_steps:
+            raise ContactMimicError(
+                f"toggle {t:g}:{mode} is past the clip's end: the clip is {clip_s:.2f} s long "
+                f"({clip_steps} steps at {1.0 / control_dt:g} Hz); give a TIME of at most "
+                f"{last_s:.2f} s (its last step)")
+        raise ContactMimicError(
+            f"toggle {t:g}:{mode} comes after the run's last step: --max-steps {steps} stops "
+            f"at {steps * control_dt:.2f} s of the {clip_s:.2f} s clip; give a TIME of at most "
+            f"{last_s:.2f} s or a larger --max-steps")
+
+
 def schedule_labels(clip: MotionClip, task_mask: np.ndarray, mode: str, frame: int) -> np.ndarray:
     """(B, P) the commanded labels of ``mode`` at ``frame``."""
     labels = clip.contact_labels[min(frame, clip.num_frames - 1)].astype(np.float32) \

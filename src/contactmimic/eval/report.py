@@ -71,14 +71,22 @@ def comparison_table(results: list[dict[str, Any]], sets: tuple[str, ...]) -> st
     return "\n".join(rows)
 
 
+def result_header(result: dict[str, Any]) -> str:
+    """The line above a result's table (printed by cm-eval and heading its results.md): the
+    task, the episodes per set, the step cap each episode ran under, the physics and the
+    checkpoint."""
+    cap = result.get("max_steps")
+    steps = "each the whole clip" if cap is None else f"each at most {plural(int(cap), 'step')}"
+    physics = f", physics {result['physics']}" if result.get("physics") else ""
+    return (f"# {result['task']} ({plural(result['episodes'], 'episode')} per set, {steps}"
+            f"{physics}, checkpoint `{result['checkpoint']}`)")
+
+
 def write_outputs(result: dict[str, Any], out: Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps(result, indent=2))
     md = out / "results.md"
-    physics = f", physics {result['physics']}" if result.get("physics") else ""
-    md.write_text(f"# {result['task']} ({plural(result['episodes'], 'episode')} per set"
-                  f"{physics}, checkpoint `{result['checkpoint']}`)\n\n"
-                  f"{controllability_table(result)}\n\n{LEGEND}\n")
+    md.write_text(f"{result_header(result)}\n\n{controllability_table(result)}\n\n{LEGEND}\n")
     return [out / "results.json", md, *arrow_plots([result], out)]
 
 
