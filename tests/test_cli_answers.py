@@ -60,6 +60,8 @@ def test_help_and_list_import_no_simulator() -> None:
     ("play", ("--checkpoint", "nowhere/model_3.pt"), "no such checkpoint file"),
     ("play", ("--policy", "policies/No-Such-Task"), "tools/ship_policy.py RUN_DIR"),
     ("play", ("--step", "9", "--policy", "x"), "unrecognized arguments: --step"),
+    ("play", ("--policy", "policies/Sit-And-Squat", "--motion", "Nope"),
+     "--motion is for a policy of several motions; Sit-And-Squat follows one clip"),
     ("eval", ("--checkpoint", "nowhere/model_3.pt"), "no such checkpoint file"),
     ("eval", ("--episode", "2"), "unrecognized arguments: --episode"),
     ("deploy_check", ("--polic", "x"), "one of the arguments --policy --onnx is required"),
@@ -69,6 +71,29 @@ def test_argument_errors_are_one_line_before_the_simulator(module: str, args: tu
     proc = answer(module, *args)
     assert message in error_line(proc)
     assert loaded(proc) == "LOADED []"
+
+
+def test_a_motion_the_policy_lacks_is_named_with_its_motions(tmp_path: Path) -> None:
+    """The motions come from the run's task and recorded options (Chair-Motions' own list,
+    Contact-Multi's --clips), before torch; the help lists them too."""
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "model_1.pt").write_bytes(b"not read before the motion is checked")
+    (run / "run.json").write_text(json.dumps({"task": "Chair-Motions"}))
+    proc = answer("play", "--checkpoint", str(run / "model_1.pt"), "--motion", "Lean-Backrest")
+    assert error_line(proc) == (
+        "error: unknown motion 'Lean-Backrest' (did you mean Lean-Backrest-I?); Chair-Motions "
+        "plays Sit-And-Squat, Lean-Backrest-I, Step-Foot-Chair: pass one of them to --motion")
+    assert loaded(proc) == "LOADED []"
+    clips = ["data/humoto_clips/sit_and_squat.npz", "data/humoto_clips/lean_against_table.npz"]
+    (run / "run.json").write_text(json.dumps({"task": "Contact-Multi",
+                                              "task_options": {"clips": clips}}))
+    proc = answer("play", "--checkpoint", str(run / "model_1.pt"), "--motion", "Nope")
+    assert "Contact-Multi plays Sit-And-Squat, Lean-Against-Table:" in error_line(proc)
+    assert loaded(proc) == "LOADED []"
+    proc = answer("play", "--help")
+    assert "Chair-Motions: Sit-And-Squat, Lean-Backrest-I, Step-Foot-Chair" in " ".join(
+        proc.stdout.split())
 
 
 def test_a_missing_policy_folder_says_how_one_is_made(tmp_path: Path) -> None:

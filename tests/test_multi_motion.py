@@ -140,6 +140,15 @@ def test_focus_motion_names_the_motions(multi_env) -> None:
     cmd.focus_motion(None)
 
 
+def test_the_task_names_the_motions_its_command_plays(multi_env) -> None:
+    """``TaskSpec.motions`` (what cm-play checks --motion against before the simulator)
+    agrees with the built command."""
+    from contactmimic.registry import get_task
+
+    names = multi_env.command_manager.get_term("motion").motion_names
+    assert list(get_task("Contact-Multi").motions(clips=list(CLIPS))) == list(names)
+
+
 def test_resume_restores_the_bins_and_the_motion_weights(multi_env, tmp_path: Path) -> None:
     """A motion set's checkpoint keeps the failure counts per bin of each motion and the
     failure rate per motion that weighs the motion draw; loading it puts both back."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 import difflib
 import importlib
 import pkgutil
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -35,6 +35,10 @@ class TaskSpec:
     """The joint whose torque cm-eval reports for a clip of the task, from the clip's
     metadata (the contact family's: by the first target body); None: ``info["key_joint"]``
     alone names it."""
+    motions: Callable[..., Sequence[str]] | None = None
+    """A policy of several motions: their names, from the task's options (keywords, as
+    ``env_cfg`` takes them) without building the env, so ``cm-play --motion`` is checked
+    before the simulator loads; None: the task follows one clip."""
 
     def clip_key_joint(self, metadata: Mapping[str, Any], motion: str | None = None) -> str:
         """The key joint of the task's clip: ``info["key_joint"]``, else ``key_joint`` of

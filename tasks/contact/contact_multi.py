@@ -11,7 +11,11 @@ from typing import TYPE_CHECKING, Any
 from contactmimic.registry import TaskSpec, register_task
 from contactmimic.rl.runner_cfg import RunnerCfg
 from contactmimic.tasks.contact.lean_backrest_i import LEAN_BACKREST_I
-from contactmimic.tasks.contact.settings import MotionSettings, clip_key_joint
+from contactmimic.tasks.contact.settings import (
+    MotionSettings,
+    clip_key_joint,
+    clip_motion_names,
+)
 from contactmimic.tasks.contact.sit_and_squat import SIT_AND_SQUAT
 from contactmimic.tasks.contact.step_foot_chair import STEP_FOOT_CHAIR
 
@@ -28,6 +32,10 @@ def _clips_env_cfg(**options: Any) -> EnvCfg:
     return make_contact_multi_env_cfg(**options)
 
 
+def _chair_motion_names(**_options: Any) -> list[str]:
+    return [m.name for m in CHAIR_MOTIONS]
+
+
 def _set_env_cfg(motions: tuple[MotionSettings, ...]) -> EnvCfg:
     from contactmimic.tasks.contact.config.g1.multi_env_cfg import make_multi_contact_env_cfg
 
@@ -42,6 +50,7 @@ register_task(TaskSpec(
     info={"variant": "full", "multi_motion": True},
     options=("clips", "mix_contact_groups", "mix_contact_prob"),
     key_joint=clip_key_joint,
+    motions=clip_motion_names,
 ))
 
 register_task(TaskSpec(
@@ -52,4 +61,5 @@ register_task(TaskSpec(
     info={"key_joint": "left_hip_pitch_joint", "variant": "full", "multi_motion": True,
           "motions": [m.name for m in CHAIR_MOTIONS]},
     key_joint=clip_key_joint,
+    motions=_chair_motion_names,
 ))

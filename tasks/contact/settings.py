@@ -7,8 +7,9 @@ argument errors answer before torch, warp and MuJoCo are imported."""
 from __future__ import annotations
 
 import functools
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 from contactmimic.motion.far_variants import FAR_INFLATIONS_M, far_clip_stem
@@ -97,6 +98,27 @@ def register_contact_motion(m: MotionSettings) -> None:
             )
         )
     MOTIONS[m.name] = m
+
+
+def motion_name(metadata_name: str | None, path: Path, taken: Sequence[str]) -> str:
+    """The name of the motion of clip ``path`` among the motions ``taken`` already: its
+    metadata's name, else its file stem; the stem, then the path, where that is taken."""
+    name = str(metadata_name or path.stem)
+    if name in taken:
+        name = path.stem if path.stem not in taken else str(path)
+    return name
+
+
+def clip_motion_names(clips: Sequence[str] | None = None, **_options: Any) -> list[str]:
+    """The motions of a policy of ``--clips`` (``TaskSpec.motions`` of Contact-Multi), from
+    the clips' metadata alone: numpy, no simulator."""
+    from contactmimic.motion.clip import load_clip_metadata, resolve_clip_path
+
+    names: list[str] = []
+    for clip in clips or ():
+        path = resolve_clip_path(clip)
+        names.append(motion_name(load_clip_metadata(path).get("name"), path, names))
+    return names
 
 
 def clip_path(stem: str) -> str:

@@ -11,6 +11,7 @@ from contactmimic.cli.args import PORT, Parser, add_physics_options, check_physi
 from contactmimic.cli.common import check_device, default_warp_cache, init_warp, run_cli
 from contactmimic.errors import CheckpointError
 from contactmimic.managers.command_protocols import ContactReference, MotionSetCommand
+from contactmimic.rl.shipped import check_motion, motions_help
 from contactmimic.utils.gl_backend import choose_offscreen_gl
 from contactmimic.utils.kernel_notice import kernels_ready
 from contactmimic.utils.text import plural
@@ -37,7 +38,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="contact tasks: follow the clip's keypoints or those of its far "
                    "(inflated-geometry) variant, whose task labels are off (default: near)")
     p.add_argument("--motion", default=None, metavar="NAME",
-                   help="a policy of several motions: the motion to play (default: the first)")
+                   help="a policy of several motions: the motion to play (default: the "
+                   f"first); {motions_help()}")
     p.add_argument("--remove-object", action="store_true",
                    help="contact tasks: the object out of reach, every label off")
     p.add_argument("--augment", action="store_true",
@@ -80,9 +82,17 @@ def main() -> int:
         check_port_free(args.host, args.port)
     if args.video:  # MuJoCo picks its GL backend when it is first imported
         choose_offscreen_gl()
-    from contactmimic.rl.policy_loader import PlaySettings, load_policy, policy_file, read_run
+    from contactmimic.rl.policy_loader import (
+        PlaySettings,
+        load_policy,
+        policy_file,
+        read_run,
+        read_run_record,
+    )
 
     ckpt = policy_file(args.checkpoint, args.policy)
+    if args.motion is not None:  # a motion the policy does not have: before torch
+        check_motion(read_run_record(ckpt), args.motion)
     read_run(ckpt)  # a wrong file is reported before warp and the env are set up
     from contactmimic.viewer.policy_session import VIEWER_SETTINGS
 
@@ -105,12 +115,8 @@ def main() -> int:
                                    threads=args.threads)
     loaded = load_policy(ckpt, device, settings)
     spec, env, policy = loaded.spec, loaded.env, loaded.policy
-    if args.motion is not None:
-        motion_set = env.command_manager.find_optional(MotionSetCommand)
-        if motion_set is None:
-            raise CheckpointError(f"--motion is for a policy of several motions; {spec.name} "
-                                  "follows one clip (play it without --motion)")
-        motion_set.focus_motion(args.motion)  # an unknown name is one error listing them
+    if args.motion is not None:  # checked against the task's motions above
+        env.command_manager.find(MotionSetCommand).focus_motion(args.motion)
 
     if args.export_onnx:
         from contactmimic.rl.export import export_onnx

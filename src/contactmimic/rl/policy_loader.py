@@ -69,9 +69,31 @@ def read_run(checkpoint: str | Path, flag: str = "--checkpoint") -> dict[str, An
     """The ``run.json`` of the run ``checkpoint`` belongs to, after checking that the file
     is a readable checkpoint of that run's (registered) task. ``flag`` names the option the
     path came from in the error lines."""
+    ckpt = Path(checkpoint)
+    run = read_run_record(ckpt, flag)
+    run_json = ckpt.parent / RUN_FILE
+    # torch and rsl-rl only now: the errors above answer at once
+    from contactmimic.rl.runner import check_checkpoint_task
+
+    check_checkpoint_task(ckpt, run["task"])  # truncated or foreign: before the env
+    options = run.get("task_options")
+    if isinstance(options, dict) and options.get("clip"):
+        clip = Path(options["clip"])
+        if not clip.is_absolute():  # a shipped folder's own copy (rl/ship.py)
+            options["clip"] = str(run_json.parent / clip)
+        if not Path(options["clip"]).is_file():
+            raise CheckpointError(
+                f"{run_json}: the clip it was trained on, {options['clip']}, is missing; "
+                "put the clip there, or ship the run with tools/ship_policy.py, which copies "
+                "it into the policy folder")
+    return run
+
+
+def read_run_record(ckpt: Path, flag: str = "--checkpoint") -> dict[str, Any]:
+    """``read_run``'s checks that need no torch (the file is there, its run's ``run.json``
+    readable and its task registered), and that record."""
     from contactmimic.registry import get_task
 
-    ckpt = Path(checkpoint)
     if ckpt.is_dir():
         raise CheckpointError(f"{flag} {ckpt} is a folder; pass a checkpoint file in it "
                               "(model_N.pt or resume.pt of a cm-train run folder)")
@@ -96,20 +118,6 @@ def read_run(checkpoint: str | Path, flag: str = "--checkpoint") -> dict[str, An
     if not isinstance(run, dict) or not isinstance(run.get("task"), str):
         raise CheckpointError(f"{run_json} names no task; it is not a cm-train run.json")
     get_task(run["task"])  # an unknown task first: it is what the user has to fix
-    # torch and rsl-rl only now: the errors above answer at once
-    from contactmimic.rl.runner import check_checkpoint_task
-
-    check_checkpoint_task(ckpt, run["task"])  # truncated or foreign: before the env
-    options = run.get("task_options")
-    if isinstance(options, dict) and options.get("clip"):
-        clip = Path(options["clip"])
-        if not clip.is_absolute():  # a shipped folder's own copy (rl/ship.py)
-            options["clip"] = str(run_json.parent / clip)
-        if not Path(options["clip"]).is_file():
-            raise CheckpointError(
-                f"{run_json}: the clip it was trained on, {options['clip']}, is missing; "
-                "put the clip there, or ship the run with tools/ship_policy.py, which copies "
-                "it into the policy folder")
     return run
 
 

@@ -92,15 +92,14 @@ def clip_motions(clips: Sequence[str]) -> list[MotionSettings]:
     (``clip_command.check_contact_clip``), named by its metadata (or file stem)."""
     from contactmimic.tasks.contact.clip_command import check_contact_clip, far_clip_for
     from contactmimic.tasks.contact.config.g1.key_joints import key_joint_for
+    from contactmimic.tasks.contact.settings import motion_name
 
     joint_names = robot_cfg().joint_names
     motions: list[MotionSettings] = []
     for clip in clips:
         data = check_contact_clip(clip, joint_names)
         path = resolve_clip_path(clip)
-        name = str(data.metadata.get("name") or path.stem)
-        if name in [m.name for m in motions]:
-            name = path.stem if path.stem not in [m.name for m in motions] else str(path)
+        name = motion_name(data.metadata.get("name"), path, [m.name for m in motions])
         motions.append(MotionSettings(
             name=name, clip=str(path), far_clip=far_clip_for(data, path),
             mode=data.metadata.get("mode", "balanced"),
