@@ -67,6 +67,7 @@ def trained_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     progress = [ln for ln in proc.stdout.splitlines() if ln.startswith("it ")]
     assert len(progress) == 2 and "steps/s" in progress[0] and "ETA" in progress[0]
+    assert "Storing git diff" not in proc.stdout  # rsl-rl's line: the README names the file
     (run_dir,) = (log_dir / "track_stand_squat").iterdir()
     return run_dir
 
@@ -79,6 +80,12 @@ def test_train_writes_checkpoint_events_and_config(trained_run: Path) -> None:
     env_cfg = json.loads((trained_run / "env_cfg.json").read_text())
     assert env_cfg["rewards"]["motion_body_pos"]["weight"] == 1.0
     assert meta["contacts_per_world"] is None  # recorded for play / eval
+    row = next(ln for ln in (REPO / "README.md").read_text().splitlines()
+               if ln.startswith("| `cm-train --task T "))
+    for entry in trained_run.iterdir():  # every file of the folder is in the README's list
+        name = ("model_*.pt" if entry.name.startswith("model_") else "tensorboard events"
+                if entry.name.startswith("events.") else entry.name + "/" * entry.is_dir())
+        assert name in row, entry.name
 
 
 def test_resume_continues_the_run_in_its_folder(trained_run: Path, tmp_path: Path) -> None:

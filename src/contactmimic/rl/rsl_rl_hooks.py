@@ -15,7 +15,9 @@ error line naming what the installed rsl-rl lacks):
    hook. ``log`` keeps rsl-rl's scalars and prints one line (``rl/progress.py``) instead of
    rsl-rl's block; the line reads the logger's ``writer``, ``tot_time``, ``rewbuffer`` and
    ``lenbuffer``. ``git_status_repos`` names this checkout (rsl-rl's own is a pip install,
-   not a git checkout: one "Could not find git repository" line per run).
+   not a git checkout: one "Could not find git repository" line per run), and its
+   ``_store_code_state``, which writes ``git/<checkout>.diff``, prints its "Storing git
+   diff" line only with ``--verbose``.
 2. ``HookedRunner._configure_multi_gpu`` overrides rsl-rl's private method of that name
    (it sets ``gpu_world_size``, ``gpu_global_rank``, ``gpu_local_rank``,
    ``is_distributed`` and ``cfg["multi_gpu"]``) to take a process group that
@@ -63,6 +65,7 @@ _METHODS: tuple[tuple[type, str, tuple[str, ...], str], ...] = (
     (Logger, "log", ("it", "start_it", "total_it", "collect_time", "learn_time"),
      "the progress line and the hook after each iteration"),
     (Logger, "process_env_step", (), "the stop check after each env step"),
+    (Logger, "_store_code_state", (), "writing git/<checkout>.diff without a line about it"),
 )
 """(class, method, parameters the hooks pass or read, what relies on it)."""
 
@@ -143,6 +146,15 @@ class HookedLogger(Logger):
                 report_iteration(self.stats(it, start_it, total_it, collect_time + learn_time))
         if self.on_iteration is not None:
             self.on_iteration(it, total_it)
+
+    def _store_code_state(self) -> list[str]:
+        """rsl-rl's ``git/<checkout>.diff`` (the commit, status and diff of the checkout
+        the run started from), written as rsl-rl writes it; its "Storing git diff" line is
+        printed only with ``verbose``."""
+        if self.verbose:
+            return super()._store_code_state()
+        with contextlib.redirect_stdout(io.StringIO()):
+            return super()._store_code_state()
 
     def stats(self, it: int, start_it: int, total_it: int, it_time: float) -> IterationStats:
         """Iteration ``it`` as the progress line shows it (``tot_time`` includes it)."""
