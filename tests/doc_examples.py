@@ -1,6 +1,7 @@
-"""The code blocks of the docs pages that extend the library (docs/contact_terms.md,
-docs/extending.md, docs/objects.md), run as they stand, and one env per contact task with
-every config block of the pages applied, built once per test session (4 worlds, CPU).
+"""The code blocks of the docs pages that extend the library, run as they stand
+(docs/contact_terms.md, docs/objects.md; docs/extending.md's are the files of a package,
+installed and imported by ``doc_package.py``), and one env per contact task with every
+config of the pages applied, built once per test session (4 worlds, CPU).
 
 The pages' examples read objects and contacts; they run in a one-object task (the chair of
 Sit-And-Squat) and a two-object one (the fixed table and free box of Pick-Box-From-Table)."""
@@ -13,18 +14,16 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from doc_package import doc_package
 
 from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.registry import get_task
 
 REPO = Path(__file__).resolve().parents[1]
-PAGES = {"contact_terms.md": "", "extending.md": "", "objects.md": "## In the env"}
+PAGES = {"contact_terms.md": "", "objects.md": "## In the env"}
 """The pages and the section of each whose blocks run (all of the page where empty: the
 other sections of docs/objects.md show calls on arguments they do not build)."""
-FILE_SECTIONS = {"extending.md": "## A newcomer's three changes"}
-"""The sections whose blocks are files and lines a reader adds in place: they run as such in
-tests/test_newcomer_changes.py (``section_blocks``), not in the page's namespace here."""
 DOC_TASKS = ("Sit-And-Squat", "Pick-Box-From-Table")
 NUM_ENVS = 4
 HELD_CONTACTS = {
@@ -48,23 +47,12 @@ def _python_blocks(text: str) -> list[str]:
 
 
 def code_blocks(page: str) -> list[str]:
-    """The python blocks of ``page`` (of its section in ``PAGES``, less its section in
-    ``FILE_SECTIONS``), in order."""
+    """The python blocks of ``page`` (of its section in ``PAGES``), in order."""
     text = (REPO / "docs" / page).read_text()
-    if page in FILE_SECTIONS:
-        start, end = _section(text, FILE_SECTIONS[page])
-        text = text[:start] + text[end:]
     if PAGES[page]:
         start, end = _section(text, PAGES[page])
         text = text[start:end]
     return _python_blocks(text)
-
-
-def section_blocks(page: str, heading: str) -> list[str]:
-    """The python blocks of the section ``heading`` of ``page``, in order."""
-    text = (REPO / "docs" / page).read_text()
-    start, end = _section(text, heading)
-    return _python_blocks(text[start:end])
 
 
 def is_config(block: str) -> bool:
@@ -100,12 +88,13 @@ def configure(cfg: EnvCfg) -> EnvCfg:
 
 @functools.cache
 def doc_env(task: str) -> ManagerBasedRLEnv:
-    """``task`` with the pages' config blocks, without pushes, built by the task of
-    docs/extending.md (``My-Sit-And-Squat``: its env class, ``CountingEnv``). Shared by the
+    """``task`` with the pages' config blocks and docs/extending.md's terms
+    (``add_my_terms`` of the installed ``my_package.tasks``), without pushes, built by that
+    package's task (``My-Sit-And-Squat``: its env class, ``CountingEnv``). Shared by the
     tests of the session: each sets its worlds up itself."""
-    cfg = configure(get_task(task).env_cfg())
+    package = doc_package()  # installs the page's package, registers its task
+    cfg = package["add_my_terms"](configure(get_task(task).env_cfg()))
     cfg.events = {k: v for k, v in cfg.events.items() if v.mode != "interval"}
-    page_namespace("extending.md")  # registers the page's task
     return get_task("My-Sit-And-Squat").make_env(cfg, num_envs=NUM_ENVS, device="cpu")
 
 

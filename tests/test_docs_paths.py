@@ -7,8 +7,8 @@ A path is looked up from the repository root, the package (``src/contactmimic/``
 task family (``tasks/<family>/``) and each package folder (``src/contactmimic/<pkg>/``),
 as the pages write paths relative to where they speak from; a bare file name is looked up
 anywhere in the tree when it is a module (a bare ``scene.xml`` or ``curve.md`` is a file a
-tool writes). Paths of the reader's own files (``my_*``) and placeholders (``<Task>``,
-``DIR``) are not files of the tree."""
+tool writes). Paths of the reader's own files (``my_*``, ``my_package/...``) and
+placeholders (``<Task>``, ``DIR``) are not files of the tree."""
 
 from __future__ import annotations
 
@@ -40,7 +40,7 @@ def named_paths(page: Path) -> list[tuple[str, str | None]]:
         if m is None:
             continue
         parts = m["path"].split("/")
-        if parts[-1].startswith("my_") or any(re.fullmatch(r"[A-Z][A-Z_]*", p) for p in parts):
+        if any(p.startswith("my_") or re.fullmatch(r"[A-Z][A-Z_]*", p) for p in parts):
             continue
         if len(parts) == 1 and not parts[0].endswith(".py"):
             continue

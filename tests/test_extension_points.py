@@ -1,7 +1,8 @@
-"""docs/extending.md as it stands: its code blocks run here, inside the contact tasks
-Sit-And-Squat (one object) and Pick-Box-From-Table (two), and what they compute is checked
-against hand computations; a task from an installed package is found through the
-entry-point group."""
+"""docs/extending.md as it stands: its blocks are the files of a package, installed with pip
+into a folder of its own (``doc_package.py``) and run from there, inside the contact tasks
+Sit-And-Squat (one object) and Pick-Box-From-Table (two), what they compute checked against
+hand computations; its task and object kinds are found through the entry-point groups, in
+this interpreter and in a fresh one as a user runs them."""
 
 from __future__ import annotations
 
@@ -16,10 +17,10 @@ from doc_examples import (
     DOC_TASKS,
     doc_env,
     hold_reference,
-    page_namespace,
     start_worlds,
     task_contact_frame,
 )
+from doc_package import doc_package, installed_site, page_files
 from policy_helpers import fake_distribution
 
 from contactmimic.registry import get_task
@@ -29,8 +30,49 @@ REPO = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="module")
 def doc_namespace() -> dict:
-    """Every block of the page, run in order (once per session)."""
-    return page_namespace("extending.md")
+    """The public names of the page's installed package (installed once per session)."""
+    return doc_package()
+
+
+def test_every_block_is_a_whole_file_with_its_imports(tmp_path: Path) -> None:
+    """Each block names its file, and no name of a file is left undefined (ruff's F821
+    over the package as the page writes it)."""
+    files = page_files()
+    assert "pyproject.toml" in files and "my_package/tasks.py" in files
+    for name, text in files.items():
+        if name.endswith(".py"):
+            (tmp_path / name.replace("/", "__")).write_text(text)
+    proc = subprocess.run([sys.executable, "-m", "ruff", "check", "--isolated", "--select",
+                           "F821,F401,F811", str(tmp_path)], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_the_installed_package_is_found_by_a_fresh_interpreter() -> None:
+    """What a user who installed the page's package gets: ``cm-train --list`` shows its
+    task, ``object_maker`` finds its kinds, and its task builds and steps (2 worlds)."""
+    script = (
+        "import runpy, sys\n"
+        "sys.argv = ['cm-train', '--list']\n"
+        "try:\n    runpy.run_module('contactmimic.cli.train', run_name='__main__')\n"
+        "except SystemExit as e:\n    assert not e.code, e.code\n"
+        "import torch\n"
+        "from contactmimic.objects import object_maker\n"
+        "from contactmimic.registry import get_task\n"
+        "print('BENCH', object_maker('bench').__module__)\n"
+        "spec = get_task('My-Sit-And-Squat')\n"
+        "env = spec.make_env(spec.env_cfg(), num_envs=2, device='cpu')\n"
+        "env.step(torch.zeros(2, env.num_actions))\n"
+        "print('ENV', type(env).__module__, type(env.reward_manager).__module__,\n"
+        "      'contact_hold_time' in env.reward_manager.names)\n")
+    env = dict(os.environ, PYTHONPATH=str(installed_site()))
+    env.setdefault("WARP_CACHE_PATH", str(REPO / ".warp_cache"))
+    proc = subprocess.run([sys.executable, "-c", script], cwd=REPO, env=env,
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert "My-Sit-And-Squat" in proc.stdout and "a hold-time reward" in proc.stdout
+    assert "BENCH my_package.objects" in proc.stdout
+    assert "ENV my_package.envs my_package.managers True" in proc.stdout
 
 
 def test_page_blocks_configure_a_contact_task(doc_namespace: dict) -> None:

@@ -1,7 +1,8 @@
-"""docs/extending.md, "A newcomer's three changes", done as the section writes them: each
-of its blocks written to a file of its own (a term module, an object kind, a motion module
-in the contact family's folder) and imported, the term's one config line applied, each env
-built with 2 worlds on the CPU and stepped, and what it computes checked by hand."""
+"""docs/extending.md, "A newcomer's three changes", done as the section writes them: the
+term module, its config line and the object kind are files of the page's package, installed
+with pip and imported from there (``doc_package.py``), the motion module is written into the
+contact family's folder; each env built with 2 worlds on the CPU and stepped, and what it
+computes checked by hand."""
 
 from __future__ import annotations
 
@@ -10,66 +11,39 @@ import shutil
 import sys
 from collections.abc import Iterator
 from pathlib import Path
-from types import ModuleType
 
 import pytest
 import torch
-from doc_examples import (
-    FILE_SECTIONS,
-    hold_reference,
-    section_blocks,
-    start_worlds,
-    task_contact_frame,
-)
+from doc_examples import hold_reference, start_worlds, task_contact_frame
+from doc_package import doc_package, module_of, page_files
 
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.registry import get_task
 
 REPO = Path(__file__).resolve().parents[1]
-PAGE = "extending.md"
 NUM_ENVS = 2
-
-
-def page_files() -> dict[str, str]:
-    """The section's blocks by what their first line names: a file (``# my_terms.py``) or,
-    for the term's config line, ``"cfg"``."""
-    files = {}
-    for block in section_blocks(PAGE, FILE_SECTIONS[PAGE]):
-        first = block.splitlines()[0]
-        files[first.removeprefix("# ").strip() if first.startswith("# ") else "cfg"] = block
-    return files
-
-
 FILES = page_files()
-
-
-def import_file(folder: Path, name: str, package: str | None = None) -> ModuleType:
-    """Write the page's block ``name`` as ``folder/<its file name>`` and import it (as a
-    module of ``package`` when given)."""
-    path = folder / Path(name).name
-    path.write_text(FILES[name])
-    module = f"{package}.{path.stem}" if package else path.stem
-    return importlib.import_module(module)
+SECTION = ("my_package/terms.py", "my_package/sit_contacts.py", "my_package/objects.py",
+           "tasks/contact/my_motion.py")
+"""The section's blocks, in page order: the term, the function with its config line, the
+object kind, the motion module."""
 
 
 def test_the_section_has_the_three_files_and_the_line() -> None:
-    assert set(FILES) == {"my_terms.py", "cfg", "my_objects.py", "tasks/contact/my_motion.py"}
-    lines = [ln for ln in FILES["cfg"].splitlines() if ln.strip()]
-    assert len(lines) == 2 and lines[0].startswith("from my_terms import")  # import + line
+    assert [name for name in FILES if name in SECTION] == list(SECTION)
+    lines = [ln.strip() for ln in FILES["my_package/sit_contacts.py"].splitlines()]
+    assert [ln for ln in lines if ln.startswith("cfg.rewards[")] == [
+        'cfg.rewards["contacts_made"] = RewardTermCfg(contacts_made, {"command_name": "motion"},']
+    assert "from my_package.terms import contacts_made" in lines  # the package's own module
+    assert "from contactmimic.managers.term_cfg import RewardTermCfg" in lines
 
 
-def test_a_contact_reward_term_is_one_file_and_one_line(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    from contactmimic.managers.term_cfg import RewardTermCfg
-
-    monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.delitem(sys.modules, "my_terms", raising=False)
-    import_file(tmp_path, "my_terms.py")
+def test_a_contact_reward_term_is_one_file_and_one_line() -> None:
+    doc_package()
     task = "Sit-And-Squat"
-    cfg = get_task(task).env_cfg()  # what the task's env_cfg gives, then the line
-    line = compile(FILES["cfg"], f"docs/{PAGE}", "exec")
-    exec(line, {"cfg": cfg, "RewardTermCfg": RewardTermCfg})
+    cfg = module_of("my_package/sit_contacts.py").sit_and_squat_with_contacts_made()
+    term = cfg.rewards["contacts_made"]
+    assert term.func is module_of("my_package/terms.py").contacts_made and term.weight == 0.5
     env = get_task(task).make_env(cfg, num_envs=3, device="cpu")
     i = env.reward_manager.names.index("contacts_made")
     cmd = env.command_manager.get_term("motion")
@@ -96,26 +70,13 @@ def test_a_contact_reward_term_is_one_file_and_one_line(
     env.close()
 
 
-@pytest.fixture
-def restore_object_kinds() -> Iterator[None]:
-    from contactmimic.objects import OBJECT_MAKERS
-
-    saved = dict(OBJECT_MAKERS)
-    yield
-    OBJECT_MAKERS.clear()
-    OBJECT_MAKERS.update(saved)
-
-
-def test_an_object_kind_with_parts_is_one_file(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, restore_object_kinds: None
-) -> None:
+def test_an_object_kind_with_parts_is_one_file() -> None:
+    """The kind stays registered, as an installed package's does for the session."""
     from contactmimic.objects import object_maker
     from contactmimic.objects.serialize import object_from_dict, object_to_dict
 
-    monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.delitem(sys.modules, "my_objects", raising=False)
-    module = import_file(tmp_path, "my_objects.py")
-    assert object_maker("bench") is module.make_bench
+    doc_package()  # its entry points registered the kind
+    assert object_maker("bench") is module_of("my_package/objects.py").make_bench
     bench = object_maker("bench")(pos=(0.6, 0.0, 0.0))
     assert object_from_dict(object_to_dict(bench)) == bench  # what a clip carries of it
     cfg = get_task("Track-Stand-Squat").env_cfg()
