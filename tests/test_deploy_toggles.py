@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from contactmimic.deploy.episode import LabelSchedule, check_toggles
+from contactmimic.deploy.episode import LabelSchedule
 from contactmimic.errors import ContactMimicError
 
 REPO = Path(__file__).resolve().parents[1]
@@ -71,6 +71,8 @@ def test_the_commanded_labels_change_at_the_toggle_step() -> None:
 
 
 def test_a_toggle_no_step_reaches_is_an_error_naming_the_length() -> None:
+    from contactmimic.deploy.episode import check_toggles
+
     check_toggles([(7.98, "off")], 400, 0.02, 400)  # the last step: accepted
     with pytest.raises(ContactMimicError, match=r"past the clip's end: the clip is 8\.00 s"):
         check_toggles([(7.99, "off")], 400, 0.02, 400)

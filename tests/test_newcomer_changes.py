@@ -22,7 +22,6 @@ from contactmimic.registry import get_task
 
 REPO = Path(__file__).resolve().parents[1]
 NUM_ENVS = 2
-FILES = page_files()
 SECTION = ("my_package/terms.py", "my_package/sit_contacts.py", "my_package/objects.py",
            "tasks/contact/my_motion.py")
 """The section's blocks, in page order: the term, the function with its config line, the
@@ -30,8 +29,9 @@ object kind, the motion module."""
 
 
 def test_the_section_has_the_three_files_and_the_line() -> None:
-    assert [name for name in FILES if name in SECTION] == list(SECTION)
-    lines = [ln.strip() for ln in FILES["my_package/sit_contacts.py"].splitlines()]
+    files = page_files()
+    assert [name for name in files if name in SECTION] == list(SECTION)
+    lines = [ln.strip() for ln in files["my_package/sit_contacts.py"].splitlines()]
     assert [ln for ln in lines if ln.startswith("cfg.rewards[")] == [
         'cfg.rewards["contacts_made"] = RewardTermCfg(contacts_made, {"command_name": "motion"},']
     assert "from my_package.terms import contacts_made" in lines  # the package's own module
@@ -139,7 +139,7 @@ def test_a_motion_task_is_one_module_in_its_family_folder(
         shutil.copy(src, clips / src.name.replace("lean_against_table", "my_motion"))
     monkeypatch.chdir(tmp_path)
 
-    (family_folder / "my_motion.py").write_text(FILES["tasks/contact/my_motion.py"])
+    (family_folder / "my_motion.py").write_text(page_files()["tasks/contact/my_motion.py"])
     found = [m for m in task_modules(tasks_pkg.__path__, tasks_pkg.__name__)
              if m.endswith(".my_motion")]
     assert found == ["contactmimic.tasks.contact.my_motion"]  # the registry lists it
