@@ -80,9 +80,10 @@ def test_a_toggle_no_step_reaches_is_an_error_naming_the_length() -> None:
         check_toggles([(3.0, "off")], 10, 0.02, 400)
 
 
-def test_a_toggle_past_the_clip_is_one_line_before_any_episode() -> None:
+def test_a_toggle_past_the_clip_is_one_line_before_any_episode(tmp_path: Path) -> None:
     proc = subprocess.run([sys.executable, "-c", _PROBE, "--policy", str(POLICY), "--toggle",
-                           "99:off"], capture_output=True, text=True, cwd=REPO, timeout=120)
+                           "99:off", "--out", str(tmp_path)],
+                          capture_output=True, text=True, cwd=REPO, timeout=120)
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert proc.returncode == 2 and len(lines) == 1, proc.stderr
     assert lines[0] == ("error: toggle 99:off is past the clip's end: the clip is 8.00 s long "
