@@ -1,7 +1,7 @@
 """``cm-deploy-check --toggle TIME:MODE``: the label schedule switches at the time given,
 the commanded labels the policy sees change at that step, and a toggle that no step of the
 run reaches (past the clip's end, or past a --max-steps cap) is one error line saying the
-clip's length, before any episode runs. On the shipped Sit-And-Squat policy's own files."""
+clip's length, before MuJoCo is imported. On the shipped Sit-And-Squat policy's own files."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ POLICY = REPO / "policies" / "Sit-And-Squat"
 _PROBE = ("import runpy, sys\nsys.argv = ['cm-deploy-check'] + sys.argv[1:]\n"
           "try:\n    runpy.run_module('contactmimic.cli.deploy_check', run_name='__main__')\n"
           "except SystemExit as e:\n    code = e.code\n"
-          "print('LOADED', sorted(m for m in ('torch', 'warp') if m in sys.modules))\n"
+          "print('LOADED', sorted(m for m in ('torch', 'warp', 'mujoco') if m in sys.modules))\n"
           "raise SystemExit(code)\n")
 
 

@@ -73,31 +73,32 @@ def main() -> int:
     args = build_parser().parse_args()
     if args.video is not None:  # before MuJoCo is imported: it reads MUJOCO_GL once
         choose_offscreen_gl()
+    from contactmimic.deploy.inputs import (
+        LabelSchedule,
+        OnnxPolicy,
+        check_clip_toggles,
+        parse_toggle,
+        resolve_files,
+        resolve_onnx,
+    )
+
+    # numpy and onnxruntime only: a wrong file or toggle answers before MuJoCo loads
+    onnx = resolve_onnx(args.policy, args.onnx)
+    policy = OnnxPolicy(onnx)
+    files = resolve_files(onnx, args.clip, args.scene, policy.metadata.get("clip", ""))
+    toggles = tuple(parse_toggle(t) for t in args.toggle)
+    check_clip_toggles(toggles, files.clip, args.max_steps)
     from contactmimic.deploy.check import (
         DeployCheck,
         eval_physics,
         eval_results,
         eval_source,
         report_table,
-        resolve_files,
-        resolve_onnx,
-    )
-    from contactmimic.deploy.episode import (
-        LabelSchedule,
-        OnnxPolicy,
-        check_toggles,
-        parse_toggle,
     )
     from contactmimic.rl.shipped import output_folder
     from contactmimic.utils.progress import progress_bar
 
-    onnx = resolve_onnx(args.policy, args.onnx)
-    policy = OnnxPolicy(onnx)
-    files = resolve_files(onnx, args.clip, args.scene, policy.metadata.get("clip", ""))
     check = DeployCheck.load(files, policy, args.pd_rate)
-    toggles = tuple(parse_toggle(t) for t in args.toggle)
-    check_toggles(toggles, check.steps(args.max_steps), check.contract.control_dt,
-                  check.steps(None))
     if check.contract.contact is None:
         if args.contact or toggles:
             raise ContactMimicError(f"policy {files.onnx} has no contact command; drop "

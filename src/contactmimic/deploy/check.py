@@ -21,11 +21,16 @@ from contactmimic.deploy.episode import (
     run_episode,
     to_rollout,
 )
+from contactmimic.deploy.inputs import (  # noqa: F401  (re-exported: the check's API)
+    PolicyFiles,
+    resolve_files,
+    resolve_onnx,
+)
 from contactmimic.deploy.observation import ObservationBuilder
 from contactmimic.deploy.plant import DeployPlant, Perturbation
 from contactmimic.errors import ContactMimicError
 from contactmimic.eval.metrics import summarize
-from contactmimic.motion.clip import MotionClip, load_clip, resolve_clip_path
+from contactmimic.motion.clip import MotionClip, load_clip
 
 METRICS = (
     ("contact_bodies", "contact bodies"),
@@ -34,46 +39,6 @@ METRICS = (
     ("failure_rate", "failure"),
     ("object_displacement_m", "object moved (m)"),
 )
-
-
-@dataclass(frozen=True)
-class PolicyFiles:
-    onnx: Path
-    scene: Path
-    clip: Path
-
-
-def resolve_onnx(policy_dir: Path | None, onnx: Path | None) -> Path:
-    """``--policy DIR``'s policy.onnx, or ``--onnx FILE``."""
-    if policy_dir is not None:
-        onnx = policy_dir / "policy.onnx"
-        if not onnx.is_file():
-            raise ContactMimicError(f"{policy_dir} has no policy.onnx; ship the run with "
-                                    "tools/ship_policy.py (it exports one)")
-    if onnx is None or not onnx.is_file():
-        raise ContactMimicError(f"ONNX file {onnx} not found; pass --policy policies/<Task> "
-                                "or --onnx FILE")
-    return onnx
-
-
-def resolve_files(onnx: Path, clip: Path | None, scene: Path | None,
-                  contract_clip: str) -> PolicyFiles:
-    """The files beside ``onnx``: scene.xml (unless ``scene``) and the clip the metadata
-    names (``contract_clip``; unless ``clip``)."""
-    scene = scene or onnx.parent / "scene.xml"
-    if not scene.is_file():
-        raise ContactMimicError(f"scene {scene} not found; re-export the policy (the export "
-                                "writes scene.xml beside policy.onnx) or pass --scene")
-    if clip is None:
-        named = Path(contract_clip)
-        tries = [named, onnx.parent / named, resolve_clip_path(named)]
-        clip = next((p for p in tries if p.is_file()), None)
-        if clip is None:
-            raise ContactMimicError(f"the policy's clip {named} was not found (here, beside the "
-                                    "policy or in the repository); pass --clip")
-    elif not clip.is_file():
-        raise ContactMimicError(f"clip {clip} not found; pass the clip the policy was trained on")
-    return PolicyFiles(onnx=onnx, scene=scene, clip=clip)
 
 
 @dataclass

@@ -6,12 +6,18 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from contactmimic.deploy.contract import DeployContractError, PolicyContract
+from contactmimic.deploy.inputs import (  # noqa: F401  (re-exported: the check's API)
+    LABEL_MODES,
+    LabelSchedule,
+    OnnxPolicy,
+    check_toggles,
+    parse_toggle,
+)
 from contactmimic.deploy.observation import (
     GRAVITY_W,
     ObservationBuilder,
@@ -23,87 +29,8 @@ from contactmimic.errors import ContactMimicError
 from contactmimic.eval.metrics import Rollout
 from contactmimic.motion.clip import MotionClip
 
-LABEL_MODES = ("clip", "on", "off")
-"""``clip``: the clip's labels (cm-eval's near + on); ``off``: the task pairs off (near +
-off); ``on``: the task pairs forced on in every frame, all else off (cm-play's toggle)."""
-
 EVAL_SET = {"clip": "near_on", "off": "near_off"}
 """The cm-eval set each label mode reproduces (``on`` has none)."""
-
-
-class OnnxPolicy:
-    """``policy.onnx`` under onnxruntime: (1, n) float32 observation -> (J,) actions."""
-
-    def __init__(self, path: Path) -> None:
-        import onnxruntime as ort
-
-        try:
-            self.session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
-        except Exception as exc:  # onnxruntime raises its own exception kinds
-            raise ContactMimicError(f"{path} is not a loadable ONNX model "
-                                    f"({str(exc).splitlines()[0]}); re-export the policy") from exc
-        meta = self.session.get_modelmeta().custom_metadata_map
-        self.metadata: dict[str, str] = dict(meta)
-        self.input = self.session.get_inputs()[0].name
-
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        return np.asarray(self.session.run(None, {self.input: obs})[0], dtype=np.float64)[0]
-
-
-@dataclass(frozen=True)
-class LabelSchedule:
-    """The label mode from the start, then ``toggles``: (time s, mode) switches."""
-
-    mode: str = "clip"
-    toggles: tuple[tuple[float, str], ...] = ()
-
-    def __post_init__(self) -> None:
-        for m in (self.mode, *(m for _, m in self.toggles)):
-            if m not in LABEL_MODES:
-                raise ContactMimicError(f"label mode '{m}' is not one of {', '.join(LABEL_MODES)}")
-
-    def mode_at(self, t: float) -> str:
-        mode = self.mode
-        for when, m in sorted(self.toggles):
-            if t + 1e-9 >= when:
-                mode = m
-        return mode
-
-    def describe(self) -> str:
-        return self.mode + "".join(f", {m} from {t:g} s" for t, m in sorted(self.toggles))
-
-
-def parse_toggle(text: str) -> tuple[float, str]:
-    """``3.0:off`` -> (3.0, 'off')."""
-    when, _, mode = text.partition(":")
-    try:
-        t = float(when)
-    except ValueError:
-        t = -1.0
-    if t < 0 or mode not in LABEL_MODES:
-        raise ContactMimicError(f"toggle '{text}' is not TIME:MODE with TIME >= 0 s and MODE "
-                                f"one of {', '.join(LABEL_MODES)} (e.g. 3.0:off)")
-    return t, mode
-
-
-def check_toggles(toggles: Sequence[tuple[float, str]], steps: int, control_dt: float,
-                  clip_steps: int) -> None:
-    """One error line for a toggle that no step of the run reaches: past the clip's end
-    (``clip_steps`` control steps of ``control_dt``), or past the ``steps`` a --max-steps
-    cap leaves."""
-    for t, mode in toggles:
-        if t <= (steps - 1) * control_dt + 1e-9:
-            continue
-        clip_s, last_s = clip_steps * control_dt, (steps - 1) * control_dt
-        if steps >= clip_steps:
-            raise ContactMimicError(
-                f"toggle {t:g}:{mode} is past the clip's end: the clip is {clip_s:.2f} s long "
-                f"({clip_steps} steps at {1.0 / control_dt:g} Hz); give a TIME of at most "
-                f"{last_s:.2f} s (its last step)")
-        raise ContactMimicError(
-            f"toggle {t:g}:{mode} comes after the run's last step: --max-steps {steps} stops "
-            f"at {steps * control_dt:.2f} s of the {clip_s:.2f} s clip; give a TIME of at most "
-            f"{last_s:.2f} s or a larger --max-steps")
 
 
 def schedule_labels(clip: MotionClip, task_mask: np.ndarray, mode: str, frame: int) -> np.ndarray:
