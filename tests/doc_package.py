@@ -4,7 +4,8 @@ installs theirs: each block whose first line names a file (``# my_package/terms.
 ``my_package/__init__.py`` the page names, then ``pip install --no-deps
 --no-build-isolation --target SITE`` of that folder, so the modules and the entry points
 come from the installed distribution (``SITE/my_package-0.1.0.dist-info``), never from the
-repository's import path."""
+repository's import path. ``--no-build-isolation`` builds with the setuptools installed
+beside contactmimic (torch and tensorboard require it), so nothing is downloaded."""
 
 from __future__ import annotations
 
