@@ -11,16 +11,20 @@ from rsl_rl.runners import OnPolicyRunner
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.registry import get_task, list_tasks
 
-TASKS = [t.name for t in list_tasks() if not t.options]  # Contact-Clip: tests/test_contact_clip.py
+ALL_TASKS = [t.name for t in list_tasks() if not t.options]  # Contact-Clip: test_contact_clip
+TASKS = [t for t in ALL_TASKS if not t.endswith("-Onboard") or t == "Sit-And-Squat-Onboard"]
+"""The tasks trained here: the onboard variants differ from their motion's task by the actor's
+terms only, the same for every motion, so one of them trains (tests/test_onboard.py)."""
 
 
-def test_thirty_three_contact_tasks_are_registered() -> None:
-    contact = [t for t in TASKS if t not in ("Track-Stand-Squat", "Chair-Motions")]
-    assert len(contact) == 33  # the paper's ten motions and Pick-Box-From-Table, 3 ids each
-    assert "Chair-Motions" in TASKS  # one multi-motion task over three of them
+def test_forty_four_contact_tasks_are_registered() -> None:
+    contact = [t for t in ALL_TASKS if t not in ("Track-Stand-Squat", "Chair-Motions")]
+    assert len(contact) == 44  # the paper's ten motions and Pick-Box-From-Table, 4 ids each
+    assert "Chair-Motions" in ALL_TASKS  # one multi-motion task over three of them
     assert {t.name for t in list_tasks() if t.options} == {
-        "Contact-Clip", "Contact-Clip-Keypoint-Only", "Contact-Clip-No-Aug", "Contact-Multi"}
-    for suffix in ("-Keypoint-Only", "-No-Aug"):
+        "Contact-Clip", "Contact-Clip-Keypoint-Only", "Contact-Clip-No-Aug",
+        "Contact-Clip-Onboard", "Contact-Multi"}
+    for suffix in ("-Keypoint-Only", "-No-Aug", "-Onboard"):
         assert sum(t.endswith(suffix) for t in contact) == 11
 
 

@@ -1,14 +1,22 @@
-"""Unitree G1 29-DoF robot model (MJCF in g1.xml, constants in constants.py)."""
+"""Unitree G1 29-DoF robot model (MJCF in g1.xml, constants in constants.py). Importing it
+imports no torch (``RobotCfg`` is imported when ``robot_cfg`` is called): the deploy
+controller reads ``constants`` without the simulator."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from contactmimic.robots.g1 import constants
-from contactmimic.sim.robot import RobotCfg
+
+if TYPE_CHECKING:
+    from contactmimic.sim.robot import RobotCfg
 
 
 def robot_cfg() -> RobotCfg:
     """The G1 as the env sees it: its MJCF, 29 joints, default pose, PD gains, action scale,
     anchor and tracked bodies, contact bodies and the bodies the recipes name."""
+    from contactmimic.sim.robot import RobotCfg
+
     return RobotCfg(
         mjcf=constants.MJCF_PATH,
         joint_names=constants.JOINT_NAMES,

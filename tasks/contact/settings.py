@@ -1,5 +1,5 @@
 """What a contact motion module needs to register its tasks, without the simulator: the
-per-motion settings, the three variants, ``register_contact_motion`` (and with it the list
+per-motion settings, the four variants, ``register_contact_motion`` (and with it the list
 of the family's motions, ``registered_motions``) and the key joint of a clip. The env
 config is built by ``config/g1/env_cfg.py`` when a task is made, so ``cm-train --list`` and
 argument errors answer before torch, warp and MuJoCo are imported."""
@@ -16,7 +16,7 @@ from contactmimic.motion.far_variants import FAR_INFLATIONS_M, far_clip_stem
 if TYPE_CHECKING:
     from contactmimic.envs.env_cfg import EnvCfg
 
-Variant = Literal["full", "keypoint_only", "no_aug"]
+Variant = Literal["full", "keypoint_only", "no_aug", "onboard"]
 
 
 @dataclass(frozen=True)
@@ -47,6 +47,7 @@ VARIANTS: dict[str, tuple[Variant, str]] = {
         "BeyondMimic baseline: no contact obs/rewards, contact clip only",
     ),
     "-No-Aug": ("no_aug", "ablation: contact obs/rewards, no augmentation"),
+    "-Onboard": ("onboard", "ContactMimic, actor on onboard sensing only (no motion capture)"),
 }
 
 
@@ -64,7 +65,7 @@ imports the motion modules first)."""
 
 
 def registered_motions() -> tuple[MotionSettings, ...]:
-    """The family's motions (one module each, three task ids per motion), sorted by name:
+    """The family's motions (one module each, four task ids per motion), sorted by name:
     the one list of them that tools and tests read."""
     from contactmimic.registry import list_tasks
 
@@ -80,7 +81,8 @@ def contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg:
 
 
 def register_contact_motion(m: MotionSettings) -> None:
-    """Register <Task>, <Task>-Keypoint-Only and <Task>-No-Aug for one motion."""
+    """Register <Task>, <Task>-Keypoint-Only, <Task>-No-Aug and <Task>-Onboard for one
+    motion."""
     from contactmimic.registry import TaskSpec, register_task
     from contactmimic.rl.runner_cfg import RunnerCfg
 

@@ -47,6 +47,9 @@ def build_parser() -> Parser:
                    help="cm-eval's results.json to compare with (default: <policy>/eval/)")
     p.add_argument("--out", type=Path, help="where deploy.md / deploy.json go (default: "
                    "<policy>/deploy, or beside the ONNX file)")
+    p.add_argument("--onboard", action="store_true",
+                   help="refuse a policy whose observation needs an estimate of the robot's "
+                   "world state (what the G1 does not measure: docs/deploy.md)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
@@ -81,6 +84,7 @@ def main() -> int:
         resolve_files,
         resolve_onnx,
     )
+    from contactmimic.deploy.contract import require_onboard
     from contactmimic.deploy.episode import LabelSchedule, OnnxPolicy, parse_toggle
     from contactmimic.utils.progress import progress_bar
 
@@ -88,6 +92,8 @@ def main() -> int:
     policy = OnnxPolicy(onnx)
     files = resolve_files(onnx, args.clip, args.scene, policy.metadata.get("clip", ""))
     check = DeployCheck.load(files, policy, args.pd_rate)
+    if args.onboard:
+        require_onboard(check.contract, str(files.onnx))
     toggles = tuple(parse_toggle(t) for t in args.toggle)
     if check.contract.contact is None:
         if args.contact or toggles:

@@ -15,13 +15,39 @@ from contactmimic.errors import ContactMimicError
 
 CONTRACT_VERSION = "1"
 
-OBSERVATION_KINDS = (
-    "reference_joint_command", "reference_anchor_pos_b", "reference_anchor_ori_b",
-    "base_lin_vel_b", "base_ang_vel_b", "projected_gravity_b", "joint_pos_rel", "joint_pos",
-    "joint_vel", "last_action", "reference_keypoints_b", "reference_keypoints_relative_b",
-    "contact_command",
-)
-"""The observation terms a contract may name (docs/deploy.md defines each)."""
+SOURCES = ("encoder", "imu", "reference", "command", "estimate")
+"""Where a deployed robot gets an observation term's values: its joint encoders, its IMU
+(angular velocity, orientation), the pre-recorded reference, the operator's command (the
+contact label) or the controller's own output (the last action), or an estimate of what the
+G1 does not measure (the anchor's world position and heading, the base's linear velocity:
+motion capture or a state estimator)."""
+
+OBSERVATION_SOURCES: dict[str, tuple[str, ...]] = {
+    "reference_joint_command": ("reference",),
+    "reference_anchor_pos_b": ("reference", "estimate"),
+    "reference_anchor_ori_b": ("reference", "estimate"),
+    "base_lin_vel_b": ("estimate",),
+    "base_ang_vel_b": ("imu",),
+    "projected_gravity_b": ("imu",),
+    "joint_pos_rel": ("encoder",),
+    "joint_pos": ("encoder",),
+    "joint_vel": ("encoder",),
+    "last_action": ("command",),
+    "reference_keypoints_b": ("reference", "estimate"),
+    "reference_keypoints_relative_b": ("reference", "estimate"),
+    "contact_command": ("command",),
+    "reference_anchor_ori_start_b": ("reference", "imu", "encoder"),
+    "reference_keypoints_anchor_b": ("reference", "imu", "encoder"),
+}
+"""The sources of each observation term a contract may name (docs/deploy.md defines each):
+``reference_anchor_ori_b`` compares world headings and ``reference_keypoints_b`` /
+``reference_keypoints_relative_b`` / ``reference_anchor_pos_b`` the anchor's world position,
+which the robot does not measure; the ``_start_b`` / ``_anchor_b`` terms read the anchor's
+orientation from the IMU and the encoders (the waist joints) with the heading taken relative
+to the episode's start."""
+
+OBSERVATION_KINDS = tuple(OBSERVATION_SOURCES)
+"""The observation terms a contract may name."""
 
 REQUIRED = (
     "contract_version", "task", "joint_names", "kp", "kd", "effort", "action_scale",
@@ -47,6 +73,15 @@ class ObservationTerm:
     width: int
     clip: tuple[float, float] | None = None
     scale: float | None = None
+
+    @property
+    def sources(self) -> tuple[str, ...]:
+        """Where a deployed robot gets the term's values (``OBSERVATION_SOURCES``)."""
+        return OBSERVATION_SOURCES[self.kind]
+
+    @property
+    def needs_estimate(self) -> bool:
+        return "estimate" in self.sources
 
 
 @dataclass(frozen=True)
@@ -96,6 +131,22 @@ class PolicyContract:
     @property
     def num_joints(self) -> int:
         return len(self.joint_names)
+
+    def estimated_terms(self) -> tuple[ObservationTerm, ...]:
+        """The actor's terms that need an estimate of the robot's world state."""
+        return tuple(t for t in self.terms if t.needs_estimate)
+
+
+def require_onboard(contract: PolicyContract, what: str = "the policy") -> None:
+    """Refuse a contract whose actor needs what the G1 does not measure: one line naming the
+    terms (``cm-deploy-check --onboard``, ``cm-deploy --dds``)."""
+    bad = contract.estimated_terms()
+    if bad:
+        names = ", ".join(f"{t.name} ({t.kind})" for t in bad)
+        raise DeployContractError(
+            f"{what} ({contract.task}) is not onboard-only: its observation needs an estimate "
+            f"of the robot's world state in {names}; train the task's -Onboard variant "
+            "(docs/deploy.md)")
 
 
 def _load(meta: dict[str, str], key: str) -> Any:

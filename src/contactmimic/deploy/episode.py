@@ -142,6 +142,7 @@ def run_episode(contract: PolicyContract, plant: DeployPlant, builder: Observati
     contact = contract.contact
     mask = contact.task_mask() if contact is not None else None
     plant.place_on_reference(clip, 0, steps)
+    builder.start_episode()
     last_action = np.zeros(contract.num_joints)
     log = EpisodeLog()
     for k in range(steps):

@@ -157,7 +157,15 @@ class ObservationBuilder:
             "reference_keypoints_b": self._keypoints_b,
             "reference_keypoints_relative_b": self._keypoints_relative_b,
             "contact_command": self._contact_command,
+            "reference_anchor_ori_start_b": self._anchor_ori_start_b,
+            "reference_keypoints_anchor_b": self._keypoints_anchor_b,
         }
+        self._start: tuple[np.ndarray, np.ndarray] | None = None
+
+    def start_episode(self) -> None:
+        """Forget the start headings: the next observation is the episode's first (the
+        onboard terms take the robot's and the reference's headings from it)."""
+        self._start = None
 
     # robot reads
     def joint_pos(self, data: mujoco.MjData) -> np.ndarray:
@@ -214,6 +222,26 @@ class ObservationBuilder:
         body, _ = self.reference_around_robot(i.data, i.frame)
         pos, quat = self.anchor_pose(i.data)
         return rotate_inverse(quat, body - pos).reshape(-1)
+
+    def _start_frames(self, i: ObservationInputs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The robot and reference anchor orientations with their start headings taken off,
+        and the reference's start heading (recorded at the episode's first observation)."""
+        _, quat = self.anchor_pose(i.data)
+        ref = self.ref_anchor_quat[self._frame(i)]
+        if self._start is None:
+            self._start = (yaw_quat(quat), yaw_quat(ref))
+        robot_yaw, ref_yaw = self._start
+        return quat_mul(quat_conj(robot_yaw), quat), quat_mul(quat_conj(ref_yaw), ref), ref_yaw
+
+    def _anchor_ori_start_b(self, i: ObservationInputs) -> np.ndarray:
+        robot, ref, _ = self._start_frames(i)
+        return first_two_columns(quat_mul(quat_conj(robot), ref))
+
+    def _keypoints_anchor_b(self, i: ObservationInputs) -> np.ndarray:
+        robot, _, ref_yaw = self._start_frames(i)
+        t = self._frame(i)
+        rel = rotate_inverse(ref_yaw, self.ref_body_pos[t] - self.ref_anchor_pos[t])
+        return rotate_inverse(robot, rel).reshape(-1)
 
     def _contact_command(self, i: ObservationInputs) -> np.ndarray:
         if i.contact_command is None:

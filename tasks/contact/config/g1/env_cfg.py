@@ -29,6 +29,7 @@ from contactmimic.tasks.contact.settings import (  # noqa: F401  (re-exported: t
     far_clips,
     register_contact_motion,
 )
+from contactmimic.mdp import observations
 from contactmimic.tasks.tracking.config.g1.env_cfg import (
     CMD,
     FLOOR_SENSOR,
@@ -37,6 +38,10 @@ from contactmimic.tasks.tracking.config.g1.env_cfg import (
     paper_actor_terms,
 )
 from contactmimic.tasks.tracking.mdp.motion_command import MotionCommandCfg
+from contactmimic.tasks.tracking.mdp.onboard_observations import (
+    OnboardAnchorOri,
+    OnboardKeypoints,
+)
 
 
 def clip_objects(m: MotionSettings) -> tuple[tuple[ObjectCfg, ...], ObjectCfg]:
@@ -58,7 +63,7 @@ def contact_command(
 ) -> ContactMotionCommandCfg:
     """The tracking recipe's motion command with the contact command and its augmentations
     (off unless ``variant`` is ``full``)."""
-    aug = variant == "full"
+    aug = variant in ("full", "onboard")
     return ContactMotionCommandCfg.of(
         motion,
         far_clip_path=m.far_clip,
@@ -112,6 +117,29 @@ def contact_actor_terms() -> dict[str, ObservationTermCfg]:
     return actor
 
 
+def onboard_actor_terms() -> dict[str, ObservationTermCfg]:
+    """The contact actor without what the G1 does not measure (``-Onboard``): the reference
+    anchor's orientation and the keypoints read the anchor's orientation only (IMU and
+    encoders, heading relative to the episode start), never its world position; no base
+    linear velocity. Same noise as the paper actor's terms they replace."""
+    def noise(x: float) -> UniformNoiseCfg:
+        return UniformNoiseCfg(-x, x)
+
+    return {
+        "command": ObservationTermCfg(observations.generated_commands, CMD),
+        "anchor_ori_start_b": ObservationTermCfg(OnboardAnchorOri, CMD, noise=noise(0.05)),
+        "joint_pos": ObservationTermCfg(observations.joint_pos_rel, noise=noise(0.01)),
+        "joint_vel": ObservationTermCfg(observations.joint_vel, noise=noise(0.5)),
+        "base_ang_vel": ObservationTermCfg(observations.base_ang_vel, noise=noise(0.2)),
+        "projected_gravity": ObservationTermCfg(observations.projected_gravity,
+                                                noise=noise(0.05)),
+        "keypoints_anchor_b": ObservationTermCfg(OnboardKeypoints, CMD, noise=noise(0.05)),
+        "actions": ObservationTermCfg(observations.last_action),
+        "contact_command": ObservationTermCfg(
+            contact_terms.contact_command, CMD, noise=noise(0.1)),
+    }
+
+
 def contact_critic_terms(moving: ObjectCfg) -> dict[str, ObservationTermCfg]:
     """The tracking critic with the contact command, the actual contacts, the episode kind
     and (for a free ``moving`` object) the object's pose."""
@@ -146,7 +174,9 @@ def contact_rewards(m: MotionSettings) -> dict[str, RewardTermCfg]:
 
 def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg:
     """``full``: ContactMimic; ``keypoint_only``: the BeyondMimic baseline (no contact obs
-    or rewards, contact clip only); ``no_aug``: contact obs and rewards, no augmentation."""
+    or rewards, contact clip only); ``no_aug``: contact obs and rewards, no augmentation;
+    ``onboard``: ContactMimic whose actor reads only what the G1 measures (the critic keeps
+    its privileged inputs)."""
     objects, moving = clip_objects(m)
     cfg = make_tracking_env_cfg(
         m.clip,
@@ -161,7 +191,8 @@ def make_contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg
     cfg.events.update(contact_events(objects))
     if variant == "keypoint_only":
         return cfg
-    cfg.observations["actor"].terms = contact_actor_terms()
+    cfg.observations["actor"].terms = (
+        onboard_actor_terms() if variant == "onboard" else contact_actor_terms())
     cfg.observations["critic"].terms = contact_critic_terms(moving)
     cfg.rewards.update(contact_rewards(m))
     return cfg
