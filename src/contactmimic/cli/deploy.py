@@ -107,7 +107,7 @@ def write_record(path: Path, controller: Any) -> None:
 
     log = controller.log
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez(path, tick=np.array(log.tick), frame=np.array(log.frame),
+    np.savez(path, tick=np.array(log.tick), seq=np.array(log.seq), frame=np.array(log.frame),
              label=np.array(log.label), targets=np.array(log.targets),
              sent=np.array(log.sent), clamped=log.clamped, commands=controller.seq,
              torch_or_warp=any(m in sys.modules for m in ("torch", "warp")),

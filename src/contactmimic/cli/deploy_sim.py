@@ -73,6 +73,7 @@ def main() -> int:
         args.record.parent.mkdir(parents=True, exist_ok=True)
         np.savez(args.record, tick=np.array(log.tick), qpos=np.array(log.qpos),
                  qvel=np.array(log.qvel), commanded_q=np.array(log.commanded_q),
+                 command_seq=np.array(log.command_seq), command_q=np.array(log.command_q),
                  **{k: v for k, v in result.items()})
     print("stopped: " + ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}"
                                   for k, v in result.items()), flush=True)

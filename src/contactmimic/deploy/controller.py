@@ -38,6 +38,8 @@ class ControllerLog:
     label, the deploy check's joint targets (before the safety clamps) and those sent."""
 
     tick: list[int] = field(default_factory=list)
+    seq: list[int] = field(default_factory=list)
+    """The sequence number of the command sent (``reserve[0]``)."""
     frame: list[int] = field(default_factory=list)
     label: list[np.ndarray] = field(default_factory=list)
     targets: list[np.ndarray] = field(default_factory=list)
@@ -201,6 +203,7 @@ class DdsController:
                     cmd = self.send(safe, c.kp, c.kd)
                     log = self.log
                     log.tick.append(int(s.tick))
+                    log.seq.append(self.seq)
                     log.frame.append(k)
                     log.label.append(np.zeros(0) if label is None else label)
                     log.targets.append(target)

@@ -58,6 +58,9 @@ class TwinLog:
     qvel: list[np.ndarray] = field(default_factory=list)
     commanded_q: list[np.ndarray] = field(default_factory=list)
     """The targets of the command applied when the state was read (nan: damping)."""
+    command_seq: list[int] = field(default_factory=list)
+    command_q: list[np.ndarray] = field(default_factory=list)
+    """Every valid command received: its sequence number and joint targets."""
 
 
 def twin_model(scene: Path, joints: tuple[str, ...]) -> mujoco.MjModel:
@@ -153,7 +156,7 @@ class Twin:
     def time_s(self) -> float:
         return self.steps / self.cfg.physics_hz
 
-    def receive(self, commands: list[LowCmd_]) -> None:
+    def receive(self, commands: list[LowCmd_], log: TwinLog | None = None) -> None:
         """Take the commands that arrived: each CRC-checked (a bad one is dropped and
         counted), sequence-counted by ``reserve[0]``; the newest valid one is applied."""
         for cmd in commands:
@@ -165,6 +168,9 @@ class Twin:
             mc = cmd.motor_cmd[:len(self.joints)]
             self.pd = np.array([(m.mode == 1, m.q, m.dq, m.kp, m.kd, m.tau) for m in mc],
                                dtype=np.float64).T
+            if log is not None:
+                log.command_seq.append(int(cmd.reserve[0]))
+                log.command_q.append(self.pd[1].copy())
             if self.first_command_time is None:
                 self.first_command_time = self.time_s
 
@@ -238,7 +244,7 @@ def run_realtime(twin: Twin, link: object, duration_s: float | None, log: TwinLo
     while duration_s is None or twin.time_s < duration_s:
         if callable(stop) and stop():
             break
-        twin.receive(link.take_all())
+        twin.receive(link.take_all(), log)
         twin.physics_step()
         if twin.steps % twin.cfg.state_every == 0:
             state = twin.low_state()

@@ -192,9 +192,10 @@ def lowstate_crc(state: LowState_) -> int:
 # Cyclone's generic Python serializer takes ~3 ms for a LowState_ (too slow for 500 Hz);
 # these fixed layouts write the same bytes (XCDR, little endian: each primitive aligned to
 # its size from the start of the data; tests/test_unitree_hg.py checks them against the
-# generic serializer). LowState_'s CDR differs from its C image: the first motor's ``mode``
-# follows the IMU's int16 ``temperature`` without the struct padding of C.
-LOWCMD_CDR = LOWCMD_PACK
+# generic serializer). The CDR differs from the C image the CRC runs over: the first motor's
+# ``mode`` follows the byte before it (LowCmd_'s ``mode_machine``, LowState_'s IMU int16
+# ``temperature``) without the struct padding of C.
+LOWCMD_CDR = "<2B" + "Bx5fI" + "B3x5fI" * (NUM_MOTORS - 1) + "5I"
 LOWSTATE_CDR = "<2I2B2xI13fh" + "Bx4f2hf7I" + "B3x4f2hf7I" * (NUM_MOTORS - 1) + "40B5I"
 _HEADER = b"\x00\x01\x00\x00"
 """The encapsulation header of XCDR1, little endian (what Unitree's SDK writes)."""
