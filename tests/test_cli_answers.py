@@ -41,7 +41,7 @@ def error_line(proc: subprocess.CompletedProcess[str]) -> str:
 
 
 def test_help_and_list_import_no_simulator() -> None:
-    for module in ("train", "play", "eval", "deploy_check"):
+    for module in ("train", "play", "eval", "deploy_check", "deploy", "deploy_sim"):
         proc = answer(module, "--help")
         assert proc.returncode == 0 and loaded(proc) == "LOADED []", (module, proc.stdout[-500:])
     proc = answer("train", "--list")

@@ -19,17 +19,17 @@ import torch
 
 pytest.importorskip("cyclonedds", reason="the DDS extra (pip install 'contactmimic[deploy]')")
 
-from policy_helpers import perturbed_actor  # noqa: E402
+from policy_helpers import perturbed_actor
 
-from contactmimic.deploy.contract import parse_contract  # noqa: E402
-from contactmimic.deploy.episode import OnnxPolicy  # noqa: E402
-from contactmimic.deploy.observation import ObservationBuilder, ObservationInputs  # noqa: E402
-from contactmimic.deploy.plant import DeployPlant  # noqa: E402
-from contactmimic.deploy.safety import g1_safety  # noqa: E402
-from contactmimic.envs.rl_env import ManagerBasedRLEnv  # noqa: E402
-from contactmimic.motion.clip import load_clip  # noqa: E402
-from contactmimic.registry import get_task  # noqa: E402
-from contactmimic.rl.export import export_onnx  # noqa: E402
+from contactmimic.deploy.contract import parse_contract
+from contactmimic.deploy.episode import OnnxPolicy
+from contactmimic.deploy.observation import ObservationBuilder, ObservationInputs
+from contactmimic.deploy.plant import DeployPlant
+from contactmimic.deploy.safety import g1_safety
+from contactmimic.envs.rl_env import ManagerBasedRLEnv
+from contactmimic.motion.clip import load_clip
+from contactmimic.registry import get_task
+from contactmimic.rl.export import export_onnx
 
 REPO = Path(__file__).resolve().parents[1]
 TASK = "Sit-And-Squat-Onboard"

@@ -12,9 +12,9 @@ import pytest
 
 pytest.importorskip("cyclonedds", reason="the DDS extra (pip install 'contactmimic[deploy]')")
 
-from cyclonedds.idl._type_normalize import get_extended_type_hints  # noqa: E402
+from cyclonedds.idl._type_normalize import get_extended_type_hints
 
-from contactmimic.deploy import unitree_hg as hg  # noqa: E402
+from contactmimic.deploy import unitree_hg as hg
 
 PUBLISHED = {
     # unitree_sdk2_python, unitree_sdk2py/idl/unitree_hg/msg/dds_/_LowCmd_.py (generated

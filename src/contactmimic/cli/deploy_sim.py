@@ -6,6 +6,7 @@ torch nor warp."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from contactmimic.cli.args import Parser, count, positive_float, summary
 from contactmimic.cli.common import run_cli
@@ -74,7 +75,7 @@ def main() -> int:
         np.savez(args.record, tick=np.array(log.tick), qpos=np.array(log.qpos),
                  qvel=np.array(log.qvel), commanded_q=np.array(log.commanded_q),
                  command_seq=np.array(log.command_seq), command_q=np.array(log.command_q),
-                 **{k: v for k, v in result.items()})
+                 **dict[str, Any](result))
     print("stopped: " + ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}"
                                   for k, v in result.items()), flush=True)
     return 0

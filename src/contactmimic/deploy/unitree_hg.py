@@ -32,7 +32,7 @@ def _zeros(n: int, value: float | int = 0) -> list:
 
 @final
 @dataclass
-class MotorCmd_(IdlStruct, typename=TYPE_PREFIX + "MotorCmd_"):  # noqa: N801 (IDL name)
+class MotorCmd_(IdlStruct, typename=TYPE_PREFIX + "MotorCmd_"):  # type: ignore[call-arg]
     mode: uint8 = 0
     q: float32 = 0.0
     dq: float32 = 0.0
@@ -44,7 +44,7 @@ class MotorCmd_(IdlStruct, typename=TYPE_PREFIX + "MotorCmd_"):  # noqa: N801 (I
 
 @final
 @dataclass
-class MotorState_(IdlStruct, typename=TYPE_PREFIX + "MotorState_"):  # noqa: N801
+class MotorState_(IdlStruct, typename=TYPE_PREFIX + "MotorState_"):  # type: ignore[call-arg]
     mode: uint8 = 0
     q: float32 = 0.0
     dq: float32 = 0.0
@@ -59,7 +59,7 @@ class MotorState_(IdlStruct, typename=TYPE_PREFIX + "MotorState_"):  # noqa: N80
 
 @final
 @dataclass
-class IMUState_(IdlStruct, typename=TYPE_PREFIX + "IMUState_"):  # noqa: N801
+class IMUState_(IdlStruct, typename=TYPE_PREFIX + "IMUState_"):  # type: ignore[call-arg]
     quaternion: array[float32, 4] = field(default_factory=lambda: [1.0, 0.0, 0.0, 0.0])
     gyroscope: array[float32, 3] = field(default_factory=lambda: _zeros(3, 0.0))
     accelerometer: array[float32, 3] = field(default_factory=lambda: _zeros(3, 0.0))
@@ -69,10 +69,10 @@ class IMUState_(IdlStruct, typename=TYPE_PREFIX + "IMUState_"):  # noqa: N801
 
 @final
 @dataclass
-class LowCmd_(IdlStruct, typename=TYPE_PREFIX + "LowCmd_"):  # noqa: N801
+class LowCmd_(IdlStruct, typename=TYPE_PREFIX + "LowCmd_"):  # type: ignore[call-arg]
     mode_pr: uint8 = 0
     mode_machine: uint8 = 0
-    motor_cmd: array[MotorCmd_, NUM_MOTORS] = field(  # type: ignore[valid-type]
+    motor_cmd: array[MotorCmd_, NUM_MOTORS] = field(
         default_factory=lambda: [MotorCmd_() for _ in range(NUM_MOTORS)])
     reserve: array[uint32, 4] = field(default_factory=lambda: _zeros(4))
     crc: uint32 = 0
@@ -80,7 +80,7 @@ class LowCmd_(IdlStruct, typename=TYPE_PREFIX + "LowCmd_"):  # noqa: N801
     def serialize(self, buffer: Any = None, endianness: Any = None,
                   use_version_2: bool | None = None) -> bytes:
         if buffer is not None or endianness is not None or use_version_2:
-            return super().serialize(buffer, endianness, use_version_2)  # type: ignore[no-any-return]
+            return super().serialize(buffer, endianness, use_version_2)
         return _serialize_lowcmd(self)
 
     @classmethod
@@ -88,18 +88,18 @@ class LowCmd_(IdlStruct, typename=TYPE_PREFIX + "LowCmd_"):  # noqa: N801
                     use_version_2: bool | None = None) -> "LowCmd_":
         if _fast(data, has_header):
             return _deserialize_lowcmd(data)
-        return super().deserialize(data, has_header, use_version_2)  # type: ignore[no-any-return]
+        return super().deserialize(data, has_header, use_version_2)
 
 
 @final
 @dataclass
-class LowState_(IdlStruct, typename=TYPE_PREFIX + "LowState_"):  # noqa: N801
+class LowState_(IdlStruct, typename=TYPE_PREFIX + "LowState_"):  # type: ignore[call-arg]
     version: array[uint32, 2] = field(default_factory=lambda: _zeros(2))
     mode_pr: uint8 = 0
     mode_machine: uint8 = 0
     tick: uint32 = 0
     imu_state: IMUState_ = field(default_factory=IMUState_)
-    motor_state: array[MotorState_, NUM_MOTORS] = field(  # type: ignore[valid-type]
+    motor_state: array[MotorState_, NUM_MOTORS] = field(
         default_factory=lambda: [MotorState_() for _ in range(NUM_MOTORS)])
     wireless_remote: array[uint8, 40] = field(default_factory=lambda: _zeros(40))
     reserve: array[uint32, 4] = field(default_factory=lambda: _zeros(4))
@@ -108,7 +108,7 @@ class LowState_(IdlStruct, typename=TYPE_PREFIX + "LowState_"):  # noqa: N801
     def serialize(self, buffer: Any = None, endianness: Any = None,
                   use_version_2: bool | None = None) -> bytes:
         if buffer is not None or endianness is not None or use_version_2:
-            return super().serialize(buffer, endianness, use_version_2)  # type: ignore[no-any-return]
+            return super().serialize(buffer, endianness, use_version_2)
         return _serialize_lowstate(self)
 
     @classmethod
@@ -116,7 +116,7 @@ class LowState_(IdlStruct, typename=TYPE_PREFIX + "LowState_"):  # noqa: N801
                     use_version_2: bool | None = None) -> "LowState_":
         if _fast(data, has_header):
             return _deserialize_lowstate(data)
-        return super().deserialize(data, has_header, use_version_2)  # type: ignore[no-any-return]
+        return super().deserialize(data, has_header, use_version_2)
 
 
 # the CRC ------------------------------------------------------------------------------

@@ -15,7 +15,7 @@ from contactmimic.managers.term_cfg import (
     RewardTermCfg,
     UniformNoiseCfg,
 )
-from contactmimic.mdp import events
+from contactmimic.mdp import events, observations
 from contactmimic.motion.clip import load_clip_metadata, resolve_clip_path
 from contactmimic.objects.parts import ObjectCfg
 from contactmimic.objects.serialize import scene_objects_from_metadata
@@ -29,7 +29,6 @@ from contactmimic.tasks.contact.settings import (  # noqa: F401  (re-exported: t
     far_clips,
     register_contact_motion,
 )
-from contactmimic.mdp import observations
 from contactmimic.tasks.tracking.config.g1.env_cfg import (
     CMD,
     FLOOR_SENSOR,
