@@ -11,14 +11,14 @@ import pytest
 
 pytest.importorskip("cyclonedds", reason="the DDS extra (pip install 'contactmimic[deploy]')")
 
-from contactmimic.deploy.contract import parse_contract  # noqa: E402
-from contactmimic.deploy.episode import OnnxPolicy  # noqa: E402
-from contactmimic.deploy.safety import JOINT_LIMIT_FACTOR, g1_safety, ramp  # noqa: E402
-from contactmimic.deploy.twin import Twin, TwinCfg  # noqa: E402
-from contactmimic.deploy.unitree_hg import LowCmd_, MotorCmd_, lowcmd_crc  # noqa: E402
-from contactmimic.motion.clip import load_clip  # noqa: E402
-from contactmimic.robots.g1 import robot_cfg  # noqa: E402
-from contactmimic.sim.robot import RobotCfg, robot_model  # noqa: E402
+from contactmimic.deploy.contract import parse_contract
+from contactmimic.deploy.episode import OnnxPolicy
+from contactmimic.deploy.safety import JOINT_LIMIT_FACTOR, g1_safety, ramp
+from contactmimic.deploy.twin import Twin, TwinCfg
+from contactmimic.deploy.unitree_hg import LowCmd_, MotorCmd_, lowcmd_crc
+from contactmimic.motion.clip import load_clip
+from contactmimic.robots.g1 import robot_cfg
+from contactmimic.sim.robot import RobotCfg, robot_model
 
 REPO = Path(__file__).resolve().parents[1]
 SHIPPED = REPO / "policies" / "Sit-And-Squat"
@@ -32,8 +32,8 @@ def contract():  # type: ignore[no-untyped-def]
 def test_limits_are_the_robot_config_s(contract) -> None:  # type: ignore[no-untyped-def]
     cfg = robot_cfg()
     safety = g1_safety(contract)
-    assert JOINT_LIMIT_FACTOR == RobotCfg.__dataclass_fields__["soft_joint_limit_factor"].default
-    assert JOINT_LIMIT_FACTOR == cfg.soft_joint_limit_factor
+    assert RobotCfg.__dataclass_fields__["soft_joint_limit_factor"].default == JOINT_LIMIT_FACTOR
+    assert cfg.soft_joint_limit_factor == JOINT_LIMIT_FACTOR
     np.testing.assert_array_equal(safety.effort, cfg.effort)
     np.testing.assert_array_equal(safety.damping_kd, cfg.kd)
     m = robot_model(cfg)

@@ -1,8 +1,8 @@
 """Contact-Clip: ContactMimic on any labelled clip with its object (``cm-train --task
 Contact-Clip --clip my.npz [--target body:part,...] [--mode balanced|tp_fp]``). Registers
-Contact-Clip, Contact-Clip-Keypoint-Only and Contact-Clip-No-Aug; settings come from the
-clip's metadata (docs/tasks.md), the options are recorded in the run for cm-play / cm-eval.
-"""
+Contact-Clip, Contact-Clip-Keypoint-Only, Contact-Clip-No-Aug and Contact-Clip-Onboard;
+settings come from the clip's metadata (docs/tasks.md), the options are recorded in the run
+for cm-play / cm-eval."""
 
 from __future__ import annotations
 

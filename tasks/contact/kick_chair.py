@@ -1,5 +1,5 @@
-"""Kick-Chair: the right foot kicks a free chair's front leg. Registers Kick-Chair, Kick-Chair-
-Keypoint-Only and Kick-Chair-No-Aug.
+"""Kick-Chair: the right foot kicks a free chair's front leg. Registers Kick-Chair,
+Kick-Chair-Keypoint-Only, Kick-Chair-No-Aug and Kick-Chair-Onboard.
 """
 
 from contactmimic.tasks.contact.settings import (

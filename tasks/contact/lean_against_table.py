@@ -1,6 +1,6 @@
 """Lean-Against-Table: standing, leaning onto the table top with both hands. Registers Lean-
-Against-Table, Lean-Against-Table-Keypoint-Only and Lean-Against-Table-No-Aug.
-"""
+Against-Table, Lean-Against-Table-Keypoint-Only, Lean-Against-Table-No-Aug and
+Lean-Against-Table-Onboard."""
 
 from contactmimic.tasks.contact.settings import (
     MotionSettings,

@@ -1,6 +1,6 @@
-"""Lean-Backrest-I: seated, the torso leans back against the backrest. Registers Lean-Backrest-I,
-Lean-Backrest-I-Keypoint-Only and Lean-Backrest-I-No-Aug.
-"""
+"""Lean-Backrest-I: seated, the torso leans back against the backrest. Registers
+Lean-Backrest-I, Lean-Backrest-I-Keypoint-Only, Lean-Backrest-I-No-Aug and
+Lean-Backrest-I-Onboard."""
 
 from contactmimic.tasks.contact.settings import (
     MotionSettings,

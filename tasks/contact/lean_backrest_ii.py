@@ -1,6 +1,5 @@
 """Lean-Backrest-II: seated, two leans against the backrest. Registers Lean-Backrest-II, Lean-
-Backrest-II-Keypoint-Only and Lean-Backrest-II-No-Aug.
-"""
+Backrest-II-Keypoint-Only, Lean-Backrest-II-No-Aug and Lean-Backrest-II-Onboard."""
 
 from contactmimic.tasks.contact.settings import (
     MotionSettings,

@@ -1,6 +1,6 @@
-"""Pick-Box-From-Table: a free box on a fixed table (two entities); the hands take the box
-and lift it off the top. Registers Pick-Box-From-Table, Pick-Box-From-Table-Keypoint-Only
-and Pick-Box-From-Table-No-Aug.
+"""Pick-Box-From-Table: a free box on a fixed table (two entities); the hands take the box and
+lift it off the top. Registers Pick-Box-From-Table, Pick-Box-From-Table-Keypoint-Only,
+Pick-Box-From-Table-No-Aug and Pick-Box-From-Table-Onboard.
 
 The clip's labels cover the parts of both entities (``table/top``, ``table/legs``,
 ``box/surface``); the task pairs are the wrists on ``box/surface``. Removal parks both.

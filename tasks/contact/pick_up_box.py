@@ -1,6 +1,5 @@
-"""Pick-Up-Box: squat, grasp a free box from both sides, lift it. Registers Pick-Up-Box, Pick-Up-
-Box-Keypoint-Only and Pick-Up-Box-No-Aug.
-"""
+"""Pick-Up-Box: squat, grasp a free box from both sides, lift it. Registers Pick-Up-Box,
+Pick-Up- Box-Keypoint-Only, Pick-Up-Box-No-Aug and Pick-Up-Box-Onboard."""
 
 from contactmimic.tasks.contact.settings import (
     MotionSettings,

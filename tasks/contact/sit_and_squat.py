@@ -1,6 +1,5 @@
 """Sit-And-Squat: sitting down on a chair; without the chair, a squat (no inflation). Registers
-Sit-And-Squat, Sit-And-Squat-Keypoint-Only and Sit-And-Squat-No-Aug.
-"""
+Sit-And-Squat, Sit-And-Squat-Keypoint-Only, Sit-And-Squat-No-Aug and Sit-And-Squat-Onboard."""
 
 from contactmimic.tasks.contact.settings import MotionSettings, clip_path, register_contact_motion
 

@@ -1,6 +1,6 @@
-"""Sit-Front-Table: seated at a table, both hands onto the table top. Registers Sit-Front-Table,
-Sit-Front-Table-Keypoint-Only and Sit-Front-Table-No-Aug.
-"""
+"""Sit-Front-Table: seated at a table, both hands onto the table top. Registers
+Sit-Front-Table, Sit-Front-Table-Keypoint-Only, Sit-Front-Table-No-Aug and
+Sit-Front-Table-Onboard."""
 
 from contactmimic.tasks.contact.settings import (
     MotionSettings,

@@ -1,6 +1,5 @@
 """Sit-On-Table: sitting on the table's edge, hands on the top (no removal). Registers Sit-On-
-Table, Sit-On-Table-Keypoint-Only and Sit-On-Table-No-Aug.
-"""
+Table, Sit-On-Table-Keypoint-Only, Sit-On-Table-No-Aug and Sit-On-Table-Onboard."""
 
 from contactmimic.tasks.contact.settings import (
     MotionSettings,

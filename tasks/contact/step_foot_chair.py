@@ -1,6 +1,5 @@
-"""Step-Foot-Chair: the right foot onto the chair seat and back. Registers Step-Foot-Chair, Step-
-Foot-Chair-Keypoint-Only and Step-Foot-Chair-No-Aug.
-"""
+"""Step-Foot-Chair: the right foot onto the chair seat and back. Registers Step-Foot-Chair,
+Step- Foot-Chair-Keypoint-Only, Step-Foot-Chair-No-Aug and Step-Foot-Chair-Onboard."""
 
 from contactmimic.tasks.contact.settings import (
     MotionSettings,

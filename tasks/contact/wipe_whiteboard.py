@@ -1,6 +1,6 @@
 """Wipe-Whiteboard: right hand on the whiteboard's board surface, wiping. Registers Wipe-
-Whiteboard, Wipe-Whiteboard-Keypoint-Only and Wipe-Whiteboard-No-Aug.
-"""
+Whiteboard, Wipe-Whiteboard-Keypoint-Only, Wipe-Whiteboard-No-Aug and
+Wipe-Whiteboard-Onboard."""
 
 from contactmimic.tasks.contact.settings import (
     MotionSettings,
