@@ -26,6 +26,7 @@ from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.motion.clip import load_clip
 from contactmimic.registry import get_task, list_tasks
 from contactmimic.rl.deploy_contract import deploy_metadata, write_scene_xml
+from contactmimic.rl.deploy_terms import observation_sources
 
 REPO = Path(__file__).resolve().parents[1]
 TASK = "Sit-And-Squat-Onboard"
@@ -60,6 +61,11 @@ def test_onboard_actor_needs_no_estimate_and_the_critic_keeps_its_inputs() -> No
     require_onboard(contract)
     sources = {s for t in contract.terms for s in t.sources}
     assert sources == {"encoder", "imu", "reference", "command"}
+    actor = cfg.observations["actor"].terms
+    assert observation_sources(actor["keypoints_anchor_b"].func) == (
+        "reference", "imu", "encoder")
+    assert "estimate" in observation_sources(
+        standard.observations["actor"].terms["keypoints_b"].func)
 
 
 def test_the_standard_layout_is_refused_with_its_terms_named() -> None:

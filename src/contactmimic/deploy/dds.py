@@ -8,7 +8,6 @@ since the last call (the loss and order counters of ``LinkStats`` count them all
 
 from __future__ import annotations
 
-import os
 import socket
 from dataclasses import dataclass
 from typing import Any
@@ -100,7 +99,6 @@ class DdsLink:
         qos = Qos(Policy.Reliability.Reliable(max_blocking_time=0),
                   Policy.History.KeepLast(HISTORY),
                   Policy.DataRepresentation(use_cdrv0_representation=True))
-        os.environ.setdefault("CYCLONEDDS_URI", "")  # our config, not a stray file's
         try:
             self.domain = dds.domain.Domain(domain_id, domain_config(interface))
             self.participant = dds.domain.DomainParticipant(domain_id)
@@ -137,9 +135,3 @@ class DdsLink:
             return len(self.writer.get_matched_subscriptions())
         except Exception:  # older bindings: not known
             return -1
-
-    def close(self) -> None:
-        for name in ("reader", "writer", "participant"):
-            obj = getattr(self, name, None)
-            if obj is not None:
-                del obj

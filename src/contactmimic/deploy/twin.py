@@ -12,13 +12,14 @@ does), then lets go."""
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from contactmimic.deploy.dds import LinkStats
+from contactmimic.deploy.dds import DdsLink, LinkStats
 from contactmimic.deploy.unitree_hg import (
     NUM_MOTORS,
     IMUState_,
@@ -231,18 +232,15 @@ class Twin:
         return state
 
 
-def run_realtime(twin: Twin, link: object, duration_s: float | None, log: TwinLog | None,
-                 stop: object = None) -> dict[str, float]:
-    """Step ``twin`` in real time, exchanging messages over ``link`` (a ``DdsLink``) until
-    ``duration_s`` or ``stop()`` is true; returns the timing and link counts."""
-    from contactmimic.deploy.dds import DdsLink
-
-    assert isinstance(link, DdsLink)
+def run_realtime(twin: Twin, link: DdsLink, duration_s: float | None, log: TwinLog | None,
+                 stop: Callable[[], bool] | None = None) -> dict[str, float]:
+    """Step ``twin`` in real time, exchanging messages over ``link`` until ``duration_s``
+    (twin time) or ``stop()``; returns the timing and the link's counts."""
     dt = 1.0 / twin.cfg.physics_hz
     start = time.perf_counter()
     late = 0
     while duration_s is None or twin.time_s < duration_s:
-        if callable(stop) and stop():
+        if stop is not None and stop():
             break
         twin.receive(link.take_all(), log)
         twin.physics_step()

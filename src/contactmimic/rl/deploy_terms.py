@@ -3,8 +3,9 @@ itself, declared on its function, so the contract is read off any task's terms:
 
 - ``@deploy_observation("reference_anchor_pos_b")``: the contract's name of an observation
   term (one of ``deploy.contract.OBSERVATION_KINDS``, which a deploy controller knows how to
-  build); a term without one is exported as ``python:<module>.<name>``, which the deploy
-  check names as unsupported;
+  build), and with it the term's sources on a robot (``OBSERVATION_SOURCES``: encoder, imu,
+  reference, command, estimate; ``observation_sources``); a term without one is exported as
+  ``python:<module>.<name>``, which the deploy check names as unsupported;
 - ``@deploy_failure(describe)``: a termination whose threshold the deploy check judges
   failure by; ``describe(params)`` gives its fields of the contract's ``failure`` (e.g.
   ``{"anchor_height_m": 0.25}``) from the term's parameters.
@@ -15,7 +16,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import Any, TypeVar
 
-from contactmimic.deploy.contract import OBSERVATION_KINDS
+from contactmimic.deploy.contract import OBSERVATION_KINDS, OBSERVATION_SOURCES
 from contactmimic.errors import ContactMimicError
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -34,6 +35,12 @@ def deploy_observation(kind: str) -> Callable[[F], F]:
         return func
 
     return declare
+
+
+def observation_sources(func: Any) -> tuple[str, ...]:
+    """Where a robot gets an observation term's values (``OBSERVATION_SOURCES``); ``()``
+    for a term the contract does not define."""
+    return OBSERVATION_SOURCES.get(observation_kind(func), ())
 
 
 def deploy_failure(describe: FailureFields) -> Callable[[F], F]:
