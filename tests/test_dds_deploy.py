@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -54,10 +55,10 @@ def standin(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
     yield folder
 
 
-def start(module: str, *args: str) -> subprocess.Popen[str]:
+def start(module: str, *args: str, stdin: int = subprocess.DEVNULL) -> subprocess.Popen[str]:
     return subprocess.Popen([sys.executable, "-m", f"contactmimic.cli.{module}", *args],
                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=dict(os.environ), stdin=subprocess.DEVNULL)
+                            text=True, env=dict(os.environ), stdin=stdin)
 
 
 def twin(policy: Path, duration: float, record: Path | None = None) -> subprocess.Popen[str]:
@@ -67,9 +68,10 @@ def twin(policy: Path, duration: float, record: Path | None = None) -> subproces
                  str(duration), "--band-s", "1.2", *extra)
 
 
-def controller(policy: Path, *args: str) -> subprocess.Popen[str]:
+def controller(policy: Path, *args: str, stdin: int = subprocess.DEVNULL
+               ) -> subprocess.Popen[str]:
     return start("deploy", "--onnx", str(policy / "policy.onnx"), "--dds", "--damping-s",
-                 "0.3", "--ramp-s", "0.6", *args)
+                 "0.3", "--ramp-s", "0.6", *args, stdin=stdin)
 
 
 def finish(proc: subprocess.Popen[str], timeout: float = 60) -> tuple[int, str, str]:
@@ -173,3 +175,38 @@ def test_a_twin_that_stops_gets_damping_and_one_line(standin: Path) -> None:
     finish(sim)
     assert rc == 2, out + err
     assert "damping was sent" in one_line(err)
+
+
+def test_keys_switch_the_label_and_stop(standin: Path, tmp_path: Path) -> None:
+    """On a terminal: ``o`` turns the task pairs' label off (from ``--contact on``), ``q``
+    stops (damping, exit 0)."""
+    import pty
+
+    master, slave = pty.openpty()
+    record = tmp_path / "controller.npz"
+    sim = twin(standin, 10.0)
+    ctl = controller(standin, "--domain-id", str(DOMAIN), "--duration", "9", "--record",
+                     str(record), "--state-timeout-ms", "1000", "--contact", "on", stdin=slave)
+    os.close(slave)
+    try:
+        assert ctl.stdout is not None
+        lines = []
+        for line in ctl.stdout:
+            lines.append(line)
+            if line.strip() == "policy":
+                break
+        time.sleep(0.4)
+        os.write(master, b"o")
+        time.sleep(0.4)
+        os.write(master, b"q")
+        rc, out, err = finish(ctl)
+    finally:
+        os.close(master)
+        sim.kill()
+        sim.communicate()
+    assert rc == 0, "".join(lines) + out + err
+    assert "stopped (stop key)" in out
+    labels = np.load(record)["label"]
+    contract = parse_contract(OnnxPolicy(standin / "policy.onnx").metadata)
+    task_bodies = contract.contact.task_mask().max(-1) > 0  # type: ignore[union-attr]
+    assert labels[0][task_bodies].any() and not labels[-1][task_bodies].any()
