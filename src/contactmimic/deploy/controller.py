@@ -153,6 +153,7 @@ class DdsController:
             self.poll()
             self.send_damping()
             if time.perf_counter() >= end:
+                self.link.flush()
                 return
             time.sleep(self.contract.control_dt)
 

@@ -121,6 +121,14 @@ class DdsLink:
         except self.exception as exc:
             raise DeployLinkError(f"DDS write failed ({str(exc).splitlines()[0]})") from exc
 
+    def flush(self, timeout_s: float = 0.5) -> bool:
+        """Wait until the readers acknowledged everything written (or ``timeout_s``): the
+        last commands of a run reach the robot before the process ends."""
+        try:
+            return bool(self.writer.wait_for_acks(int(timeout_s * 1e9)))
+        except self.exception:
+            return False
+
     def take_all(self) -> list[Any]:
         """Every sample that arrived since the last call, oldest first (not the notices of
         a writer that left)."""
