@@ -47,6 +47,9 @@ def build_parser() -> Parser:
                    help="cm-eval's results.json to compare with (default: <policy>/eval/)")
     p.add_argument("--out", type=Path, help="where deploy.md / deploy.json go (default: "
                    "<policy>/deploy, or beside the ONNX file)")
+    p.add_argument("--onboard", action="store_true",
+                   help="refuse a policy whose observation needs an estimate of the robot's "
+                   "world state (what the G1 does not measure: docs/deploy.md)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
@@ -95,10 +98,13 @@ def main() -> int:
         eval_source,
         report_table,
     )
+    from contactmimic.deploy.contract import require_onboard
     from contactmimic.rl.shipped import output_folder
     from contactmimic.utils.progress import progress_bar
 
     check = DeployCheck.load(files, policy, args.pd_rate)
+    if args.onboard:
+        require_onboard(check.contract, str(files.onnx))
     if check.contract.contact is None:
         if args.contact or toggles:
             raise ContactMimicError(f"policy {files.onnx} has no contact command; drop "
