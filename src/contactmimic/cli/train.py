@@ -94,6 +94,7 @@ def main() -> int:
     with stop_on_signals(runner):
         runner.learn(num_learning_iterations=remaining, init_at_random_ep_len=True)
     run.record.update(env.command_manager.run_record(run.resumed or {}))
+    run.record.update(env.event_manager.run_record())
     run.record["wall_time_s"] = round(time.monotonic() - t0, 1) + float(
         (run.resumed or {}).get("wall_time_s", 0.0))
     return _finish(run, runner)

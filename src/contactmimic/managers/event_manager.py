@@ -73,6 +73,8 @@ class EventManager:
                 raise ValueError(f"event '{name}': mode 'interval' needs interval_range_s")
             self.by_mode[cfg.mode].append((name, cfg))
         n = env.num_envs
+        self.draws = torch.zeros(n, dtype=torch.long, device=env.device)
+        """Per world: its resets so far (the draws of each ``reset`` event)."""
         self.time_left = {
             name: torch.zeros(n, device=env.device) for name, _ in self.by_mode["interval"]
         }
@@ -109,6 +111,26 @@ class EventManager:
         with sim.model_writes.declared(f"event '{name}'", self._writes[name]):
             cfg.func(self.env, env_mask, **cfg.params)
 
+    def run_record(self) -> dict[str, Any]:
+        """``randomization``: each event term that writes model fields, when it draws
+        (``startup``: once per world; ``reset``: at each episode start) and its ranges (the
+        term's parameters), and how many draws each world had so far (its resets)."""
+        terms = {}
+        for mode in ("startup", "reset"):
+            for name, cfg in self.by_mode[mode]:
+                if not self._writes[name]:
+                    continue
+                ranges = {k: list(v) for k, v in cfg.params.items()
+                          if isinstance(v, tuple | list) and len(v) == 2
+                          and all(isinstance(x, int | float) for x in v)}
+                terms[name] = {"mode": mode, "fields": list(self._writes[name]), **ranges}
+        draws = self.draws.float()
+        return {"randomization": {
+            "terms": terms,
+            "draws_per_world": {"mean": round(float(draws.mean()), 2),
+                                "min": int(draws.min()), "max": int(draws.max())}}}
+
     def reset(self, env_mask: torch.Tensor) -> None:
+        self.draws.add_(env_mask.long())
         for name, cfg in self.by_mode["interval"]:
             self._draw_interval(name, cfg, env_mask)

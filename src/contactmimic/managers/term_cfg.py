@@ -55,9 +55,14 @@ class TerminationTermCfg(TermCfg):
     """A time-out truncates the episode (bootstrapped by PPO) instead of terminating it."""
 
 
+EventMode = Literal["startup", "reset", "interval"]
+"""When an event fires: once while the env is built, at every reset of a world (each
+episode start, the env's first reset included), or at drawn intervals."""
+
+
 @dataclass
 class EventTermCfg(TermCfg):
-    mode: Literal["startup", "reset", "interval"] = "reset"
+    mode: EventMode = "reset"
     interval_range_s: tuple[float, float] | None = None
     """For mode 'interval': seconds between firings, drawn per world after each firing."""
     model_fields: tuple[str, ...] | None = None

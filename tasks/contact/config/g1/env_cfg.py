@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from contactmimic.envs.env_cfg import EnvCfg
 from contactmimic.errors import ClipFormatError
 from contactmimic.managers.term_cfg import (
+    EventMode,
     EventTermCfg,
     ObservationTermCfg,
     RewardTermCfg,
@@ -69,17 +70,20 @@ def contact_command(
     )
 
 
-def contact_events(objects: Sequence[ObjectCfg]) -> dict[str, EventTermCfg]:
-    """Start-up randomisation beyond the tracking recipe's: link masses, joint friction,
-    the objects' friction and the free objects' masses."""
+def contact_events(objects: Sequence[ObjectCfg],
+                   mode: EventMode = "reset") -> dict[str, EventTermCfg]:
+    """Randomisation beyond the tracking recipe's, drawn again at each episode start as the
+    paper says (appendix: "at each episode start, robot link masses, joint friction, and
+    object friction and mass"): link masses, joint friction, the objects' friction and the
+    free objects' masses. ``mode="startup"`` draws them once per world instead."""
     out = {
         "link_masses": EventTermCfg(
             events.randomize_body_mass,
             {"body_names": None, "scale_range": (0.9, 1.1)},
-            mode="startup",
+            mode=mode,
         ),
         "joint_friction": EventTermCfg(
-            events.randomize_joint_friction, {"range": (0.0, 0.3)}, mode="startup"
+            events.randomize_joint_friction, {"range": (0.0, 0.3)}, mode=mode
         ),
         "object_friction": EventTermCfg(
             events.randomize_geom_friction,
@@ -90,7 +94,7 @@ def contact_events(objects: Sequence[ObjectCfg]) -> dict[str, EventTermCfg]:
                 ],
                 "static_range": (0.4, 1.2),
             },
-            mode="startup",
+            mode=mode,
         ),
     }
     free = [obj.name for obj in objects if not obj.fixed]
@@ -98,7 +102,7 @@ def contact_events(objects: Sequence[ObjectCfg]) -> dict[str, EventTermCfg]:
         out["object_mass"] = EventTermCfg(
             events.randomize_body_mass,
             {"body_names": free, "scale_range": (0.7, 1.3)},
-            mode="startup",
+            mode=mode,
         )
     return out
 
