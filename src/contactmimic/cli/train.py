@@ -100,6 +100,7 @@ def main() -> int:
     with stop_on_signals(runner):
         runner.learn(num_learning_iterations=remaining, init_at_random_ep_len=True)
     run.record.update(env.command_manager.run_record(run.resumed or {}))
+    run.record.update(env.event_manager.run_record())
     piece_s = time.monotonic() - t0
     run.record["wall_time_s"] = round(piece_s, 1) + float(
         (run.resumed or {}).get("wall_time_s", 0.0))
