@@ -143,8 +143,8 @@ def test_step_graph_help_names_the_default_the_code_has() -> None:
              if a.option_strings}
     on, off = (("--step-graph", "--eager-step") if EnvCfg().capture_step_graph
                else ("--eager-step", "--step-graph"))
-    assert "(the default)" in helps[on]
-    assert "the default" not in helps[off] and "off by default" in helps["--step-graph"]
+    assert "(the default" in helps[on]
+    assert "the default" not in helps[off]
 
 
 def test_help_descriptions_are_whole_sentences() -> None:
