@@ -245,7 +245,7 @@ class ManagerBasedRLEnv(VecEnv):
         graphs, and warn once."""
         import warnings
 
-        if torch.cuda.current_stream(self.device).is_capturing():
+        if torch.cuda.is_current_stream_capturing():
             raise ContactMimicError(
                 f"CUDA graph capture of the env step failed and could not be ended "
                 f"({type(exc).__name__}); run with EnvCfg.capture_step_graph=False "

@@ -46,13 +46,16 @@ def randomize_geom_friction(
 
     m = env.mj_model
     field = env.sim.model_field("geom_friction")
-    if geom_names is None:
-        ids = torch.arange(m.ngeom, device=env.device)
-    else:
-        ids = torch.tensor(
+
+    def geom_ids() -> torch.Tensor:
+        if geom_names is None:
+            return torch.arange(m.ngeom, device=env.device)
+        return torch.tensor(
             [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g) for g in geom_names],
             device=env.device,
         )
+
+    ids = env.constant(("geom_ids", None if geom_names is None else tuple(geom_names)), geom_ids)
     new = _uniform((field.shape[0], ids.numel()), *static_range, device=env.device)
     mask = env_mask[: field.shape[0], None]
     field[:, ids, 0] = torch.where(mask, new, field[:, ids, 0])
@@ -68,7 +71,8 @@ def randomize_body_com(
     """Shift a body's centre of mass per world."""
     bid = int(env.robot.body_ids([body_name])[0])
     field = env.sim.model_field("body_ipos")
-    base = torch.as_tensor(env.mj_model.body_ipos[bid], device=env.device, dtype=field.dtype)
+    base = env.constant(("body_ipos", bid), lambda: torch.as_tensor(
+        env.mj_model.body_ipos[bid], device=env.device, dtype=field.dtype))
     off = torch.stack(
         [
             _uniform((field.shape[0],), *ranges.get(k, (0.0, 0.0)), env.device)
@@ -83,7 +87,8 @@ def randomize_default_joint_pos(
     env: ManagerBasedRLEnv, env_mask: torch.Tensor, offset_range: tuple[float, float]
 ) -> None:
     """Perturb the action offset (calibration error) per world."""
-    base = torch.tensor(env.cfg.robot.default_joint_pos, device=env.device)
+    base = env.constant("default_joint_pos", lambda: torch.tensor(
+        env.cfg.robot.default_joint_pos, device=env.device))
     new = base + _uniform(tuple(env.default_joint_pos.shape), *offset_range, env.device)
     env.default_joint_pos[:] = torch.where(env_mask[:, None], new, env.default_joint_pos)
 
@@ -98,14 +103,20 @@ def randomize_body_mass(
     """Scale body masses per world; None = the robot's links."""
     m = env.mj_model
     field = env.sim.model_field("body_mass")
-    if body_names is None:
-        root = env.robot.root_body_id
-        ids = [b for b in range(m.nbody) if m.body_rootid[b] == root]
-    else:
-        ids = [m.body(b).id for b in body_names]
-    idx = torch.tensor(ids, device=env.device)
-    base = torch.as_tensor(m.body_mass[ids], device=env.device, dtype=field.dtype)
-    scale = _uniform((field.shape[0], len(ids)), *scale_range, env.device)
+
+    def bodies() -> tuple[torch.Tensor, torch.Tensor]:
+        if body_names is None:
+            root = env.robot.root_body_id
+            ids = [b for b in range(m.nbody) if m.body_rootid[b] == root]
+        else:
+            ids = [m.body(b).id for b in body_names]
+        return (torch.tensor(ids, device=env.device),
+                torch.as_tensor(m.body_mass[ids], device=env.device, dtype=field.dtype))
+
+    # built once: the draw runs inside the env step at resets (no host copies there)
+    idx, base = env.constant(("body_mass", None if body_names is None else tuple(body_names)),
+                             bodies)
+    scale = _uniform((field.shape[0], idx.numel()), *scale_range, env.device)
     field[:, idx] = torch.where(env_mask[: field.shape[0], None], base * scale, field[:, idx])
 
 
