@@ -109,6 +109,7 @@ def start_worlds(env: ManagerBasedRLEnv, task: str, starts: list[tuple[int, bool
     """World w on clip frame ``starts[w][0]``, its task labels flipped where
     ``starts[w][1]``; only the held contacts of the task commanded (``HELD_CONTACTS``)."""
     cmd = env.command_manager.get_term("motion")
+    torch.manual_seed(0)  # the reset's draws (masses, frictions) do not depend on test order
     env.reset()
     for w, (frame, flip) in enumerate(starts):
         cmd.start_episode(torch.arange(env.num_envs) == w, frame, flip=flip)

@@ -74,6 +74,8 @@ def test_a_dropped_box_comes_to_rest_on_the_table_which_stays(env) -> None:
     env.reset()
     box, table = env.scene["box"], env.scene["table"]
     everyone = torch.ones(2, dtype=torch.bool)
+    # an episode with the objects in place (a reset may draw their removal)
+    env.command_manager.get_term("motion").start_episode(everyone, 0, removed=False)
     start = box.default_pose.clone()
     start[2] += 0.10  # 10 cm above its place on the top
     box.write_pose(everyone, start)
