@@ -17,6 +17,7 @@ import torch  # noqa: E402
 import warp as wp  # noqa: E402
 
 wp.config.quiet = True  # no per-module "load took" lines in the test output
+torch.set_num_threads(1)  # as the CLIs on a CPU (cli/common.py: CPU_TORCH_THREADS)
 
 from contactmimic.envs.rl_env import ManagerBasedRLEnv  # noqa: E402
 from contactmimic.registry import get_task  # noqa: E402

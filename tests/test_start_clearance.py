@@ -232,10 +232,12 @@ def _live_buffer(sim) -> list[torch.Tensor]:
 
 
 @pytest.mark.parametrize("seed", [0, 1])
-def test_kernels_match_the_torch_clearance_bit_for_bit(env: ManagerBasedRLEnv, seed: int) -> None:
+def test_kernels_match_the_torch_clearance_bit_for_bit(env: ManagerBasedRLEnv, seed: int,
+                                                      monkeypatch) -> None:
     _noisy_seated_starts(env, seed)
     clearance = motion_command(env).start_clearance
     assert clearance is not None
+    monkeypatch.setattr(clearance, "use_host_detection", False)  # the reference's detector
     reference = TorchClearance(clearance)
     sim = env.sim
     mask = torch.ones(env.num_envs, dtype=torch.bool)
@@ -289,3 +291,38 @@ def test_no_reset_runs_no_clearance(env: ManagerBasedRLEnv, monkeypatch) -> None
     assert torch.equal(clearance.on_reference, on_reference)
     for t, kept in zip(_live_buffer(sim), buffer, strict=True):
         assert torch.equal(t, kept)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_c_engines_detection_clears_as_mujoco_warps_does(env: ManagerBasedRLEnv,
+                                                             seed: int) -> None:
+    """With MuJoCo's C physics the clearance detects with MuJoCo's own collision, on the
+    cleared worlds only: the same worlds move, by the same shift within 5 mm, the same
+    worlds fall back, every cleared world is clear of the chair by mujoco-warp's detection
+    afterwards, and the worlds outside the mask keep their state."""
+    _noisy_seated_starts(env, seed)
+    clearance = motion_command(env).start_clearance
+    assert clearance is not None and clearance.host_detection
+    sim = env.sim
+    mask = torch.ones(env.num_envs, dtype=torch.bool)
+    mask[[2, 3]] = False
+    qpos = sim.qpos.clone()
+    clearance.use_host_detection = False
+    try:
+        still_warp = clearance.separate(mask)
+        qpos_warp, shift_warp = sim.qpos.clone(), clearance.shift_m.clone()
+        sim.qpos.copy_(qpos)
+        clearance.use_host_detection = True
+        still = clearance.separate(mask)
+        assert torch.equal(still, still_warp)
+        assert torch.equal((sim.qpos != qpos).any(-1), (qpos_warp != qpos).any(-1))
+        # the engines' narrowphases differ (normals, depths): measured up to 3.8 mm apart
+        assert torch.allclose(clearance.shift_m, shift_warp, atol=5e-3)
+        assert torch.equal(sim.qpos[~mask], qpos[~mask])
+        sim.pose_kinematics()
+        sim.detect_contacts()
+        clear = mask & ~still
+        assert not (clearance.penetrating() & clear).any()
+    finally:
+        clearance.use_host_detection = True
+        sim.qpos.copy_(qpos)

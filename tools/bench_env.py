@@ -35,7 +35,7 @@ import torch
 
 from contactmimic.bench.timing import device_name, slowest, start_together, sync, timed
 from contactmimic.cli.args import Parser, count, summary
-from contactmimic.cli.common import checkout_commit, default_warp_cache
+from contactmimic.cli.common import checkout_commit, cpu_torch_threads, default_warp_cache
 from contactmimic.registry import get_task
 from contactmimic.rl.distributed import setup_distributed
 from contactmimic.sim.physics_choice import PHYSICS_ENGINES, check_physics
@@ -71,11 +71,13 @@ def main() -> None:
     p.add_argument("--threads", type=count(), default=None,
                    help="threads stepping the worlds with physics mujoco (default: the cores)")
     p.add_argument("--torch-threads", type=count(), default=None,
-                   help="torch's CPU threads (default: torch's)")
+                   help="torch's CPU threads (default on a CPU: 1, as the CLIs)")
     args = p.parse_args()
     default_warp_cache()  # warp reads it when it initialises, at the first kernel
     if args.torch_threads:
         torch.set_num_threads(args.torch_threads)
+    elif (args.device or "cpu") == "cpu":
+        cpu_torch_threads("cpu")  # as the CLIs run on a CPU
 
     ranks = setup_distributed(args.distributed, args.device)
     results = [bench(args, ranks, check_physics(physics, ranks.device))

@@ -2,7 +2,8 @@
 of every world, with its randomisation drawn at each reset (the recipes' default) and drawn
 once at start-up, on the same machine one after the other.
 
-    python tools/bench_reset.py --task Sit-And-Squat --num-envs 64 --device cpu --append-md docs/benchmarks.md
+    python tools/bench_reset.py --task Sit-And-Squat --num-envs 64 --device cpu \
+        --append-md docs/benchmarks.md
 """
 
 from __future__ import annotations

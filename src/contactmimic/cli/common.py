@@ -64,11 +64,29 @@ def write_json(path: Path, data: Any) -> None:
     path.write_text(json.dumps(data, indent=2, sort_keys=False))
 
 
+CPU_TORCH_THREADS = 1
+"""torch's intra-op threads on a CPU run. The env's tensors are small (worlds x bodies) and
+MuJoCo's own threads step the worlds: a second torch thread only waits for work and
+competes with them for the cores (Sit-And-Squat, 64 worlds, 2 cores: env step 458 ms with
+2 torch threads, 45 ms with 1; docs/benchmarks.md)."""
+
+
+def cpu_torch_threads(device: str) -> None:
+    """On a CPU run, torch's intra-op threads set to ``CPU_TORCH_THREADS`` (a card's run is
+    left as it is)."""
+    if device == "cpu":
+        import torch
+
+        torch.set_num_threads(CPU_TORCH_THREADS)
+
+
 def init_warp(device: str) -> None:
-    """Initialise warp before the env. On a CPU run, warp's native note that no CUDA driver
-    is present (printed straight to stderr) is not news: it is kept off the terminal so that
-    errors stay one line."""
+    """Initialise warp before the env (and torch's CPU threads: ``cpu_torch_threads``). On a
+    CPU run, warp's native note that no CUDA driver is present (printed straight to stderr)
+    is not news: it is kept off the terminal so that errors stay one line."""
     import warp as wp
+
+    cpu_torch_threads(device)
 
     from contactmimic.utils import kernel_notice
 

@@ -42,6 +42,7 @@ import numpy as np
 import torch
 import warp as wp
 
+from contactmimic.errors import SimulationBufferOverflowError
 from contactmimic.sim.host_contacts import ContactLists, write_contacts
 
 if TYPE_CHECKING:
@@ -210,6 +211,43 @@ class MujocoPhysics:
             contacts.extend(part)
         write_contacts(sim, contacts, self._pyramidal)
         self._remember_pose()
+
+    # ------------------------------------------------------------------ detection
+    def detect_contacts(self, worlds: torch.Tensor) -> None:
+        """The contacts of the worlds in ``worlds`` (bool, N) at their pose in the
+        simulator's buffers (``qpos``, mocap poses), detected by MuJoCo's own collision on
+        each world's ``MjData``, written into the simulator's contact buffer (geoms, world,
+        distance, frame; those worlds only, no forces): the start clearance's detection,
+        between physics steps. The next step sets every world's state again."""
+        sim = self.sim
+        index = torch.nonzero(worlds).flatten().tolist()
+        self._pack_state(POSE_IN, self._pose_in)
+        geom, world, dist, frame = [], [], [], []
+        for w in index:
+            m, d = self.models[w], self.datas[w]
+            mujoco.mj_setState(m, d, self._pose_in[w], self._spec_pose)
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_collision(m, d)
+            n = int(d.ncon)
+            if n:
+                c = d.contact
+                geom.append(c.geom.copy())
+                world.append(np.full(n, w, dtype=np.int32))
+                dist.append(c.dist.copy())
+                frame.append(c.frame.copy())
+        total = sum(len(g) for g in geom)
+        if total > sim.naconmax:
+            raise SimulationBufferOverflowError(
+                f"contact buffer overflow: {total} contacts but the buffer holds "
+                f"{sim.naconmax}; raise SimCfg.contacts_per_world (cm-train "
+                "--contacts-per-world N) and rerun")
+        sim.nacon[0] = total
+        if total:
+            sim.contact_geom[:total] = torch.from_numpy(np.concatenate(geom).astype(np.int32))
+            sim.contact_worldid[:total] = torch.from_numpy(np.concatenate(world))
+            sim.contact_dist[:total] = torch.from_numpy(np.concatenate(dist).astype(np.float32))
+            sim.contact_frame[:total] = torch.from_numpy(
+                np.concatenate(frame).reshape(total, 3, 3).astype(np.float32))
 
     # ------------------------------------------------------------------ kinematics
     def _remember_pose(self) -> None:

@@ -122,6 +122,9 @@ class StartClearance:
             whose forces ``contact_force_w`` holds): kept aside while the clearance detects
             its own."""
             self._kept = tuple(wp.empty_like(a) for a in self._buffer)
+        self.use_host_detection = True
+        """With MuJoCo's C physics, detect with it (``host_detection``); False: always
+        mujoco-warp's collision."""
         self._mask_t = wp.to_torch(self._mask)
         self._total_t = wp.to_torch(self._total)
         self._penetrating_t = wp.to_torch(self._penetrating)
@@ -143,11 +146,29 @@ class StartClearance:
         wp.launch(k.flag_penetrating, dim=self.sim.naconmax,
                   inputs=[*self._contacts(), self._penetrating])
 
+    @property
+    def host_detection(self) -> bool:
+        """Whether the contacts of the worlds being cleared come from MuJoCo's C library
+        (the CPU engine's own ``MjData``, ``MujocoPhysics.detect_contacts``: only those
+        worlds, in microseconds each) instead of mujoco-warp's collision over every world,
+        whose per-call setup on warp's CPU device costs ~15 ms. The two detectors agree
+        within the engines' parity (docs/architecture.md), not bit for bit."""
+        return self.sim.host_physics is not None and self.use_host_detection
+
+    def _detect(self) -> None:
+        """The contact buffer of the current pose (qpos, and the robot geoms moved with it)."""
+        sim = self.sim
+        if self.host_detection:
+            assert sim.host_physics is not None
+            sim.host_physics.detect_contacts(self._mask_t)
+        else:
+            mjw.collision(sim.wp_model, sim.wp_data)
+
     def _move_out(self) -> None:
         """One pass: detect, and move the masked worlds' robots by their separating
         shift."""
         sim = self.sim
-        mjw.collision(sim.wp_model, sim.wp_data)
+        self._detect()
         self._up.zero_()
         self._down.zero_()
         wp.launch(k.separating_bounds, dim=sim.naconmax,
@@ -163,11 +184,12 @@ class StartClearance:
         step's contacts back."""
         sim = self.sim
         wp.launch(k.copy_live_contacts, dim=sim.naconmax, inputs=[*self._buffer, *self._kept])
-        mjw.kinematics(sim.wp_model, sim.wp_data)
+        if not self.host_detection:  # the host detector poses each world itself
+            mjw.kinematics(sim.wp_model, sim.wp_data)
         self._total.zero_()
         for _ in range(self.cfg.passes):
             self._move_out()
-        mjw.collision(sim.wp_model, sim.wp_data)
+        self._detect()
         self._flag_penetrating()
         wp.launch(k.copy_live_contacts, dim=sim.naconmax, inputs=[*self._kept, *self._buffer])
 
