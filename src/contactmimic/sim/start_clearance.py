@@ -220,6 +220,7 @@ class StartClearance:
         if self.sim.device.type == "cpu" and not bool(env_mask.any()):
             return
         still = self.separate(env_mask)
-        write_reference(still)
+        if self.sim.device.type != "cpu" or bool(still.any()):  # the CPU skips an empty write
+            write_reference(still)
         self.on_reference.copy_(torch.where(env_mask, still.float(), self.on_reference))
         self.shift_m.masked_fill_(still, 0.0)
