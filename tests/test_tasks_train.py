@@ -1,4 +1,6 @@
-"""Every registered task trains for 2 PPO iterations on CPU (few worlds, real simulator)."""
+"""Every registered task trains for 2 PPO iterations on CPU (few worlds, real simulator): the
+iterations run, every loss of every update is finite and the update moves the policy's
+parameters (an update that changes nothing, or a loss that never reaches the actor, fails)."""
 
 from __future__ import annotations
 
@@ -37,9 +39,25 @@ def test_task_trains_two_iterations(task: str) -> None:
     env_cfg.log_interval_steps = runner_cfg.num_steps_per_env
     env = ManagerBasedRLEnv(env_cfg, num_envs=2, device="cpu")
     runner = OnPolicyRunner(env, runner_cfg.to_rsl_rl(), log_dir=None, device="cpu")
+    losses: list[dict[str, float]] = []
+    update = runner.alg.update
+
+    def recorded_update() -> dict[str, float]:
+        losses.append(update())
+        return losses[-1]
+
+    runner.alg.update = recorded_update  # type: ignore[method-assign]  # records each loss
+    policy = runner.alg.get_policy()
+    before = {k: v.detach().clone() for k, v in policy.state_dict().items()}
     runner.learn(num_learning_iterations=2)
     assert runner.current_learning_iteration == 1
     obs = env.get_observations()
     assert all(torch.isfinite(v).all() for v in obs.values())
-    params = list(runner.alg.get_policy().parameters())
-    assert all(math.isfinite(float(p.detach().sum())) for p in params)
+    assert len(losses) == 2 and all(math.isfinite(v) for loss in losses for v in loss.values())
+    assert {"surrogate", "value"} <= losses[0].keys(), losses[0]
+    after = dict(policy.state_dict())
+    assert all(torch.isfinite(v).all() for v in after.values())
+    moved = [k for k, v in before.items()
+             if v.is_floating_point() and not torch.equal(v, after[k])]
+    weights = [k for k, v in before.items() if v.is_floating_point() and v.dim() == 2]
+    assert set(weights) <= set(moved), f"the update left {sorted(set(weights) - set(moved))}"
