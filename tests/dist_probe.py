@@ -1,6 +1,7 @@
 """cm-train under torchrun, for tests/test_distributed.py: each rank also saves its view of
 the run (actor parameters before and after ``learn``, env steps, seed, observations) to
-``$PROBE_DIR/rank<R>.pt``. The product code is run unchanged; only ``learn`` is wrapped."""
+``$PROBE_DIR/rank<R>.pt``. The product code is run unchanged; only ``learn`` is wrapped.
+Without torchrun (one process, tests/test_cli.py) it writes ``rank0.pt``."""
 
 from __future__ import annotations
 
@@ -25,8 +26,9 @@ def learn(self: ContactMimicRunner, *args: Any, **kwargs: Any) -> None:
     before = _actor(self)
     _learn(self, *args, **kwargs)
     obs = self.env.get_observations()
+    rank = os.environ.get("RANK", "0")
     torch.save({
-        "rank": int(os.environ["RANK"]),
+        "rank": int(rank),
         "device": self.device,
         "seed": self.env.cfg.seed,
         "steps": self.env.common_step_counter,
@@ -34,7 +36,7 @@ def learn(self: ContactMimicRunner, *args: Any, **kwargs: Any) -> None:
         "before": before,
         "after": _actor(self),
         "obs": {k: v.detach().cpu().clone() for k, v in obs.items()},
-    }, Path(os.environ["PROBE_DIR"]) / f"rank{os.environ['RANK']}.pt")
+    }, Path(os.environ["PROBE_DIR"]) / f"rank{rank}.pt")
 
 
 ContactMimicRunner.learn = learn  # type: ignore[method-assign]

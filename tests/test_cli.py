@@ -103,9 +103,19 @@ def test_resume_continues_the_run_in_its_folder(trained_run: Path, tmp_path: Pat
     assert state["iter"] == 1 and "optimizer_state_dict" not in state
     assert resume.stat().st_size < 4e6  # small enough to move after every piece
     events_before = set(moved.glob("events.out.tfevents.*"))
-    proc = run("contactmimic.cli.train", "--resume", str(resume), "--max-iterations", "4",
-               "--device", "cpu")
+    probe = tmp_path / "probe"  # tests/dist_probe.py: cm-train with the actor before learn
+    probe.mkdir()
+    env = dict(os.environ, PROBE_DIR=str(probe))
+    env.setdefault("WARP_CACHE_PATH", str(REPO / ".warp_cache"))
+    proc = subprocess.run([sys.executable, str(REPO / "tests" / "dist_probe.py"), "--resume",
+                           str(resume), "--max-iterations", "4", "--device", "cpu"], cwd=REPO,
+                          env=env, capture_output=True,
+                          text=True, timeout=900)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    seen = torch.load(probe / "rank0.pt", weights_only=False)
+    for name, saved_param in state["actor_state_dict"].items():  # loaded before the update
+        assert torch.equal(seen["before"][name], saved_param.cpu()), name
+    assert not torch.equal(seen["after"]["mlp.0.weight"], seen["before"]["mlp.0.weight"])
     progress = [ln.split("|")[0].split()[1] for ln in proc.stdout.splitlines()
                 if ln.startswith("it ")]
     assert progress == ["3/4", "4/4"]  # numbering continues
