@@ -4,6 +4,7 @@ the command and the actor's keypoints."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -112,12 +113,21 @@ def box_env() -> ManagerBasedRLEnv:
 
 
 def test_variant_probabilities_at_reset(box_env) -> None:
+    """The removed and far shares over 24 resets of the 64 worlds (1536 draws) within 3.5
+    binomial standard errors of what the probabilities give: removed 0.8 * 0.3 = 0.24 (SE
+    0.011), far 0.8 * 0.7 * 0.3 = 0.168 (SE 0.0095); a draw that forgets the stand or the
+    removed worlds (0.3, 0.24) is 5 SE or more away."""
     env = box_env
     cmd = env.command_manager.get_term("motion")
-    removed = cmd.removed.float().mean().item()
-    far = (cmd.clip_index >= 1).float().mean().item()
-    assert 0.1 < removed < 0.5 and 0.05 < far < 0.45  # p_rem 0.3, p_far 0.3 of the rest
-    assert not (cmd.removed & (cmd.clip_index >= 1)).any()
+    resets, removed, far = 24, 0.0, 0.0
+    for _ in range(resets):
+        env.reset()
+        assert not (cmd.removed & (cmd.clip_index >= 1)).any()
+        removed += cmd.removed.float().mean().item() / resets
+        far += (cmd.clip_index >= 1).float().mean().item() / resets
+    draws = resets * env.num_envs
+    for share, p in ((removed, 0.8 * 0.3), (far, 0.8 * 0.7 * 0.3)):  # stand 0.2, p_rem, p_far
+        assert abs(share - p) < 3.5 * math.sqrt(p * (1 - p) / draws), (share, p)
     # a removed free box is parked far away, resting on the floor
     pos, _ = cmd.object_pose_w
     assert (pos[cmd.removed, 0] > 50.0).all() and (pos[~cmd.removed, 0] < 5.0).all()
