@@ -5,11 +5,13 @@ Sit-And-Squat (chair) and Pick-Box-From-Table (table and box).
 
 Tolerances, after 5 control steps (0.1 s, 20 substeps): the robot's joint and root
 positions within 2e-3 (rad, m); a free object's position within 2e-2 m; per (world, geom
-pair) net world-frame force within 10 N + 15%, every pair carrying more than 5 N in one
-engine in contact in the other. Measured on this code: robot <= 4.2e-4 (the tracking
+pair) net world-frame force within 1 N + 1% per component, every pair carrying more than
+5 N in one engine in contact in the other. Measured on this code: robot <= 4.2e-4 (the tracking
 scene's feet landing; <= 6e-5 in the contact scenes), the box 5.7e-3 m (a box the hands
 hold with ~1 N lets go a substep earlier in one engine, then falls freely: its position is
-the most sensitive quantity here), pair forces within 0.4 N. The bounds leave room for the
+the most sensitive quantity here), pair forces within 0.40 N per component (the tracking
+scene's feet, 0.23% of their 175 N; 0.03 N in the contact scenes), so the force bound is 2.5x
+the largest absolute and 4x the largest relative gap. The bounds leave room for the
 differences by design:
 mujoco-warp computes in float32 and MuJoCo in float64 (the state crosses over in float32
 each control step), and the two solvers stop their iterations at different points, so a
@@ -32,7 +34,7 @@ NUM_WORLDS = 3
 STEPS = 5
 ROBOT_ATOL = 2e-3
 OBJECT_ATOL = 2e-2
-FORCE_ATOL, FORCE_RTOL = 10.0, 0.15
+FORCE_ATOL, FORCE_RTOL = 1.0, 0.01
 PAIR_MIN_FORCE = 5.0
 TASKS = ("Track-Stand-Squat", "Sit-And-Squat", "Pick-Box-From-Table")
 
