@@ -211,7 +211,13 @@ def test_eval_writes_json_markdown_and_plots(contact_run: Path, tmp_path: Path) 
     for metrics in result["sets"].values():
         assert set(metrics) >= {"contact_bodies", "contact_impulse_Ns", "key_joint_torque_Nm",
                                 "mpjpe_cm", "failure_rate"}
-        assert metrics["mpjpe_cm"]["mean"] >= 0.0
+        # 0.8 s from exactly on the reference, the robot before the chair (measured: MPJPE
+        # 3.3-4.4 cm; hip pitch -3.7 to -5.7 N m; no body on the seat yet): a robot that
+        # keeps its feet drifts centimetres, not the decimetres of a fall or of a pose
+        # compared in the wrong frame; the hip holds the torso up within its motor's 88 N m
+        assert 0.5 < metrics["mpjpe_cm"]["mean"] < 15.0, metrics["mpjpe_cm"]
+        assert 0.5 < -metrics["key_joint_torque_Nm"]["mean"] < 88.0, metrics
+        assert metrics["failure_rate"]["mean"] == 0.0
     assert result["ref_contact_bodies"]["near_on"] > 0.0
     assert {"input_f1", "layer2_f1", "chance_f1", "reference_label_f1"} <= set(result["probe"])
     table = (out / "results.md").read_text()
@@ -295,8 +301,10 @@ def test_pick_box_from_table_plays_and_evaluates(pick_box_run: Path, tmp_path: P
                "10", "--device", "cpu", "--out", str(out))
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     result = json.loads((out / "results.json").read_text())
-    for metrics in result["sets"].values():
-        assert metrics["object_displacement_m"]["mean"] >= 0.0
+    for metrics in result["sets"].values():  # 0.2 s from the clip's first frame, untouched
+        assert metrics["contact_bodies"]["mean"] == 0.0  # the hands not yet at the box
+        assert 0.0 < metrics["object_displacement_m"]["mean"] < 0.005  # at rest on the table
+        assert 0.1 < metrics["mpjpe_cm"]["mean"] < 5.0  # measured: 1.0-1.1 cm
 
 
 def test_shipped_policy_plays_and_evaluates(contact_run: Path, tmp_path: Path) -> None:
