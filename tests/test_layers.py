@@ -45,16 +45,6 @@ LAYERS = (
 KNOWN_UPWARD = {
     ("src/contactmimic/registry.py", "contactmimic.tasks"):
         "the registry finds the task modules of contactmimic.tasks at its first lookup",
-    ("src/contactmimic/registry.py", "contactmimic.rl.runner_cfg"):
-        "TaskSpec names the runner config's type",
-    ("src/contactmimic/mdp/observations.py", "contactmimic.rl.deploy_terms"):
-        "the terms declare their deploy kind with rl's decorator",
-    ("src/contactmimic/objects/mjcf.py", "contactmimic.sim.spec_editor"):
-        "the object editors are SpecEditors with the scene's collision bits",
-    ("src/contactmimic/rl/ship.py", "contactmimic.cli.common"):
-        "the ONNX export of a shipped policy sets warp up as the commands do",
-    ("src/contactmimic/viewer/server.py", "contactmimic.cli.common"):
-        "viser's banner is kept off stdout with the commands' quiet_stdout",
 }
 """(file, imported module) -> why it still points up."""
 

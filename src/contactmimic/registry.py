@@ -10,11 +10,11 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from contactmimic.errors import ContactMimicError, UnknownTaskError
-from contactmimic.rl.runner_cfg import RunnerCfg
 
 if TYPE_CHECKING:  # the registry itself imports no simulator: listing tasks stays fast
     from contactmimic.envs.env_cfg import EnvCfg
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
+    from contactmimic.rl.runner_cfg import RunnerCfg  # the runner's layer is above this one
 
 
 @dataclass(frozen=True)

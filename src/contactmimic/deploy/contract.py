@@ -12,6 +12,8 @@ from typing import Any
 import numpy as np
 
 from contactmimic.errors import ContactMimicError
+from contactmimic.mdp.deploy_terms import OBSERVATION_KINDS as OBSERVATION_KINDS
+from contactmimic.mdp.deploy_terms import OBSERVATION_SOURCES as OBSERVATION_SOURCES
 
 CONTRACT_VERSION = "1"
 
@@ -21,33 +23,6 @@ SOURCES = ("encoder", "imu", "reference", "command", "estimate")
 contact label) or the controller's own output (the last action), or an estimate of what the
 G1 does not measure (the anchor's world position and heading, the base's linear velocity:
 motion capture or a state estimator)."""
-
-OBSERVATION_SOURCES: dict[str, tuple[str, ...]] = {
-    "reference_joint_command": ("reference",),
-    "reference_anchor_pos_b": ("reference", "estimate"),
-    "reference_anchor_ori_b": ("reference", "estimate"),
-    "base_lin_vel_b": ("estimate",),
-    "base_ang_vel_b": ("imu",),
-    "projected_gravity_b": ("imu",),
-    "joint_pos_rel": ("encoder",),
-    "joint_pos": ("encoder",),
-    "joint_vel": ("encoder",),
-    "last_action": ("command",),
-    "reference_keypoints_b": ("reference", "estimate"),
-    "reference_keypoints_relative_b": ("reference", "estimate"),
-    "contact_command": ("command",),
-    "reference_anchor_ori_start_b": ("reference", "imu", "encoder"),
-    "reference_keypoints_anchor_b": ("reference", "imu", "encoder"),
-}
-"""The sources of each observation term a contract may name (docs/deploy.md defines each):
-``reference_anchor_ori_b`` compares world headings and ``reference_keypoints_b`` /
-``reference_keypoints_relative_b`` / ``reference_anchor_pos_b`` the anchor's world position,
-which the robot does not measure; the ``_start_b`` / ``_anchor_b`` terms read the anchor's
-orientation from the IMU and the encoders (the waist joints) with the heading taken relative
-to the episode's start."""
-
-OBSERVATION_KINDS = tuple(OBSERVATION_SOURCES)
-"""The observation terms a contract may name."""
 
 REQUIRED = (
     "contract_version", "task", "joint_names", "kp", "kd", "effort", "action_scale",

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import torch
 
-from contactmimic.rl.deploy_terms import deploy_observation
+from contactmimic.mdp.deploy_terms import deploy_observation
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv

@@ -24,7 +24,7 @@ import numpy as np
 
 from contactmimic.errors import ContactMimicError
 from contactmimic.objects.parts import GeomType, ObjectCfg, Vec3, as_quat, as_vec3
-from contactmimic.sim.spec_editor import ENV_CONAFFINITY, ENV_CONTYPE, SpecEditor
+from contactmimic.objects.spec_editor import ENV_CONAFFINITY, ENV_CONTYPE, SpecEditor
 
 PARK_POS: Vec3 = (0.0, 0.0, -10.0)
 """Where a removed *fixed* (mocap) object is parked: out of reach, 10 m under the floor

@@ -16,7 +16,7 @@ import mujoco
 from contactmimic.errors import ContactMimicError
 from contactmimic.managers.action_manager import JointPositionAction
 from contactmimic.managers.command_protocols import ContactReference, ReferenceCommand
-from contactmimic.rl.deploy_terms import failure_fields, observation_kind
+from contactmimic.mdp.deploy_terms import failure_fields, observation_kind
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv

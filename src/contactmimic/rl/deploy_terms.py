@@ -1,68 +1,11 @@
-"""What a term tells the deployment contract (``deploy_contract.py``, docs/deploy.md) about
-itself, declared on its function, so the contract is read off any task's terms:
+"""The terms' declarations for the deployment contract, defined in ``mdp/deploy_terms.py``
+(the terms' layer) and re-exported here."""
 
-- ``@deploy_observation("reference_anchor_pos_b")``: the contract's name of an observation
-  term (one of ``deploy.contract.OBSERVATION_KINDS``, which a deploy controller knows how to
-  build), and with it the term's sources on a robot (``OBSERVATION_SOURCES``: encoder, imu,
-  reference, command, estimate; ``observation_sources``); a term without one is exported as
-  ``python:<module>.<name>``, which the deploy check names as unsupported;
-- ``@deploy_failure(describe)``: a termination whose threshold the deploy check judges
-  failure by; ``describe(params)`` gives its fields of the contract's ``failure`` (e.g.
-  ``{"anchor_height_m": 0.25}``) from the term's parameters.
-"""
-
-from __future__ import annotations
-
-from collections.abc import Callable, Mapping
-from typing import Any, TypeVar
-
-from contactmimic.deploy.contract import OBSERVATION_KINDS, OBSERVATION_SOURCES
-from contactmimic.errors import ContactMimicError
-
-F = TypeVar("F", bound=Callable[..., Any])
-FailureFields = Callable[[Mapping[str, Any]], dict[str, Any]]
-
-
-def deploy_observation(kind: str) -> Callable[[F], F]:
-    """Name an observation function's kind in the contract (decorator)."""
-    if kind not in OBSERVATION_KINDS:
-        raise ContactMimicError(
-            f"deploy observation kind {kind!r} is not in the contract; use one of "
-            f"{', '.join(OBSERVATION_KINDS)} (deploy/contract.py)")
-
-    def declare(func: F) -> F:
-        func.deploy_observation = kind  # type: ignore[attr-defined]
-        return func
-
-    return declare
-
-
-def observation_sources(func: Any) -> tuple[str, ...]:
-    """Where a robot gets an observation term's values (``OBSERVATION_SOURCES``); ``()``
-    for a term the contract does not define."""
-    return OBSERVATION_SOURCES.get(observation_kind(func), ())
-
-
-def deploy_failure(describe: FailureFields) -> Callable[[F], F]:
-    """Declare a termination function's ``failure`` fields of the contract (decorator)."""
-
-    def declare(func: F) -> F:
-        func.deploy_failure = describe  # type: ignore[attr-defined]
-        return func
-
-    return declare
-
-
-def observation_kind(func: Any) -> str:
-    """The contract name of an observation term, or ``python:<module>.<name>`` for a term
-    the contract does not define (a deploy check then names it as unsupported)."""
-    kind = getattr(func, "deploy_observation", None)
-    if isinstance(kind, str):
-        return kind
-    return f"python:{getattr(func, '__module__', '?')}.{getattr(func, '__qualname__', func)}"
-
-
-def failure_fields(func: Any, params: Mapping[str, Any]) -> dict[str, Any]:
-    """The ``failure`` fields of a termination term (none for a term that declares none)."""
-    describe: FailureFields | None = getattr(func, "deploy_failure", None)
-    return {} if describe is None else describe(params)
+from contactmimic.mdp.deploy_terms import OBSERVATION_KINDS as OBSERVATION_KINDS
+from contactmimic.mdp.deploy_terms import OBSERVATION_SOURCES as OBSERVATION_SOURCES
+from contactmimic.mdp.deploy_terms import FailureFields as FailureFields
+from contactmimic.mdp.deploy_terms import deploy_failure as deploy_failure
+from contactmimic.mdp.deploy_terms import deploy_observation as deploy_observation
+from contactmimic.mdp.deploy_terms import failure_fields as failure_fields
+from contactmimic.mdp.deploy_terms import observation_kind as observation_kind
+from contactmimic.mdp.deploy_terms import observation_sources as observation_sources

@@ -117,8 +117,8 @@ def write_curve(run_dir: Path, path: Path, run: dict) -> None:
 
 def export_shipped_onnx(out: Path) -> Path:
     """``policy.onnx`` of the shipped ``policy.pt``, loaded as cm-play loads it (CPU)."""
-    from contactmimic.cli.common import default_warp_cache, init_warp
     from contactmimic.rl.export import export_onnx
+    from contactmimic.utils.runtime import default_warp_cache, init_warp
 
     default_warp_cache()
     init_warp("cpu")

@@ -1,19 +1,7 @@
-"""What the scene's builders share: the scene-editor type and the collision bits of every
-geom that is not the robot's. The scene (``sim/scene.py``), the objects
-(``objects/mjcf.py``) and the sensors (``sim/contact_sensors.py``) import it; it imports
-none of them."""
+"""The scene-editor type and the collision bits of the geoms that are not the robot's,
+defined in ``objects/spec_editor.py`` (the objects' layer, below the simulator's) and
+re-exported here for the scene and the sensors."""
 
-from __future__ import annotations
-
-from collections.abc import Callable
-
-import mujoco
-
-ENV_CONTYPE = 1
-ENV_CONAFFINITY = 1
-"""Collision bits of everything that is not the robot (floor, terrain, objects): it
-collides with the robot's geoms (a robot's MJCF gives them contype 1, conaffinity 0, so
-the robot does not collide with itself) and with each other."""
-
-SpecEditor = Callable[[mujoco.MjSpec], None]
-"""A function that adds things (an object, sensors) to the scene spec in place."""
+from contactmimic.objects.spec_editor import ENV_CONAFFINITY as ENV_CONAFFINITY
+from contactmimic.objects.spec_editor import ENV_CONTYPE as ENV_CONTYPE
+from contactmimic.objects.spec_editor import SpecEditor as SpecEditor

@@ -53,7 +53,7 @@ def open_server(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, title: str =
     check_port_free(host, port)
     import viser
 
-    from contactmimic.cli.common import quiet_stdout
+    from contactmimic.utils.runtime import quiet_stdout
 
     with quiet_stdout():  # viser's own banner; the one URL line below is ours
         server = viser.ViserServer(host=host, port=port, label=title, verbose=False)
@@ -124,7 +124,7 @@ def speed_factor(value: Any) -> float:
 
 
 def stop_server(server: Any) -> None:
-    from contactmimic.cli.common import quiet_stdout
+    from contactmimic.utils.runtime import quiet_stdout
 
     with quiet_stdout():  # viser announces it
         server.stop()

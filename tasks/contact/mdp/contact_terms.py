@@ -10,7 +10,7 @@ import torch
 
 from contactmimic.errors import ContactMimicError
 from contactmimic.mdp import contact_math
-from contactmimic.rl.deploy_terms import deploy_observation
+from contactmimic.mdp.deploy_terms import deploy_observation
 from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
 from contactmimic.utils.math import matrix_first_two_columns, subtract_frame
 

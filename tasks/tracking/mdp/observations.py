@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, cast
 
 import torch
 
-from contactmimic.rl.deploy_terms import deploy_observation
+from contactmimic.mdp.deploy_terms import deploy_observation
 from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand
 from contactmimic.utils.math import matrix_first_two_columns, quat_apply_inverse, subtract_frame
 

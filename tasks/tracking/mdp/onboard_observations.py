@@ -22,7 +22,7 @@ import torch
 
 from contactmimic.managers.base import ManagerTermBase
 from contactmimic.managers.term_cfg import TermCfg
-from contactmimic.rl.deploy_terms import deploy_observation
+from contactmimic.mdp.deploy_terms import deploy_observation
 from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand
 from contactmimic.utils.math import (
     matrix_first_two_columns,

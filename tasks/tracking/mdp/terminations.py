@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, cast
 
 import torch
 
-from contactmimic.rl.deploy_terms import deploy_failure
+from contactmimic.mdp.deploy_terms import deploy_failure
 from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand
 from contactmimic.utils.math import quat_apply_inverse
 
