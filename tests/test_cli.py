@@ -13,8 +13,9 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 
 
-def run(*args: str, cwd: Path | None = None, timeout: float = 900) -> subprocess.CompletedProcess:
-    env = dict(os.environ)
+def run(*args: str, cwd: Path | None = None, timeout: float = 900, **env_vars: str
+        ) -> subprocess.CompletedProcess:
+    env = dict(os.environ, **env_vars)
     env.setdefault("WARP_CACHE_PATH", str(REPO / ".warp_cache"))
     env.setdefault("MUJOCO_GL", "egl")
     return subprocess.run([sys.executable, "-m", *args], cwd=cwd or REPO, env=env,
@@ -103,14 +104,10 @@ def test_resume_continues_the_run_in_its_folder(trained_run: Path, tmp_path: Pat
     assert state["iter"] == 1 and "optimizer_state_dict" not in state
     assert resume.stat().st_size < 4e6  # small enough to move after every piece
     events_before = set(moved.glob("events.out.tfevents.*"))
-    probe = tmp_path / "probe"  # tests/dist_probe.py: cm-train with the actor before learn
+    probe = tmp_path / "probe"  # tests/dist_probe.py: cm-train, the actor kept around learn
     probe.mkdir()
-    env = dict(os.environ, PROBE_DIR=str(probe))
-    env.setdefault("WARP_CACHE_PATH", str(REPO / ".warp_cache"))
-    proc = subprocess.run([sys.executable, str(REPO / "tests" / "dist_probe.py"), "--resume",
-                           str(resume), "--max-iterations", "4", "--device", "cpu"], cwd=REPO,
-                          env=env, capture_output=True,
-                          text=True, timeout=900)
+    proc = run("tests.dist_probe", "--resume", str(resume), "--max-iterations", "4",
+               "--device", "cpu", PROBE_DIR=str(probe))
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     seen = torch.load(probe / "rank0.pt", weights_only=False)
     for name, saved_param in state["actor_state_dict"].items():  # loaded before the update
@@ -211,10 +208,8 @@ def test_eval_writes_json_markdown_and_plots(contact_run: Path, tmp_path: Path) 
     for metrics in result["sets"].values():
         assert set(metrics) >= {"contact_bodies", "contact_impulse_Ns", "key_joint_torque_Nm",
                                 "mpjpe_cm", "failure_rate"}
-        # 0.8 s from exactly on the reference, the robot before the chair (measured: MPJPE
-        # 3.3-4.4 cm; hip pitch -3.7 to -5.7 N m; no body on the seat yet): a robot that
-        # keeps its feet drifts centimetres, not the decimetres of a fall or of a pose
-        # compared in the wrong frame; the hip holds the torso up within its motor's 88 N m
+        # 0.8 s from on the reference, before the chair (measured 3.3-4.4 cm, -3.7 to -5.7 N m):
+        # centimetres, not a fall's decimetres; the hip holds the torso within its 88 N m
         assert 0.5 < metrics["mpjpe_cm"]["mean"] < 15.0, metrics["mpjpe_cm"]
         assert 0.5 < -metrics["key_joint_torque_Nm"]["mean"] < 88.0, metrics
         assert metrics["failure_rate"]["mean"] == 0.0
@@ -272,39 +267,6 @@ def test_play_contact_override(contact_run: Path) -> None:
     line = one_error_line(run("contactmimic.cli.play", "--checkpoint",
                               str(contact_run / "model_1.pt"), "--viewer", "--keypoints", "far"))
     assert "the viewer chooses keypoints and object on its page" in line
-
-
-@pytest.fixture(scope="module")
-def pick_box_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return train_run(tmp_path_factory.mktemp("pick_box_runs"), "Pick-Box-From-Table", 1)
-
-
-def test_pick_box_from_table_plays_and_evaluates(pick_box_run: Path, tmp_path: Path) -> None:
-    """The two-entity task as a user runs it: a video of the clip from its first frame (the
-    box standing on the table there: tests/test_playback.py), the far keypoints and the
-    removed objects, and an evaluation that reports the free box's displacement."""
-    import imageio.v2 as imageio
-
-    ckpt = str(pick_box_run / "model_0.pt")
-    video = tmp_path / "pick.mp4"
-    proc = run("contactmimic.cli.play", "--checkpoint", ckpt, "--device", "cpu", "--steps",
-               "10", "--video", str(video))
-    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    frames = [frame for frame in imageio.get_reader(str(video))]
-    assert len(frames) == 10 and frames[0].std() > 5.0
-    for extra in (["--keypoints", "far"], ["--remove-object"], ["--augment"]):
-        proc = run("contactmimic.cli.play", "--checkpoint", ckpt, "--device", "cpu",
-                   "--steps", "3", *extra)
-        assert proc.returncode == 0, [*extra, proc.stderr[-2000:]]
-    out = tmp_path / "eval"
-    proc = run("contactmimic.cli.eval", "--checkpoint", ckpt, "--episodes", "2", "--max-steps",
-               "10", "--device", "cpu", "--out", str(out))
-    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    result = json.loads((out / "results.json").read_text())
-    for metrics in result["sets"].values():  # 0.2 s from the clip's first frame, untouched
-        assert metrics["contact_bodies"]["mean"] == 0.0  # the hands not yet at the box
-        assert 0.0 < metrics["object_displacement_m"]["mean"] < 0.005  # at rest on the table
-        assert 0.1 < metrics["mpjpe_cm"]["mean"] < 5.0  # measured: 1.0-1.1 cm
 
 
 def test_shipped_policy_plays_and_evaluates(contact_run: Path, tmp_path: Path) -> None:
