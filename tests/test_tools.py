@@ -109,6 +109,27 @@ def test_make_clips_regenerates_a_shipped_clip(
         for key in want.files:
             np.testing.assert_array_equal(got[key], want[key], err_msg=key)
     report = json.loads((out / "report.json").read_text())
-    assert report == json.loads((shipped / "report.json").read_text())
+    want_report = json.loads((shipped / "report.json").read_text())
+    assert _leaves(report).keys() == _leaves(want_report).keys()
+    for key, value in _leaves(want_report).items():  # the same numbers, to float noise
+        got = _leaves(report)[key]
+        if isinstance(value, float):
+            assert got == pytest.approx(value, rel=1e-6, abs=1e-9), key
+        else:
+            assert got == value, key
     assert (out / "README.md").read_text() == (shipped / "README.md").read_text()
     assert run_main(monkeypatch, make_clips, "No-Such-Motion") == 2
+
+
+def _leaves(tree: object, prefix: str = "") -> dict[str, object]:
+    """A JSON tree's leaves by their path (``a/b/0``)."""
+    if isinstance(tree, dict):
+        items = tree.items()
+    elif isinstance(tree, list):
+        items = enumerate(tree)
+    else:
+        return {prefix: tree}
+    out: dict[str, object] = {}
+    for k, v in items:
+        out.update(_leaves(v, f"{prefix}/{k}"))
+    return out

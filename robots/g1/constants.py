@@ -23,7 +23,7 @@ import math
 from pathlib import Path
 from typing import Final
 
-from contactmimic.sim.spec_editor import ENV_CONAFFINITY, ENV_CONTYPE
+from contactmimic.utils.collision_bits import ENV_CONAFFINITY, ENV_CONTYPE
 
 MJCF_PATH: Final[Path] = Path(__file__).resolve().parent / "g1.xml"
 
@@ -191,5 +191,5 @@ COLLISION_GROUP: Final[int] = 3  # geom group of the robot's collision geoms
 VISUAL_GROUP: Final[int] = 1  # geom group of the robot's visual-only geoms
 COLLISION_ROBOT_CONTYPE: Final[int] = 1
 COLLISION_ROBOT_CONAFFINITY: Final[int] = 0
-COLLISION_ENV_CONTYPE: Final[int] = ENV_CONTYPE  # floor, terrain, objects (sim/spec_editor.py)
+COLLISION_ENV_CONTYPE: Final[int] = ENV_CONTYPE  # floor, terrain, objects (utils/collision_bits.py)
 COLLISION_ENV_CONAFFINITY: Final[int] = ENV_CONAFFINITY

@@ -10,11 +10,8 @@ from collections.abc import Callable
 
 import mujoco
 
-ENV_CONTYPE = 1
-ENV_CONAFFINITY = 1
-"""Collision bits of everything that is not the robot (floor, terrain, objects): it
-collides with the robot's geoms (a robot's MJCF gives them contype 1, conaffinity 0, so
-the robot does not collide with itself) and with each other."""
+from contactmimic.utils.collision_bits import ENV_CONAFFINITY as ENV_CONAFFINITY
+from contactmimic.utils.collision_bits import ENV_CONTYPE as ENV_CONTYPE
 
 SpecEditor = Callable[[mujoco.MjSpec], None]
 """A function that adds things (an object, sensors) to the scene spec in place."""
