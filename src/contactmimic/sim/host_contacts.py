@@ -99,16 +99,21 @@ def contact_forces_world(lists: ContactLists, pyramidal: bool) -> np.ndarray:
     return out
 
 
-def write_contacts(sim: Simulator, lists: ContactLists, pyramidal: bool) -> None:
-    """``lists`` into ``sim``'s contact buffer (world-major order), forces included when
-    the simulator computes them; entries past the count are stale, as mujoco-warp's are
-    (forces there are zero)."""
-    total = int(sum(lists.count))
+def check_capacity(sim: Simulator, total: int) -> None:
+    """One error line when ``total`` host contacts do not fit ``sim``'s contact buffer."""
     if total > sim.naconmax:
         raise SimulationBufferOverflowError(
             f"contact buffer overflow: {total} contacts in {sim.num_worlds} worlds but the "
             f"buffer holds {sim.naconmax} ({sim.contacts_per_world} per world); raise "
             "SimCfg.contacts_per_world (cm-train --contacts-per-world N) and rerun")
+
+
+def write_contacts(sim: Simulator, lists: ContactLists, pyramidal: bool) -> None:
+    """``lists`` into ``sim``'s contact buffer (world-major order), forces included when
+    the simulator computes them; entries past the count are stale, as mujoco-warp's are
+    (forces there are zero)."""
+    total = int(sum(lists.count))
+    check_capacity(sim, total)
     sim.nacon[0] = total
     forces = sim.contact_force_w if sim.has_contact_forces else None
     if forces is not None:

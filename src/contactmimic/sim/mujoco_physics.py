@@ -42,8 +42,7 @@ import numpy as np
 import torch
 import warp as wp
 
-from contactmimic.errors import SimulationBufferOverflowError
-from contactmimic.sim.host_contacts import ContactLists, write_contacts
+from contactmimic.sim.host_contacts import ContactLists, check_capacity, write_contacts
 
 if TYPE_CHECKING:
     from contactmimic.sim.simulator import Simulator
@@ -236,11 +235,7 @@ class MujocoPhysics:
                 dist.append(c.dist.copy())
                 frame.append(c.frame.copy())
         total = sum(len(g) for g in geom)
-        if total > sim.naconmax:
-            raise SimulationBufferOverflowError(
-                f"contact buffer overflow: {total} contacts but the buffer holds "
-                f"{sim.naconmax}; raise SimCfg.contacts_per_world (cm-train "
-                "--contacts-per-world N) and rerun")
+        check_capacity(sim, total)
         sim.nacon[0] = total
         if total:
             sim.contact_geom[:total] = torch.from_numpy(np.concatenate(geom).astype(np.int32))
