@@ -13,7 +13,9 @@ from rsl_rl.runners import OnPolicyRunner
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.registry import get_task, list_tasks
 
-ALL_TASKS = [t.name for t in list_tasks() if not t.options]  # Contact-Clip: test_contact_clip
+CLIP_OPTIONS = {"clip", "clips"}
+ALL_TASKS = [t.name for t in list_tasks() if not CLIP_OPTIONS & set(t.options)]
+"""The tasks that build without a clip option (Contact-Clip: tests/test_contact_clip.py)."""
 TASKS = [t for t in ALL_TASKS if not t.endswith("-Onboard") or t == "Sit-And-Squat-Onboard"]
 """The tasks trained here: the onboard variants differ from their motion's task by the actor's
 terms only, the same for every motion, so one of them trains (tests/test_onboard.py)."""
@@ -23,9 +25,12 @@ def test_forty_four_contact_tasks_are_registered() -> None:
     contact = [t for t in ALL_TASKS if t not in ("Track-Stand-Squat", "Chair-Motions")]
     assert len(contact) == 44  # the paper's ten motions and Pick-Box-From-Table, 4 ids each
     assert "Chair-Motions" in ALL_TASKS  # one multi-motion task over three of them
-    assert {t.name for t in list_tasks() if t.options} == {
+    assert {t.name for t in list_tasks() if CLIP_OPTIONS & set(t.options)} == {
         "Contact-Clip", "Contact-Clip-Keypoint-Only", "Contact-Clip-No-Aug",
         "Contact-Clip-Onboard", "Contact-Multi"}
+    # --mode: every contact motion task with the contact rewards (not the keypoint-only one)
+    assert {t for t in contact if "mode" in get_task(t).options} == {
+        t for t in contact if not t.endswith("-Keypoint-Only")}
     for suffix in ("-Keypoint-Only", "-No-Aug", "-Onboard"):
         assert sum(t.endswith(suffix) for t in contact) == 11
 

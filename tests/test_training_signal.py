@@ -9,6 +9,7 @@ import pytest
 import torch
 
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
+from contactmimic.errors import ContactMimicError
 from contactmimic.mdp import contact_math
 from contactmimic.registry import get_task
 from contactmimic.tasks.contact.mdp import contact_terms
@@ -142,3 +143,14 @@ def test_the_reset_draw_follows_its_probabilities(sit_env: ManagerBasedRLEnv) ->
     assert abs(removed / moving - 0.3) < 0.034
     assert abs(flip / kept - 0.2) < 0.036
     env.reset()
+
+
+def test_mode_option_sets_the_label_match_mode() -> None:
+    """``cm-train --mode`` on a motion task replaces the motion's mode (paper Table 7) in its
+    reward; left out, the motion's own."""
+    spec = get_task("Sit-And-Squat")
+    assert spec.env_cfg().rewards["contact_label_match"].params["mode"] == "balanced"
+    cfg = spec.env_cfg(mode="tp_fp")
+    assert cfg.rewards["contact_label_match"].params["mode"] == "tp_fp"
+    with pytest.raises(ContactMimicError, match="takes no --mode"):
+        get_task("Sit-And-Squat-Keypoint-Only").check_options({"mode": "tp_fp"})

@@ -6,6 +6,7 @@ argument errors answer before torch, warp and MuJoCo are imported."""
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -74,11 +75,14 @@ def registered_motions() -> tuple[MotionSettings, ...]:
     return tuple(MOTIONS[name] for name in sorted(MOTIONS))
 
 
-def contact_env_cfg(m: MotionSettings, variant: Variant = "full") -> EnvCfg:
-    """``config/g1/env_cfg.make_contact_env_cfg``, imported when a task is built."""
+def contact_env_cfg(m: MotionSettings, variant: Variant = "full",
+                    mode: Literal["balanced", "tp_fp"] | None = None) -> EnvCfg:
+    """``config/g1/env_cfg.make_contact_env_cfg``, imported when a task is built; ``mode``
+    (``cm-train --mode``) replaces the motion's label-matching mode (paper Table 7)."""
     from contactmimic.tasks.contact.config.g1.env_cfg import make_contact_env_cfg
 
-    return make_contact_env_cfg(m, variant)
+    return make_contact_env_cfg(m if mode is None else dataclasses.replace(m, mode=mode),
+                                variant)
 
 
 def register_contact_motion(m: MotionSettings) -> None:
@@ -96,6 +100,7 @@ def register_contact_motion(m: MotionSettings) -> None:
                     RunnerCfg, experiment_name=(m.name + suffix).lower().replace("-", "_")),
                 description=f"{m.name}: {what}",
                 info={"key_joint": m.key_joint, "motion": m.name, "variant": variant},
+                options=() if variant == "keypoint_only" else ("mode",),
                 key_joint=clip_key_joint,
             )
         )

@@ -21,7 +21,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--target", default=None, metavar="BODY:PART,...",
                    help="Contact-Clip tasks: target contact pairs (default: the clip's)")
     p.add_argument("--mode", default=None, choices=("balanced", "tp_fp"),
-                   help="Contact-Clip tasks: contact label reward mode (default: the clip's)")
+                   help="contact tasks: the label-matching reward mode (default: the motion's, or "
+                   "the clip's for Contact-Clip)")
     p.add_argument("--clips", nargs="+", default=None, metavar="CLIP.npz",
                    help="Contact-Multi: the labelled clips trained in one policy")
     p.add_argument("--mix-contact-groups", nargs="+", default=None, metavar="A:B",

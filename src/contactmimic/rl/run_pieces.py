@@ -60,7 +60,8 @@ def start_piece(record: dict[str, Any], resumed: dict[str, Any] | None, run_dir:
         "card": record.get("card"), "device": record.get("device"),
         "num_envs": record.get("num_envs"), "physics": record.get("physics"),
         "world_size": world_size, "commit": commit, "commit_from": source,
-        "source_digest": source_digest()}
+        "source_digest": source_digest(),
+        **({"task_options": record["task_options"]} if record.get("task_options") else {})}
     record["commit"] = commit
     return [*earlier, piece]
 
