@@ -36,6 +36,7 @@ from contactmimic.tasks.contact.mdp.multi_motion_cfg import MultiMotionSettings,
 from contactmimic.tasks.contact.mdp.multi_motion_pack import PackedMotions, pack_motions
 from contactmimic.tasks.contact.mdp.start_clearance import start_clearance_of
 from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand
+from contactmimic.tasks.tracking.mdp.motion_reference import load_motion_clip
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
@@ -52,7 +53,7 @@ class MultiMotionCommand(ContactMotionCommand):
         if env.scene.contacts is None:
             raise ContactMimicError("a motion set needs a scene with its objects")
         dev, n = self.device, self.num_envs
-        packed = pack_motions(cfg.motions, self._load, env, list(cfg.body_names),
+        packed = pack_motions(cfg.motions, load_motion_clip, env, list(cfg.body_names),
                               cfg.anchor_body, cfg.bin_duration_s)
         self.packed: PackedMotions = packed
         self.max_bins = packed.max_bins

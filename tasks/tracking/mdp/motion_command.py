@@ -6,15 +6,20 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
-import numpy as np
 import torch
 
-from contactmimic.errors import ClipFormatError, ContactMimicError
+from contactmimic.errors import ContactMimicError
 from contactmimic.managers.command_manager import CommandTerm
 from contactmimic.managers.term_cfg import CommandTermCfg
-from contactmimic.motion.clip import load_clip, resolve_clip_path
+from contactmimic.tasks.tracking.mdp.motion_reference import (
+    MotionReference,
+    check_variants,
+    load_motion_clip,
+    stack_clips,
+)
+from contactmimic.tasks.tracking.mdp.reset_noise import check_ranges, range_tensors
 from contactmimic.utils.math import (
     quat_apply,
     quat_conj,
@@ -28,59 +33,26 @@ if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 
-_AXES = ("x", "y", "z", "roll", "pitch", "yaw")
-
-
-def _range_tensors(
-    ranges: dict[str, tuple[float, float]], dev: Any
-) -> tuple[torch.Tensor, torch.Tensor]:
-    lo = torch.tensor([ranges.get(k, (0.0, 0.0))[0] for k in _AXES], device=dev)
-    hi = torch.tensor([ranges.get(k, (0.0, 0.0))[1] for k in _AXES], device=dev)
-    return lo, hi
-
-
 class MotionCommand(CommandTerm):
     """Tracks a clip: ``command`` is the reference joint position and velocity (58)."""
 
     def __init__(self, cfg: MotionCommandCfg, env: ManagerBasedRLEnv) -> None:
         super().__init__(cfg, env)
-        clip_path, anchor_body, body_names = cfg.clip_path, cfg.anchor_body, cfg.body_names
-        extra_clip_paths = cfg.extra_clip_paths
-        bin_duration_s, adaptive_lambda = cfg.bin_duration_s, cfg.adaptive_lambda
-        adaptive_kernel_size = cfg.adaptive_kernel_size
-        clip = self._load(clip_path, env)
-        extra = [self._load(p, env) for p in extra_clip_paths]
-        for other, path in zip(extra, extra_clip_paths, strict=True):
-            if other.num_frames != clip.num_frames or other.body_names != clip.body_names:
-                raise ClipFormatError(
-                    f"clip {path}: {other.num_frames} frames / {len(other.body_names)} bodies "
-                    f"but {clip_path} has {clip.num_frames} / {len(clip.body_names)}; variants "
-                    "of one motion must come from the same keypoint track (tools/make_clips.py)")
-        self.clip = clip
-        self.clips = [clip, *extra]
-        dev = self.device
-
-        def t(get: Any) -> torch.Tensor:
-            """One field of every clip, stacked along time: (C * T, ...)."""
-            return torch.as_tensor(np.concatenate([get(c) for c in self.clips]),
-                                   dtype=torch.float32, device=dev)
-
+        anchor_body, body_names = cfg.anchor_body, cfg.body_names
+        reference = self._reference(cfg, env)
+        self.clips = reference.clips
+        self.clip = clip = reference.clips[0]
         self.num_frames = clip.num_frames
-        self.ref_joint_pos = t(lambda c: c.joint_pos)
-        self.ref_joint_vel = t(lambda c: c.joint_vel)
-        idx = clip.body_indices(list(body_names))
-        anchor_idx = clip.body_indices([anchor_body])[0]
-        root_idx = clip.body_indices([env.cfg.robot.root_body])[0]
-        self.ref_body_pos = t(lambda c: c.body_pos_w[:, idx])
-        self.ref_body_quat = t(lambda c: c.body_quat_w[:, idx])
-        self.ref_body_lin_vel = t(lambda c: c.body_lin_vel_w[:, idx])
-        self.ref_body_ang_vel = t(lambda c: c.body_ang_vel_w[:, idx])
-        self.ref_anchor_pos_all = t(lambda c: c.body_pos_w[:, anchor_idx])
-        self.ref_anchor_quat_all = t(lambda c: c.body_quat_w[:, anchor_idx])
-        self.ref_root_pos = t(lambda c: c.body_pos_w[:, root_idx])
-        self.ref_root_quat = t(lambda c: c.body_quat_w[:, root_idx])
-        self.ref_root_lin_vel = t(lambda c: c.body_lin_vel_w[:, root_idx])
-        self.ref_root_ang_vel = t(lambda c: c.body_ang_vel_w[:, root_idx])
+        self.ref_joint_pos, self.ref_joint_vel = reference.joint_pos, reference.joint_vel
+        self.ref_body_pos, self.ref_body_quat = reference.body_pos, reference.body_quat
+        self.ref_body_lin_vel = reference.body_lin_vel
+        self.ref_body_ang_vel = reference.body_ang_vel
+        self.ref_anchor_pos_all = reference.anchor_pos
+        self.ref_anchor_quat_all = reference.anchor_quat
+        self.ref_root_pos, self.ref_root_quat = reference.root_pos, reference.root_quat
+        self.ref_root_lin_vel = reference.root_lin_vel
+        self.ref_root_ang_vel = reference.root_ang_vel
+        dev = self.device
         self.clip_index = torch.zeros(self.num_envs, dtype=torch.long, device=dev)
         """Per world: which of ``clips`` (0 = the main clip) the reference comes from."""
 
@@ -100,12 +72,13 @@ class MotionCommand(CommandTerm):
         """Per world: the reference time step. Written only by the command's own methods;
         code that writes it (or ``clip_index``) directly calls ``refresh_frame()`` after."""
         self._frame = torch.zeros(n, dtype=torch.long, device=dev)
-        frames_per_bin = max(1, round(bin_duration_s * clip.fps))
+        frames_per_bin = max(1, round(cfg.bin_duration_s * clip.fps))
         self.num_bins = max(1, -(-(self.num_frames - 1) // frames_per_bin))
         self.bin_failed_count = torch.zeros(self.num_bins, device=dev)
         self.adaptive_alpha = cfg.adaptive_alpha
         self.adaptive_uniform_ratio = cfg.adaptive_uniform_ratio
-        k = torch.tensor([adaptive_lambda**i for i in range(adaptive_kernel_size)], device=dev)
+        k = torch.tensor([cfg.adaptive_lambda**i for i in range(cfg.adaptive_kernel_size)],
+                         device=dev)
         self.kernel = k / k.sum()
 
         self.body_pos_relative_w = torch.zeros(n, len(body_names), 3, device=dev)
@@ -122,14 +95,13 @@ class MotionCommand(CommandTerm):
         ):
             self.metrics[key] = torch.zeros(n, device=dev)
 
-    @staticmethod
-    def _load(path: str, env: ManagerBasedRLEnv) -> Any:
-        clip = load_clip(resolve_clip_path(path), expected_joint_names=env.robot.joint_names)
-        if abs(clip.fps * env.step_dt - 1.0) > 1e-6:
-            raise ClipFormatError(
-                f"clip {path}: {clip.fps:g} fps but the policy runs at "
-                f"{1.0 / env.step_dt:g} Hz; resample the clip to {1.0 / env.step_dt:g} fps")
-        return clip
+    def _reference(self, cfg: MotionCommandCfg, env: ManagerBasedRLEnv) -> MotionReference:
+        """The clip and its variants (``extra_clip_paths``) stacked along time."""
+        clip = load_motion_clip(cfg.clip_path, env)
+        extra = [load_motion_clip(p, env) for p in cfg.extra_clip_paths]
+        check_variants(clip, cfg.clip_path, extra, cfg.extra_clip_paths)
+        return stack_clips([clip, *extra], cfg.body_names, cfg.anchor_body,
+                           env.cfg.robot.root_body, self.device)
 
     # ---------------------------------------------------------------- reset noise
     @property
@@ -140,7 +112,7 @@ class MotionCommand(CommandTerm):
     @pose_range.setter
     def pose_range(self, ranges: dict[str, tuple[float, float]]) -> None:
         self._pose_range = dict(ranges)
-        self._pose_lo, self._pose_hi = _range_tensors(self._pose_range, self.device)
+        self._pose_lo, self._pose_hi = range_tensors(self._pose_range, self.device)
 
     @property
     def velocity_range(self) -> dict[str, tuple[float, float]]:
@@ -150,7 +122,7 @@ class MotionCommand(CommandTerm):
     @velocity_range.setter
     def velocity_range(self, ranges: dict[str, tuple[float, float]]) -> None:
         self._velocity_range = dict(ranges)
-        self._vel_lo, self._vel_hi = _range_tensors(self._velocity_range, self.device)
+        self._vel_lo, self._vel_hi = range_tensors(self._velocity_range, self.device)
 
     # ---------------------------------------------------------------- reference
     @property
@@ -374,17 +346,6 @@ class MotionCommand(CommandTerm):
         return {"bin_failed_count": self.bin_failed_count}
 
 
-def _check_ranges(name: str, ranges: dict[str, tuple[float, float]]) -> None:
-    unknown = [k for k in ranges if k not in _AXES]
-    if unknown:
-        raise ContactMimicError(
-            f"MotionCommandCfg.{name} has axis {unknown[0]!r}; use {', '.join(_AXES)}")
-    for axis, (lo, hi) in ranges.items():
-        if lo > hi:
-            raise ContactMimicError(
-                f"MotionCommandCfg.{name}[{axis!r}] is ({lo}, {hi}); give (low, high)")
-
-
 @dataclass(kw_only=True)
 class MotionCommandCfg(CommandTermCfg):
     """``MotionCommand``: the clip, the tracked bodies, reset noise and adaptive sampling
@@ -414,8 +375,8 @@ class MotionCommandCfg(CommandTermCfg):
     """Variants of the same keypoint track stacked after the clip (the far clips)."""
 
     def validate(self) -> None:
-        _check_ranges("pose_range", self.pose_range)
-        _check_ranges("velocity_range", self.velocity_range)
+        check_ranges("pose_range", self.pose_range)
+        check_ranges("velocity_range", self.velocity_range)
         lo, hi = self.joint_position_range
         if lo > hi:
             raise ContactMimicError(
