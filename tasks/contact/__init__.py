@@ -1,7 +1,7 @@
 """The contact-conditioned family (the ContactMimic recipe per robot, ``config/<robot>/``):
 one module per motion registering its three ids, and Contact-Clip (any labelled clip, its
-command in ``clip_command.py``)."""
+command in ``mdp/clip_command.py``)."""
 
-HELPERS = ("config", "clip_command", "settings")
+HELPERS = ("config", "settings")
 """Modules and packages that build env configs and register no task: the registry leaves
 them to be imported when a task is built (listing the tasks needs no simulator)."""

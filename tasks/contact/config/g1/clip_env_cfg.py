@@ -1,6 +1,6 @@
 """The env config of Contact-Clip for the G1: the ContactMimic recipe on any labelled clip
 with its object, the settings read from the clip's metadata and the command line
-(``clip_command.py`` checks the clip and holds the command)."""
+(``mdp/clip_command.py`` checks the clip and holds the command)."""
 
 from __future__ import annotations
 
@@ -12,15 +12,15 @@ from contactmimic.errors import ContactMimicError
 from contactmimic.motion.clip import resolve_clip_path
 from contactmimic.motion.targets import parse_target_pairs
 from contactmimic.robots.g1 import robot_cfg
-from contactmimic.tasks.contact.clip_command import (
+from contactmimic.tasks.contact.config.g1.env_cfg import make_contact_env_cfg
+from contactmimic.tasks.contact.config.g1.key_joints import key_joint_for
+from contactmimic.tasks.contact.mdp.clip_command import (
     MAKE_CLIP,
     MODES,
     ClipContactCommandCfg,
     check_contact_clip,
     far_clip_for,
 )
-from contactmimic.tasks.contact.config.g1.env_cfg import make_contact_env_cfg
-from contactmimic.tasks.contact.config.g1.key_joints import key_joint_for
 from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommandCfg
 from contactmimic.tasks.contact.settings import MotionSettings, Variant
 

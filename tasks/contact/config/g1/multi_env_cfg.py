@@ -90,8 +90,8 @@ def make_multi_contact_env_cfg(
 def clip_motions(clips: Sequence[str]) -> list[MotionSettings]:
     """The motions of ``--clips``: each labelled clip with its object and far variants
     (``clip_command.check_contact_clip``), named by its metadata (or file stem)."""
-    from contactmimic.tasks.contact.clip_command import check_contact_clip, far_clip_for
     from contactmimic.tasks.contact.config.g1.key_joints import key_joint_for
+    from contactmimic.tasks.contact.mdp.clip_command import check_contact_clip, far_clip_for
     from contactmimic.tasks.contact.settings import motion_name
 
     joint_names = robot_cfg().joint_names

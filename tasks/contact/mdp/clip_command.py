@@ -1,7 +1,8 @@
 """The generic contact task's clip and command: ContactMimic on any labelled clip with its
 object (e.g. one made by ``tools/import_humoto.py``), with the settings read from the clip's
 metadata and the command line (``cm-train --task Contact-Clip --clip my.npz [--target ...]
-[--mode ...]``; the env recipe per robot is ``config/<robot>/clip_env_cfg.py``).
+[--mode ...]``; the task is ``tasks/contact/contact_clip.py``, its env recipe per robot
+``config/<robot>/clip_env_cfg.py``).
 
 A clip is checked before anything is built: every missing piece is one error line naming it
 and the command that makes a complete clip."""
