@@ -195,8 +195,8 @@ def test_each_far_episode_draws_one_variant_and_sees_its_keypoints(box_env) -> N
     cmd = env.command_manager.get_term("motion")
     assert cmd.far_inflations_m == pytest.approx((0.05, 0.075, 0.10))
     assert cmd.far_inflations_m[cmd.eval_far_index - 1] == pytest.approx(0.075)
-    p_remove, p_far, stand_ratio = cmd.p_remove, cmd.p_far, cmd.stand_ratio
-    cmd.p_remove, cmd.p_far, cmd.stand_ratio = 0.0, 1.0, 0.0
+    p_remove, p_far, stand_ratio = cmd.draw.p_remove, cmd.draw.p_far, cmd.draw.stand_ratio
+    cmd.draw.p_remove, cmd.draw.p_far, cmd.draw.stand_ratio = 0.0, 1.0, 0.0
     try:
         torch.manual_seed(0)
         drawn = []
@@ -222,7 +222,7 @@ def test_each_far_episode_draws_one_variant_and_sees_its_keypoints(box_env) -> N
                for c in clips[1:]]
         assert min(gap) > 0.01, gap
     finally:
-        cmd.p_remove, cmd.p_far, cmd.stand_ratio = p_remove, p_far, stand_ratio
+        cmd.draw.p_remove, cmd.draw.p_far, cmd.draw.stand_ratio = p_remove, p_far, stand_ratio
         env.reset()
 
 

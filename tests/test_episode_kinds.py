@@ -105,8 +105,8 @@ def test_stand_episodes_hold_frame_zero_with_the_object(sit_env) -> None:
     evaluation's start clears the stand flag."""
     env = sit_env
     cmd = env.command_manager.get_term("motion")
-    saved = cmd.stand_ratio
-    cmd.stand_ratio = 1.0
+    saved = cmd.draw.stand_ratio
+    cmd.draw.stand_ratio = 1.0
     try:
         everyone = torch.ones(2, dtype=torch.bool)
         env.reset_worlds(everyone)
@@ -124,4 +124,4 @@ def test_stand_episodes_hold_frame_zero_with_the_object(sit_env) -> None:
         env.command_manager.compute(env.step_dt)
         assert cmd.time_steps.tolist() == [6, 6]
     finally:
-        cmd.stand_ratio = saved
+        cmd.draw.stand_ratio = saved

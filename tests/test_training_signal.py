@@ -122,7 +122,7 @@ def test_the_reset_draw_follows_its_probabilities(sit_env: ManagerBasedRLEnv) ->
     (stand 0.133 / 0.267, removed 0.2 / 0.4, flip 0.133 / 0.267) falls outside."""
     env = sit_env
     cmd = env.command_manager.get_term("motion")
-    assert (cmd.stand_ratio, cmd.p_remove, cmd.p_flip) == (0.2, 0.3, 0.2)
+    assert (cmd.draw.stand_ratio, cmd.draw.p_remove, cmd.draw.p_flip) == (0.2, 0.3, 0.2)
     every = torch.ones(env.num_envs, dtype=torch.bool)
     stand = removed = flip = moving = kept = 0.0
     draws = 60

@@ -1,5 +1,7 @@
 """The contact family's commands and terms: the contact command (``contact_command.py``),
-the command over a set of motions (``multi_motion_*.py``) and the contact-aware terms."""
+the command over a set of motions (``multi_motion_*.py``), what the two share
+(``contact_command_base.py`` and the parts it names), Contact-Clip's command
+(``clip_command.py``) and the contact-aware terms."""
 
 from typing import TYPE_CHECKING
 

@@ -14,8 +14,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import torch
-
 from contactmimic.errors import ClipFormatError, ContactMimicError
 from contactmimic.managers.command_manager import CommandTerm
 from contactmimic.motion.clip import MotionClip, load_clip, resolve_clip_path
@@ -26,6 +24,7 @@ from contactmimic.tasks.contact.mdp.contact_command import (
     ContactMotionCommand,
     ContactMotionCommandCfg,
 )
+from contactmimic.tasks.contact.mdp.contact_labels import task_mask_of
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
@@ -105,11 +104,8 @@ class ClipContactCommand(ContactMotionCommand):
             return
         self.clip.metadata["target_bodies"] = list(target_bodies)
         self.clip.metadata["target_parts"] = list(target_parts)
-        mask = torch.zeros_like(self.task_mask)
-        for b in target_bodies:
-            for p in target_parts:
-                mask[self.body_names.index(b), self.part_names.index(p)] = 1.0
-        self.task_mask = mask
+        self.task_mask = task_mask_of(self.body_names, self.part_names, target_bodies,
+                                      target_parts, self.device)
 
 
 @dataclass(kw_only=True)

@@ -4,7 +4,8 @@ The clips of all motions (each motion's near clip, then its far variants) are pa
 time, without padding: clip c occupies rows ``clip_offset[c]`` to ``clip_offset[c] +
 clip_length[c] - 1`` of every reference array, and a world's ``frame`` is its clip's offset
 plus its time step. At reset each world draws its motion (uniform or failure-weighted),
-then the episode kind exactly as ``ContactMotionCommand`` does (stand, removed, far, flip),
+then the episode kind as ``ContactMotionCommand`` does (``episode_draw.py``: stand, removed,
+far, flip),
 and its start frame from its motion's adaptive bins. With ``mix_contact_groups`` an
 episode of a grouped motion may follow its own keypoints with its partner's labels
 (``mixed``, probability ``mix_contact_prob``; no other augmentation).
@@ -21,7 +22,6 @@ makes every world draw that motion and points the single-motion attributes (``cl
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -29,49 +29,60 @@ import torch
 
 from contactmimic.errors import ContactMimicError
 from contactmimic.managers.command_manager import CommandTerm
-from contactmimic.tasks.contact.mdp.contact_command import VARIANTS, ContactMotionCommand
+from contactmimic.tasks.contact.mdp.contact_command_base import ContactCommandBase
+from contactmimic.tasks.contact.mdp.contact_labels import commanded_labels
+from contactmimic.tasks.contact.mdp.episode_draw import EpisodeDraw
 from contactmimic.tasks.contact.mdp.motion_contacts import MotionContacts
 from contactmimic.tasks.contact.mdp.motion_stats import MotionStats
 from contactmimic.tasks.contact.mdp.multi_motion_cfg import MultiMotionSettings, parse_mix_groups
 from contactmimic.tasks.contact.mdp.multi_motion_pack import PackedMotions, pack_motions
-from contactmimic.tasks.contact.mdp.start_clearance import start_clearance_of
-from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand
-from contactmimic.tasks.tracking.mdp.motion_reference import load_motion_clip
+from contactmimic.tasks.contact.mdp.object_placement import ObjectPlacement
+from contactmimic.tasks.tracking.mdp.motion_reference import MotionReference, load_motion_clip
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
+    from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommandCfg
+    from contactmimic.tasks.tracking.mdp.motion_command import MotionCommandCfg
 
-MULTI_VARIANTS = (*VARIANTS, "mixed")
-"""The kinds of episode of a motion set: those of one motion, and swapped labels."""
 
+class MultiMotionCommand(ContactCommandBase):
+    """The contact command over a set of motions, each world following one."""
 
-class MultiMotionCommand(ContactMotionCommand):
     def __init__(self, cfg: MultiMotionCommandCfg, env: ManagerBasedRLEnv) -> None:
-        first = cfg.motions[0]
-        MotionCommand.__init__(
-            self, dataclasses.replace(cfg, clip_path=first.clip_path, extra_clip_paths=()), env)
+        super().__init__(cfg, env)
+        m, dev = len(self.motion_names), self.device
+        self.bin_failed_count = torch.zeros(m, self.max_bins, device=dev)
+        self.motion_sampling = cfg.motion_sampling
+        self.motion_alpha, self.motion_uniform = cfg.motion_adaptive_alpha, cfg.motion_uniform_ratio
+        self.motion_failure = torch.zeros(m, device=dev)
+        """Per motion: the failure rate of its ended episodes (moving average)."""
+        self.motion_allowed = torch.ones(m, device=dev)
+        self.motion_stats = MotionStats(self.motion_names, self.num_envs, env.step_dt, dev)
+        self.focus: int | None = None
+        self.focus_motion(None)
+
+    def _reference(self, cfg: MotionCommandCfg, env: ManagerBasedRLEnv) -> MotionReference:
+        """Every motion's clips packed along time (``multi_motion_pack.py``)."""
+        assert isinstance(cfg, MultiMotionSettings)
         if env.scene.contacts is None:
             raise ContactMimicError("a motion set needs a scene with its objects")
-        dev, n = self.device, self.num_envs
-        packed = pack_motions(cfg.motions, load_motion_clip, env, list(cfg.body_names),
-                              cfg.anchor_body, cfg.bin_duration_s)
-        self.packed: PackedMotions = packed
-        self.max_bins = packed.max_bins
-        self.motion_names = packed.names
-        self.clips = packed.clips
-        t = packed.tensors(dev)
-        self.ref_joint_pos = t["ref_joint_pos"]
-        self.ref_joint_vel = t["ref_joint_vel"]
-        self.ref_body_pos = t["ref_body_pos"]
-        self.ref_body_quat = t["ref_body_quat"]
-        self.ref_body_lin_vel = t["ref_body_lin_vel"]
-        self.ref_body_ang_vel = t["ref_body_ang_vel"]
-        self.ref_anchor_pos_all = t["ref_anchor_pos_all"]
-        self.ref_anchor_quat_all = t["ref_anchor_quat_all"]
-        self.ref_root_pos = t["ref_root_pos"]
-        self.ref_root_quat = t["ref_root_quat"]
-        self.ref_root_lin_vel = t["ref_root_lin_vel"]
-        self.ref_root_ang_vel = t["ref_root_ang_vel"]
+        self.packed: PackedMotions = pack_motions(
+            cfg.motions, load_motion_clip, env, list(cfg.body_names), cfg.anchor_body,
+            cfg.bin_duration_s)
+        self.motion_names = self.packed.names
+        self.max_bins = self.packed.max_bins
+        t = self._packed = self.packed.tensors(self.device)
+        return MotionReference(
+            clips=self.packed.clips, joint_pos=t["ref_joint_pos"], joint_vel=t["ref_joint_vel"],
+            body_pos=t["ref_body_pos"], body_quat=t["ref_body_quat"],
+            body_lin_vel=t["ref_body_lin_vel"], body_ang_vel=t["ref_body_ang_vel"],
+            anchor_pos=t["ref_anchor_pos_all"], anchor_quat=t["ref_anchor_quat_all"],
+            root_pos=t["ref_root_pos"], root_quat=t["ref_root_quat"],
+            root_lin_vel=t["ref_root_lin_vel"], root_ang_vel=t["ref_root_ang_vel"])
+
+    def _init_contact_clips(self, cfg: ContactMotionCommandCfg, env: ManagerBasedRLEnv) -> None:
+        assert isinstance(cfg, MultiMotionSettings) and env.scene.contacts is not None
+        dev, n, packed, t = self.device, self.num_envs, self.packed, self._packed
         self.ref_labels = t["ref_labels"]
         self.ref_object_pose = t["ref_object_pose"]
         self.clip_offset = t["clip_offset"]
@@ -89,17 +100,14 @@ class MultiMotionCommand(ContactMotionCommand):
         self.num_bins_of = t["num_bins_of"]
         self.frames_per_bin = t["frames_per_bin"]
         self.bin_valid = t["bin_valid"]
-        m = len(self.motion_names)
         self.entities = tuple(env.scene.objects.values())
-        for e, view in enumerate(self.entities):  # parked free objects apart from each other
-            if not view.fixed:
-                view.park_pose = view.park_pose + torch.tensor(
-                    [0.0, 5.0 * e, 0.0, 0.0, 0.0, 0.0, 0.0], device=dev)
+        self.placement = ObjectPlacement(
+            self.entities, self.ref_object_pose, self.moving_entities, self.static_poses,
+            self.entity_active, torch.ones(len(self.entities), dtype=torch.bool, device=dev))
+        self.placement.park_apart()
         self.motion = torch.zeros(n, dtype=torch.long, device=dev)
-        """Per world: the motion it follows."""
         self.label_motion = torch.zeros(n, dtype=torch.long, device=dev)
         """Per world: the motion whose labels it is given (its own unless ``mixed``)."""
-        self.mixed = torch.zeros(n, dtype=torch.bool, device=dev)
         self.columns = torch.zeros(n, packed.num_slots, dtype=torch.long, device=dev)
         self.contacts = MotionContacts(env.scene.contacts, self.columns, packed.part_names[0])
         env.scene.contacts = self.contacts
@@ -107,27 +115,24 @@ class MultiMotionCommand(ContactMotionCommand):
         for clip, path in zip(self.clips, packed.paths, strict=True):
             self.contacts.check_label_axes(clip.contact_body_names, (), f"clip {path}")
         self.body_names = tuple(self.clip.contact_body_names)
+        m = len(self.motion_names)
         partner = list(range(m))
         for a, b in parse_mix_groups(cfg.mix_contact_groups, self.motion_names):
             partner[a], partner[b] = b, a
         self.partner = torch.tensor(partner, device=dev)
         self.has_partner = self.partner != torch.arange(m, device=dev)
-        self.mix_prob = cfg.mix_contact_prob
-        self._init_episode_state(cfg)
-        self.p_far = cfg.p_far
-        self.motion_sampling = cfg.motion_sampling
-        self.motion_alpha, self.motion_uniform = cfg.motion_adaptive_alpha, cfg.motion_uniform_ratio
-        self.motion_failure = torch.zeros(m, device=dev)
-        """Per motion: the failure rate of its ended episodes (moving average)."""
-        self.motion_allowed = torch.ones(m, device=dev)
-        self.bin_failed_count = torch.zeros(m, self.max_bins, device=dev)
-        self.episode_kind_names = MULTI_VARIANTS
-        """The kinds of episode, in ``episodes_started`` order."""
-        self._init_episode_kinds(env)
-        self.motion_stats = MotionStats(self.motion_names, n, env.step_dt, dev)
-        self.start_clearance = start_clearance_of(cfg.start_clearance, env, self.metrics)
-        self.focus: int | None = None
-        self.focus_motion(None)
+
+    def _episode_draw(self, cfg: ContactMotionCommandCfg) -> EpisodeDraw:
+        """The contact command's draw, with the label mixing of the grouped motions."""
+        assert isinstance(cfg, MultiMotionSettings)
+        return EpisodeDraw(self.num_envs, self.device, cfg.stand_ratio, cfg.p_remove, cfg.p_far,
+                           cfg.p_flip, mix_prob=cfg.mix_contact_prob,
+                           grouped_share=float(self.has_partner.float().mean()))
+
+    @property
+    def mixed(self) -> torch.Tensor:
+        """(N,) bool: the world is given its motion's partner's labels."""
+        return self.draw.mixed
 
     # ------------------------------------------------------------------ one motion
     def motion_index(self, name: str) -> int:
@@ -153,8 +158,6 @@ class MultiMotionCommand(ContactMotionCommand):
         self.eval_far_index = p.eval_far_clip[k]
         self.far_inflations_m = p.far_inflations_m[k]
         self.object = self.entities[p.moving_entity[k]]
-        self.others = tuple(e for e in self.entities if e is not self.object)
-        self.removable = tuple(e.name for e in self.entities)
 
     @property
     def num_clips(self) -> int:
@@ -162,23 +165,15 @@ class MultiMotionCommand(ContactMotionCommand):
         k = self.focus or 0
         return 1 + len(self.packed.far_inflations_m[k])
 
+    def _followed_name(self) -> str:
+        return f"motion {self.motion_names[self.focus or 0]}"
+
     # ------------------------------------------------------------------ reference
     def refresh_frame(self) -> None:
         torch.add(self.time_steps, self.clip_offset[self.clip_index], out=self._frame)
 
-    @property
-    def at_end(self) -> torch.Tensor:
-        return (self.time_steps >= self.clip_length[self.clip_index] - 1) | self.stand_over
-
     def _last_frames(self) -> torch.Tensor | int:
         return self.clip_length[self.clip_index] - 1
-
-    def _update(self) -> None:
-        last = self.clip_length[self.clip_index] - 1
-        advanced = torch.minimum(self.time_steps + 1, last)
-        self.time_steps.copy_(torch.where(self.stand, 0, advanced))
-        self._count_stand_step()
-        self.refresh_frame()
 
     @property
     def far(self) -> torch.Tensor:
@@ -191,61 +186,20 @@ class MultiMotionCommand(ContactMotionCommand):
         src = self.label_motion
         near = self.clip_offset[self.near_clips[src]] + torch.minimum(
             self.time_steps, self.motion_length[src] - 1)
-        labels = torch.where(self.mixed[:, None, None], self.ref_labels[near],
-                             self.ref_labels[self.frame])
-        mask = self.task_masks[src]
-        on = ~self.far ^ self.flip
-        out = labels * (1.0 - mask) + self.ref_labels[near] * mask * on[:, None, None].float()
-        out = out * (1.0 - self.removed[:, None, None].float())
-        keep = self.override < 0
-        forced = self.override.clamp(min=0.0)[:, :, None] * mask
-        return torch.where(keep[:, :, None], out, forced)
+        task = self.ref_labels[near]
+        labels = torch.where(self.mixed[:, None, None], task, self.ref_labels[self.frame])
+        return commanded_labels(labels, task, self.task_masks[src], ~self.far ^ self.flip,
+                                self.removed[:, None, None].float(), self.override)
 
     @property
-    def object_pose_w(self) -> tuple[torch.Tensor, torch.Tensor]:
-        """Per world: the pose of the object its motion moves."""
-        index = self.moving_entities[self.motion]
-        pos = torch.stack([e.pos_w for e in self.entities], 1)
-        quat = torch.stack([e.quat_w for e in self.entities], 1)
-        rows = torch.arange(self.num_envs, device=self.device)
-        return pos[rows, index], quat[rows, index]
-
-    def _write_object(self, env_mask: torch.Tensor) -> None:
-        """Each entity of the worlds in ``env_mask``: at its pose in the world's motion (the
-        moving one on the followed track), parked where the motion does not use it or the
-        episode removes the objects."""
-        motion = self.motion
-        track = self.ref_object_pose[self.frame]
-        for e, view in enumerate(self.entities):
-            moving = (self.moving_entities[motion] == e)[:, None]
-            pose = torch.where(moving, track, self.static_poses[motion, e])
-            parked = ~self.entity_active[motion, e] | self.removed
-            view.write_pose_or_park(env_mask, pose, parked)
+    def world_task_mask(self) -> torch.Tensor:
+        return self.task_masks[self.label_motion]
 
     # ------------------------------------------------------------------ steps
     def refresh_state(self) -> None:
-        MotionCommand.refresh_state(self)
-        self.kind_stats.count_step(self._episode_kinds(), self.target_labels,
-                                   self.contacts.in_contact(), self.task_masks[self.label_motion])
+        super().refresh_state()
         self.motion_stats.count_step(self.motion, [self.metrics["error_body_pos"],
                                                    self.metrics["error_joint_pos"]])
-
-    def _episode_kinds(self) -> dict[str, torch.Tensor]:
-        near, kept = ~self.far, ~self.removed & ~self.stand & ~self.mixed
-        return {"near_on": kept & near & ~self.flip, "near_off": kept & near & self.flip,
-                "far_off": kept & ~near & ~self.flip, "far_on": kept & ~near & self.flip,
-                "removed": self.removed, "stand": self.stand, "mixed": self.mixed}
-
-    def configured_mix(self) -> dict[str, float]:
-        mix = super().configured_mix()
-        grouped = float(self.has_partner.float().mean())
-        share = self.mix_prob * grouped * (1.0 - self.stand_ratio) * (1.0 - self.p_remove)
-        kept = 1.0 - share / max(mix["near_on"] + mix["near_off"] + mix["far_off"]
-                                 + mix["far_on"], 1e-9)
-        for k in ("near_on", "near_off", "far_off", "far_on"):
-            mix[k] *= kept
-        mix["mixed"] = share
-        return mix
 
     # ------------------------------------------------------------------ resets
     def _draw_motions(self, n: int) -> torch.Tensor:
@@ -259,31 +213,17 @@ class MultiMotionCommand(ContactMotionCommand):
         return torch.searchsorted(cdf, u).clamp(max=m - 1)
 
     def _resample(self, env_mask: torch.Tensor) -> None:
-        n, dev, env = self.num_envs, self.device, self.env
-        ended = env_mask & (env.episode_length_buf > 0)
-        failed = ended & env.termination_manager.terminated
-        self.kind_stats.count_episodes(self._episode_kinds(), ended, failed,
-                                       env.episode_length_buf)
+        env = self.env
+        ended, failed = self._count_ends(env_mask)
         self.motion_stats.count_episodes(self.motion, ended, failed, env.episode_length_buf)
         self._count_failures(env_mask & env.termination_manager.terminated, ended)
-        motion = torch.where(env_mask, self._draw_motions(n), self.motion)
+        motion = torch.where(env_mask, self._draw_motions(self.num_envs), self.motion)
         self.motion.copy_(motion)
-        stand = torch.rand(n, device=dev) < self.stand_ratio
-        removed = (torch.rand(n, device=dev) < self.p_remove) & ~stand
-        mixed = ((torch.rand(n, device=dev) < self.mix_prob) & self.has_partner[motion]
-                 & ~removed & ~stand)
-        nfar = self.num_far[motion]
-        far = ((torch.rand(n, device=dev) < self.p_far) & (nfar > 0) & ~removed & ~stand
-               & ~mixed)
-        flip = (torch.rand(n, device=dev) < self.p_flip) & ~removed & ~stand & ~mixed
-        variant = (torch.rand(n, device=dev) * nfar).long().clamp(max=(nfar - 1).clamp(min=0))
+        far, variant = self.draw.draw(env_mask, self.num_far[motion], self.has_partner[motion])
         near = self.near_clips[motion]
-        for dst, src in ((self.stand, stand), (self.removed, removed), (self.mixed, mixed),
-                         (self.flip, flip)):
-            dst.copy_(torch.where(env_mask, src, dst))
         self.clip_index.copy_(torch.where(env_mask, torch.where(far, near + 1 + variant, near),
                                           self.clip_index))
-        label_motion = torch.where(mixed, self.partner[motion], motion)
+        label_motion = torch.where(self.mixed, self.partner[motion], motion)
         self.label_motion.copy_(torch.where(env_mask, label_motion, self.label_motion))
         self.columns.copy_(torch.where(env_mask[:, None], self.motion_columns[motion],
                                        self.columns))
@@ -344,51 +284,19 @@ class MultiMotionCommand(ContactMotionCommand):
             (probs[k].argmax().float() / self.packed.num_bins[k]).expand(n))
 
     def window_logs(self) -> dict[str, torch.Tensor]:
-        total = self._started_in_window.sum()
-        mix = self._started_in_window / total.clamp(min=1.0)
-        self._window_mix.copy_(torch.where(total > 0, mix, self._window_mix))
-        self._started_in_window.zero_()
-        logs = {f"Mix/{v}": self._window_mix[i] for i, v in enumerate(MULTI_VARIANTS)}
-        logs.update(self.kind_stats.window_logs())
-        logs.update(self.motion_stats.window_logs())
-        return logs
+        return {**super().window_logs(), **self.motion_stats.window_logs()}
 
     # ------------------------------------------------------------------ tools
-    def _set_motion(self, m: torch.Tensor, clip_index: int) -> None:
+    def _follow(self, env_mask: torch.Tensor, far: bool) -> None:
+        """The focused motion (motion 0 when none is focused), its own labels."""
         k = self.focus or 0
+        m = env_mask
         self.motion.masked_fill_(m, k)
         self.label_motion.masked_fill_(m, k)
         self.mixed.masked_fill_(m, False)
-        self.clip_index.masked_fill_(m, clip_index)
+        self.clip_index.masked_fill_(m, self.eval_far_index if far else self.packed.near_clip[k])
         self.columns.copy_(torch.where(m[:, None], self.motion_columns[self.motion],
                                        self.columns))
-
-    def start_episode(self, env_mask: torch.Tensor, frame: int = 0, far: bool = False,
-                      flip: bool = False, removed: bool = False) -> None:
-        """``ContactMotionCommand.start_episode`` on the focused motion (motion 0 when none
-        is focused)."""
-        if far and self.num_clips < 2:
-            raise ContactMimicError(f"motion {self.motion_names[self.focus or 0]} has no far "
-                                    "(inflated-geometry) clip")
-        m = env_mask
-        k = self.focus or 0
-        self._set_motion(m, self.eval_far_index if far else self.packed.near_clip[k])
-        self.flip.masked_fill_(m, flip)
-        self.removed.masked_fill_(m, removed)
-        self.stand.masked_fill_(m, False)
-        self.start_at(m, frame)
-        self._write_object(m)
-
-    def switch_trajectory(self, env_mask: torch.Tensor, far: bool, removed: bool) -> None:
-        if far and self.num_clips < 2:
-            raise ContactMimicError("this motion has no far (inflated-geometry) clip")
-        m = env_mask
-        k = self.focus or 0
-        self._set_motion(m, self.eval_far_index if far else self.packed.near_clip[k])
-        self.refresh_frame()
-        moved = m & (self.removed != removed)
-        self.removed.masked_fill_(m, removed)
-        self._write_object(moved)
 
     def sampling_state(self) -> dict[str, torch.Tensor]:
         """The failure counts per bin of each motion, and the failure rate per motion that
@@ -401,4 +309,3 @@ class MultiMotionCommandCfg(MultiMotionSettings):
     """``MultiMotionCommand``: a set of motions in one policy (``multi_motion_cfg.py``)."""
 
     class_type: type[CommandTerm] = MultiMotionCommand
-
