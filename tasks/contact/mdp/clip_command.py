@@ -1,7 +1,8 @@
 """The generic contact task's clip and command: ContactMimic on any labelled clip with its
 object (e.g. one made by ``tools/import_humoto.py``), with the settings read from the clip's
 metadata and the command line (``cm-train --task Contact-Clip --clip my.npz [--target ...]
-[--mode ...]``; the env recipe per robot is ``config/<robot>/clip_env_cfg.py``).
+[--mode ...]``; the task is ``tasks/contact/contact_clip.py``, its env recipe per robot
+``config/<robot>/clip_env_cfg.py``).
 
 A clip is checked before anything is built: every missing piece is one error line naming it
 and the command that makes a complete clip."""
@@ -13,8 +14,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import torch
-
 from contactmimic.errors import ClipFormatError, ContactMimicError
 from contactmimic.managers.command_manager import CommandTerm
 from contactmimic.motion.clip import MotionClip, load_clip, resolve_clip_path
@@ -25,6 +24,7 @@ from contactmimic.tasks.contact.mdp.contact_command import (
     ContactMotionCommand,
     ContactMotionCommandCfg,
 )
+from contactmimic.tasks.contact.mdp.contact_labels import task_mask_of
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
@@ -104,11 +104,8 @@ class ClipContactCommand(ContactMotionCommand):
             return
         self.clip.metadata["target_bodies"] = list(target_bodies)
         self.clip.metadata["target_parts"] = list(target_parts)
-        mask = torch.zeros_like(self.task_mask)
-        for b in target_bodies:
-            for p in target_parts:
-                mask[self.body_names.index(b), self.part_names.index(p)] = 1.0
-        self.task_mask = mask
+        self.task_mask = task_mask_of(self.body_names, self.part_names, target_bodies,
+                                      target_parts, self.device)
 
 
 @dataclass(kw_only=True)
