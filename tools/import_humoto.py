@@ -30,169 +30,29 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from contactmimic.cli.args import Parser, count, positive_float, summary
 from contactmimic.errors import ContactMimicError
 from contactmimic.retarget import humoto
+from contactmimic.retarget.humoto_sequence import HumotoSequence, SequenceRequest, import_sequence
+
+if TYPE_CHECKING:
+    from contactmimic.motion.clip import MotionClip
+    from contactmimic.retarget.ik_config import KeypointTrack, RetargetResult
 
 REPO = Path(__file__).resolve().parents[1]
 
 KEYPOINTS_FORMAT = "contactmimic-keypoints/1"
-STILL_M = 0.01
-"""An object imported beside the target (``--with-objects``) moves less than this."""
 
-
-def choose_object(
-    tracks: dict[str, np.ndarray], kp: humoto.HumanKeypoints, wanted: str | None, where: str
-) -> str | None:
-    """The interacted object: ``wanted``, the only animated object, or the one whose origin is
-    on average nearest to a wrist."""
-    if wanted is not None:
-        if wanted not in tracks:
-            raise ContactMimicError(
-                f"{where} has no animated object node {wanted!r}; it has {sorted(tracks)} "
-                "(pass one of them to --object)"
-            )
-        return wanted
-    if not tracks:
-        return None
-    if len(tracks) == 1:
-        return next(iter(tracks))
-    wrists = kp.positions[:, [kp.index("left_wrist"), kp.index("right_wrist")]]
-    dist = {
-        name: float(np.linalg.norm(wrists - pose[:, None, :3], axis=-1).min(axis=1).mean())
-        for name, pose in tracks.items()
-    }
-    best = min(dist, key=dist.__getitem__)
-    print(
-        f"note: {len(tracks)} animated objects {sorted(tracks)}; using {best!r} (nearest to "
-        "the wrists); pass --object to choose another"
-    )
-    return best
-
-
-def import_sequence(args: argparse.Namespace) -> dict[str, Any]:
-    """Read, convert and resample; returns the pieces the writers need."""
-    gltf = humoto.read_glb(args.glb)
-    where = f"file {gltf.path.name}"
-    anim = humoto.get_animation(gltf, args.animation)
-    fps_in = args.fps_in or anim.keyframe_fps() or 30.0
-    if abs(fps_in - round(fps_in)) < 0.01:  # float32 key times: 30.0003 -> 30
-        fps_in = float(round(fps_in))
-    globals_ = humoto.sample_animation(gltf, fps_in, args.animation)
-    kp = humoto.mixamo_keypoints(
-        globals_,
-        fps_in,
-        unit=args.unit,
-        scale_to_robot=None if args.no_scale else args.scale_to_robot,
-        where=where,
-    )
-    tracks = humoto.object_tracks(
-        gltf, fps_in, unit=kp.unit, animation=args.animation, globals_=globals_
-    )
-    if kp.scale != 1.0:  # scale the scene with the human so the contacts stay in place
-        for pose in tracks.values():
-            pose[:, :3] = humoto.scale_about(pose[:, :3], kp.scale, kp.scale_centre)
-    name = choose_object(tracks, kp, args.object, where)
-    needs_object = args.out is not None and not args.body_only
-    if name is None and needs_object:
-        raise ContactMimicError(
-            f"{where} has no animated object (a mesh node outside the skin whose node or "
-            "parent is animated); a contact clip needs the object: export the sequence with "
-            "it, or pass --body-only (bare body, no labels) or --keypoints-only OUT.npz"
-        )
-    part_names: tuple[str, ...] = ()
-    faces: dict[str, np.ndarray] = {}
-    mesh = None
-    part_map = humoto.load_part_map(args.part_map) if args.part_map is not None else None
-    if name is not None:
-        mesh, faces = object_parts(gltf, name, part_map, args, kp.unit, globals_)
-        part_names = tuple(faces)
-    extras = []
-    scene_tracks = dict(tracks)
-    if args.with_objects:  # objects beside the target may have no animation at all
-        scene_tracks = humoto.object_tracks(gltf, fps_in, unit=kp.unit, animation=args.animation,
-                                            include_static=True, globals_=globals_)
-        if kp.scale != 1.0:
-            for pose in scene_tracks.values():
-                pose[:, :3] = humoto.scale_about(pose[:, :3], kp.scale, kp.scale_centre)
-    others = other_objects(scene_tracks, name, args.with_objects, where)
-    for other in others:
-        if not args.body_only:
-            o_mesh, o_faces = object_parts(gltf, other, part_map, args, kp.unit, globals_)
-            extras.append({"name": other, "mesh": o_mesh, "faces": o_faces})
-    kp_out = kp.resampled(args.fps_out)
-    tracks_out = {n: humoto.resample_poses(p, fps_in, args.fps_out) for n, p in tracks.items()}
-    tracks_out.update({n: humoto.resample_poses(scene_tracks[n], fps_in, args.fps_out)
-                       for n in others if n not in tracks_out})
-    info = {
-        "file": gltf.path.name,
-        "animation": anim.name,
-        "fps_in": fps_in,
-        "unit": kp.unit,
-        "axes": "zup = s * (z, x, y)_gltf",
-        "scale_to_robot": kp.scale,
-        "scale_centre": kp.scale_centre.tolist(),
-        "object": name or "",
-        "objects": sorted(tracks),
-        "keypoint_joints": dict(zip(kp.names, kp.joints, strict=True)),
-    }
-    return {"kp": kp_out, "tracks": tracks_out, "object": name, "parts": part_names,
-            "faces": faces, "mesh": mesh, "info": info, "others": extras}
-
-
-def object_parts(gltf: Any, name: str, part_map: dict[str, Any] | None,
-                 args: argparse.Namespace, unit: str,
-                 globals_: dict[str, np.ndarray]) -> tuple[Any, dict[str, np.ndarray]]:
-    """The mesh of object ``name`` and its faces per part (the part map's entry for it, or
-    one part without a map)."""
-    parts = None
-    if part_map is not None:
-        if name not in part_map:
-            raise ContactMimicError(
-                f"part map {args.part_map} names no faces of object {name!r} (it lists "
-                f"{sorted(part_map)}); add \"{name}\": {{part: [primitive or [start, stop)]}}"
-                " or leave --part-map out for one part"
-            )
-        parts = part_map[name]
-    mesh = humoto.object_mesh(gltf, name, unit=unit, reference=globals_[name][0])
-    return mesh, humoto.part_faces(mesh, parts, f"part map {args.part_map}")
-
-
-def other_objects(tracks: dict[str, np.ndarray], target: str | None, wanted: str | None,
-                  where: str) -> list[str]:
-    """The objects imported beside the target (``--with-objects A,B`` or ``all``), in the
-    file's order; each must stand still (the clip moves only its target)."""
-    if not wanted:
-        return []
-    names = [n for n in tracks if n != target] if wanted == "all" else [
-        n.strip() for n in wanted.split(",") if n.strip()]
-    unknown = [n for n in names if n not in tracks]
-    if unknown:
-        raise ContactMimicError(
-            f"{where} has no animated object node {unknown[0]!r} (--with-objects); it has "
-            f"{sorted(tracks)}")
-    if target in names:
-        raise ContactMimicError(
-            f"--with-objects names the target object {target!r}; list only the others")
-    for n in names:
-        moved = float(np.linalg.norm(tracks[n][:, :3] - tracks[n][:1, :3], axis=-1).max())
-        if moved > STILL_M:
-            raise ContactMimicError(
-                f"object {n!r} moves {100 * moved:.1f} cm in the sequence; a clip moves only its "
-                "target object (--object), so leave it out of --with-objects or make it the "
-                "target")
-    return names
-
-
-def write_keypoints(path: Path, data: dict[str, Any]) -> Path:
-    kp: humoto.HumanKeypoints = data["kp"]
-    names = sorted(data["tracks"])
-    poses = np.stack([data["tracks"][n] for n in names]) if names else np.zeros((0, 0, 7))
-    meta = {"format": KEYPOINTS_FORMAT, "source": f"HUMOTO:{data['info']['file']}", **data["info"]}
+def write_keypoints(path: Path, data: HumotoSequence) -> Path:
+    kp: humoto.HumanKeypoints = data.kp
+    names = sorted(data.tracks)
+    poses = np.stack([data.tracks[n] for n in names]) if names else np.zeros((0, 0, 7))
+    meta = {"format": KEYPOINTS_FORMAT, "source": f"HUMOTO:{data.info['file']}", **data.info}
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("wb") as f:
         np.savez_compressed(
@@ -207,7 +67,7 @@ def write_keypoints(path: Path, data: dict[str, Any]) -> Path:
     return path
 
 
-def _load_retargeter() -> Any:
+def _load_retargeter() -> ModuleType:
     try:
         from contactmimic.retarget import ik
     except ModuleNotFoundError as exc:
@@ -220,7 +80,7 @@ def _load_retargeter() -> Any:
     return ik
 
 
-def write_clip(path: Path, data: dict[str, Any], max_frames: int | None = None) -> Any:
+def write_clip(path: Path, data: HumotoSequence, max_frames: int | None = None) -> MotionClip:
     """Retarget the keypoints to the bare G1 (no obstacles) and write the clip."""
     import mujoco
 
@@ -231,42 +91,42 @@ def write_clip(path: Path, data: dict[str, Any], max_frames: int | None = None) 
     track = _track(data, max_frames)
     model = mujoco.MjModel.from_xml_path(str(g1.MJCF_PATH))
     result = ik.retarget(track, model, ik.RetargetCfg())
-    name = data["object"]
+    name = data.object_name
     clip = ik.qpos_to_clip(
         result.model,
         result.qpos,
         result.fps,
         _metadata(data, result, "retargeted to the bare G1 (no object limits, no labels)"),
         object_name=name or "",
-        object_part_names=data["parts"] if name else (),
-        object_pose=data["tracks"][name][: track.num_frames] if name else None,
+        object_part_names=data.parts if name else (),
+        object_pose=data.tracks[name][: track.num_frames] if name else None,
     )
     save_clip(clip, path)
     return load_clip(path, expected_joint_names=g1.JOINT_NAMES)
 
 
-def _track(data: dict[str, Any], max_frames: int | None) -> Any:
+def _track(data: HumotoSequence, max_frames: int | None) -> KeypointTrack:
     ik = _load_retargeter()
-    kp: humoto.HumanKeypoints = data["kp"]
+    kp: humoto.HumanKeypoints = data.kp
     names = [n for n in kp.names if n in ik.RetargetCfg().keypoint_frames]  # no toe frames
     T = kp.positions.shape[0] if max_frames is None else min(max_frames, kp.positions.shape[0])
     return kp.to_track(names=names, frames=T)
 
 
-def _metadata(data: dict[str, Any], result: Any, how: str) -> dict[str, Any]:
+def _metadata(data: HumotoSequence, result: RetargetResult, how: str) -> dict[str, Any]:
     summary = {k: (v if np.isfinite(v) else None) for k, v in result.summary().items()}
-    name = data["object"]
+    name = data.object_name
     return {
-        "source": f"HUMOTO:{data['info']['file']}",
+        "source": f"HUMOTO:{data.info['file']}",
         "variant": "original",
         "inflation_m": 0.0,
-        "description": f"HUMOTO sequence {data['info']['file']} {how}"
+        "description": f"HUMOTO sequence {data.info['file']} {how}"
         + (f", object {name}" if name else ""),
-        "humoto": {**data["info"], "retarget": summary},  # None: not applicable
+        "humoto": {**data.info, "retarget": summary},  # None: not applicable
     }
 
 
-def write_contact_clips(path: Path, data: dict[str, Any], args: argparse.Namespace) -> Any:
+def write_contact_clips(path: Path, data: HumotoSequence, args: argparse.Namespace) -> MotionClip:
     """Fit the object, retarget around it, label, make the far variants; write the clips,
     the label timeline and the report. Returns the loaded original clip."""
     from contactmimic.motion.clip import load_clip, save_clip
@@ -280,34 +140,34 @@ def write_contact_clips(path: Path, data: dict[str, Any], args: argparse.Namespa
     bar.set_postfix_str("fitting the object")
     track = _track(data, args.max_frames)
     T = track.num_frames
-    name = data["object"]
-    poses = data["tracks"][name][:T]
+    name = data.object_name
+    poses = data.tracks[name][:T]
     fit = FitCfg(density=args.density, max_boxes=args.max_boxes, fixed=args.fixed)
     obj = object_from_mesh(
-        data["mesh"],
-        data["faces"],
+        data.mesh,
+        data.faces,
         poses,
         name=name,
-        scale=data["info"]["scale_to_robot"],
+        scale=data.kp.scale,
         cfg=fit,
-        where=f"object {name!r} of {data['info']['file']}",
+        where=f"object {name!r} of {data.info['file']}",
     )
     others = []
-    for extra in data.get("others", []):
-        still = data["tracks"][extra["name"]][:T]
+    for extra in data.others:
+        still = data.tracks[extra.name][:T]
         others.append(object_from_mesh(
-            extra["mesh"], extra["faces"], still, name=extra["name"],
-            scale=data["info"]["scale_to_robot"],
+            extra.mesh, extra.faces, still, name=extra.name,
+            scale=data.kp.scale,
             cfg=FitCfg(density=args.density, max_boxes=args.max_boxes, fixed=True),
-            where=f"object {extra['name']!r} of {data['info']['file']}"))
+            where=f"object {extra.name!r} of {data.info['file']}"))
     target = None
     if args.target is not None:
         target = parse_target_pairs(args.target, g1.CONTACT_BODIES, obj.part_names)
-    info = {**data["info"], "object_fit": {"primitives": "oriented boxes, one per connected "
+    info = {**data.info, "object_fit": {"primitives": "oriented boxes, one per connected "
             "piece of each part", "density_kg_m3": fit.density, "max_boxes": fit.max_boxes}}
     meta = {
-        "source": f"HUMOTO:{data['info']['file']}",
-        "description": f"HUMOTO sequence {data['info']['file']} retargeted to the G1 around "
+        "source": f"HUMOTO:{data.info['file']}",
+        "description": f"HUMOTO sequence {data.info['file']} retargeted to the G1 around "
         f"object {obj.name}",
         "humoto": info,
     }
@@ -441,6 +301,14 @@ def _cm_list(text: str) -> tuple[float, ...]:
     return values
 
 
+def sequence_request(args: argparse.Namespace) -> SequenceRequest:
+    return SequenceRequest(
+        glb=args.glb, fps_out=args.fps_out, animation=args.animation, fps_in=args.fps_in,
+        unit=args.unit, scale_to_robot=None if args.no_scale else args.scale_to_robot,
+        object_name=args.object, with_objects=args.with_objects, part_map=args.part_map,
+        needs_object=args.out is not None and not args.body_only, body_only=args.body_only)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.out is None and args.keypoints_only is None:
@@ -456,11 +324,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: --fps-out {args.fps_out} must be > 0", file=sys.stderr)
         return 2
     try:
-        data = import_sequence(args)
-        kp = data["kp"]
+        data = import_sequence(sequence_request(args))
+        kp = data.kp
         summary = (
             f"{kp.positions.shape[0]} frames at {kp.fps:g} fps, {len(kp.names)} keypoints, "
-            f"object {data['object'] or 'none'}"
+            f"object {data.object_name or 'none'}"
         )
         if args.keypoints_only is not None:
             path = write_keypoints(args.keypoints_only, data)

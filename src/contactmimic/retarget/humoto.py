@@ -36,7 +36,7 @@ from __future__ import annotations
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -83,6 +83,9 @@ from contactmimic.retarget.humoto_objects import (
     part_faces,
     poses_from_globals,
 )
+
+if TYPE_CHECKING:
+    from contactmimic.retarget.ik_config import KeypointTrack
 
 __all__ = [
     "DEFAULT_PART",
@@ -210,16 +213,22 @@ class HumanKeypoints:
         )
 
     def to_track(
-        self, names: Sequence[str] | None = None, frames: int | None = None, **extra: Any
-    ) -> Any:
+        self,
+        names: Sequence[str] | None = None,
+        frames: int | None = None,
+        orientations: Mapping[str, np.ndarray] | None = None,
+        weights: np.ndarray | None = None,
+    ) -> KeypointTrack:
         """The retargeter's ``KeypointTrack`` (imported lazily from ``retarget.ik``) with the
-        keypoints ``names`` (default all) and the first ``frames`` frames (default all)."""
+        keypoints ``names`` (default all) and the first ``frames`` frames (default all), with
+        the track's ``orientations`` and ``weights`` (default none)."""
         from contactmimic.retarget.ik import KeypointTrack
 
         names = self.names if names is None else tuple(names)
         idx = [self.index(n) for n in names]
         pos = self.positions[: frames if frames is not None else len(self.positions), idx]
-        return KeypointTrack(fps=self.fps, names=names, positions=pos, **extra)
+        return KeypointTrack(fps=self.fps, names=names, positions=pos,
+                             orientations=orientations or {}, weights=weights)
 
 
 def leg_length(names: Sequence[str], positions: np.ndarray) -> float:
