@@ -22,7 +22,8 @@ from contactmimic.objects.parts import ObjectCfg, qualified_part_names
 from contactmimic.objects.serialize import scene_objects_metadata
 from contactmimic.retarget.ik import RetargetCfg, RetargetResult, qpos_to_clip, retarget
 from contactmimic.retarget.labels import contact_distances, extract_contact_labels
-from contactmimic.retarget.pipeline import CONTACT_GAP, support_check
+from contactmimic.retarget.pipeline import CONTACT_GAP
+from contactmimic.retarget.support import support_check
 from contactmimic.robots.g1 import constants as g1
 from contactmimic.robots.g1 import robot_cfg
 from contactmimic.sim.scene import SceneCfg, compile_scene

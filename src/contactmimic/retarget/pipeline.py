@@ -16,8 +16,16 @@ from contactmimic.objects.mjcf import object_editor, pressed_twin_editor
 from contactmimic.objects.parts import ObjectCfg, qualified_part_names
 from contactmimic.objects.serialize import scene_objects_metadata
 from contactmimic.retarget.authoring import MotionScript, SketchModel, min_jerk, script_track
-from contactmimic.retarget.ik import RetargetCfg, RetargetResult, qpos_to_clip, retarget
+from contactmimic.retarget.far_report import far_key, far_report, shift_report
+from contactmimic.retarget.ik import (
+    KeypointTrack,
+    RetargetCfg,
+    RetargetResult,
+    qpos_to_clip,
+    retarget,
+)
 from contactmimic.retarget.labels import extract_contact_labels, reference_contact_report
+from contactmimic.retarget.support import support_check
 from contactmimic.robots.g1 import constants as g1
 from contactmimic.robots.g1 import robot_cfg
 from contactmimic.sim.scene import SceneCfg, SpecEditor, compile_scene
@@ -94,7 +102,7 @@ def _min_jerk_track(keys: list[tuple[float, float]], times: np.ndarray) -> np.nd
 def _solve(
     script: MotionScript,
     obj: ObjectCfg,
-    track: Any,
+    track: KeypointTrack,
     poses: np.ndarray | None,
     sketch_q0: np.ndarray,
     press: bool = True,
@@ -158,7 +166,7 @@ def contact_retarget_cfg(obj: ObjectCfg, target_bodies: Sequence[str],
     return RetargetCfg(collision_min_distance=CONTACT_GAP, pressed_pairs=pairs if press else ())
 
 
-def planted_feet(track: Any, settle_frames: int = 10, speed: float = 0.005) -> np.ndarray:
+def planted_feet(track: KeypointTrack, settle_frames: int = 10, speed: float = 0.005) -> np.ndarray:
     """(T, 2) feet to pin: the authored foot target has rested on the floor for
     ``settle_frames`` (so the solved foot has reached it before it is pinned in place)."""
     out = np.zeros((track.num_frames, 2), dtype=bool)
@@ -170,80 +178,6 @@ def planted_feet(track: Any, settle_frames: int = 10, speed: float = 0.005) -> n
             out[t, f] = bool(still[max(0, t - settle_frames) : t + 1].all()) and t >= settle_frames
     out[:settle_frames] = out[settle_frames]
     return out
-
-
-def support_check(
-    m: mujoco.MjModel, qpos: np.ndarray, labels: np.ndarray, margin: float = 0.01
-) -> dict[str, float]:
-    """Static plausibility: the centre of mass over the support (soles on the floor, plus
-    the bodies resting on the object). Returns the fraction of frames supported and the
-    largest distance of the CoM outside the support polygon."""
-    d = mujoco.MjData(m)
-    soles = [m.geom(f"{s}_foot_collision").id for s in ("left", "right")]
-    contact_ids = [m.body(b).id for b in g1.CONTACT_BODIES]
-    root = m.body("pelvis").id
-    outside = []
-    for t in range(qpos.shape[0]):
-        d.qpos[:] = qpos[t]
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_comPos(m, d)
-        pts = []
-        for g in soles:  # a sole whose lowest corner is on the floor supports with its area
-            rot = d.geom_xmat[g].reshape(3, 3)
-            corners = [
-                d.geom_xpos[g] + rot @ (m.geom_size[g] * np.array([sx, sy, -1.0]))
-                for sx in (-1, 1)
-                for sy in (-1, 1)
-            ]
-            if min(c[2] for c in corners) < 0.015:
-                pts += [c[:2] for c in corners]
-        for b, bid in enumerate(contact_ids):
-            if labels[t, b].any():
-                pts.append(d.xpos[bid][:2])
-        outside.append(_distance_outside(d.subtree_com[root][:2], np.array(pts)))
-    out = np.array(outside)
-    return {
-        "supported_fraction": float(np.mean(out <= margin)),
-        "max_com_outside_m": float(out.max()),
-    }
-
-
-def _distance_outside(p: np.ndarray, pts: np.ndarray) -> float:
-    """Distance of p outside the convex hull of pts (0 inside); inf without support."""
-    if len(pts) == 0:
-        return float("inf")
-    hull = _hull(pts)
-    if len(hull) < 3:
-        return float(np.min(np.linalg.norm(pts - p, axis=1)))
-    inside = all(
-        np.cross(b - a, p - a) >= 0 for a, b in zip(hull, np.roll(hull, -1, 0), strict=True)
-    )
-    if inside:
-        return 0.0
-    best = np.inf
-    for a, b in zip(hull, np.roll(hull, -1, 0), strict=True):
-        u = np.clip(np.dot(p - a, b - a) / max(np.dot(b - a, b - a), 1e-12), 0.0, 1.0)
-        best = min(best, float(np.linalg.norm(a + u * (b - a) - p)))
-    return best
-
-
-def _hull(pts: np.ndarray) -> np.ndarray:
-    """Counter-clockwise convex hull (monotone chain)."""
-    pts = np.unique(np.round(pts, 6), axis=0)
-    if len(pts) < 3:
-        return pts
-    pts = pts[np.lexsort((pts[:, 1], pts[:, 0]))]
-
-    def half(points: np.ndarray) -> list[np.ndarray]:
-        out: list[np.ndarray] = []
-        for q in points:
-            while len(out) >= 2 and np.cross(out[-1] - out[-2], q - out[-2]) <= 0:
-                out.pop()
-            out.append(q)
-        return out
-
-    lower, upper = half(pts), half(pts[::-1])
-    return np.array(lower[:-1] + upper[:-1])
 
 
 def author(script: MotionScript, sketch: SketchModel | None = None) -> AuthoredClips:
@@ -301,6 +235,29 @@ def author(script: MotionScript, sketch: SketchModel | None = None) -> AuthoredC
         object_pose=poses,
         contact_labels=labels,
     )
+    far, far_reports = _far_variants(script, track, sketch_q[0], m, res, labels, meta, poses)
+    report["inflations_m"] = list(script.inflations_m)
+    report["far"] = far_reports
+    return AuthoredClips(original, far, report)
+
+
+def _far_variants(
+    script: MotionScript,
+    track: KeypointTrack,
+    sketch_q0: np.ndarray,
+    m: mujoco.MjModel,
+    res: RetargetResult,
+    labels: np.ndarray,
+    meta: dict[str, object],
+    poses: np.ndarray | None,
+) -> tuple[dict[float, MotionClip], dict[str, dict[str, float]]]:
+    """The far clip of each inflation of the script (re-solved around the inflated target
+    parts, their target labels cleared) and its report, from the original's solution ``res``
+    and ``labels``."""
+    obj = script.object()
+    parts = qualified_part_names(script.objects)
+    target_cols = [_column(script, p) for p in script.target_parts]
+    others = [o for o in script.objects if o.name != obj.name]
     far: dict[float, MotionClip] = {}
     far_reports: dict[str, dict[str, float]] = {}
     # A far motion never touches the object, so a free object stays where the motion
@@ -311,14 +268,14 @@ def author(script: MotionScript, sketch: SketchModel | None = None) -> AuthoredC
     own = [i for i, c in enumerate(parts) if len(others) == 0 or c.startswith(f"{obj.name}/")]
     for delta in script.inflations_m:
         inflated = obj.inflated(list(script.target_parts), delta)
-        _, res_far = _solve(script, inflated, track, rest, sketch_q[0], press=False)
+        _, res_far = _solve(script, inflated, track, rest, sketch_q0, press=False)
         labels_far = _labels(m, res_far.qpos, script, rest)
         labels_far[np.ix_(range(labels_far.shape[0]), body_idx, part_idx)] = 0
         far_reports[far_key(delta)] = {
             "inflation_m": delta,
-            **_shift_report(m, res.qpos, res_far.qpos, labels, body_idx, part_idx),
-            **_far_report(m, res.qpos, res_far.qpos, obj, script, (poses, rest),
-                          labels[..., own]),
+            **shift_report(m, res.qpos, res_far.qpos, labels, body_idx, part_idx),
+            **far_report(m, res.qpos, res_far.qpos, obj, script, (poses, rest),
+                         labels[..., own]),
             "far_max_penetration_m": float(max(0.0, -res_far.min_obstacle_distance.min())),
         }
         far[delta] = qpos_to_clip(
@@ -331,83 +288,4 @@ def author(script: MotionScript, sketch: SketchModel | None = None) -> AuthoredC
             object_pose=rest,
             contact_labels=labels_far,
         )
-    report["inflations_m"] = list(script.inflations_m)
-    report["far"] = far_reports
-    return AuthoredClips(original, far, report)
-
-
-def _shift_report(
-    m: mujoco.MjModel,
-    q: np.ndarray,
-    q_far: np.ndarray,
-    labels: np.ndarray,
-    body_idx: list[int],
-    part_idx: list[int],
-) -> dict[str, float]:
-    """Mean and max displacement of the target bodies between original and far poses,
-    over the frames where the original had the target contact."""
-    from contactmimic.motion.fk import body_poses
-
-    ids = [m.body(g1.CONTACT_BODIES[b]).id for b in body_idx]
-    p0, _ = body_poses(m, q, ids)
-    p1, _ = body_poses(m, q_far, ids)
-    shift = np.linalg.norm(p1 - p0, axis=-1)  # (T, nb)
-    mask = labels[:, body_idx][:, :, part_idx].any(-1).astype(bool)
-    if not mask.any():
-        return {
-            "shift_mean_m": float("nan"),
-            "shift_min_m": float("nan"),
-            "shift_max_m": float("nan"),
-        }
-    return {
-        "shift_mean_m": float(shift[mask].mean()),
-        "shift_min_m": float(shift[mask].min()),
-        "shift_max_m": float(shift[mask].max()),
-    }
-
-
-def far_key(inflation_m: float) -> str:
-    """The report's key of a far variant: its inflation in millimetres, e.g. ``75mm``."""
-    return f"{round(inflation_m * 1000)}mm"
-
-
-def _clearance(
-    m: mujoco.MjModel,
-    qpos: np.ndarray,
-    obj: ObjectCfg,
-    script: MotionScript,
-    poses: np.ndarray | None,
-) -> np.ndarray:
-    """(T, target bodies, target parts) distance of body geoms to the original parts."""
-    from contactmimic.retarget.labels import contact_distances
-
-    d = contact_distances(m, qpos, obj, object_pose=poses, distmax=1.0)
-    body_idx = [g1.CONTACT_BODIES.index(b) for b in script.target_bodies]
-    part_idx = [obj.part_names.index(p) for p in script.target_parts]
-    return d[:, body_idx][:, :, part_idx]
-
-
-def _far_report(
-    m: mujoco.MjModel,
-    q: np.ndarray,
-    q_far: np.ndarray,
-    obj: ObjectCfg,
-    script: MotionScript,
-    poses: tuple[np.ndarray | None, np.ndarray | None],
-    labels: np.ndarray,
-) -> dict[str, float]:
-    """How far the far clip keeps the target bodies from the (original) target parts: the
-    clearance gained over the frames where the original had the contact, and the smallest
-    clearance of the far clip overall. ``poses``: the object tracks of the original and
-    the far clip."""
-    d0 = _clearance(m, q, obj, script, poses[0])
-    d1 = _clearance(m, q_far, obj, script, poses[1])
-    body_idx = [g1.CONTACT_BODIES.index(b) for b in script.target_bodies]
-    part_idx = [obj.part_names.index(p) for p in script.target_parts]
-    mask = labels[:, body_idx][:, :, part_idx].astype(bool)
-    gain = (d1 - d0)[mask]
-    return {
-        "far_clearance_gain_mean_m": float(gain.mean()) if gain.size else float("nan"),
-        "far_clearance_gain_min_m": float(gain.min()) if gain.size else float("nan"),
-        "far_min_clearance_to_target_m": float(np.nanmin(d1)),
-    }
+    return far, far_reports
