@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from contactmimic.cli.args import PORT, Parser, add_physics_options, check_physics_option, count
 from contactmimic.cli.common import check_device, default_warp_cache, init_warp, run_cli
@@ -16,6 +17,13 @@ from contactmimic.utils.gl_backend import choose_offscreen_gl
 from contactmimic.utils.kernel_notice import kernels_ready
 from contactmimic.utils.text import plural
 from contactmimic.viewer.server import DEFAULT_HOST, DEFAULT_PORT
+
+if TYPE_CHECKING:
+    from tensordict import TensorDict
+
+    from contactmimic.envs.rl_env import ManagerBasedRLEnv
+    from contactmimic.rl.playback import ClipPlayback
+    from contactmimic.rl.policy_loader import LoadedPolicy
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -65,9 +73,9 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main() -> int:
-    parser = build_parser()
-    args = parser.parse_args()
+def check_options(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Refuse option combinations that cannot run, and what is wrong on this machine (the
+    device, a taken viewer port), before anything slow is loaded."""
     check_physics_option(parser, args)
     if args.augment and (args.keypoints == "far" or args.remove_object):
         parser.error("--augment draws the keypoints and the object per episode; leave out "
@@ -82,6 +90,10 @@ def main() -> int:
         check_port_free(args.host, args.port)
     if args.video:  # MuJoCo picks its GL backend when it is first imported
         choose_offscreen_gl()
+
+
+def load(args: argparse.Namespace) -> LoadedPolicy:
+    """The policy of --checkpoint / --policy in its env, on the chosen device."""
     from contactmimic.rl.policy_loader import (
         PlaySettings,
         load_policy,
@@ -114,9 +126,38 @@ def main() -> int:
     settings = dataclasses.replace(settings, physics=check_physics(args.physics, device),
                                    threads=args.threads)
     loaded = load_policy(ckpt, device, settings)
-    spec, env, policy = loaded.spec, loaded.env, loaded.policy
     if args.motion is not None:  # checked against the task's motions above
-        env.command_manager.find(MotionSetCommand).focus_motion(args.motion)
+        loaded.env.command_manager.find(MotionSetCommand).focus_motion(args.motion)
+    return loaded
+
+
+def start(args: argparse.Namespace, env: ManagerBasedRLEnv,
+          task: str) -> tuple[TensorDict, ClipPlayback | None]:
+    """The first observations and the clip playback (None with --augment), with the contact
+    labels forced as --contact / --contact-bodies ask."""
+    from contactmimic.rl.playback import ClipPlayback, PlayTrajectory
+
+    playback = None if args.augment else ClipPlayback(
+        env, PlayTrajectory(far=args.keypoints == "far", removed=args.remove_object), task)
+    obs = env.reset() if playback is None else playback.start()
+    if args.contact != "clip" or args.contact_bodies:
+        command = env.command_manager.find_optional(ContactReference)
+        if command is None:
+            raise CheckpointError(f"--contact needs a contact task; {task} has no contact "
+                                  "command")
+        bodies = args.contact_bodies or command.clip.metadata.get("target_bodies")
+        value = None if args.contact == "clip" else float(args.contact == "on")
+        command.set_contact_override(value, bodies)
+        obs = env.refresh_observations()  # the first action sees the forced label
+    return obs, playback
+
+
+def main() -> int:
+    parser = build_parser()
+    args = parser.parse_args()
+    check_options(parser, args)
+    loaded = load(args)
+    spec, env, policy = loaded.spec, loaded.env, loaded.policy
 
     if args.export_onnx:
         from contactmimic.rl.export import export_onnx
@@ -131,20 +172,9 @@ def main() -> int:
         return serve_policy(PolicySession(env, policy), f"cm-play {spec.name}", args.host,
                             args.port)
 
-    from contactmimic.rl.playback import ClipPlayback, PlayTrajectory
+    import torch
 
-    playback = None if args.augment else ClipPlayback(
-        env, PlayTrajectory(far=args.keypoints == "far", removed=args.remove_object), spec.name)
-    obs = env.reset() if playback is None else playback.start()
-    if args.contact != "clip" or args.contact_bodies:
-        command = env.command_manager.find_optional(ContactReference)
-        if command is None:
-            raise CheckpointError(f"--contact needs a contact task; {spec.name} has no contact "
-                                  "command")
-        bodies = args.contact_bodies or command.clip.metadata.get("target_bodies")
-        value = None if args.contact == "clip" else float(args.contact == "on")
-        command.set_contact_override(value, bodies)
-        obs = env.refresh_observations()  # the first action sees the forced label
+    obs, playback = start(args, env, spec.name)
     recorder = None
     if args.video:  # after the start: the camera is placed from the robot's first pose
         from contactmimic.cli.video import VideoRecorder, contact_markers, reference_markers

@@ -12,15 +12,17 @@ the first action sees the state that was set up.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import torch
 
 if TYPE_CHECKING:
+    from tensordict import TensorDict
+
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 
-def start_episodes(env: ManagerBasedRLEnv, place: Callable[[torch.Tensor], None]) -> Any:
+def start_episodes(env: ManagerBasedRLEnv, place: Callable[[torch.Tensor], None]) -> TensorDict:
     """Reset all worlds and start their episodes where ``place(mask)`` puts them (a
     command call such as ``start_episode(mask, 0, ...)`` or ``start_at(mask, 0)``);
     returns the observations of that state."""
@@ -30,7 +32,7 @@ def start_episodes(env: ManagerBasedRLEnv, place: Callable[[torch.Tensor], None]
 
 
 def restart_episodes(env: ManagerBasedRLEnv, place: Callable[[torch.Tensor], None],
-                     worlds: torch.Tensor) -> Any:
+                     worlds: torch.Tensor) -> TensorDict:
     """Start the episodes of ``worlds`` (a boolean mask of worlds the env has just reset,
     e.g. those whose episode ended in the last step) where ``place(worlds)`` puts them; the
     other worlds keep their state. Returns the observations of every world."""

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import torch
 
@@ -21,6 +21,8 @@ from contactmimic.errors import ContactMimicError
 from contactmimic.managers.command_protocols import ContactReference, ReferenceCommand
 
 if TYPE_CHECKING:
+    from tensordict import TensorDict
+
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 
@@ -70,11 +72,11 @@ class ClipPlayback:
         self.trajectory = trajectory
         self.place = clip_start(env, trajectory, task)
 
-    def start(self) -> Any:
+    def start(self) -> TensorDict:
         """Reset every world to the trajectory's first frame; the first observations."""
         return start_episodes(self.env, self.place)
 
-    def after_step(self, obs: Any, dones: torch.Tensor) -> Any:
+    def after_step(self, obs: TensorDict, dones: torch.Tensor) -> TensorDict:
         """The observations the next action sees: ``obs``, or, when episodes ended, those
         of their worlds put back at frame 0 (one host read of ``dones`` per step)."""
         ended = dones.bool()
