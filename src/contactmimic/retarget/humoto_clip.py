@@ -20,7 +20,13 @@ from contactmimic.motion.targets import default_target_pairs, format_target_pair
 from contactmimic.objects.mjcf import object_editor
 from contactmimic.objects.parts import ObjectCfg, qualified_part_names
 from contactmimic.objects.serialize import scene_objects_metadata
-from contactmimic.retarget.ik import RetargetCfg, RetargetResult, qpos_to_clip, retarget
+from contactmimic.retarget.ik import (
+    KeypointTrack,
+    RetargetCfg,
+    RetargetResult,
+    qpos_to_clip,
+    retarget,
+)
 from contactmimic.retarget.labels import contact_distances, extract_contact_labels
 from contactmimic.retarget.pipeline import CONTACT_GAP
 from contactmimic.retarget.support import support_check
@@ -46,7 +52,7 @@ class ImportedClips:
     report: dict[str, Any] = field(default_factory=dict)
 
 
-def _solve(track: Any, obj: ObjectCfg, poses: np.ndarray | None,
+def _solve(track: KeypointTrack, obj: ObjectCfg, poses: np.ndarray | None,
            others: Sequence[ObjectCfg] = ()) -> tuple[mujoco.MjModel, RetargetResult]:
     """Retarget around the target ``obj`` (moving along ``poses`` when free) and the fixed
     ``others``, keeping the robot out of all of them."""
@@ -74,8 +80,68 @@ def _penetration(res: RetargetResult) -> float:
     return float(max(0.0, -float(np.min(res.min_obstacle_distance))))
 
 
+def _default_target(labels: np.ndarray, obj: ObjectCfg) -> tuple[list[str], list[str]]:
+    """Every pair with ``obj`` labelled in >= 5% of the frames; an error when there is none."""
+    own = obj.part_names
+    target = default_target_pairs(labels[..., : len(own)], g1.CONTACT_BODIES, own)
+    if not target[0]:
+        raise ContactMimicError(
+            f"no robot body comes within 1 cm of object {obj.name!r} in >= 5% of the "
+            "retargeted frames, so there is no contact to condition on; name the contact "
+            "with --target body:part (e.g. right_wrist_yaw:" + own[0] + ") or check "
+            "--object and the part map"
+        )
+    return target
+
+
+def _far_clips(
+    track: KeypointTrack,
+    obj: ObjectCfg,
+    poses: np.ndarray | None,
+    others: Sequence[ObjectCfg],
+    solved: tuple[mujoco.MjModel, RetargetResult],
+    meta: dict[str, Any],
+    clip_args: dict[str, Any],
+    tparts: list[str],
+    target_idx: tuple[list[int], list[int]],
+    task: np.ndarray,
+    inflations: Sequence[float],
+    far_names: dict[str, str],
+) -> tuple[dict[float, MotionClip], dict[str, dict[str, float]]]:
+    """One far clip per inflation of the target parts ``tparts`` (its target labels cleared)
+    and its report entry, from the original's solution ``solved`` and task labels ``task``."""
+    m, res = solved
+    body_idx, part_idx = target_idx
+    fars: dict[float, MotionClip] = {}
+    far_reports: dict[str, dict[str, float]] = {}
+    d0 = contact_distances(m, res.qpos, obj, object_pose=poses, distmax=1.0)
+    for delta in inflations:
+        _, res_far = _solve(track, obj.inflated(tparts, delta), poses, others)
+        lab = _labels(m, res_far.qpos, obj, poses, others)
+        lab[np.ix_(range(lab.shape[0]), body_idx, part_idx)] = 0
+        d1 = contact_distances(m, res_far.qpos, obj, object_pose=poses, distmax=1.0)
+        clear = d1[:, body_idx][:, :, part_idx]
+        fars[delta] = qpos_to_clip(
+            m,
+            res_far.qpos,
+            track.fps,
+            {**meta, "variant": "inflated", "inflation_m": float(delta)},
+            contact_labels=lab,
+            **clip_args,
+        )
+        mask = task.astype(bool)
+        gain = (clear - d0[:, body_idx][:, :, part_idx])[mask]
+        far_reports[far_names[f"{delta:g}"]] = {
+            "inflation_m": float(delta),
+            "min_clearance_to_target_m": float(clear.min()),
+            "clearance_gain_mean_m": float(gain.mean()) if gain.size else float("nan"),
+            "max_penetration_m": _penetration(res_far),
+        }
+    return fars, far_reports
+
+
 def build_clips(
-    track: Any,
+    track: KeypointTrack,
     obj: ObjectCfg,
     poses: np.ndarray | None,
     metadata: Mapping[str, Any],
@@ -99,16 +165,7 @@ def build_clips(
     parts = qualified_part_names(scene)
     m, res = _solve(track, obj, poses, others)
     labels = _labels(m, res.qpos, obj, poses, others)
-    if target is None:
-        target = default_target_pairs(labels[..., : len(own)], g1.CONTACT_BODIES, own)
-        if not target[0]:
-            raise ContactMimicError(
-                f"no robot body comes within 1 cm of object {obj.name!r} in >= 5% of the "
-                "retargeted frames, so there is no contact to condition on; name the contact "
-                "with --target body:part (e.g. right_wrist_yaw:" + own[0] + ") or check "
-                "--object and the part map"
-            )
-    bodies, tparts = target
+    bodies, tparts = target if target is not None else _default_target(labels, obj)
     body_idx = [g1.CONTACT_BODIES.index(b) for b in bodies]
     part_idx = [own.index(p) for p in tparts]  # the target's columns come first
     columns = [parts[i] for i in part_idx]
@@ -152,30 +209,9 @@ def build_clips(
         **support_check(m, res.qpos, labels),
         "far": {},
     }
-    fars: dict[float, MotionClip] = {}
-    d0 = contact_distances(m, res.qpos, obj, object_pose=poses, distmax=1.0)
-    for delta in inflations:
-        _, res_far = _solve(track, obj.inflated(list(tparts), delta), poses, others)
-        lab = _labels(m, res_far.qpos, obj, poses, others)
-        lab[np.ix_(range(lab.shape[0]), body_idx, part_idx)] = 0
-        d1 = contact_distances(m, res_far.qpos, obj, object_pose=poses, distmax=1.0)
-        clear = d1[:, body_idx][:, :, part_idx]
-        fars[delta] = qpos_to_clip(
-            m,
-            res_far.qpos,
-            track.fps,
-            {**meta, "variant": "inflated", "inflation_m": float(delta)},
-            contact_labels=lab,
-            **clip_args,
-        )
-        mask = task.astype(bool)
-        gain = (clear - d0[:, body_idx][:, :, part_idx])[mask]
-        report["far"][far_names[f"{delta:g}"]] = {
-            "inflation_m": float(delta),
-            "min_clearance_to_target_m": float(clear.min()),
-            "clearance_gain_mean_m": float(gain.mean()) if gain.size else float("nan"),
-            "max_penetration_m": _penetration(res_far),
-        }
+    fars, report["far"] = _far_clips(track, obj, poses, others, (m, res), meta, clip_args,
+                                     list(tparts), (body_idx, part_idx), task, inflations,
+                                     far_names)
     return ImportedClips(original, fars, report)
 
 

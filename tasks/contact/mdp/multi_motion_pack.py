@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -70,26 +70,33 @@ class PackedMotions:
     layout: MotionSetLayout
     arrays: dict[str, np.ndarray]
 
-    def tensors(self, dev: Any) -> dict[str, torch.Tensor]:
+    def tensors(self, dev: torch.device | str) -> dict[str, torch.Tensor]:
         return {k: torch.as_tensor(v, device=dev) for k, v in self.arrays.items()}
 
 
-def pack_motions(motions: Sequence[MotionEntry], load: Callable[[str, Any], MotionClip],
-                 env: ManagerBasedRLEnv, body_names: list[str], anchor: str,
-                 bin_duration_s: float) -> PackedMotions:
-    names = tuple(m.name for m in motions)
-    clips: list[MotionClip] = []
-    paths: list[str] = []
-    near_clip: list[int] = []
-    fars: list[tuple[float, ...]] = []
+ClipLoader = Callable[[str, "ManagerBasedRLEnv"], MotionClip]
+"""Reads a clip path for an env (the command's ``_load``)."""
+
+
+@dataclass
+class _LoadedClips:
+    clips: list[MotionClip]  # per motion its near clip, then its far variants
+    paths: list[str]
+    near_clip: list[int]  # per motion: the index of its near clip
+    fars: list[tuple[float, ...]]  # per motion: the inflations of its far clips
+
+
+def _load_clips(motions: Sequence[MotionEntry], load: ClipLoader,
+                env: ManagerBasedRLEnv) -> _LoadedClips:
+    out = _LoadedClips([], [], [], [])
     for m in motions:
         near = load(m.clip_path, env)
         if near.contact_labels is None:
             raise ClipFormatError(f"clip {m.clip_path} (motion {m.name}) has no contact labels; "
                                   "a motion set needs labelled clips (tools/make_clips.py)")
-        near_clip.append(len(clips))
-        clips.append(near)
-        paths.append(m.clip_path)
+        out.near_clip.append(len(out.clips))
+        out.clips.append(near)
+        out.paths.append(m.clip_path)
         infl = []
         for p in m.far_clip_paths:
             far = load(p, env)
@@ -97,15 +104,18 @@ def pack_motions(motions: Sequence[MotionEntry], load: Callable[[str, Any], Moti
                 raise ClipFormatError(f"far clip {p} has {far.num_frames} frames, "
                                       f"{m.clip_path} {near.num_frames}; or it has no labels: "
                                       "write both with tools/make_clips.py")
-            clips.append(far)
-            paths.append(p)
+            out.clips.append(far)
+            out.paths.append(p)
             infl.append(float(far.metadata.get("inflation_m", 0.0)))
-        fars.append(tuple(infl))
-    check_same_format(clips, paths)
-    nears = [clips[i] for i in near_clip]
-    layout = motion_set_layout(nears, names)
-    s = layout.num_slots
-    robot_root = env.cfg.robot.root_body
+        out.fars.append(tuple(infl))
+    check_same_format(out.clips, out.paths)
+    return out
+
+
+def _reference_arrays(clips: list[MotionClip], body_names: list[str], anchor: str,
+                      robot_root: str, num_slots: int) -> dict[str, np.ndarray]:
+    """The reference of every frame of every clip: joints, tracked bodies, anchor, root and
+    contact labels (padded to ``num_slots`` columns)."""
 
     def stack(get: Callable[[MotionClip], np.ndarray]) -> np.ndarray:
         return np.concatenate([get(c) for c in clips]).astype(np.float32)
@@ -133,13 +143,20 @@ def pack_motions(motions: Sequence[MotionEntry], load: Callable[[str, Any], Moti
         arrays[f"ref_{key}"] = stack(one_body)
 
     def padded(labels: np.ndarray) -> np.ndarray:
-        out = np.zeros((*labels.shape[:2], s), dtype=np.float32)
+        out = np.zeros((*labels.shape[:2], num_slots), dtype=np.float32)
         out[..., : labels.shape[2]] = labels
         return out
 
     arrays["ref_labels"] = np.concatenate([padded(np.asarray(c.contact_labels)) for c in clips])
-    n_ent = len(layout.entities)
-    moving, static = [], np.zeros((len(motions), n_ent, 7), dtype=np.float32)
+    return arrays
+
+
+def _object_tracks(loaded: _LoadedClips, nears: list[MotionClip], layout: MotionSetLayout,
+                   num_motions: int) -> tuple[list[int], np.ndarray, np.ndarray]:
+    """Per motion the scene entity its clips move and the static poses of every entity,
+    and the packed object track of every clip (a far clip without one: the near track's
+    first pose, held)."""
+    moving, static = [], np.zeros((num_motions, len(layout.entities), 7), dtype=np.float32)
     static[..., 3] = 1.0
     tracks = []
     for k, near in enumerate(nears):
@@ -153,46 +170,84 @@ def pack_motions(motions: Sequence[MotionEntry], load: Callable[[str, Any], Moti
             np.asarray(layout.poses[k][j], dtype=np.float32), (near.num_frames, 1))
         tracks.append(own)
         rest = np.tile(own[:1], (near.num_frames, 1))
-        for c in clips[near_clip[k] + 1 : near_clip[k] + 1 + len(fars[k])]:
+        first = loaded.near_clip[k] + 1
+        for c in loaded.clips[first : first + len(loaded.fars[k])]:
             tracks.append(rest if c.object_pose is None else c.object_pose)
-    arrays["ref_object_pose"] = np.concatenate(tracks).astype(np.float32)
+    return moving, static, np.concatenate(tracks).astype(np.float32)
+
+
+def _clip_arrays(loaded: _LoadedClips, lengths: list[int]) -> dict[str, np.ndarray]:
+    """Where each clip sits in the packed arrays, what kind it is, and the motions' lengths."""
+    clips, near_clip = loaded.clips, loaded.near_clip
     clip_len = [c.num_frames for c in clips]
-    arrays["clip_offset"] = np.cumsum([0, *clip_len[:-1]]).astype(np.int64)
-    arrays["clip_length"] = np.asarray(clip_len, dtype=np.int64)
-    arrays["clip_is_near"] = np.asarray([i in near_clip for i in range(len(clips))])
-    arrays["clip_inflation"] = np.asarray(
-        [0.0 if i in near_clip else float(clips[i].metadata.get("inflation_m", 0.0))
-         for i in range(len(clips))], dtype=np.float32)
-    arrays["near_clips"] = np.asarray(near_clip, dtype=np.int64)
-    arrays["num_far"] = np.asarray([len(f) for f in fars], dtype=np.int64)
-    lengths = [c.num_frames for c in nears]
-    arrays["motion_length"] = np.asarray(lengths, dtype=np.int64)
-    masks = np.zeros((len(motions), len(nears[0].contact_body_names), s), dtype=np.float32)
+    return {
+        "clip_offset": np.cumsum([0, *clip_len[:-1]]).astype(np.int64),
+        "clip_length": np.asarray(clip_len, dtype=np.int64),
+        "clip_is_near": np.asarray([i in near_clip for i in range(len(clips))]),
+        "clip_inflation": np.asarray(
+            [0.0 if i in near_clip else float(clips[i].metadata.get("inflation_m", 0.0))
+             for i in range(len(clips))], dtype=np.float32),
+        "near_clips": np.asarray(near_clip, dtype=np.int64),
+        "num_far": np.asarray([len(f) for f in loaded.fars], dtype=np.int64),
+        "motion_length": np.asarray(lengths, dtype=np.int64),
+    }
+
+
+def _task_masks(motions: Sequence[MotionEntry], nears: list[MotionClip],
+                num_slots: int) -> np.ndarray:
+    """(motions, bodies, slots): 1 on each motion's task pairs (its entry's, or its clip's)."""
+    masks = np.zeros((len(motions), len(nears[0].contact_body_names), num_slots),
+                     dtype=np.float32)
     for k, (m, near) in enumerate(zip(motions, nears, strict=True)):
         tb = m.target_bodies or tuple(near.metadata["target_bodies"])
         tp = m.target_parts or tuple(near.metadata["target_parts"])
         for b in tb:
             for p in tp:
                 masks[k, near.contact_body_names.index(b), near.object_part_names.index(p)] = 1.0
-    arrays["task_masks"] = masks
+    return masks
+
+
+def _bins(lengths: list[int], per_bin: int) -> tuple[list[int], dict[str, np.ndarray]]:
+    """Per motion its number of sampling bins, and the bins' arrays."""
+    num_bins = [max(1, -(-(t - 1) // per_bin)) for t in lengths]
+    max_bins = max(num_bins)
+    return num_bins, {
+        "num_bins_of": np.asarray(num_bins, dtype=np.int64),
+        "frames_per_bin": np.asarray(
+            [(t - 1) / b for t, b in zip(lengths, num_bins, strict=True)], dtype=np.float32),
+        "bin_valid": (np.arange(max_bins)[None] < np.asarray(num_bins)[:, None]).astype(
+            np.float32),
+    }
+
+
+def pack_motions(motions: Sequence[MotionEntry], load: ClipLoader,
+                 env: ManagerBasedRLEnv, body_names: list[str], anchor: str,
+                 bin_duration_s: float) -> PackedMotions:
+    names = tuple(m.name for m in motions)
+    loaded = _load_clips(motions, load, env)
+    clips, near_clip, fars = loaded.clips, loaded.near_clip, loaded.fars
+    nears = [clips[i] for i in near_clip]
+    layout = motion_set_layout(nears, names)
+    s = layout.num_slots
+    arrays = _reference_arrays(clips, body_names, anchor, env.cfg.robot.root_body, s)
+    moving, static, arrays["ref_object_pose"] = _object_tracks(loaded, nears, layout,
+                                                               len(motions))
+    lengths = [c.num_frames for c in nears]
+    arrays.update(_clip_arrays(loaded, lengths))
+    arrays["task_masks"] = _task_masks(motions, nears, s)
     arrays["motion_columns"] = np.asarray(layout.columns, dtype=np.int64)
     arrays["moving_entities"] = np.asarray(moving, dtype=np.int64)
     arrays["static_poses"] = static
     arrays["entity_active"] = np.asarray([layout.active(k) for k in range(len(motions))])
-    per_bin = max(1, round(bin_duration_s * nears[0].fps))
-    num_bins = [max(1, -(-(t - 1) // per_bin)) for t in lengths]
-    max_bins = max(num_bins)
-    arrays["num_bins_of"] = np.asarray(num_bins, dtype=np.int64)
-    arrays["frames_per_bin"] = np.asarray(
-        [(t - 1) / b for t, b in zip(lengths, num_bins, strict=True)], dtype=np.float32)
-    arrays["bin_valid"] = (np.arange(max_bins)[None] < np.asarray(num_bins)[:, None]).astype(
-        np.float32)
+    num_bins, bin_arrays = _bins(lengths, max(1, round(bin_duration_s * nears[0].fps)))
+    arrays.update(bin_arrays)
     part_names = [tuple(n.object_part_names) + tuple(
         f"pad{i}" for i in range(s - len(n.object_part_names))) for n in nears]
     return PackedMotions(
-        names=names, clips=clips, paths=paths, offsets=[int(o) for o in arrays["clip_offset"]],
+        names=names, clips=clips, paths=loaded.paths,
+        offsets=[int(o) for o in arrays["clip_offset"]],
         lengths=lengths, near_clip=near_clip,
         eval_far_clip=[near_clip[k] + 1 + _eval_far(f) if f else near_clip[k]
                        for k, f in enumerate(fars)],
         far_inflations_m=fars, part_names=part_names, num_slots=s, num_bins=num_bins,
-        max_bins=max_bins, moving_entity=moving, layout=layout, arrays=arrays)
+        max_bins=max(num_bins), moving_entity=moving, layout=layout, arrays=arrays)
