@@ -21,6 +21,7 @@ import json
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -109,7 +110,7 @@ def _is_identity_quat(q: list[float]) -> bool:
     return bool(np.allclose(q, [1.0, 0.0, 0.0, 0.0], atol=0.0))
 
 
-def _load_constants() -> Any:
+def _load_constants() -> ModuleType:
     """Load robots/g1/constants.py by path (works without the package installed)."""
     path = REPO_ROOT / "robots" / "g1" / "constants.py"
     spec = importlib.util.spec_from_file_location("g1_constants", path)
@@ -119,23 +120,9 @@ def _load_constants() -> Any:
     return module
 
 
-def build_xml(facts: dict[str, Any], c: Any, root_height: float, visual: bool) -> ET.Element:
-    """Build the MJCF tree. ``c`` is the robots.g1.constants module."""
-    bodies = facts["bodies_depth_first"]
-    hinge_names = [b["joint"]["name"] for b in bodies if b["joint"]["type"] == "hinge"]
-    if tuple(hinge_names) != tuple(c.JOINT_NAMES):
-        raise ValueError(f"depth-first joint order differs from JOINT_NAMES: {hinge_names}")
-    body_names = {b["name"] for b in bodies}
-    for g in GEOMS:
-        if g.body not in body_names:
-            raise ValueError(f"geom {g.name} on unknown body {g.body}")
-
-    root = ET.Element("mujoco", model="g1_29dof")
-    root.append(ET.Comment(HEADER))
-    ET.SubElement(root, "compiler", angle="radian", autolimits="true")
-    ET.SubElement(root, "option", timestep="0.005", integrator="implicitfast")
-
-    # Defaults.
+def _add_defaults(root: ET.Element, c: ModuleType) -> None:
+    """The default classes: the G1's joints, actuators and sites, collision and visual geoms,
+    and one class per motor (its armature and PD gains)."""
     default = ET.SubElement(root, "default")
     g1 = ET.SubElement(default, "default", {"class": "g1"})
     ET.SubElement(g1, "joint", limited="true", damping="0", frictionloss="0")
@@ -159,7 +146,11 @@ def build_xml(facts: dict[str, Any], c: Any, root_height: float, visual: bool) -
                       kv=_fmt(2.0 * c.DAMPING_RATIO * arm * omega),
                       forcerange=_fmt([-eff, eff]))
 
-    # Kinematic tree (depth-first, as in the facts).
+
+def _add_bodies(root: ET.Element, facts: dict[str, Any], c: ModuleType, visual: bool) -> None:
+    """The kinematic tree (depth-first, as in the facts) with inertials, joints, geoms and
+    sites."""
+    bodies = facts["bodies_depth_first"]
     world = ET.SubElement(root, "worldbody")
     elems: dict[str, ET.Element] = {"world": world}
     sites_by_body: dict[str, list[dict[str, Any]]] = {}
@@ -199,6 +190,27 @@ def build_xml(facts: dict[str, Any], c: Any, root_height: float, visual: bool) -
                 ET.SubElement(body, "geom", {"class": "visual", **shape})
         for s in sites_by_body.get(b["name"], []):
             ET.SubElement(body, "site", name=s["name"], pos=_fmt(s["pos"]))
+
+
+def build_xml(facts: dict[str, Any], c: ModuleType, root_height: float,
+              visual: bool) -> ET.Element:
+    """Build the MJCF tree. ``c`` is the robots.g1.constants module."""
+    bodies = facts["bodies_depth_first"]
+    hinge_names = [b["joint"]["name"] for b in bodies if b["joint"]["type"] == "hinge"]
+    if tuple(hinge_names) != tuple(c.JOINT_NAMES):
+        raise ValueError(f"depth-first joint order differs from JOINT_NAMES: {hinge_names}")
+    body_names = {b["name"] for b in bodies}
+    for g in GEOMS:
+        if g.body not in body_names:
+            raise ValueError(f"geom {g.name} on unknown body {g.body}")
+
+    root = ET.Element("mujoco", model="g1_29dof")
+    root.append(ET.Comment(HEADER))
+    ET.SubElement(root, "compiler", angle="radian", autolimits="true")
+    ET.SubElement(root, "option", timestep="0.005", integrator="implicitfast")
+
+    _add_defaults(root, c)
+    _add_bodies(root, facts, c, visual)
 
     # Actuators, in joint order.
     joint_range = {b["joint"]["name"]: b["joint"]["range"] for b in bodies
@@ -243,7 +255,7 @@ def lowest_geom_z(model: Any, data: Any, geom_ids: list[int]) -> float:
     return lowest
 
 
-def compute_stand_height(xml_text: str, c: Any) -> tuple[float, float]:
+def compute_stand_height(xml_text: str, c: ModuleType) -> tuple[float, float]:
     """Pelvis height putting the lowest sole point at z=0, and the lowest non-foot geom."""
     import mujoco
 

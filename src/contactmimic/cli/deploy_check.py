@@ -4,15 +4,22 @@ cm-eval's (docs/deploy.md). Imports neither torch nor warp."""
 
 from __future__ import annotations
 
+import argparse
 import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from contactmimic.cli.args import Parser, count, positive_float, summary
 from contactmimic.cli.common import run_cli
 from contactmimic.errors import ContactMimicError
 from contactmimic.utils.gl_backend import choose_offscreen_gl
 from contactmimic.utils.text import plural
+
+if TYPE_CHECKING:
+    from contactmimic.deploy.check import DeployCheck
+    from contactmimic.deploy.inputs import LabelSchedule, PolicyFiles
+    from contactmimic.deploy.plant import DeployPlant, Perturbation
+    from contactmimic.deploy.video import PlantVideo
 
 
 def build_parser() -> Parser:
@@ -54,7 +61,7 @@ def build_parser() -> Parser:
     return p
 
 
-def perturbations(args: Any) -> list[Any]:
+def perturbations(args: argparse.Namespace) -> list[Perturbation]:
     """The nominal robot, then each perturbation asked for on its own."""
     from contactmimic.deploy.plant import Perturbation
 
@@ -70,6 +77,76 @@ def perturbations(args: Any) -> list[Any]:
     if args.push is not None:
         out.append(Perturbation(pushes=args.push, push_speed=args.push_speed))
     return out
+
+
+def label_modes(check: DeployCheck, files: PolicyFiles, args: argparse.Namespace,
+                toggles: tuple[tuple[float, str], ...]) -> list[str]:
+    """The contact labels each run starts with (--contact; default the clip's, then off)."""
+    if check.contract.contact is None:
+        if args.contact or toggles:
+            raise ContactMimicError(f"policy {files.onnx} has no contact command; drop "
+                                    "--contact / --toggle")
+        return ["clip"]
+    modes: list[str] = args.contact or (["clip"] if toggles else ["clip", "off"])
+    if toggles and len(modes) > 1:
+        raise ContactMimicError("--toggle needs one --contact (the label it starts with)")
+    return modes
+
+
+def run_all(check: DeployCheck, args: argparse.Namespace, schedules: list[LabelSchedule],
+            steps: int) -> tuple[list[dict[str, Any]], PlantVideo | None]:
+    """Every perturbation with every label schedule: the rows of the report, and the video
+    of the first run (with --video)."""
+    from contactmimic.utils.progress import progress_bar
+
+    conditions = perturbations(args)
+    video: PlantVideo | None = None
+    rows = []
+    bar = progress_bar(len(conditions) * len(schedules) * args.episodes * steps,
+                       "deploy check", quiet=args.quiet)
+    with bar:
+        for pert in conditions:
+            for schedule in schedules:
+                hook = None
+                if args.video is not None and video is None:
+                    from contactmimic.deploy.video import PlantVideo
+
+                    def hook(plant: DeployPlant) -> None:
+                        nonlocal video
+                        if video is None:
+                            video = PlantVideo(plant, args.video)
+
+                def on_step(_k: int) -> None:
+                    bar.update(1)
+                    if video is not None and len(video.frames) < steps:
+                        video.capture()
+
+                metrics = check.run(schedule, pert, args.episodes, args.max_steps, args.seed,
+                                    on_step=on_step, plant_hook=hook)
+                rows.append({"perturbation": pert.label(), "labels": schedule.describe(),
+                             "metrics": metrics})
+    return rows, video
+
+
+def report_head(check: DeployCheck, files: PolicyFiles, args: argparse.Namespace,
+                steps: int, evaluation: dict[str, Any] | None) -> str:
+    """The report's title and what ran, with where the cm-eval rows come from."""
+    from contactmimic.deploy.check import eval_physics, eval_source
+
+    c = check.contract
+    head = (f"# Deploy check: {c.task}\n\n`{files.onnx}` in C MuJoCo, PD loop "
+            f"{args.pd_rate:g} Hz, policy {1.0 / c.control_dt:g} Hz, "
+            f"{plural(args.episodes, 'episode')} per run of up to {plural(steps, 'step')} "
+            "(`steps`: the steps each run's episodes ran; `ended`: why they stopped).\n\n")
+    if evaluation is None:
+        head += "(No cm-eval results beside it: run `cm-eval --policy ...` to compare.)\n\n"
+    else:
+        head += (f"cm-eval rows: `{eval_source(args.policy, args.eval_json)}`, "
+                 f"{plural(int(evaluation.get('episodes', 0)), 'episode')} per set, "
+                 + ("the whole clip" if evaluation.get("max_steps") is None
+                    else f"at most {evaluation['max_steps']} steps")
+                 + f", {eval_physics(evaluation)}.\n\n")
+    return head
 
 
 def main() -> int:
@@ -91,74 +168,22 @@ def main() -> int:
     files = resolve_files(onnx, args.clip, args.scene, policy.metadata.get("clip", ""))
     toggles = tuple(parse_toggle(t) for t in args.toggle)
     check_clip_toggles(toggles, files.clip, args.max_steps)
-    from contactmimic.deploy.check import (
-        DeployCheck,
-        eval_physics,
-        eval_results,
-        eval_source,
-        report_table,
-    )
+    from contactmimic.deploy.check import DeployCheck, eval_results, report_table
     from contactmimic.deploy.contract import require_onboard
     from contactmimic.rl.shipped import output_folder
-    from contactmimic.utils.progress import progress_bar
 
     check = DeployCheck.load(files, policy, args.pd_rate)
     if args.onboard:
         require_onboard(check.contract, str(files.onnx))
-    if check.contract.contact is None:
-        if args.contact or toggles:
-            raise ContactMimicError(f"policy {files.onnx} has no contact command; drop "
-                                    "--contact / --toggle")
-        modes = ["clip"]
-    else:
-        modes = args.contact or (["clip"] if toggles else ["clip", "off"])
-        if toggles and len(modes) > 1:
-            raise ContactMimicError("--toggle needs one --contact (the label it starts with)")
-    schedules = [LabelSchedule(m, toggles) for m in modes]
-    conditions = perturbations(args)
+    schedules = [LabelSchedule(m, toggles) for m in label_modes(check, files, args, toggles)]
     steps = check.steps(args.max_steps)
-    video: Any = None
-    rows = []
-    bar = progress_bar(len(conditions) * len(schedules) * args.episodes * steps,
-                       "deploy check", quiet=args.quiet)
-    with bar:
-        for pert in conditions:
-            for schedule in schedules:
-                hook = None
-                if args.video is not None and video is None:
-                    from contactmimic.deploy.video import PlantVideo
-
-                    def hook(plant: Any) -> None:
-                        nonlocal video
-                        if video is None:
-                            video = PlantVideo(plant, args.video)
-
-                def on_step(_k: int) -> None:
-                    bar.update(1)
-                    if video is not None and len(video.frames) < steps:
-                        video.capture()
-
-                metrics = check.run(schedule, pert, args.episodes, args.max_steps, args.seed,
-                                    on_step=on_step, plant_hook=hook)
-                rows.append({"perturbation": pert.label(), "labels": schedule.describe(),
-                             "metrics": metrics})
+    rows, video = run_all(check, args, schedules, steps)
     evaluation = eval_results(args.policy, args.eval_json)
     table = report_table(rows, evaluation)
     out, note = output_folder(args.policy or files.onnx.parent, "deploy", args.out)
     out.mkdir(parents=True, exist_ok=True)
     c = check.contract
-    head = (f"# Deploy check: {c.task}\n\n`{files.onnx}` in C MuJoCo, PD loop "
-            f"{args.pd_rate:g} Hz, policy {1.0 / c.control_dt:g} Hz, "
-            f"{plural(args.episodes, 'episode')} per run of up to {plural(steps, 'step')} "
-            "(`steps`: the steps each run's episodes ran; `ended`: why they stopped).\n\n")
-    if evaluation is None:
-        head += "(No cm-eval results beside it: run `cm-eval --policy ...` to compare.)\n\n"
-    else:
-        head += (f"cm-eval rows: `{eval_source(args.policy, args.eval_json)}`, "
-                 f"{plural(int(evaluation.get('episodes', 0)), 'episode')} per set, "
-                 + ("the whole clip" if evaluation.get("max_steps") is None
-                    else f"at most {evaluation['max_steps']} steps")
-                 + f", {eval_physics(evaluation)}.\n\n")
+    head = report_head(check, files, args, steps, evaluation)
     (out / "deploy.md").write_text(head + table + "\n")
     (out / "deploy.json").write_text(json.dumps(
         {"task": c.task, "onnx": str(files.onnx), "pd_rate_hz": args.pd_rate,

@@ -278,6 +278,51 @@ def _float_array(
     return arr.astype(np.float32)
 
 
+_JOINT_HINT = "one per G1 joint in robots/g1 JOINT_NAMES order"
+
+
+def _check_joint_names(joint_names: tuple[str, ...], expected_joint_names: Sequence[str] | None,
+                       where: str) -> int:
+    """The number of joints a clip must have; an error when ``joint_names`` are not those."""
+    expected = tuple(expected_joint_names) if expected_joint_names is not None else None
+    n_joints = len(expected) if expected is not None else NUM_G1_JOINTS
+    if len(joint_names) != n_joints:
+        raise _fail(
+            where,
+            f"joint_names lists {len(joint_names)} joints, expected {n_joints} ({_JOINT_HINT})",
+        )
+    if expected is not None and joint_names != expected:
+        i = next(i for i, (a, b) in enumerate(zip(joint_names, expected, strict=True)) if a != b)
+        raise _fail(
+            where,
+            f"joint_names[{i}] is {joint_names[i]!r}, expected {expected[i]!r} "
+            "(clips list the joints in robots/g1 JOINT_NAMES order)",
+        )
+    return n_joints
+
+
+def _fps(fps_arr: np.ndarray, where: str) -> float:
+    if fps_arr.size != 1 or fps_arr.dtype.kind not in "fiu":
+        raise _fail(where, "fps must be a single number")
+    fps = float(fps_arr.reshape(()))
+    if not np.isfinite(fps) or fps <= 0:
+        raise _fail(where, f"fps is {fps}, it must be a finite number > 0 (clips use 50)")
+    return fps
+
+
+def _contact_labels(labels: np.ndarray, shape: tuple[int, int, int], where: str) -> np.ndarray:
+    """The contact labels as uint8, checked to be (T, bodies, parts) of 0 and 1."""
+    if labels.shape != shape:
+        raise _fail(
+            where,
+            f"contact_labels has shape {labels.shape}, expected (T, "
+            f"len(contact_body_names), len(object_part_names)) = {shape}",
+        )
+    if labels.dtype.kind not in "biuf" or not np.all((labels == 0) | (labels == 1)):
+        raise _fail(where, "contact_labels must contain only 0 and 1")
+    return labels.astype(np.uint8)
+
+
 def _from_arrays(
     arrays: Mapping[str, np.ndarray], where: str, expected_joint_names: Sequence[str] | None = None
 ) -> MotionClip:
@@ -287,28 +332,8 @@ def _from_arrays(
     meta = _metadata(arrays, where)
     names = {key: _names(arrays, key, where) for key in _NAME_KEYS}
     joint_names = names["joint_names"]
-    expected = tuple(expected_joint_names) if expected_joint_names is not None else None
-    n_joints = len(expected) if expected is not None else NUM_G1_JOINTS
-    joint_hint = "one per G1 joint in robots/g1 JOINT_NAMES order"
-    if len(joint_names) != n_joints:
-        raise _fail(
-            where,
-            f"joint_names lists {len(joint_names)} joints, expected {n_joints} ({joint_hint})",
-        )
-    if expected is not None and joint_names != expected:
-        i = next(i for i, (a, b) in enumerate(zip(joint_names, expected, strict=True)) if a != b)
-        raise _fail(
-            where,
-            f"joint_names[{i}] is {joint_names[i]!r}, expected {expected[i]!r} "
-            "(clips list the joints in robots/g1 JOINT_NAMES order)",
-        )
-
-    fps_arr = arrays["fps"]
-    if fps_arr.size != 1 or fps_arr.dtype.kind not in "fiu":
-        raise _fail(where, "fps must be a single number")
-    fps = float(fps_arr.reshape(()))
-    if not np.isfinite(fps) or fps <= 0:
-        raise _fail(where, f"fps is {fps}, it must be a finite number > 0 (clips use 50)")
+    n_joints = _check_joint_names(joint_names, expected_joint_names, where)
+    fps = _fps(arrays["fps"], where)
 
     jp = arrays["joint_pos"]
     if jp.ndim != 2:
@@ -324,7 +349,7 @@ def _from_arrays(
         arr = arrays[key]
         if key.startswith("joint_") and arr.ndim == 2 and arr.shape[1] != n_joints:
             raise _fail(
-                where, f"{key} has {arr.shape[1]} columns, expected {n_joints} ({joint_hint})"
+                where, f"{key} has {arr.shape[1]} columns, expected {n_joints} ({_JOINT_HINT})"
             )
         if key.startswith("body_") and arr.ndim == 3 and arr.shape[1] != dims[0]:
             raise _fail(where, f"{key} has {arr.shape[1]} bodies but body_names lists {dims[0]}")
@@ -342,17 +367,8 @@ def _from_arrays(
 
     labels = None
     if "contact_labels" in arrays:
-        labels = arrays["contact_labels"]
         shape = (T, len(names["contact_body_names"]), len(names["object_part_names"]))
-        if labels.shape != shape:
-            raise _fail(
-                where,
-                f"contact_labels has shape {labels.shape}, expected (T, "
-                f"len(contact_body_names), len(object_part_names)) = {shape}",
-            )
-        if labels.dtype.kind not in "biuf" or not np.all((labels == 0) | (labels == 1)):
-            raise _fail(where, "contact_labels must contain only 0 and 1")
-        labels = labels.astype(np.uint8)
+        labels = _contact_labels(arrays["contact_labels"], shape, where)
 
     return MotionClip(
         fps=fps,
