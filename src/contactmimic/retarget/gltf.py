@@ -15,6 +15,7 @@ import base64
 import json
 import struct
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -52,7 +53,7 @@ _TYPES: dict[str, int] = {
 _PATH_WIDTH: dict[str, int] = {"translation": 3, "rotation": 4, "scale": 3}
 
 
-def _get(obj: Any, key: str, default: Any = None) -> Any:
+def _get(obj: object, key: str, default: object = None) -> Any:  # Any: the file's value
     """A pygltflib property (None where the file leaves it out) or ``default``."""
     value = getattr(obj, key, None)
     return default if value is None else value
@@ -115,7 +116,7 @@ def _check_container(data: bytes, name: str) -> None:
         raise ClipFormatError(f"file {name} is not a valid GLB (first chunk is not JSON); {_FIX}")
 
 
-def _load(name: str, load: Any) -> pygltflib.GLTF2:
+def _load(name: str, load: Callable[[], pygltflib.GLTF2]) -> pygltflib.GLTF2:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # pygltflib warns of unknown chunks / extensions
@@ -166,7 +167,7 @@ class _Reader:
     def fail(self, problem: str) -> ClipFormatError:
         return ClipFormatError(f"file {self.name}: {problem}; copy or export the sequence again")
 
-    def item(self, key: str, index: Any) -> Any:
+    def item(self, key: str, index: object) -> Any:  # Any: a pygltflib property
         items = _get(self.doc, key, [])
         if not isinstance(index, int) or not 0 <= index < len(items):
             raise self.fail(f"{key} index {index!r} is out of range (the file has {len(items)})")
@@ -196,7 +197,7 @@ class _Reader:
             (count, ncomp), dtype=dtype, buffer=buf, offset=start, strides=(stride, dtype.itemsize)
         ).copy()
 
-    def accessor(self, index: Any) -> np.ndarray:
+    def accessor(self, index: object) -> np.ndarray:
         """(count,) for SCALAR, (count, n) for VECn, (count, n, n) for MATn; float64 unless the
         accessor holds (unnormalized) integers."""
         acc = self.item("accessors", index)
@@ -283,7 +284,7 @@ def _parse_doc(path: Path, doc: pygltflib.GLTF2, bin_chunk: bytes | None) -> Glt
     return gltf
 
 
-def _node(r: _Reader, i: int, raw: Any) -> Node:
+def _node(r: _Reader, i: int, raw: pygltflib.Node) -> Node:
     try:
         t = np.array(_get(raw, "translation", (0.0, 0.0, 0.0)), dtype=np.float64).reshape(3)
         q = np.array(_get(raw, "rotation", (0.0, 0.0, 0.0, 1.0)), dtype=np.float64).reshape(4)
@@ -309,7 +310,7 @@ def _node(r: _Reader, i: int, raw: Any) -> Node:
     )
 
 
-def _animation(r: _Reader, i: int, raw: Any, num_nodes: int) -> Animation:
+def _animation(r: _Reader, i: int, raw: pygltflib.Animation, num_nodes: int) -> Animation:
     samplers, channels = _get(raw, "samplers", []), []
     for c in _get(raw, "channels", []):
         target = _get(c, "target")
@@ -344,7 +345,7 @@ def _animation(r: _Reader, i: int, raw: Any, num_nodes: int) -> Animation:
     return Animation(_get(raw, "name", f"animation{i}"), channels)
 
 
-def _mesh(r: _Reader, i: int, raw: Any) -> Mesh:
+def _mesh(r: _Reader, i: int, raw: pygltflib.Mesh) -> Mesh:
     prims = []
     for p in _get(raw, "primitives", []):
         mode = _get(p, "mode", 4)

@@ -5,12 +5,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from contactmimic.errors import ClipFormatError
 from contactmimic.retarget.gltf_math import trs_matrix
+
+if TYPE_CHECKING:
+    import pygltflib
 
 
 # ---------------------------------------------------------------------------------------------
@@ -93,7 +96,7 @@ class Gltf:
     """A parsed glTF 2.0 file. ``node_names`` are unique keys (duplicates get ``#<index>``)."""
 
     path: Path
-    document: Any
+    document: pygltflib.GLTF2
     """The pygltflib ``GLTF2`` document (every property of the file, extras included)."""
     nodes: list[Node]
     parents: np.ndarray  # (num_nodes,) int, -1 for roots

@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,6 +19,9 @@ from contactmimic.retarget.gltf_math import (
     to_zup_rotations,
 )
 from contactmimic.retarget.gltf_types import Gltf
+
+if TYPE_CHECKING:
+    import trimesh
 
 DEFAULT_PART: str = "surface"
 
@@ -88,7 +91,7 @@ def object_mesh(
     *,
     unit: str = "cm",
     reference: np.ndarray | None = None,
-) -> Any:
+) -> trimesh.Trimesh:
     """The node's mesh as a ``trimesh.Trimesh`` in its pose frame, robot axes, metres.
 
     All primitives are concatenated in order; ``mesh.metadata["face_primitive"]`` gives each
@@ -179,7 +182,7 @@ def load_part_map(path: str | Path) -> dict[str, dict[str, PartSpec]]:
 
 
 def part_faces(
-    mesh: Any, parts: Mapping[str, PartSpec] | None = None, where: str = "part map"
+    mesh: trimesh.Trimesh, parts: Mapping[str, PartSpec] | None = None, where: str = "part map"
 ) -> dict[str, np.ndarray]:
     """Part name -> face indices of ``mesh`` (from :func:`object_mesh`). ``None`` -> one
     ``"surface"`` part with every face. Parts may not overlap; uncovered faces get no part."""

@@ -6,15 +6,19 @@ moving object bodies.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from contactmimic.errors import ContactMimicError
 
+if TYPE_CHECKING:
+    from contactmimic.objects.parts import ObjectCfg
+    from contactmimic.sim.scene import SceneCfg
 
-def _as_model(scene: Any) -> mujoco.MjModel:
+
+def _as_model(scene: mujoco.MjModel | mujoco.MjSpec | SceneCfg) -> mujoco.MjModel:
     if isinstance(scene, mujoco.MjModel):
         return scene
     if isinstance(scene, mujoco.MjSpec):
@@ -42,7 +46,7 @@ def collision_geoms(model: mujoco.MjModel, body_ids: Sequence[int]) -> list[int]
     ]
 
 
-def object_geom_ids(model: mujoco.MjModel, obj: Any) -> list[int]:
+def object_geom_ids(model: mujoco.MjModel, obj: str | ObjectCfg) -> list[int]:
     """Collision geoms of an object added by ``objects`` (named ``f"{name}/{part}/{i}"``);
     ``obj`` is its name or anything with a ``.name`` (an ObjectCfg)."""
     name = obj if isinstance(obj, str) else getattr(obj, "name", None)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
@@ -20,15 +20,18 @@ from contactmimic.viewer.controls import short
 from contactmimic.viewer.policy_session import WorldState
 from contactmimic.viewer.server import DEFAULT_HOST, DEFAULT_PORT
 
+if TYPE_CHECKING:
+    from contactmimic.objects.parts import ObjectCfg
 
-def clip_object(clip: MotionClip) -> Any:  # ObjectCfg | None
+
+def clip_object(clip: MotionClip) -> ObjectCfg | None:
     from contactmimic.objects.serialize import object_from_dict
 
     desc = clip.metadata.get("object")
     return object_from_dict(desc) if desc else None
 
 
-def build_model(clip: MotionClip) -> tuple[mujoco.MjModel, Any]:
+def build_model(clip: MotionClip) -> tuple[mujoco.MjModel, ObjectCfg | None]:
     """The robot and the clip's object (if any) in one MuJoCo model."""
     from contactmimic.sim.scene import SceneCfg, SpecEditor, compile_scene
 
@@ -41,7 +44,8 @@ def build_model(clip: MotionClip) -> tuple[mujoco.MjModel, Any]:
     return compile_scene(SceneCfg(robot=g1_robot_cfg(), editors=editors)), obj
 
 
-def set_frame(m: mujoco.MjModel, d: mujoco.MjData, clip: MotionClip, t: int, obj: Any) -> None:
+def set_frame(m: mujoco.MjModel, d: mujoco.MjData, clip: MotionClip, t: int,
+              obj: ObjectCfg | None) -> None:
     """Pose robot and object at frame ``t`` of ``clip`` (kinematics only)."""
     clip_frame_qpos(m, clip, t, d.qpos)
     if obj is not None and clip.object_pose is not None:
@@ -79,7 +83,7 @@ def labels_html(clip: MotionClip, t: int) -> str:
 
 
 def clip_state(m: mujoco.MjModel, d: mujoco.MjData, clip: MotionClip, t: int,
-               obj: Any) -> WorldState:
+               obj: ObjectCfg | None) -> WorldState:
     set_frame(m, d, clip, t, obj)
     command = clip.contact_command[t].astype(np.float32)
     n = len(command)
@@ -88,7 +92,7 @@ def clip_state(m: mujoco.MjModel, d: mujoco.MjData, clip: MotionClip, t: int,
                       clip_label=command, force=np.zeros(n), touching=np.zeros(n, dtype=bool))
 
 
-def page_choice(frame: Any, variant: Any, num_frames: int,
+def page_choice(frame: Any, variant: object, num_frames: int,  # Any: what the page sent
                 clips: dict[str, MotionClip]) -> tuple[int, str]:
     """The frame and keypoint variant as the page set them, kept to the slider's range and
     the dropdown's choices (a page can send any value for either)."""

@@ -14,11 +14,16 @@ import math
 import socket
 import threading
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from contactmimic.errors import ContactMimicError
+
+if TYPE_CHECKING:
+    import viser
+
+    from contactmimic.viewer.policy_session import PolicySession
 
 DEFAULT_HOST = "127.0.0.1"
 """Where the viewers listen unless ``--host`` says otherwise: this machine only."""
@@ -48,7 +53,8 @@ def page_url(host: str, port: int) -> str:
     return f"http://{shown}:{port}"
 
 
-def open_server(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, title: str = "viewer") -> Any:
+def open_server(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
+                title: str = "viewer") -> Any:  # Any: viser types its gui values read-only
     """A running viser server on exactly ``host:port``; prints the page's URL."""
     check_port_free(host, port)
     import viser
@@ -66,7 +72,7 @@ def open_server(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, title: str =
     return server
 
 
-def serve_policy(session: Any, title: str, host: str = DEFAULT_HOST,
+def serve_policy(session: PolicySession, title: str, host: str = DEFAULT_HOST,
                  port: int = DEFAULT_PORT, max_steps: int | None = None,
                  stop: threading.Event | None = None) -> int:
     """``cm-play --viewer``: play a ``PolicySession`` (``viewer/policy_session.py``, e.g.
@@ -110,7 +116,7 @@ def serve_policy(session: Any, title: str, host: str = DEFAULT_HOST,
     return 0
 
 
-def speed_factor(value: Any) -> float:
+def speed_factor(value: Any) -> float:  # Any: what the page sent
     """The speed slider's value as the page sent it, within the slider's range (a page can
     send any number, and change the slider's own bounds: 0 would divide by zero and stop
     the loop)."""
@@ -123,14 +129,14 @@ def speed_factor(value: Any) -> float:
     return min(max(speed, SPEED_RANGE[0]), SPEED_RANGE[1]) if math.isfinite(speed) else 1.0
 
 
-def stop_server(server: Any) -> None:
+def stop_server(server: viser.ViserServer) -> None:
     from contactmimic.utils.runtime import quiet_stdout
 
     with quiet_stdout():  # viser announces it
         server.stop()
 
 
-def look_camera_at(server: Any, target: np.ndarray) -> None:
+def look_camera_at(server: viser.ViserServer, target: np.ndarray) -> None:
     """Where a new page's camera starts: the robot and its object, from the front left."""
     server.initial_camera.look_at = target - np.array([0.0, 0.0, 0.2])
     server.initial_camera.position = target + np.array([1.8, -2.6, 0.8])
