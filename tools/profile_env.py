@@ -35,7 +35,9 @@ def count_ops(env: ManagerBasedRLEnv, act: torch.Tensor, rows: int) -> None:
     lines: collections.Counter[str] = collections.Counter()
 
     class Counting(TorchDispatchMode):
-        def __torch_dispatch__(self, func, types, args=(), kwargs=None):  # type: ignore[no-untyped-def]
+        def __torch_dispatch__(self, func: torch._ops.OpOverload, types: tuple[type, ...],
+                               args: tuple[object, ...] = (),
+                               kwargs: dict[str, object] | None = None) -> object:
             name = str(func.overloadpacket)
             ops[name] += 1
             if name not in VIEW_OPS:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from contactmimic.cli.args import SEED, Parser, add_physics_options, check_physics_option, count
 from contactmimic.cli.common import check_device, default_warp_cache, init_warp, run_cli
@@ -14,6 +14,10 @@ from contactmimic.errors import CheckpointError
 from contactmimic.managers.command_protocols import ContactReference, MotionSetCommand
 from contactmimic.utils.kernel_notice import kernels_ready
 from contactmimic.utils.text import plural
+
+if TYPE_CHECKING:
+    from contactmimic.envs.env_cfg import EnvCfg
+    from contactmimic.rl.policy_loader import LoadedPolicy
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -76,7 +80,7 @@ def evaluate(ckpt: Path, args: argparse.Namespace) -> list[dict[str, Any]]:
     return results
 
 
-def _evaluate_sets(loaded: Any, cmd: ContactReference, motion: str | None, ckpt: Path,
+def _evaluate_sets(loaded: LoadedPolicy, cmd: ContactReference, motion: str | None, ckpt: Path,
                    args: argparse.Namespace, obs_noise: bool) -> dict[str, Any]:
     """The four trajectory sets of the command's (focused) motion."""
     from contactmimic.eval.metrics import summarize
@@ -115,7 +119,7 @@ def _evaluate_sets(loaded: Any, cmd: ContactReference, motion: str | None, ckpt:
     return result
 
 
-def _require_contact_task(cfg: Any, task: str) -> None:
+def _require_contact_task(cfg: EnvCfg, task: str) -> None:
     """The trajectory sets need the clip's object and contact labels: refused before the
     env is built."""
     if not cfg.scene.objects:

@@ -11,6 +11,8 @@ import torch
 from contactmimic.managers.command_protocols import ContactReference
 
 if TYPE_CHECKING:
+    from tensordict import TensorDict
+
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 
@@ -51,7 +53,7 @@ class ProbeRecorder:
     """Hooks the actor's second hidden layer; records inputs, activations, runtime task
     contact and the commanded label per step and world."""
 
-    def __init__(self, actor: Any) -> None:
+    def __init__(self, actor: Any) -> None:  # Any: rsl-rl's actor, its mlp and normalizer
         acts = [i for i, m in enumerate(actor.mlp) if not isinstance(m, torch.nn.Linear)]
         self.layer = actor.mlp[acts[1]]  # output of the second hidden layer's activation
         self._last: torch.Tensor | None = None
@@ -60,10 +62,11 @@ class ProbeRecorder:
         self.rows: dict[str, list[np.ndarray]] = {"x": [], "h": [], "y": [], "label": [],
                                                   "world": []}
 
-    def _hook(self, _module: Any, _inp: Any, out: torch.Tensor) -> None:
+    def _hook(self, _module: torch.nn.Module, _inp: tuple[torch.Tensor, ...],
+              out: torch.Tensor) -> None:
         self._last = out.detach()
 
-    def after_policy(self, env: ManagerBasedRLEnv, obs: Any, alive: torch.Tensor) -> None:
+    def after_policy(self, env: ManagerBasedRLEnv, obs: TensorDict, alive: torch.Tensor) -> None:
         """Record the step of every world whose episode is still running."""
         cmd = env.command_manager.find(ContactReference)
         keep = alive.cpu().numpy()

@@ -14,6 +14,9 @@ from contactmimic.eval.metrics import Rollout
 from contactmimic.managers.command_protocols import ContactReference, ReferenceCommand
 
 if TYPE_CHECKING:
+    from tensordict import TensorDict
+    from tqdm import tqdm
+
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 SETS: dict[str, tuple[bool, bool]] = {
@@ -87,10 +90,10 @@ def set_steps(cmd: ReferenceCommand, max_steps: int | None = None) -> int:
     return cmd.num_frames - 1 if max_steps is None else min(max_steps, cmd.num_frames - 1)
 
 
-def run_set(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], name: str,
+def run_set(env: ManagerBasedRLEnv, policy: Callable[[TensorDict], torch.Tensor], name: str,
             key_joint: str, max_steps: int | None = None,
             on_step: Callable[[Any, Any, torch.Tensor], None] | None = None,
-            progress: Any | None = None, stop_when_all_ended: bool = True,
+            progress: tqdm | None = None, stop_when_all_ended: bool = True,
             seed: int | None = None) -> Rollout:
     """One episode per world over the whole clip (frame 0 to the end). ``progress``: a
     ``tqdm`` bar told of each step and, now and then, of the episodes ended early.
@@ -162,10 +165,11 @@ class _LastState:
         return {k: v.clone() for k, v in self.values.items()}
 
 
-def _record(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor], obs: Any,
+def _record(env: ManagerBasedRLEnv, policy: Callable[[TensorDict], torch.Tensor],
+            obs: TensorDict,
             steps: int, key_joint: str,
             on_step: Callable[[Any, Any, torch.Tensor], None] | None,
-            progress: Any | None, stop_when_ended: bool) -> Rollout:
+            progress: tqdm | None, stop_when_ended: bool) -> Rollout:
     """``steps`` policy steps from ``obs``, recorded on the device and read back once at
     the end (no host sync per step unless ``progress`` shows counts); ``stop_when_ended``:
     fewer once every episode has ended (one host read per step). Each step records the

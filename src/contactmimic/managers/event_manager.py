@@ -83,7 +83,8 @@ class EventManager:
             self._draw_interval(name, cfg, everyone)
 
     def _draw_interval(self, name: str, cfg: EventTermCfg, env_mask: torch.Tensor) -> None:
-        lo, hi = cfg.interval_range_s  # type: ignore[misc]
+        assert cfg.interval_range_s is not None  # checked when the manager is built
+        lo, hi = cfg.interval_range_s
         drawn = torch.rand(self.env.num_envs, device=self.env.device) * (hi - lo) + lo
         self.time_left[name].copy_(torch.where(env_mask, drawn, self.time_left[name]))
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import inspect
 import math
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import torch
 from tensordict import TensorDict
@@ -28,17 +28,17 @@ class ObservationManager:
         self._column_cache: dict[str, dict[str, torch.Tensor | None]] = {}
 
     def _raw(self, term: ResolvedTerm[ObservationTermCfg],
-             memo: dict[Any, torch.Tensor] | None) -> torch.Tensor:
+             memo: dict[tuple[object, str], torch.Tensor] | None) -> torch.Tensor:
         """A term's value; plain-function terms with equal parameters are computed once per
         ``compute`` (the critic repeats most actor terms)."""
-        key = None
+        key: tuple[object, str] | None = None
         if memo is not None and not inspect.isclass(term.cfg.func):
             key = (term.cfg.func, repr(sorted(term.cfg.params.items())))
             if key in memo:
                 return memo[key]
         value = term(self.env).reshape(self.env.num_envs, -1).float()
-        if key is not None:
-            memo[key] = value  # type: ignore[index]
+        if key is not None and memo is not None:
+            memo[key] = value
         return value
 
     def _columns(self, group: str, widths: list[int]) -> dict[str, torch.Tensor | None]:
@@ -69,7 +69,7 @@ class ObservationManager:
         return cols
 
     def compute_group(
-        self, group: str, memo: dict[Any, torch.Tensor] | None = None
+        self, group: str, memo: dict[tuple[object, str], torch.Tensor] | None = None
     ) -> torch.Tensor:
         """Terms concatenated in config order, then noise -> clip -> scale per column."""
         parts = [self._raw(t, memo) for t in self.terms[group]]
@@ -87,7 +87,7 @@ class ObservationManager:
         return value
 
     def compute(self) -> TensorDict:
-        memo: dict[Any, torch.Tensor] = {}
+        memo: dict[tuple[object, str], torch.Tensor] = {}
         out = {g: self.compute_group(g, memo) for g in self.groups}
         return TensorDict(out, batch_size=[self.env.num_envs], device=self.env.device)
 

@@ -36,6 +36,7 @@ from contactmimic.errors import ContactMimicError
 from contactmimic.managers.command_protocols import ContactReference, class_may_provide
 
 if TYPE_CHECKING:
+    from contactmimic.envs.env_cfg import EnvCfg
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
     from contactmimic.registry import TaskSpec
     from contactmimic.rl.runner import ContactMimicRunner
@@ -80,7 +81,7 @@ def on_off_ratio(on: float, off: float, floor: float) -> float:
     return on / max(off, floor)
 
 
-def require_contact_task(cfg: Any, task: str) -> None:
+def require_contact_task(cfg: EnvCfg, task: str) -> None:
     """The check's sets need a contact command (its labels and the clip's object,
     ``ContactReference``): one error line, before anything is built, for a task without
     one."""

@@ -26,6 +26,7 @@ there, so a keep-away penalty on it also fires where the reference itself passes
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -36,6 +37,9 @@ from contactmimic.errors import ContactMimicError
 from contactmimic.objects.mjcf import part_geom_ids
 from contactmimic.objects.parts import ObjectCfg
 from contactmimic.sim.contact_reduction import geom_ids
+
+if TYPE_CHECKING:
+    from contactmimic.sim.simulator import Simulator
 
 _SPHERE, _CAPSULE, _CYLINDER, _BOX = (
     int(mujoco.mjtGeom.mjGEOM_SPHERE),
@@ -232,14 +236,14 @@ class BodyPartDistance:
 
     def __init__(
         self,
-        sim: object,
+        sim: Simulator,
         obj: ObjectCfg,
         contact_bodies: Sequence[str],
         body_geoms: Mapping[str, Sequence[str]],
         iterations: int = DEFAULT_ITERATIONS,
         exact_within: float = EXACT_WITHIN,
     ) -> None:
-        mjm: mujoco.MjModel = sim.mj_model  # type: ignore[attr-defined]
+        mjm: mujoco.MjModel = sim.mj_model
         self.sim = sim
         self.bodies = tuple(contact_bodies)
         self.parts = obj.part_names
@@ -279,7 +283,7 @@ class BodyPartDistance:
                 prims.append((t, mjm.geom_size[g].copy(), mjm.geom_pos[g].copy(),
                               _quat_mat(mjm.geom_quat[g]), float(mjm.geom_rbound[g])))
             pstart.append(len(prims))
-        dev = sim.wp_device  # type: ignore[attr-defined]
+        dev = sim.wp_device
 
         def arr(values: object, dtype: object) -> wp.array:
             return wp.array(np.asarray(values), dtype=dtype, device=dev)
@@ -301,7 +305,7 @@ class BodyPartDistance:
             arr(pstart, int),
             arr(np.array([r[4] for r in prims], dtype=np.float32), float),
         )
-        n = sim.num_worlds  # type: ignore[attr-defined]
+        n = sim.num_worlds
         self._out = wp.full((n, len(self.bodies), len(self.parts)), 1.0e6, dtype=float,
                             device=dev)
         self.value: torch.Tensor = wp.to_torch(self._out)
@@ -309,7 +313,7 @@ class BodyPartDistance:
 
     def compute(self) -> None:
         """Launch the kernel on the current warp stream (inside the physics step)."""
-        d = self.sim.wp_data  # type: ignore[attr-defined]
+        d = self.sim.wp_data
         wp.launch(
             _body_part_distance,
             dim=self._out.shape,

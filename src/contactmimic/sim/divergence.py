@@ -16,11 +16,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
 import warp as wp
+
+if TYPE_CHECKING:
+    import mujoco_warp as mjw
 
 
 @dataclass
@@ -92,8 +95,8 @@ def _zero_diverged_contacts(
 class DivergenceGuard:
     """Flags and restores diverged worlds of one mujoco-warp ``Data`` (see module doc)."""
 
-    def __init__(self, cfg: DivergenceCfg, safe_qpos: np.ndarray, wp_data: Any,
-                 num_worlds: int, device: Any) -> None:
+    def __init__(self, cfg: DivergenceCfg, safe_qpos: np.ndarray, wp_data: mjw.Data,
+                 num_worlds: int, device: wp.Device) -> None:
         self.cfg = cfg
         self.data = wp_data
         self.num_worlds = num_worlds

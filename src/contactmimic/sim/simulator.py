@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Callable, Iterator
-from typing import Any
 
 import mujoco
 import mujoco_warp as mjw
@@ -97,12 +96,12 @@ class Simulator:
             )
         wp.synchronize_device(self.wp_device)
         self._bind_views()
-        self._graphs: dict[str, Any] = {}
+        self._graphs: dict[str, wp.Graph] = {}
         self.graph_epoch = 0
         """Counts the changes to the work of a physics step (hooks, contact forces); a CUDA
         graph captured at another epoch lacks them."""
         self._external_capture = False
-        self._capture_stream: Any = None
+        self._capture_stream: wp.Stream | None = None
         self._steps_since_check = 0
         self._contact_ids: wp.array | None = None
         self._contact_force: wp.array | None = None
@@ -340,7 +339,7 @@ class Simulator:
                 graph = self._graphs[name] = self._capture(fn)
             wp.capture_launch(graph, stream=stream)
 
-    def _capture(self, fn: Callable[[], None]) -> Any:
+    def _capture(self, fn: Callable[[], None]) -> wp.Graph:
         torch.cuda.synchronize(self.device)
         # Warm-up outside the capture compiles and loads every kernel (for the step graph
         # this advances the worlds by one extra control step, once).
