@@ -24,6 +24,7 @@ gives the 1-GPU figure in the same form:
 
 from __future__ import annotations
 
+import argparse
 import datetime
 import json
 import time
@@ -37,7 +38,7 @@ from contactmimic.bench.timing import device_name, slowest, start_together, sync
 from contactmimic.cli.args import Parser, count, summary
 from contactmimic.cli.common import checkout_commit, cpu_torch_threads, default_warp_cache
 from contactmimic.registry import get_task
-from contactmimic.rl.distributed import setup_distributed
+from contactmimic.rl.distributed import DistContext, setup_distributed
 from contactmimic.sim.physics_choice import PHYSICS_ENGINES, check_physics
 
 
@@ -100,7 +101,7 @@ def main() -> None:
             _append_row(args.append_md, result)
 
 
-def bench(args: Any, ranks: Any, physics: str) -> dict[str, Any]:
+def bench(args: argparse.Namespace, ranks: DistContext, physics: str) -> dict[str, Any]:
     """Raw physics, env step (and PPO iterations) of one engine."""
     device = ranks.device
     spec = get_task(args.task)

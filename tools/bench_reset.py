@@ -8,11 +8,12 @@ once at start-up, on the same machine one after the other.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import datetime
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import torch
 
@@ -20,6 +21,9 @@ from contactmimic.bench.timing import device_name, sync
 from contactmimic.cli.args import Parser, count, summary
 from contactmimic.cli.common import checkout_commit, default_warp_cache
 from contactmimic.registry import get_task
+
+if TYPE_CHECKING:
+    from contactmimic.envs.env_cfg import EnvCfg
 
 
 def main() -> None:
@@ -39,7 +43,7 @@ def main() -> None:
             f.write("".join(r + "\n" for r in rows))
 
 
-def _randomised_at(cfg: Any, mode: str) -> Any:
+def _randomised_at(cfg: EnvCfg, mode: str) -> EnvCfg:
     """The task's config with its reset-time model randomisation drawn at ``mode``."""
     events = {}
     for name, term in cfg.events.items():
@@ -50,7 +54,7 @@ def _randomised_at(cfg: Any, mode: str) -> Any:
     return cfg
 
 
-def bench(args: Any, mode: str) -> str:
+def bench(args: argparse.Namespace, mode: str) -> str:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
     torch.manual_seed(0)

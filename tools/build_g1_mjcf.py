@@ -19,12 +19,16 @@ import argparse
 import importlib.util
 import json
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import mujoco
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
@@ -101,7 +105,7 @@ GEOMS: list[Geom] = [
 ]
 
 
-def _fmt(values: Any) -> str:
+def _fmt(values: float | Sequence[float] | np.ndarray) -> str:
     arr = np.atleast_1d(np.asarray(values, dtype=float))
     return " ".join(f"{v:.9g}" if v != 0 else "0" for v in arr)
 
@@ -233,7 +237,7 @@ def _to_text(root: ET.Element) -> str:
     return ET.tostring(root, encoding="unicode") + "\n"
 
 
-def lowest_geom_z(model: Any, data: Any, geom_ids: list[int]) -> float:
+def lowest_geom_z(model: mujoco.MjModel, data: mujoco.MjData, geom_ids: list[int]) -> float:
     """Lowest world z over the given box/capsule/sphere geoms (after kinematics)."""
     import mujoco
 

@@ -39,7 +39,7 @@ def checkout_commit() -> str:
     return code_commit()[0]
 
 
-def to_jsonable(obj: Any) -> Any:
+def to_jsonable(obj: object) -> Any:  # Any: JSON data
     """Dataclass configs (with functions and classes inside) as JSON-friendly data."""
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         return {f.name: to_jsonable(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
@@ -56,7 +56,7 @@ def to_jsonable(obj: Any) -> Any:
     return repr(obj)
 
 
-def write_json(path: Path, data: Any) -> None:
+def write_json(path: Path, data: object) -> None:
     path.write_text(json.dumps(data, indent=2, sort_keys=False))
 
 

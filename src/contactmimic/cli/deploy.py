@@ -7,11 +7,14 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from contactmimic.cli.args import Parser, count, positive_float, summary
 from contactmimic.cli.common import run_cli
 from contactmimic.errors import ContactMimicError
+
+if TYPE_CHECKING:
+    from contactmimic.deploy.controller import DdsController
 
 
 def build_parser() -> Parser:
@@ -102,16 +105,18 @@ def main() -> int:
     return 130 if why == "interrupted" else 0
 
 
-def write_record(path: Path, controller: Any) -> None:
+def write_record(path: Path, controller: DdsController) -> None:
     import numpy as np
 
     log = controller.log
+    # Any: numpy's stub would read a key of these for savez's allow_pickle
+    state: dict[str, Any] = {f"state_{k}": v for k, v in controller.stats.as_dict().items()}
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez(path, tick=np.array(log.tick), seq=np.array(log.seq), frame=np.array(log.frame),
              label=np.array(log.label), targets=np.array(log.targets),
              sent=np.array(log.sent), clamped=log.clamped, commands=controller.seq,
              torch_or_warp=any(m in sys.modules for m in ("torch", "warp")),
-             **{f"state_{k}": v for k, v in controller.stats.as_dict().items()})
+             **state)
 
 
 def entry() -> int:

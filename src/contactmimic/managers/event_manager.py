@@ -31,7 +31,7 @@ def model_fields(*names: str) -> Callable[[F], F]:
     """Declare the model fields an event function writes (decorator)."""
 
     def declare(func: F) -> F:
-        func.model_fields = tuple(names)  # type: ignore[attr-defined]
+        func.__dict__["model_fields"] = tuple(names)  # a function's attribute
         return func
 
     return declare

@@ -3,7 +3,7 @@ randomise model fields declare them (``@model_fields``): the env makes those per
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import torch
 
@@ -13,7 +13,8 @@ if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 
-def _uniform(shape: tuple[int, ...], lo: float, hi: float, device: Any) -> torch.Tensor:
+def _uniform(shape: tuple[int, ...], lo: float, hi: float,
+             device: torch.device | str) -> torch.Tensor:
     return torch.rand(shape, device=device) * (hi - lo) + lo
 
 

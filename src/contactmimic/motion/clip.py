@@ -102,7 +102,7 @@ class MotionClip:
         return np.array([self.body_names.index(n) for n in names], dtype=np.int64)
 
 
-def default_metadata(**overrides: Any) -> dict[str, Any]:
+def default_metadata(**overrides: object) -> dict[str, Any]:
     """Metadata with every v1 field present; ``overrides`` replace the defaults."""
     meta: dict[str, Any] = {
         "source": "",

@@ -33,7 +33,7 @@ def _failure(env: ManagerBasedRLEnv) -> dict[str, Any]:
     return out
 
 
-def _json(value: Any) -> str:
+def _json(value: object) -> str:
     return json.dumps(value)
 
 

@@ -32,7 +32,7 @@ BIN_COUNTS_KEY = "adaptive_sampling"
 its ``bin_failed_count`` tensor."""
 
 
-def atomic_save(obj: Any, path: str | Path) -> None:
+def atomic_save(obj: object, path: str | Path) -> None:
     """``torch.save`` through a temporary file in the same folder and an atomic rename, so
     a run killed mid-save leaves the previous file loadable."""
     path = Path(path)

@@ -21,6 +21,8 @@ from contactmimic.rl.playback import PlayTrajectory, clip_start
 from contactmimic.rl.policy_loader import PlaySettings, load_policy
 
 if TYPE_CHECKING:
+    from pathlib import Path
+
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
 CONTACT_MODES = ("clip", "on", "off")
@@ -70,7 +72,7 @@ class PolicySession:
         self.restart()
 
     @classmethod
-    def from_checkpoint(cls, checkpoint: Any, device: str,
+    def from_checkpoint(cls, checkpoint: str | Path, device: str,
                         settings: PlaySettings = VIEWER_SETTINGS) -> PolicySession:
         """A session of a trained policy (a run's checkpoint or a shipped ``policy.pt``)
         in the env it was trained for (``rl/policy_loader.py``)."""

@@ -4,7 +4,7 @@ reference keypoints, and one commanded / one actual contact marker per contact b
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
@@ -12,6 +12,9 @@ import trimesh
 
 from contactmimic.objects.mjcf import geom_name
 from contactmimic.objects.parts import ObjectCfg
+
+if TYPE_CHECKING:
+    from contactmimic.viewer.policy_session import WorldState
 
 DRAWN_GROUPS = (0, 1, 2)
 """Geom groups drawn: the scene and object (0) and the robot's visual primitives (1);
@@ -108,7 +111,7 @@ class MujocoScene:
             for b in contact_bodies
         ]
 
-    def update(self, state: Any, show_keypoints: bool = True) -> None:
+    def update(self, state: WorldState, show_keypoints: bool = True) -> None:
         """Move the bodies and markers to ``state`` (a ``WorldState``), in one batch."""
         with self.server.atomic():
             for body, frame in self.body_frames.items():
@@ -121,6 +124,7 @@ class MujocoScene:
                 self.keypoints.visible = show_keypoints
             if state.commanded is None:
                 return
+            assert state.touching is not None  # set together with the command
             # A marker is moved only while it shows (each property is one message).
             for i, body in enumerate(self.contact_body_ids):
                 pos = state.xpos[body]
