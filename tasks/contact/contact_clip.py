@@ -17,7 +17,7 @@ if TYPE_CHECKING:
     from contactmimic.envs.env_cfg import EnvCfg
 
 
-def _env_cfg(variant: Variant, **options: Any) -> EnvCfg:
+def _env_cfg(variant: Variant, **options: Any) -> EnvCfg:  # Any: task options
     """``config/g1/clip_env_cfg.make_contact_clip_env_cfg``, imported when the task is
     built."""
     from contactmimic.tasks.contact.config.g1.clip_env_cfg import make_contact_clip_env_cfg

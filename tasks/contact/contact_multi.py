@@ -26,13 +26,13 @@ CHAIR_MOTIONS: tuple[MotionSettings, ...] = (SIT_AND_SQUAT, LEAN_BACKREST_I, STE
 """The chair motions trained together by ``Chair-Motions``."""
 
 
-def _clips_env_cfg(**options: Any) -> EnvCfg:
+def _clips_env_cfg(**options: Any) -> EnvCfg:  # Any: task options
     from contactmimic.tasks.contact.config.g1.multi_env_cfg import make_contact_multi_env_cfg
 
     return make_contact_multi_env_cfg(**options)
 
 
-def _chair_motion_names(**_options: Any) -> list[str]:
+def _chair_motion_names(**_options: Any) -> list[str]:  # Any: task options
     return [m.name for m in CHAIR_MOTIONS]
 
 

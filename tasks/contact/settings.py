@@ -111,6 +111,7 @@ def motion_name(metadata_name: str | None, path: Path, taken: Sequence[str]) -> 
     return name
 
 
+# Any: task options
 def clip_motion_names(clips: Sequence[str] | None = None, **_options: Any) -> list[str]:
     """The motions of a policy of ``--clips`` (``TaskSpec.motions`` of Contact-Multi), from
     the clips' metadata alone: numpy, no simulator."""

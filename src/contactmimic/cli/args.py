@@ -15,7 +15,7 @@ class Parser(argparse.ArgumentParser):
     (see <prog> --help)``, exit code 2. Options are matched whole (no prefixes: a typo
     such as ``--num-env`` is an error, not silently ``--num-envs``)."""
 
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
+    def __init__(self, *args: Any, **kwargs: Any) -> None:  # Any: argparse's own arguments
         kwargs.setdefault("allow_abbrev", False)
         super().__init__(*args, **kwargs)
 

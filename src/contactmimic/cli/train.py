@@ -242,6 +242,7 @@ def _finish(run: _Run, runner: ContactMimicRunner, piece_s: float) -> int:
     return 128 + int(getattr(signal, runner.stop_reason, 0))
 
 
+# Any: the registry's spec
 def on_off_check_cfg(args: argparse.Namespace, spec: Any, options: dict[str, Any],
                      resumed: dict | None) -> Any:
     """The on/off check's settings from the command line (a resumed run's where left
@@ -262,6 +263,7 @@ def on_off_check_cfg(args: argparse.Namespace, spec: Any, options: dict[str, Any
                          max_steps=int(steps) if steps else None, seed=args.seed)
 
 
+# Any: the run's config pieces
 def on_off_check(cfg: Any, spec: Any, record: dict[str, Any], runner: Any, device: str,
                  run_json: Path) -> Any:
     """The check of this run, in its own env, writing ``run.json`` after each check."""
@@ -278,11 +280,11 @@ def on_off_check(cfg: Any, spec: Any, record: dict[str, Any], runner: Any, devic
 
 
 @contextlib.contextmanager
-def stop_on_signals(runner: Any) -> Iterator[None]:
+def stop_on_signals(runner: Any) -> Iterator[None]:  # Any: rsl-rl's runner
     """While training: the first SIGINT (Ctrl-C) or SIGTERM asks the runner to stop at its
     next safe point and save; a second one aborts at once."""
 
-    def handler(signum: int, frame: Any) -> None:
+    def handler(signum: int, frame: Any) -> None:  # Any: signal's frame
         name = signal.Signals(signum).name
         if runner.stop_reason is not None:
             raise KeyboardInterrupt

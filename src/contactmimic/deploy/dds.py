@@ -115,7 +115,7 @@ class DdsLink:
         self.exception = dds.core.DDSException
         self.read_type = read_type
 
-    def write(self, sample: Any) -> None:
+    def write(self, sample: object) -> None:
         try:
             self.writer.write(sample)
         except self.exception as exc:

@@ -145,6 +145,7 @@ def to_rollout(contract: PolicyContract, logs: Sequence[EpisodeLog]) -> Rollout:
         force = stack(lambda e: e.force, first.force[0])
         target_parts = tuple(contact.parts.index(p) for p in contact.target_parts)
         has_object = first.object_pos and first.object_pos[0] is not None
+        # Any: the stacked positions, or None without an object
         object_pos: Any = stack(lambda e: e.object_pos, first.object_pos[0]) \
             if has_object else None
         threshold = contact.threshold

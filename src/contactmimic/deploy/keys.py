@@ -19,7 +19,7 @@ class KeyReader:
 
     def __init__(self, operator: Operator) -> None:
         self.operator = operator
-        self._saved: Any = None
+        self._saved: list[Any] | None = None  # termios attributes
         self.active = sys.stdin.isatty()
         if not self.active:
             return

@@ -32,6 +32,7 @@ def _zeros(n: int, value: float | int = 0) -> list:
 
 @final
 @dataclass
+# typename= is Cyclone DDS's class keyword, which mypy checks against object's
 class MotorCmd_(IdlStruct, typename=TYPE_PREFIX + "MotorCmd_"):  # type: ignore[call-arg]
     mode: uint8 = 0
     q: float32 = 0.0
@@ -44,6 +45,7 @@ class MotorCmd_(IdlStruct, typename=TYPE_PREFIX + "MotorCmd_"):  # type: ignore[
 
 @final
 @dataclass
+# typename= is Cyclone DDS's class keyword, which mypy checks against object's
 class MotorState_(IdlStruct, typename=TYPE_PREFIX + "MotorState_"):  # type: ignore[call-arg]
     mode: uint8 = 0
     q: float32 = 0.0
@@ -59,6 +61,7 @@ class MotorState_(IdlStruct, typename=TYPE_PREFIX + "MotorState_"):  # type: ign
 
 @final
 @dataclass
+# typename= is Cyclone DDS's class keyword, which mypy checks against object's
 class IMUState_(IdlStruct, typename=TYPE_PREFIX + "IMUState_"):  # type: ignore[call-arg]
     quaternion: array[float32, 4] = field(default_factory=lambda: [1.0, 0.0, 0.0, 0.0])
     gyroscope: array[float32, 3] = field(default_factory=lambda: _zeros(3, 0.0))
@@ -69,6 +72,7 @@ class IMUState_(IdlStruct, typename=TYPE_PREFIX + "IMUState_"):  # type: ignore[
 
 @final
 @dataclass
+# typename= is Cyclone DDS's class keyword, which mypy checks against object's
 class LowCmd_(IdlStruct, typename=TYPE_PREFIX + "LowCmd_"):  # type: ignore[call-arg]
     mode_pr: uint8 = 0
     mode_machine: uint8 = 0
@@ -77,7 +81,7 @@ class LowCmd_(IdlStruct, typename=TYPE_PREFIX + "LowCmd_"):  # type: ignore[call
     reserve: array[uint32, 4] = field(default_factory=lambda: _zeros(4))
     crc: uint32 = 0
 
-    def serialize(self, buffer: Any = None, endianness: Any = None,
+    def serialize(self, buffer: Any = None, endianness: Any = None,  # Any: IdlStruct's
                   use_version_2: bool | None = None) -> bytes:
         if buffer is not None or endianness is not None or use_version_2:
             return super().serialize(buffer, endianness, use_version_2)
@@ -93,6 +97,7 @@ class LowCmd_(IdlStruct, typename=TYPE_PREFIX + "LowCmd_"):  # type: ignore[call
 
 @final
 @dataclass
+# typename= is Cyclone DDS's class keyword, which mypy checks against object's
 class LowState_(IdlStruct, typename=TYPE_PREFIX + "LowState_"):  # type: ignore[call-arg]
     version: array[uint32, 2] = field(default_factory=lambda: _zeros(2))
     mode_pr: uint8 = 0
@@ -105,7 +110,7 @@ class LowState_(IdlStruct, typename=TYPE_PREFIX + "LowState_"):  # type: ignore[
     reserve: array[uint32, 4] = field(default_factory=lambda: _zeros(4))
     crc: uint32 = 0
 
-    def serialize(self, buffer: Any = None, endianness: Any = None,
+    def serialize(self, buffer: Any = None, endianness: Any = None,  # Any: IdlStruct's
                   use_version_2: bool | None = None) -> bytes:
         if buffer is not None or endianness is not None or use_version_2:
             return super().serialize(buffer, endianness, use_version_2)

@@ -170,7 +170,7 @@ def score_reference(env: ManagerBasedRLEnv, task: str) -> ReferenceScore:
 
 
 def reference_env(
-    task: str, frames: int = 16, device: str = "cpu", **options: Any
+    task: str, frames: int = 16, device: str = "cpu", **options: Any  # Any: the task's options
 ) -> ManagerBasedRLEnv:
     """The task's env for ``score_reference``: 3 x ``frames`` worlds, no pushes, no
     terminations (a held robot must not be reset)."""

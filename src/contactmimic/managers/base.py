@@ -27,6 +27,7 @@ class ManagerTermBase:
         self.num_envs: int = env.num_envs
         self.device: str = env.device
 
+    # Any: each term's own
     def __call__(self, env: ManagerBasedRLEnv, **params: Any) -> torch.Tensor:
         raise NotImplementedError
 
@@ -44,7 +45,7 @@ class ResolvedTerm(Generic[CfgT]):
         self.name = name
         self.cfg = cfg
         self.impl: Callable[..., torch.Tensor]
-        func: Any = cfg.func
+        func: Any = cfg.func  # Any: a function or a term class
         stateful = inspect.isclass(func)  # a ManagerTermBase subclass, built once
         if stateful:
             self.impl = func(cfg, env)

@@ -61,13 +61,13 @@ def deploy_observation(kind: str) -> Callable[[F], F]:
             f"{', '.join(OBSERVATION_KINDS)} (mdp/deploy_terms.py)")
 
     def declare(func: F) -> F:
-        func.deploy_observation = kind  # type: ignore[attr-defined]
+        func.deploy_observation = kind  # type: ignore[attr-defined]  # a term's own attribute
         return func
 
     return declare
 
 
-def observation_sources(func: Any) -> tuple[str, ...]:
+def observation_sources(func: object) -> tuple[str, ...]:
     """Where a robot gets an observation term's values (``OBSERVATION_SOURCES``); ``()``
     for a term the contract does not define."""
     return OBSERVATION_SOURCES.get(observation_kind(func), ())
@@ -77,13 +77,13 @@ def deploy_failure(describe: FailureFields) -> Callable[[F], F]:
     """Declare a termination function's ``failure`` fields of the contract (decorator)."""
 
     def declare(func: F) -> F:
-        func.deploy_failure = describe  # type: ignore[attr-defined]
+        func.deploy_failure = describe  # type: ignore[attr-defined]  # a term's own attribute
         return func
 
     return declare
 
 
-def observation_kind(func: Any) -> str:
+def observation_kind(func: object) -> str:
     """The contract name of an observation term, or ``python:<module>.<name>`` for a term
     the contract does not define (a deploy check then names it as unsupported)."""
     kind = getattr(func, "deploy_observation", None)
@@ -92,7 +92,7 @@ def observation_kind(func: Any) -> str:
     return f"python:{getattr(func, '__module__', '?')}.{getattr(func, '__qualname__', func)}"
 
 
-def failure_fields(func: Any, params: Mapping[str, Any]) -> dict[str, Any]:
+def failure_fields(func: object, params: Mapping[str, Any]) -> dict[str, Any]:
     """The ``failure`` fields of a termination term (none for a term that declares none)."""
     describe: FailureFields | None = getattr(func, "deploy_failure", None)
     return {} if describe is None else describe(params)

@@ -104,7 +104,7 @@ def clip_from_poses(
     body_pos: np.ndarray,
     body_quat: np.ndarray,
     root_index: int = 0,
-    **fields: Any,
+    **fields: Any,  # Any: the clip's fields
 ) -> MotionClip:
     """A MotionClip from joint angles (T, nj) and body poses (T, nb, 3|4); velocities are
     finite differences at ``1 / fps``, the root is ``body_names[root_index]``. Other
@@ -131,7 +131,8 @@ def clip_from_poses(
     )
 
 
-def clip_frame_qpos(model: mujoco.MjModel, clip: Any, t: int, qpos: np.ndarray) -> np.ndarray:
+def clip_frame_qpos(model: mujoco.MjModel, clip: MotionClip, t: int,
+                    qpos: np.ndarray) -> np.ndarray:
     """Write frame ``t`` of a clip's robot (root pose, joints) into ``qpos`` of ``model``
     (other DoFs, e.g. an object's, are left as they are); returns ``qpos``."""
     qpos[:3] = clip.root_pos[t]

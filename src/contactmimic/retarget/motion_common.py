@@ -61,7 +61,7 @@ SIT = Pose(
 )
 
 
-def g1_chair(x: float = CHAIR_X, depth: float = 0.40, **kw: Any) -> ObjectCfg:
+def g1_chair(x: float = CHAIR_X, depth: float = 0.40, **kw: Any) -> ObjectCfg:  # Any: chair options
     return make_chair(seat_height=SEAT_H, seat_size=(depth, 0.42), pos=(x, 0.0, 0.0), **kw)
 
 

@@ -20,6 +20,7 @@ SCENE_FILE = "scene.xml"
 """Written beside the ONNX file: the scene the policy was trained in, as one MJCF."""
 
 
+# Any: rsl-rl's actor
 def export_onnx(actor: Any, env: ManagerBasedRLEnv, task: str, path: Path) -> Path:
     """Write ``path`` (input 'obs' (1, n), output 'actions' (1, 29)) with the deployment
     contract as metadata (``rl/deploy_contract.py``: joints, PD gains, effort limits, action

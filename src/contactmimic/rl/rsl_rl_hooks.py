@@ -104,7 +104,7 @@ def check_rsl_rl() -> None:
                 raise _missing(f"parameter {p!r} of {cls.__name__}.{name}", why)
 
 
-def check_logger(logger: Any) -> None:
+def check_logger(logger: Any) -> None:  # Any: rsl-rl's logger
     """One error line when rsl-rl's logger lacks an attribute the hooks read."""
     for name in _LOGGER_ATTRS:
         if not hasattr(logger, name):
@@ -128,13 +128,13 @@ class HookedLogger(Logger):
     on_env_step: Callable[[], None] | None = None
     on_iteration: Callable[[int, int], None] | None = None
 
-    def process_env_step(self, *args: Any, **kwargs: Any) -> None:
+    def process_env_step(self, *args: Any, **kwargs: Any) -> None:  # Any: rsl-rl's
         super().process_env_step(*args, **kwargs)
         if self.on_env_step is not None:
             self.on_env_step()
 
     def log(self, it: int, start_it: int, total_it: int, collect_time: float,
-            learn_time: float, *args: Any, **kwargs: Any) -> None:
+            learn_time: float, *args: Any, **kwargs: Any) -> None:  # Any: rsl-rl's
         logged = (it, start_it, total_it, collect_time, learn_time, *args)
         if self.verbose:
             super().log(*logged, **kwargs)

@@ -19,7 +19,7 @@ class _Notice:
         self.started: float | None = None
         self.modules = 0
 
-    def before(self, output_dir: Any, output_name: Any) -> None:
+    def before(self, output_dir: Any, output_name: Any) -> None:  # Any: warp's
         """Called before a module is built: announce the first compile of a burst."""
         if output_dir is None or output_name is None:
             return
@@ -55,7 +55,7 @@ def _warp_module_class() -> Any:
     return None
 
 
-def install(device: str, module_cls: Any = None) -> bool:
+def install(device: str, module_cls: Any = None) -> bool:  # Any: warp's Module
     """Wrap warp's module build so its first compile is announced (``NOTICE.done`` says
     when it finished). False where this warp has no such method: then nothing is said."""
     cls = module_cls if module_cls is not None else _warp_module_class()
@@ -66,8 +66,8 @@ def install(device: str, module_cls: Any = None) -> bool:
     if getattr(original, _HOOK, False):
         return True
 
-    def _compile(self: Any, device: Any = None, output_dir: Any = None,
-                 output_name: Any = None, *args: Any, **kwargs: Any) -> Any:
+    def _compile(self: Any, device: Any = None, output_dir: Any = None,  # Any: warp's
+                 output_name: Any = None, *args: Any, **kwargs: Any) -> Any:  # Any: warp's
         try:
             NOTICE.before(output_dir, output_name)
         except Exception as exc:  # the notice never stops a build

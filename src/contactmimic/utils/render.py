@@ -69,6 +69,7 @@ def write_mp4(path: Path, frames: Iterable[np.ndarray], fps: float) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     # imageio types get_writer as its base class, which lacks the ffmpeg writer's calls
+    # Any: imageio's writer
     writer: Any = imageio.get_writer(path, fps=fps, codec="libx264", quality=7,
                                      macro_block_size=16)
     with writer:

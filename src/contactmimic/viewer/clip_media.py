@@ -40,6 +40,7 @@ def render_video(clip: MotionClip, out: Path, width: int = 640, height: int = 48
     command = clip.contact_command
     out.parent.mkdir(parents=True, exist_ok=True)
     # imageio types get_writer as its base class, which lacks the ffmpeg writer's calls
+    # Any: imageio's writer
     w: Any = imageio.get_writer(out, fps=clip.fps, codec="libx264", macro_block_size=16)
     with w:
         for t in range(clip.num_frames):

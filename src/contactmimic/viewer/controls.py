@@ -58,6 +58,7 @@ def _at(values: np.ndarray | None, i: int) -> float:
 
 
 class PolicyControls:
+    # Any: viser's
     def __init__(self, server: Any, session: PolicySession, legend_html: str = "") -> None:
         self.session = session
         self.pending: queue.Queue[Callable[[], None]] = queue.Queue()
@@ -92,7 +93,7 @@ class PolicyControls:
             self._add_contact_panel(gui)
 
     # ------------------------------------------------------------------ contact panel
-    def _add_contact_panel(self, gui: Any) -> None:
+    def _add_contact_panel(self, gui: Any) -> None:  # Any: viser's gui
         session = self.session
         with gui.add_folder("Contact command"):
             gui.add_markdown("Click a body to cycle its command: clip → on → off.")

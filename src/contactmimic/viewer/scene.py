@@ -69,7 +69,7 @@ def _visible(model: mujoco.MjModel, g: int) -> bool:
 class MujocoScene:
     """Draws one MuJoCo world; ``update`` moves the body frames (one message per body)."""
 
-    def __init__(self, server: Any, model: mujoco.MjModel,
+    def __init__(self, server: Any, model: mujoco.MjModel,  # Any: viser's
                  contact_bodies: Sequence[str] = ()) -> None:
         self.server = server
         scene = server.scene
@@ -133,7 +133,7 @@ class MujocoScene:
                 _show(self.touching[i], bool(state.touching[i]), pos)
 
 
-def _show(marker: Any, visible: bool, position: np.ndarray) -> None:
+def _show(marker: Any, visible: bool, position: np.ndarray) -> None:  # Any: viser's handle
     if visible:
         marker.position = position
     if marker.visible != visible:

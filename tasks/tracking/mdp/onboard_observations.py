@@ -69,7 +69,7 @@ class OnboardAnchorOri(_StartHeading):
     """(N, 6) the reference anchor's orientation in the robot anchor frame, each heading
     relative to its episode start."""
 
-    def __call__(self, env: ManagerBasedRLEnv, **params: Any) -> torch.Tensor:
+    def __call__(self, env: ManagerBasedRLEnv, **params: Any) -> torch.Tensor:  # Any: term params
         robot, ref = self.frames(cast(MotionCommand,
                                       env.command_manager.get_term(params["command_name"])))
         return matrix_first_two_columns(quat_mul(quat_conj(robot), ref))
@@ -80,7 +80,7 @@ class OnboardKeypoints(_StartHeading):
     """(N, 3 * bodies) the reference keypoints about the reference anchor, turned into the
     robot anchor frame through its measured orientation (heading relative to the start)."""
 
-    def __call__(self, env: ManagerBasedRLEnv, **params: Any) -> torch.Tensor:
+    def __call__(self, env: ManagerBasedRLEnv, **params: Any) -> torch.Tensor:  # Any: term params
         cmd = cast(MotionCommand, env.command_manager.get_term(params["command_name"]))
         robot, _ = self.frames(cmd)
         rel = cmd.body_pos_w - cmd.anchor_pos_w[:, None]
