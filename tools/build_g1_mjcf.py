@@ -19,11 +19,16 @@ import argparse
 import importlib.util
 import json
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import mujoco
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
@@ -100,7 +105,7 @@ GEOMS: list[Geom] = [
 ]
 
 
-def _fmt(values: Any) -> str:
+def _fmt(values: float | Sequence[float] | np.ndarray) -> str:
     arr = np.atleast_1d(np.asarray(values, dtype=float))
     return " ".join(f"{v:.9g}" if v != 0 else "0" for v in arr)
 
@@ -109,7 +114,7 @@ def _is_identity_quat(q: list[float]) -> bool:
     return bool(np.allclose(q, [1.0, 0.0, 0.0, 0.0], atol=0.0))
 
 
-def _load_constants() -> Any:
+def _load_constants() -> ModuleType:
     """Load robots/g1/constants.py by path (works without the package installed)."""
     path = REPO_ROOT / "robots" / "g1" / "constants.py"
     spec = importlib.util.spec_from_file_location("g1_constants", path)
@@ -119,23 +124,9 @@ def _load_constants() -> Any:
     return module
 
 
-def build_xml(facts: dict[str, Any], c: Any, root_height: float, visual: bool) -> ET.Element:
-    """Build the MJCF tree. ``c`` is the robots.g1.constants module."""
-    bodies = facts["bodies_depth_first"]
-    hinge_names = [b["joint"]["name"] for b in bodies if b["joint"]["type"] == "hinge"]
-    if tuple(hinge_names) != tuple(c.JOINT_NAMES):
-        raise ValueError(f"depth-first joint order differs from JOINT_NAMES: {hinge_names}")
-    body_names = {b["name"] for b in bodies}
-    for g in GEOMS:
-        if g.body not in body_names:
-            raise ValueError(f"geom {g.name} on unknown body {g.body}")
-
-    root = ET.Element("mujoco", model="g1_29dof")
-    root.append(ET.Comment(HEADER))
-    ET.SubElement(root, "compiler", angle="radian", autolimits="true")
-    ET.SubElement(root, "option", timestep="0.005", integrator="implicitfast")
-
-    # Defaults.
+def _add_defaults(root: ET.Element, c: ModuleType) -> None:
+    """The default classes: the G1's joints, actuators and sites, collision and visual geoms,
+    and one class per motor (its armature and PD gains)."""
     default = ET.SubElement(root, "default")
     g1 = ET.SubElement(default, "default", {"class": "g1"})
     ET.SubElement(g1, "joint", limited="true", damping="0", frictionloss="0")
@@ -159,7 +150,11 @@ def build_xml(facts: dict[str, Any], c: Any, root_height: float, visual: bool) -
                       kv=_fmt(2.0 * c.DAMPING_RATIO * arm * omega),
                       forcerange=_fmt([-eff, eff]))
 
-    # Kinematic tree (depth-first, as in the facts).
+
+def _add_bodies(root: ET.Element, facts: dict[str, Any], c: ModuleType, visual: bool) -> None:
+    """The kinematic tree (depth-first, as in the facts) with inertials, joints, geoms and
+    sites."""
+    bodies = facts["bodies_depth_first"]
     world = ET.SubElement(root, "worldbody")
     elems: dict[str, ET.Element] = {"world": world}
     sites_by_body: dict[str, list[dict[str, Any]]] = {}
@@ -200,6 +195,27 @@ def build_xml(facts: dict[str, Any], c: Any, root_height: float, visual: bool) -
         for s in sites_by_body.get(b["name"], []):
             ET.SubElement(body, "site", name=s["name"], pos=_fmt(s["pos"]))
 
+
+def build_xml(facts: dict[str, Any], c: ModuleType, root_height: float,
+              visual: bool) -> ET.Element:
+    """Build the MJCF tree. ``c`` is the robots.g1.constants module."""
+    bodies = facts["bodies_depth_first"]
+    hinge_names = [b["joint"]["name"] for b in bodies if b["joint"]["type"] == "hinge"]
+    if tuple(hinge_names) != tuple(c.JOINT_NAMES):
+        raise ValueError(f"depth-first joint order differs from JOINT_NAMES: {hinge_names}")
+    body_names = {b["name"] for b in bodies}
+    for g in GEOMS:
+        if g.body not in body_names:
+            raise ValueError(f"geom {g.name} on unknown body {g.body}")
+
+    root = ET.Element("mujoco", model="g1_29dof")
+    root.append(ET.Comment(HEADER))
+    ET.SubElement(root, "compiler", angle="radian", autolimits="true")
+    ET.SubElement(root, "option", timestep="0.005", integrator="implicitfast")
+
+    _add_defaults(root, c)
+    _add_bodies(root, facts, c, visual)
+
     # Actuators, in joint order.
     joint_range = {b["joint"]["name"]: b["joint"]["range"] for b in bodies
                    if b["joint"]["type"] == "hinge"}
@@ -221,7 +237,7 @@ def _to_text(root: ET.Element) -> str:
     return ET.tostring(root, encoding="unicode") + "\n"
 
 
-def lowest_geom_z(model: Any, data: Any, geom_ids: list[int]) -> float:
+def lowest_geom_z(model: mujoco.MjModel, data: mujoco.MjData, geom_ids: list[int]) -> float:
     """Lowest world z over the given box/capsule/sphere geoms (after kinematics)."""
     import mujoco
 
@@ -243,7 +259,7 @@ def lowest_geom_z(model: Any, data: Any, geom_ids: list[int]) -> float:
     return lowest
 
 
-def compute_stand_height(xml_text: str, c: Any) -> tuple[float, float]:
+def compute_stand_height(xml_text: str, c: ModuleType) -> tuple[float, float]:
     """Pelvis height putting the lowest sole point at z=0, and the lowest non-foot geom."""
     import mujoco
 
