@@ -43,7 +43,7 @@ def _mujoco_poses(model: mujoco.MjModel, qpos: np.ndarray, ids: np.ndarray
 
 def test_body_poses_match_mujoco_on_a_shipped_clip(model: mujoco.MjModel) -> None:
     qpos = _clip_qpos(model, stride=5)
-    fk = RobotFK(model)
+    fk = RobotFK(model, g1.ROOT_BODY)
     assert fk.body_names[0] == "pelvis" and len(fk.body_names) == model.nbody - 1
     assert set(fk.joint_names) == set(g1.JOINT_NAMES)
     pos, quat = fk.body_poses_from_qpos(qpos)
@@ -59,7 +59,7 @@ def test_body_poses_match_mujoco_on_a_shipped_clip(model: mujoco.MjModel) -> Non
 
 
 def test_a_joint_moves_only_the_bodies_below_it(model: mujoco.MjModel) -> None:
-    fk = RobotFK(model)
+    fk = RobotFK(model, g1.ROOT_BODY)
     base = torch.zeros(1, len(fk.joint_names), dtype=torch.float64)
     bent = base.clone()
     bent[0, fk.joint_names.index("left_knee_joint")] = 1.0
@@ -74,4 +74,4 @@ def test_a_joint_moves_only_the_bodies_below_it(model: mujoco.MjModel) -> None:
 
 def test_wrong_qpos_shape_is_one_clear_error(model: mujoco.MjModel) -> None:
     with pytest.raises(ContactMimicError, match=r"expected \(T, nq=36\)"):
-        RobotFK(model).body_poses_from_qpos(np.zeros((3, 35)))
+        RobotFK(model, g1.ROOT_BODY).body_poses_from_qpos(np.zeros((3, 35)))

@@ -93,12 +93,15 @@ def test_every_motion_reports_the_torque_of_the_paper_key_joint() -> None:
     """cm-eval's key torque is read beside the paper's: the same joint (its "hip" is the
     left hip pitch, as its "L hip pitch"); the free-object motions report displacement."""
     from contactmimic.registry import get_task
+    from contactmimic.robots.g1 import robot_cfg
 
-    assert paper_key_joint("Sit-And-Squat-No-Aug") == "left_hip_pitch_joint"
-    assert paper_key_joint("Sit-On-Table") == "waist_roll_joint"
-    assert paper_key_joint("Pick-Up-Box") is None and paper_key_joint("Pick-Box-From-Table") is None
+    joints = robot_cfg().key_joints
+    assert paper_key_joint("Sit-And-Squat-No-Aug", joints) == "left_hip_pitch_joint"
+    assert paper_key_joint("Sit-On-Table", joints) == "waist_roll_joint"
+    assert paper_key_joint("Pick-Up-Box", joints) is None
+    assert paper_key_joint("Pick-Box-From-Table", joints) is None
     for motion in PAPER:
-        joint = paper_key_joint(motion)
+        joint = paper_key_joint(motion, joints)
         if joint is not None:
             for task in (motion, f"{motion}-Keypoint-Only", f"{motion}-No-Aug"):
                 assert get_task(task).info["key_joint"] == joint, task

@@ -320,7 +320,7 @@ def test_qpos_to_clip_passes_load_clip(tmp_path: Path) -> None:
     np.testing.assert_array_equal(loaded.contact_labels, labels)
     assert loaded.contact_command[:, g1.CONTACT_BODIES.index("left_wrist_yaw_link")].sum() == 3
 
-    ids = robot_body_ids(model)
+    ids = robot_body_ids(model, g1.ROOT_BODY)
     data = mujoco.MjData(model)
     adr, _, _ = _joint_ranges(model)
     for t in range(T):

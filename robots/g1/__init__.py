@@ -14,13 +14,14 @@ if TYPE_CHECKING:
 
 def robot_cfg() -> RobotCfg:
     """The G1 as the env sees it: its MJCF, 29 joints, default pose, PD gains, action scale,
-    anchor and tracked bodies, contact bodies and the bodies the recipes name."""
+    anchor and tracked bodies, contact bodies, the bodies the recipes name and the key joints
+    the paper's tables name."""
     from contactmimic.sim.robot import RobotCfg
 
     return RobotCfg(
         mjcf=constants.MJCF_PATH,
         joint_names=constants.JOINT_NAMES,
-        root_body="pelvis",
+        root_body=constants.ROOT_BODY,
         default_joint_pos=constants.DEFAULT_JOINT_POS,
         default_root_height=constants.DEFAULT_ROOT_HEIGHT,
         kp=constants.KP,
@@ -33,4 +34,5 @@ def robot_cfg() -> RobotCfg:
         contact_geoms=constants.CONTACT_GEOMS,
         end_effector_bodies=constants.END_EFFECTOR_BODIES,
         undesired_contact_exempt=constants.UNDESIRED_CONTACT_EXEMPT,
+        key_joints=constants.PAPER_KEY_JOINTS,
     )

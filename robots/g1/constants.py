@@ -123,6 +123,12 @@ DEFAULT_ROOT_HEIGHT: Final[float] = 0.75708
 
 TOTAL_MASS: Final[float] = 33.341142  # kg, sum of the link masses in the facts
 
+ROOT_BODY: Final[str] = "pelvis"  # the body of the free joint
+TORSO_BODY: Final[str] = "torso_link"
+THIGH_BODIES: Final[tuple[str, ...]] = ("left_hip_roll_link", "right_hip_roll_link")
+SHOULDER_BODIES: Final[tuple[str, ...]] = ("left_shoulder_roll_link", "right_shoulder_roll_link")
+HAND_BODIES: Final[tuple[str, ...]] = ("left_wrist_yaw_link", "right_wrist_yaw_link")
+
 TRACKED_BODIES: Final[tuple[str, ...]] = (
     "pelvis",
     "left_hip_roll_link",
@@ -139,7 +145,7 @@ TRACKED_BODIES: Final[tuple[str, ...]] = (
     "left_wrist_yaw_link",
     "right_wrist_yaw_link",
 )
-ANCHOR_BODY: Final[str] = "torso_link"
+ANCHOR_BODY: Final[str] = TORSO_BODY
 
 # Contact-capable body set B.
 CONTACT_BODIES: Final[tuple[str, ...]] = (
@@ -186,6 +192,16 @@ END_EFFECTOR_BODIES: Final[tuple[str, ...]] = (
 )
 UNDESIRED_CONTACT_EXEMPT: Final[tuple[str, ...]] = END_EFFECTOR_BODIES
 IMU_SITE: Final[str] = "imu_in_pelvis"
+
+PAPER_KEY_JOINTS: Final[dict[str, str]] = {
+    "hip": "left_hip_pitch_joint",
+    "L hip pitch": "left_hip_pitch_joint",
+    "waist pitch": "waist_pitch_joint",
+    "waist roll": "waist_roll_joint",
+    "R wrist pitch": "right_wrist_pitch_joint",
+}
+"""The G1 joint of each key joint the paper's tables name (its "hip" is the left hip pitch,
+as for "L hip pitch")."""
 
 COLLISION_GROUP: Final[int] = 3  # geom group of the robot's collision geoms
 VISUAL_GROUP: Final[int] = 1  # geom group of the robot's visual-only geoms

@@ -151,8 +151,8 @@ def to_rollout(contract: PolicyContract, logs: Sequence[EpisodeLog]) -> Rollout:
     else:
         force = np.zeros((n, len(logs), 1, 1))
         target_parts, object_pos, threshold = (0,), None, 1.0
-    pelvis = list(contract.keypoint_bodies).index("pelvis") \
-        if "pelvis" in contract.keypoint_bodies else 0
+    pelvis = list(contract.keypoint_bodies).index(contract.root_body) \
+        if contract.root_body in contract.keypoint_bodies else 0
     return Rollout(dt=contract.control_dt, alive=alive,
                    failed=np.array([e.failed for e in logs]), force=force,
                    target_parts=target_parts, body_pos=stack(lambda e: e.body_pos,

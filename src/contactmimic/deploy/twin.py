@@ -121,7 +121,7 @@ class Twin:
         self.pos_sensor = np.array([self.sensor[f"{j}_pos"][0] for j in self.joints])
         self.vel_sensor = np.array([self.sensor[f"{j}_vel"][0] for j in self.joints])
         self.pd = np.zeros((6, len(self.joints)))
-        self.pelvis = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "pelvis")
+        self.pelvis = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, constants.ROOT_BODY)
         self._place(clip)
         self.band_pos = d.xpos[self.pelvis].copy()
         self.band_quat = d.xquat[self.pelvis].copy()

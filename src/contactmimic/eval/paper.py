@@ -11,6 +11,7 @@ torque column holds the object displacement instead (``key`` is then ``"displace
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 Stat = tuple[float, float]
@@ -42,23 +43,13 @@ class PaperMotion:
     no_aug: dict[str, PaperContact]  # near_on and near_off of the No-Aug ablation
 
 
-PAPER_KEY_JOINTS: dict[str, str] = {
-    "hip": "left_hip_pitch_joint",
-    "L hip pitch": "left_hip_pitch_joint",
-    "waist pitch": "waist_pitch_joint",
-    "waist roll": "waist_roll_joint",
-    "R wrist pitch": "right_wrist_pitch_joint",
-}
-"""The G1 joint of each key joint the paper names (its "hip" is the left hip pitch, as for
-"L hip pitch"); "displacement" names no joint."""
-
-
-def paper_key_joint(task: str) -> str | None:
-    """The G1 joint whose torque the paper reports for the task's motion (its key joint),
-    None for a free-object motion (the paper reports the displacement there) or a motion
-    not in the paper."""
+def paper_key_joint(task: str, key_joints: Mapping[str, str]) -> str | None:
+    """The robot's joint whose torque the paper reports for the task's motion (its key
+    joint, by the role the paper's table names, looked up in the robot's
+    ``RobotCfg.key_joints``), None for a free-object motion (the paper reports the
+    displacement there) or a motion not in the paper."""
     p = paper_motion(task)
-    return None if p is None else PAPER_KEY_JOINTS.get(p.key)
+    return None if p is None else key_joints.get(p.key)
 
 
 def _sets(*rows: tuple[Stat, float, Stat, Stat]) -> dict[str, PaperSet]:

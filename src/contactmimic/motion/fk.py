@@ -42,14 +42,14 @@ def angular_velocity(q: np.ndarray, dt: float) -> np.ndarray:
     return axis * angle / span.reshape(-1, *([1] * (q.ndim - 1)))
 
 
-def robot_body_ids(model: mujoco.MjModel, root_body: str = "pelvis") -> np.ndarray:
+def robot_body_ids(model: mujoco.MjModel, root_body: str) -> np.ndarray:
     """Ids of the bodies in the kinematic tree of ``root_body`` (itself included), in model
     (depth-first) order. Objects added to the scene next to the robot are not included."""
     bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, root_body)
     if bid < 0:
         raise ContactMimicError(
             f"the model has no body {root_body!r}; pass the robot's root body name "
-            "(the G1's is 'pelvis')"
+            "(its RobotCfg.root_body)"
         )
     root = model.body_rootid[bid]
     ids = [b for b in range(1, model.nbody) if model.body_rootid[b] == root]

@@ -33,7 +33,7 @@ def _offset(pos: np.ndarray, quat: np.ndarray) -> pk.Transform3d:
                           rot=torch.as_tensor(quat, dtype=torch.float64), dtype=torch.float64)
 
 
-def robot_chain(model: mujoco.MjModel, root_body: str = "pelvis") -> pk.Chain:
+def robot_chain(model: mujoco.MjModel, root_body: str) -> pk.Chain:
     """The kinematic tree below ``root_body`` as a pytorch-kinematics chain whose root frame
     is the root body itself (identity offset: its world pose is the free joint's)."""
     root_id = int(robot_body_ids(model, root_body)[0])
@@ -75,7 +75,7 @@ class RobotFK:
     """World poses of the robot's bodies (``robot_body_ids`` order: the root body's tree,
     depth-first) from root poses and joint positions, batched over frames."""
 
-    def __init__(self, model: mujoco.MjModel, root_body: str = "pelvis",
+    def __init__(self, model: mujoco.MjModel, root_body: str,
                  device: str | torch.device = "cpu") -> None:
         self.device = torch.device(device)
         self.body_ids = robot_body_ids(model, root_body)

@@ -69,6 +69,9 @@ class RobotCfg:
     """Feet and hands: the bodies whose height ends a tracking episode."""
     undesired_contact_exempt: tuple[str, ...] = ()
     """Bodies with collision geometry that may touch the floor (the rest is penalised)."""
+    key_joints: Mapping[str, str] = field(default_factory=dict)
+    """The robot's joint for each key joint the evaluation names by its role (the paper's
+    tables: "hip", "waist pitch", ...; ``eval/paper.py::paper_key_joint``)."""
 
     def __post_init__(self) -> None:
         missing = [b for b in self.contact_bodies if not self.contact_geoms.get(b)]
