@@ -23,12 +23,13 @@ from contactmimic.errors import ContactMimicError
 from contactmimic.motion.far_variants import FAR_INFLATIONS_M
 from contactmimic.objects.parts import ObjectCfg
 from contactmimic.retarget.ik import KeypointTrack, keypoints_from_qpos
+from contactmimic.retarget.keypoints import ROOT_KEYPOINT
 from contactmimic.robots.g1 import constants as g1
 
 Vec3 = tuple[float, float, float]
 
 TRACK_KEYPOINTS: tuple[str, ...] = (
-    "pelvis", "torso", "head",
+    ROOT_KEYPOINT, "torso", "head",
     "left_hip", "left_knee", "left_foot", "right_hip", "right_knee", "right_foot",
     "left_shoulder", "left_elbow", "left_hand", "right_shoulder", "right_elbow", "right_hand",
 )

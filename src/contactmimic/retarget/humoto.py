@@ -83,6 +83,7 @@ from contactmimic.retarget.humoto_objects import (
     part_faces,
     poses_from_globals,
 )
+from contactmimic.retarget.keypoints import ROOT_KEYPOINT
 
 __all__ = [
     "DEFAULT_PART",
@@ -138,7 +139,7 @@ __all__ = [
 # Each keypoint lists Mixamo joint names (namespace prefix stripped) in order of preference.
 # ---------------------------------------------------------------------------------------------
 KEYPOINT_JOINTS: dict[str, tuple[str, ...]] = {
-    "pelvis": ("Hips",),
+    ROOT_KEYPOINT: ("Hips",),
     "torso": ("Spine2", "Spine1", "Spine"),
     "head": ("Head", "Neck"),
     "left_hip": ("LeftUpLeg",),
@@ -319,7 +320,7 @@ def mixamo_keypoints(
         if scale_to_robot <= 0:
             raise ClipFormatError(f"scale_to_robot {scale_to_robot} must be a leg length > 0 m")
         scale = float(scale_to_robot) / human_leg
-        centre = positions[0, names.index("pelvis")].copy()
+        centre = positions[0, names.index(ROOT_KEYPOINT)].copy()
         centre[2] = 0.0
         positions = scale_about(positions, scale, centre)
     return HumanKeypoints(

@@ -33,6 +33,7 @@ from contactmimic.retarget.ik_config import (
     DEFAULT_FEET,
     DEFAULT_KEYPOINT_FRAMES,
     DEFAULT_POSITION_COSTS,
+    ROOT_KEYPOINT,
     FrameRef,
     KeypointTrack,
     RetargetCfg,
@@ -106,7 +107,7 @@ def keypoints_from_qpos(
     qpos: np.ndarray,
     fps: float,
     names: Sequence[str] | None = None,
-    orientations: Sequence[str] = ("pelvis", "torso"),
+    orientations: Sequence[str] = (ROOT_KEYPOINT, "torso"),
     keypoint_frames: Mapping[str, FrameRef] | None = None,
 ) -> KeypointTrack:
     """Keypoints of robot configurations (T, nq) by forward kinematics: e.g. to re-retarget
@@ -145,7 +146,7 @@ def qpos_to_clip(
     contact_labels: np.ndarray | None = None,
     contact_body_names: Sequence[str] = g1.CONTACT_BODIES,
     joint_names: Sequence[str] = g1.JOINT_NAMES,
-    root_body: str = "pelvis",
+    root_body: str = g1.ROOT_BODY,
 ) -> MotionClip:
     """A v1 MotionClip from solved configurations (T, nq) of ``mjm`` (robot + objects).
 

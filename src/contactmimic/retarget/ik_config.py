@@ -15,36 +15,20 @@ import mujoco
 import numpy as np
 
 from contactmimic.errors import ContactMimicError
+from contactmimic.retarget.keypoints import ROOT_KEYPOINT
 from contactmimic.robots.g1 import constants as g1
+from contactmimic.robots.g1 import retarget as g1_retarget
 
 FrameRef = tuple[str, str] | tuple[str, str, tuple[float, float, float]]
 """(frame type, frame name[, offset]): type "body" (origin), "site" or "geom" (centre); the
 optional offset (m) is a point fixed in that frame (e.g. the toe on the foot body)."""
 
-DEFAULT_KEYPOINT_FRAMES: dict[str, FrameRef] = {
-    "pelvis": ("body", "pelvis"),
-    "torso": ("body", "torso_link", (0.0, 0.0, 0.2)),  # chest: the origin is at the waist
-    "head": ("geom", "head_collision"),
-    **{
-        f"{s}_{kp}": frame
-        for s in ("left", "right")
-        for kp, frame in (
-            ("hip", ("body", f"{s}_hip_roll_link")),
-            ("knee", ("body", f"{s}_knee_link")),
-            ("ankle", ("body", f"{s}_ankle_roll_link")),
-            ("foot", ("site", f"{s}_foot")),
-            ("toe", ("body", f"{s}_ankle_roll_link", (0.11, 0.0, -0.025))),
-            ("shoulder", ("body", f"{s}_shoulder_roll_link")),
-            ("elbow", ("body", f"{s}_elbow_link")),
-            ("wrist", ("body", f"{s}_wrist_yaw_link")),
-            ("hand", ("site", f"{s}_palm")),
-        )
-    },
-}
-"""Keypoint name -> robot frame. Only the keypoints a track lists are used."""
+DEFAULT_KEYPOINT_FRAMES: dict[str, FrameRef] = dict(g1_retarget.KEYPOINT_FRAMES)
+"""Keypoint name -> robot frame (the G1's, ``robots/g1/retarget.py``). Only the keypoints
+a track lists are used."""
 
 DEFAULT_POSITION_COSTS: dict[str, float] = {
-    "pelvis": 10.0,
+    ROOT_KEYPOINT: 10.0,
     "torso": 5.0,
     "head": 2.0,
     **{
@@ -65,10 +49,7 @@ DEFAULT_POSITION_COSTS: dict[str, float] = {
 }
 """Per-keypoint position cost (per metre of error; the QP weighs cost^2 * error^2)."""
 
-DEFAULT_FEET: dict[str, tuple[str, tuple[str, ...]]] = {
-    "left": ("left_ankle_roll_link", ("left_foot", "left_ankle", "left_toe")),
-    "right": ("right_ankle_roll_link", ("right_foot", "right_ankle", "right_toe")),
-}
+DEFAULT_FEET: dict[str, tuple[str, tuple[str, ...]]] = dict(g1_retarget.FEET)
 """Foot -> (robot foot body that is pinned, keypoints that track that foot, first found)."""
 
 
@@ -151,7 +132,7 @@ class RetargetCfg:
     default_position_cost: float = 5.0
     """Position cost of keypoints missing from ``position_costs``."""
     orientation_costs: dict[str, float | tuple[float, float, float]] = field(
-        default_factory=lambda: {"pelvis": 2.0, "torso": 2.0}
+        default_factory=lambda: {ROOT_KEYPOINT: 2.0, "torso": 2.0}
     )
     """Orientation cost (per rad), used for keypoints the track gives an orientation for;
     a 3-tuple weighs the frame's local axes (e.g. (0, 0, c) ~ heading only for the pelvis)."""
@@ -159,7 +140,7 @@ class RetargetCfg:
     posture_cost: float = 0.02
     """Pull (per rad) of every robot joint toward ``posture_joint_pos`` (regulariser)."""
     joint_posture_costs: dict[str, float] = field(
-        default_factory=lambda: {"waist_roll_joint": 0.5, "waist_yaw_joint": 0.5})
+        default_factory=lambda: dict(g1_retarget.JOINT_POSTURE_COSTS))
     """Joints whose posture pull is stronger than ``posture_cost``: the torso does not roll or
     twist unless the keypoints ask for it. With the uniform 0.02 a mirror-symmetric T-pose
     retargeted to a twisted, rolled torso (waist roll at its 0.52 rad limit) that met the
@@ -225,7 +206,7 @@ class RetargetCfg:
     """Planted feet are equality constraints of the QP (exact pin); if a frame's QP is
     infeasible they fall back to FrameTasks with the plant costs above."""
     feet: dict[str, tuple[str, tuple[str, ...]]] = field(default_factory=lambda: dict(DEFAULT_FEET))
-    root_body: str = "pelvis"
+    root_body: str = g1.ROOT_BODY
     joint_names: tuple[str, ...] = g1.JOINT_NAMES
     report_distance: float = 1.0
     """Obstacle distances above this are reported as this value (diagnostics only)."""

@@ -15,7 +15,7 @@ import numpy as np
 
 from contactmimic.errors import ContactMimicError
 from contactmimic.motion.fk import joint_qpos_adr, robot_body_ids
-from contactmimic.retarget.ik_config import KeypointTrack, RetargetCfg
+from contactmimic.retarget.ik_config import ROOT_KEYPOINT, KeypointTrack, RetargetCfg
 from contactmimic.retarget.ik_scene import _geom_ids, collision_geoms, object_geom_ids
 from contactmimic.robots.g1 import constants as g1
 
@@ -60,7 +60,7 @@ def initial_qpos(
     root_qadr: int,
     jadr: np.ndarray,
 ) -> np.ndarray:
-    """The G1 default standing pose, moved onto the frame-0 pelvis keypoint and heading."""
+    """The G1 default standing pose, moved onto the frame-0 root keypoint and heading."""
     q = model.qpos0.copy()
     q[jadr] = np.array(g1.DEFAULT_JOINT_POS if cfg.joint_names == g1.JOINT_NAMES else 0.0)
     root = np.array([0.0, 0.0, g1.DEFAULT_ROOT_HEIGHT])
@@ -72,12 +72,12 @@ def initial_qpos(
             return track.positions[0, names.index(name)]
         return None
 
-    pelvis = kp("pelvis")
+    pelvis = kp(ROOT_KEYPOINT)
     left_hip, right_hip = kp("left_hip"), kp("right_hip")
     if pelvis is not None:
         root = pelvis.copy()
-    if "pelvis" in track.orientations:
-        heading = mink.SO3(np.asarray(track.orientations["pelvis"][0], dtype=np.float64))
+    if ROOT_KEYPOINT in track.orientations:
+        heading = mink.SO3(np.asarray(track.orientations[ROOT_KEYPOINT][0], dtype=np.float64))
         quat = mink.SO3.from_z_radians(heading.compute_yaw_radians()).wxyz
     elif left_hip is not None and right_hip is not None:
         left = left_hip - right_hip  # the robot's +y axis

@@ -11,6 +11,7 @@ from mink import SO3
 from contactmimic.objects.library import make_chair
 from contactmimic.objects.parts import ObjectCfg
 from contactmimic.retarget.authoring import Keyframe, Pose
+from contactmimic.retarget.keypoints import ROOT_KEYPOINT
 
 STAND = Pose()
 FEET = {"left_foot": (0.04, 0.118, 0.0), "right_foot": (0.04, -0.118, 0.0)}
@@ -73,7 +74,7 @@ def seated(pelvis: Vec3 = PELVIS_DEEP) -> dict[str, Vec3]:
     knee = (pelvis[0] + KNEE_AHEAD, 0.12, SEAT_H - 0.03)
     return {
         **FEET,
-        "pelvis": pelvis,
+        ROOT_KEYPOINT: pelvis,
         "left_knee": knee,
         "right_knee": (knee[0], -knee[1], knee[2]),
     }

@@ -18,6 +18,7 @@ from contactmimic.retarget.motion_common import (
     stand_up,
     yaw_quat,
 )
+from contactmimic.robots.g1 import constants as g1
 
 
 def sit_and_squat() -> MotionScript:
@@ -35,7 +36,7 @@ def sit_and_squat() -> MotionScript:
         (g1_chair(),),
         "chair",
         ("seat",),
-        ("pelvis", "left_hip_roll_link", "right_hip_roll_link"),
+        (g1.ROOT_BODY, *g1.THIGH_BODIES),
         inflations_m=(),
     )
 
@@ -93,7 +94,7 @@ def _lean(
         (chair,),
         "chair",
         ("backrest",),
-        ("torso_link", "left_shoulder_roll_link", "right_shoulder_roll_link"),
+        (g1.TORSO_BODY, *g1.SHOULDER_BODIES),
     )
 
 
@@ -164,7 +165,7 @@ def step_foot_chair() -> MotionScript:
         (chair,),
         "chair",
         ("seat",),
-        ("right_ankle_roll_link",),
+        (g1.FEET_BODIES[1],),  # the right foot
     )
 
 
@@ -231,5 +232,5 @@ def kick_chair() -> MotionScript:
         (chair,),
         "chair",
         ("legs",),
-        ("right_ankle_roll_link",),
+        (g1.FEET_BODIES[1],),  # the right foot
     )

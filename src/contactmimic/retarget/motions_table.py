@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from contactmimic.objects.library import make_box, make_table, make_whiteboard
 from contactmimic.retarget.authoring import Keyframe, MotionScript, Pose
+from contactmimic.retarget.keypoints import ROOT_KEYPOINT
 from contactmimic.retarget.motion_common import (
     DOWN,
     FEET,
@@ -16,6 +17,7 @@ from contactmimic.retarget.motion_common import (
     g1_chair,
     seated,
 )
+from contactmimic.robots.g1 import constants as g1
 
 
 def sit_front_table() -> MotionScript:
@@ -59,7 +61,7 @@ def sit_front_table() -> MotionScript:
         (g1_chair(), table),  # two entities: the chair it sits on, the table it reaches
         "table",
         ("top",),
-        ("left_wrist_yaw_link", "right_wrist_yaw_link"),
+        g1.HAND_BODIES,
     )
 
 
@@ -74,7 +76,7 @@ def sit_on_table() -> MotionScript:
     )
     seat = {
         **FEET,
-        "pelvis": on_top,
+        ROOT_KEYPOINT: on_top,
         "left_hand": (-0.22, 0.26, height + 0.02),
         "right_hand": (-0.22, -0.26, height + 0.02),
     }
@@ -95,7 +97,7 @@ def sit_on_table() -> MotionScript:
         (table,),
         "table",
         ("top",),
-        ("pelvis", "left_wrist_yaw_link", "right_wrist_yaw_link"),
+        (g1.ROOT_BODY, *g1.HAND_BODIES),
     )
 
 
@@ -130,7 +132,7 @@ def lean_against_table() -> MotionScript:
         (table,),
         "table",
         ("top",),
-        ("left_wrist_yaw_link", "right_wrist_yaw_link"),
+        g1.HAND_BODIES,
     )
 
 
@@ -177,7 +179,7 @@ def wipe_whiteboard() -> MotionScript:
         (board,),
         "whiteboard",
         ("board",),
-        ("right_wrist_yaw_link",),
+        (g1.HAND_BODIES[1],),  # the right hand
     )
 
 
@@ -225,7 +227,7 @@ def pick_up_box() -> MotionScript:
         (box,),
         "box",
         ("surface",),
-        ("left_wrist_yaw_link", "right_wrist_yaw_link"),
+        g1.HAND_BODIES,
         # on the floor until grasped, carried with the hands from 3.2 s to 4.8 s, then held
         object_heights=((0.0, size / 2), (3.2, size / 2), (4.8, lift_z), (6.6, lift_z)),
     )
@@ -263,6 +265,6 @@ def pick_box_from_table() -> MotionScript:
         (table, box),
         "box",
         ("surface",),
-        ("left_wrist_yaw_link", "right_wrist_yaw_link"),
+        g1.HAND_BODIES,
         object_heights=((0.0, box_z), (3.0, box_z), (4.4, lift_z), (6.0, lift_z)),
     )

@@ -136,7 +136,7 @@ def surface_distances(m: mujoco.MjModel, qpos: np.ndarray,
     from contactmimic.retarget.ik_terms import ObstacleLimit
 
     objects = (obj,) if isinstance(obj, ObjectCfg) else tuple(obj)
-    robot = collision_geoms(m, robot_body_ids(m, "pelvis").tolist())
+    robot = collision_geoms(m, robot_body_ids(m, g1.ROOT_BODY).tolist())
     pairs = [(a, b) for a in robot for o in objects for b in object_geom_ids(m, o)]
     limit = ObstacleLimit(m, pairs)
     d = mujoco.MjData(m)
@@ -181,7 +181,7 @@ def support_check(
     d = mujoco.MjData(m)
     soles = [m.geom(f"{s}_foot_collision").id for s in ("left", "right")]
     contact_ids = [m.body(b).id for b in g1.CONTACT_BODIES]
-    root = m.body("pelvis").id
+    root = m.body(g1.ROOT_BODY).id
     outside = []
     for t in range(qpos.shape[0]):
         d.qpos[:] = qpos[t]
