@@ -125,6 +125,28 @@ def test_resume_of_a_run_folder_takes_its_resume_pt(tmp_path: Path) -> None:
     assert args.resume == str(tmp_path / "resume.pt") and args.num_envs == 3
 
 
+def test_the_world_count_is_the_env_configs_and_the_flag_overrides_it() -> None:
+    """cm-train's worlds: ``EnvCfg.num_envs`` (the recipe's), at most ``CPU_NUM_ENVS`` on
+    the CPU, ``--num-envs`` over both; the env config it builds the env from says so."""
+    import argparse
+
+    from contactmimic.cli.train import _configs, _Run
+    from contactmimic.envs.env_cfg import CPU_NUM_ENVS, EnvCfg
+    from contactmimic.registry import get_task
+
+    assert EnvCfg().num_envs == 4096 and EnvCfg().worlds_on("cuda:0") == 4096
+    assert EnvCfg().worlds_on("cpu") == CPU_NUM_ENVS == 8
+    assert EnvCfg(num_envs=5).worlds_on("cpu") == 5
+    spec = get_task("Track-Stand-Squat")
+    assert spec.env_cfg().num_envs == 4096
+    for flag, worlds in ((None, 8), (3, 3), (64, 64)):
+        args = argparse.Namespace(seed=1, step_graph=None, contacts_per_world=None,
+                                  constraints_per_world=None, threads=None, num_envs=flag,
+                                  max_iterations=None, save_interval=None)
+        env_cfg, _ = _configs(args, _Run(spec, {}, None, None))
+        assert env_cfg.num_envs == worlds
+
+
 def test_a_truncated_checkpoint_outside_a_run_folder_is_called_truncated(tmp_path: Path
                                                                           ) -> None:
     from contactmimic.errors import CheckpointError

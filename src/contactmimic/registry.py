@@ -63,9 +63,10 @@ class TaskSpec:
             raise UnknownTaskError(f"task '{self.name}' takes no {flags}{hint}")
 
     def make_env(
-        self, cfg: EnvCfg, num_envs: int, device: str | None = None
+        self, cfg: EnvCfg, num_envs: int | None = None, device: str | None = None
     ) -> ManagerBasedRLEnv:
-        """The task's env: ``env_class`` (or ``ManagerBasedRLEnv``) built from ``cfg``."""
+        """The task's env: ``env_class`` (or ``ManagerBasedRLEnv``) built from ``cfg``, with
+        ``num_envs`` worlds (None: ``cfg.num_envs``)."""
         from contactmimic.envs.rl_env import ManagerBasedRLEnv
 
         cls = self.env_class or ManagerBasedRLEnv

@@ -74,8 +74,8 @@ def main() -> int:
     run.ranks = setup_distributed(args.distributed, args.device)
     run.physics = check_physics(args.physics, run.ranks.device)
     init_warp(run.ranks.device)
-    run.num_envs = args.num_envs or (4096 if run.ranks.device.startswith("cuda") else 8)
     env_cfg, runner_cfg = _configs(args, run)
+    run.num_envs = env_cfg.num_envs
     run.run_dir = _run_dir(args, run.resumed is not None, runner_cfg.experiment_name)
     run.record = _run_record(args, run, env_cfg, runner_cfg)
     if run.ranks.is_main:
@@ -126,6 +126,7 @@ def _configs(args: argparse.Namespace, run: _Run) -> tuple[EnvCfg, RunnerCfg]:
     """The task's env and runner configs with the command line's settings."""
     env_cfg = run.spec.env_cfg(**run.options)
     env_cfg.seed = args.seed + run.ranks.rank
+    env_cfg.num_envs = args.num_envs or env_cfg.worlds_on(run.ranks.device)
     if args.step_graph is not None:
         env_cfg.capture_step_graph = args.step_graph
     if args.contacts_per_world:
@@ -195,7 +196,7 @@ def _build(args: argparse.Namespace, run: _Run, env_cfg: EnvCfg, runner_cfg: Run
     print(f"task {run.spec.name} | {run.num_envs} worlds on {device} | physics {run.physics}"
           + (f" | rank {ranks.rank} of {ranks.world_size}" if args.distributed else "")
           + (f" | run folder {run_dir}" if ranks.is_main else ""), flush=True)
-    env = run.spec.make_env(env_cfg, num_envs=run.num_envs, device=device)
+    env = run.spec.make_env(env_cfg, device=device)
     train_cfg = runner_cfg.to_rsl_rl(run_name=args.run_name)
     train_cfg["seed"] = args.seed
     with quiet_stdout(not args.verbose):

@@ -33,7 +33,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--num-envs",
         type=count(),
         default=None,
-        help="parallel worlds (default: 4096 on cuda, 8 on cpu)",
+        help="parallel worlds (default: the task's EnvCfg.num_envs, 4096, on cuda; at most "
+             "8 on cpu)",
     )
     p.add_argument(
         "--max-iterations",

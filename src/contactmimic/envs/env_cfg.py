@@ -17,7 +17,11 @@ from contactmimic.sim.robot import RobotCfg
 from contactmimic.sim.scene import NO_ROBOT, SceneCfg
 from contactmimic.sim.simulator import SimCfg
 
-__all__ = ["EnvCfg", "ManagerClassesCfg", "RobotCfg"]
+__all__ = ["CPU_NUM_ENVS", "EnvCfg", "ManagerClassesCfg", "RobotCfg"]
+
+CPU_NUM_ENVS = 8
+"""The most worlds a training run on the CPU takes from ``EnvCfg.num_envs`` (``cm-train
+--num-envs`` asks for more)."""
 
 
 @dataclass
@@ -48,6 +52,11 @@ class EnvCfg:
     """The robot (``scene.robot``), the named objects (``scene.objects``) and the contact
     sensors (``scene.sensors``)."""
     sim: SimCfg = field(default_factory=SimCfg)
+    num_envs: int = 4096
+    """Parallel worlds (a recipe may set its own). ``cm-train --num-envs`` overrides it, and
+    ``--resume`` takes the run's recorded count; on the CPU cm-train runs at most
+    ``CPU_NUM_ENVS`` unless the flag asks (``worlds_on``). The env builds this many when
+    ``TaskSpec.make_env`` is given no count; play, eval and the on/off check give theirs."""
     episode_length_s: float = 10.0
     observations: dict[str, ObservationGroupCfg] = field(default_factory=dict)
     actions: dict[str, ActionTermCfg] = field(default_factory=dict)
@@ -65,6 +74,11 @@ class EnvCfg:
     """On CUDA, replay the whole env step as one CUDA graph (after 3 eager steps); a step
     that cannot be captured runs eagerly, with a one-line warning naming why. False: the
     eager step (only the physics substeps as graphs). No effect on the CPU."""
+
+    def worlds_on(self, device: str) -> int:
+        """The worlds a training run takes on ``device`` when no count is asked for:
+        ``num_envs`` on a card, at most ``CPU_NUM_ENVS`` of them on the CPU."""
+        return self.num_envs if device.startswith("cuda") else min(self.num_envs, CPU_NUM_ENVS)
 
     @property
     def robot(self) -> RobotCfg:

@@ -43,9 +43,10 @@ class ManagerBasedRLEnv(VecEnv):
     device: str
     """The torch device of every buffer (``cuda:0``, ``cpu``)."""
 
-    def __init__(self, cfg: EnvCfg, num_envs: int, device: str | None = None) -> None:
+    def __init__(self, cfg: EnvCfg, num_envs: int | None = None,
+                 device: str | None = None) -> None:
         self.cfg = cfg
-        self.num_envs = num_envs
+        self.num_envs = num_envs = cfg.num_envs if num_envs is None else num_envs
         self.device = resolve_device(device)
         torch.manual_seed(cfg.seed)
 
