@@ -144,7 +144,7 @@ def surface_distances(m: mujoco.MjModel, qpos: np.ndarray,
     from contactmimic.retarget.ik_terms import ObstacleLimit
 
     objects = (obj,) if isinstance(obj, ObjectCfg) else tuple(obj)
-    robot = collision_geoms(m, robot_body_ids(m, "pelvis").tolist())
+    robot = collision_geoms(m, robot_body_ids(m, g1.ROOT_BODY).tolist())
     pairs = [(a, b) for a in robot for o in objects for b in object_geom_ids(m, o)]
     limit = ObstacleLimit(m, pairs)
     d = mujoco.MjData(m)

@@ -18,7 +18,7 @@ def support_check(
     d = mujoco.MjData(m)
     soles = [m.geom(f"{s}_foot_collision").id for s in ("left", "right")]
     contact_ids = [m.body(b).id for b in g1.CONTACT_BODIES]
-    root = m.body("pelvis").id
+    root = m.body(g1.ROOT_BODY).id
     outside = []
     for t in range(qpos.shape[0]):
         d.qpos[:] = qpos[t]
