@@ -26,11 +26,7 @@ MAX_FILE_LINES = 400
 MAX_FUNCTION_LINES = 80
 LONG_REASON = "# long:"
 
-BEING_SPLIT = {
-    "tasks/tracking/mdp/motion_command.py": "being split",
-    "tasks/contact/mdp/contact_command.py": "being split",
-    "tasks/contact/mdp/multi_motion_command.py": "being split",
-}
+BEING_SPLIT: dict[str, str] = {}
 """Files left out of the size checks, with the reason."""
 
 ANY_CEILING = 51

@@ -12,6 +12,23 @@ DESCRIPTION = "cm-train: train a registered task with rsl-rl's OnPolicyRunner."
 
 def build_parser() -> argparse.ArgumentParser:
     p = Parser(prog="cm-train", description=DESCRIPTION)
+    _add_task_options(p)
+    _add_run_options(p)
+    _add_check_options(p)
+    add_physics_options(p)
+    p.add_argument("--verbose", action="store_true", help="print rsl-rl's full iteration block")
+    p.add_argument("--distributed", action="store_true",
+                   help="one policy over the processes of a torchrun launch (torchrun "
+                   "--nproc-per-node N -m contactmimic.cli.train --distributed ...): each rank "
+                   "--num-envs worlds on cuda:LOCAL_RANK (or cpu, gloo), seed + rank; rank 0 "
+                   "writes the run folder")
+    p.add_argument("--nproc-per-node", type=count(), default=None, metavar="N",
+                   help="start the torchrun launch of N processes itself (implies --distributed)")
+    return p
+
+
+def _add_task_options(p: argparse.ArgumentParser) -> None:
+    """The task and what its env config takes."""
     p.add_argument("--task", default=None,
                    help="registered task id (default: Track-Stand-Squat, or the resumed run's)")
     p.add_argument("--list", action="store_true", help="print the registered tasks and exit")
@@ -30,6 +47,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mix-contact-prob", type=float, default=None, metavar="P",
                    help="Contact-Multi: probability of a swapped-label episode (default 0.3 "
                    "with --mix-contact-groups)")
+
+
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    """The run's size, device, folder, saves and the simulator's buffers."""
     p.add_argument(
         "--num-envs",
         type=count(),
@@ -72,6 +93,10 @@ def build_parser() -> argparse.ArgumentParser:
     graph.add_argument("--eager-step", dest="step_graph", action="store_false",
                        help="CUDA: launch the env step's torch work eagerly, only the physics "
                        "substeps as a graph")
+
+
+def _add_check_options(p: argparse.ArgumentParser) -> None:
+    """The on/off contact check during training."""
     p.add_argument("--eval-interval", type=count(0), default=None, metavar="N",
                    help="contact tasks: every N iterations and at the end of each training "
                    "piece, the on/off contact check (the deterministic policy on near_on and "
@@ -82,13 +107,3 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eval-steps", type=count(), default=None, metavar="S",
                    help="control steps of the on/off check (default: the whole clip, or the "
                    "resumed run's)")
-    add_physics_options(p)
-    p.add_argument("--verbose", action="store_true", help="print rsl-rl's full iteration block")
-    p.add_argument("--distributed", action="store_true",
-                   help="one policy over the processes of a torchrun launch (torchrun "
-                   "--nproc-per-node N -m contactmimic.cli.train --distributed ...): each rank "
-                   "--num-envs worlds on cuda:LOCAL_RANK (or cpu, gloo), seed + rank; rank 0 "
-                   "writes the run folder")
-    p.add_argument("--nproc-per-node", type=count(), default=None, metavar="N",
-                   help="start the torchrun launch of N processes itself (implies --distributed)")
-    return p

@@ -190,7 +190,8 @@ class ContactMotionCommandCfg(MotionCommandCfg):
                     f"ContactMotionCommandCfg.{name} is {p}; a probability is in [0, 1]")
 
     @staticmethod
-    def of(motion: MotionCommandCfg, **contact: Any) -> ContactMotionCommandCfg:
+    def of(motion: MotionCommandCfg,
+           **contact: Any) -> ContactMotionCommandCfg:  # Any: the contact fields, each its own type
         """The contact command of a motion command's settings (a tracking recipe)."""
         fields = {f.name: getattr(motion, f.name) for f in dataclasses.fields(MotionCommandCfg)
                   if f.name != "class_type"}

@@ -5,7 +5,6 @@ far variant evaluation follows."""
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import torch
 
@@ -14,7 +13,7 @@ from contactmimic.motion.far_variants import EVAL_INFLATION_M
 
 
 def task_mask_of(body_names: Sequence[str], part_names: Sequence[str], bodies: Sequence[str],
-                 parts: Sequence[str], device: Any) -> torch.Tensor:
+                 parts: Sequence[str], device: torch.device | str) -> torch.Tensor:
     """(B, P) 1 on the task pairs ``bodies`` x ``parts`` of the label axes."""
     mask = torch.zeros(len(body_names), len(part_names), device=device)
     for b in bodies:

@@ -14,8 +14,6 @@ the control steps from the drawn start frame to the clip's last frame.
 
 from __future__ import annotations
 
-from typing import Any
-
 import torch
 
 VARIANTS = ("near_on", "near_off", "far_off", "far_on", "removed", "stand")
@@ -28,8 +26,8 @@ MIXED = "mixed"
 class EpisodeDraw:
     """The probabilities of the kinds of episode and each world's current kind."""
 
-    def __init__(self, num_envs: int, device: Any, stand_ratio: float, p_remove: float,
-                 p_far: float, p_flip: float, mix_prob: float | None = None,
+    def __init__(self, num_envs: int, device: torch.device | str, stand_ratio: float,
+                 p_remove: float, p_far: float, p_flip: float, mix_prob: float | None = None,
                  grouped_share: float = 0.0) -> None:
         """``mix_prob`` None: no label mixing (nothing drawn for it); ``grouped_share``:
         the share of the motions that have a partner to mix labels with."""

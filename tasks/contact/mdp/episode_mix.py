@@ -15,7 +15,7 @@ class EpisodeMix:
     """The counts of episodes started per kind (``kind_names`` order)."""
 
     def __init__(self, kind_names: Sequence[str], metrics: dict[str, torch.Tensor],
-                 num_envs: int, device: Any) -> None:
+                 num_envs: int, device: torch.device | str) -> None:
         """The per-episode values are added to the command's ``metrics``."""
         self.kind_names = tuple(kind_names)
         self.metrics = metrics

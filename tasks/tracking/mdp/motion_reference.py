@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -59,7 +59,7 @@ def check_variants(clip: MotionClip, path: str, variants: Sequence[MotionClip],
 
 
 def stack_clips(clips: list[MotionClip], body_names: Sequence[str], anchor_body: str,
-                root_body: str, device: Any) -> MotionReference:
+                root_body: str, device: torch.device | str) -> MotionReference:
     """The reference of ``clips`` (of one body layout: the first's indices serve all)."""
     first = clips[0]
 

@@ -3,8 +3,6 @@ roll, pitch, yaw), a (low, high) interval; axes not given are 0."""
 
 from __future__ import annotations
 
-from typing import Any
-
 import torch
 
 from contactmimic.errors import ContactMimicError
@@ -13,7 +11,7 @@ AXES = ("x", "y", "z", "roll", "pitch", "yaw")
 
 
 def range_tensors(
-    ranges: dict[str, tuple[float, float]], dev: Any
+    ranges: dict[str, tuple[float, float]], dev: torch.device | str
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The (6,) lows and highs of ``ranges`` in ``AXES`` order."""
     lo = torch.tensor([ranges.get(k, (0.0, 0.0))[0] for k in AXES], device=dev)
