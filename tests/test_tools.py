@@ -133,3 +133,25 @@ def _leaves(tree: object, prefix: str = "") -> dict[str, object]:
     for k, v in items:
         out.update(_leaves(v, f"{prefix}/{k}"))
     return out
+
+
+def test_bench_mjlab_answers_in_one_line_without_mjlab_and_checks_the_clip() -> None:
+    """tools/bench_mjlab.py runs in mjlab's own environment: here (no mjlab) it says so in one
+    line; the shipped clip it follows is in the order of the G1 model both stacks load."""
+    import subprocess
+
+    tool = REPO / "tools" / "bench_mjlab.py"
+    if importlib.util.find_spec("mjlab") is None:
+        out = subprocess.run([sys.executable, str(tool), "--device", "cpu"],
+                             capture_output=True, text=True, timeout=120)
+        assert out.returncode == 2 and out.stdout == ""
+        assert out.stderr.strip().splitlines() == [
+            "bench_mjlab: mjlab is not installed in this environment: pip install mjlab==1.6.0 "
+            "in an environment of its own (it pins mujoco ~=3.11 and rsl-rl-lib 5.4.2)"]
+    import mujoco
+
+    clip = np.load(REPO / "data" / "humoto_clips" / "stand_squat.npz")
+    model = mujoco.MjModel.from_xml_path(str(REPO / "robots" / "g1" / "g1.xml"))
+    assert list(clip["body_names"]) == [model.body(i).name for i in range(1, model.nbody)]
+    assert list(clip["joint_names"]) == [model.joint(i).name for i in range(1, model.njnt)]
+    assert float(clip["fps"]) == 50.0
