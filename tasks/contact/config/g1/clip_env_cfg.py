@@ -22,7 +22,7 @@ from contactmimic.tasks.contact.mdp.clip_command import (
     far_clip_for,
 )
 from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommandCfg
-from contactmimic.tasks.contact.settings import MotionSettings, Variant
+from contactmimic.tasks.contact.motion_settings import MotionSettings, Variant
 
 
 def make_contact_clip_env_cfg(

@@ -22,14 +22,7 @@ from contactmimic.objects.parts import ObjectCfg
 from contactmimic.objects.serialize import scene_objects_from_metadata
 from contactmimic.tasks.contact.mdp import contact_terms
 from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommandCfg
-from contactmimic.tasks.contact.settings import (  # noqa: F401  (re-exported: the recipe's names)
-    VARIANTS,
-    MotionSettings,
-    Variant,
-    clip_path,
-    far_clips,
-    register_contact_motion,
-)
+from contactmimic.tasks.contact.motion_settings import MotionSettings, Variant
 from contactmimic.tasks.tracking.config.g1.env_cfg import (
     CMD,
     FLOOR_SENSOR,

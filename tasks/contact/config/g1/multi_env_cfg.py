@@ -18,17 +18,13 @@ from contactmimic.managers.term_cfg import ObservationTermCfg
 from contactmimic.motion.clip import load_clip_metadata, resolve_clip_path
 from contactmimic.objects.serialize import scene_objects_from_metadata
 from contactmimic.robots.g1 import robot_cfg
-from contactmimic.tasks.contact.config.g1.env_cfg import (
-    MotionSettings,
-    Variant,
-    contact_events,
-    make_contact_env_cfg,
-)
+from contactmimic.tasks.contact.config.g1.env_cfg import contact_events, make_contact_env_cfg
 from contactmimic.tasks.contact.mdp import contact_terms, multi_motion_terms
 from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommandCfg
 from contactmimic.tasks.contact.mdp.motion_set import layout_motion_set
 from contactmimic.tasks.contact.mdp.multi_motion_cfg import MotionEntry, MotionSampling
 from contactmimic.tasks.contact.mdp.multi_motion_command import MultiMotionCommandCfg
+from contactmimic.tasks.contact.motion_settings import MotionSettings, Variant, motion_name
 from contactmimic.tasks.tracking.config.g1.env_cfg import CMD
 
 
@@ -92,7 +88,6 @@ def clip_motions(clips: Sequence[str]) -> list[MotionSettings]:
     (``clip_command.check_contact_clip``), named by its metadata (or file stem)."""
     from contactmimic.tasks.contact.config.g1.key_joints import key_joint_for
     from contactmimic.tasks.contact.mdp.clip_command import check_contact_clip, far_clip_for
-    from contactmimic.tasks.contact.settings import motion_name
 
     joint_names = robot_cfg().joint_names
     motions: list[MotionSettings] = []
