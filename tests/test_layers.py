@@ -7,7 +7,8 @@ with ``ast``; each import of another layer, at the top or inside a function, mus
 lower layer. Imports under ``if TYPE_CHECKING:`` are left out (annotations only, nothing
 runs). The few imports that still point up are listed in ``KNOWN_UPWARD`` with their
 reason: a new one fails here, and a listed one that is gone fails too (take it off the
-list).
+list). Between modules there are no import circles (``import_cycles`` of the same walk's
+``import_graph``, function-level imports included): a new one fails here.
 """
 
 from __future__ import annotations
@@ -75,8 +76,8 @@ def test_the_picture_counts_a_new_import(monkeypatch: pytest.MonkeyPatch) -> Non
     assert ("errors", "cli") not in walk.layer_imports().values()
     original = walk.imported
 
-    def planted(node: ast.AST, module: str) -> Iterator[str]:
-        yield from original(node, module)
+    def planted(node: ast.AST, module: str, names: bool = False) -> Iterator[str]:
+        yield from original(node, module, names)
         if module == "contactmimic.errors":
             yield "contactmimic.cli.train"
 
@@ -85,3 +86,50 @@ def test_the_picture_counts_a_new_import(monkeypatch: pytest.MonkeyPatch) -> Non
         == ("errors", "cli")
     after = walk.picture()
     assert after != before and 'fill="#d62728"' in after.split("1 errors (")[1]
+
+
+def test_no_import_circles() -> None:
+    circles = walk.import_cycles(walk.import_graph())
+    assert not circles, (
+        "import circles between modules (pass what a module needs instead of importing its "
+        "owner, or move the shared part down): "
+        + "; ".join(" -> ".join([*c, c[0]]) for c in circles))
+
+
+def test_the_cycle_finder_finds_the_circles_of_a_graph() -> None:
+    graph = {"a": {"b"}, "b": {"c", "x"}, "c": {"a"}, "d": {"e"}, "e": {"d", "a"},
+             "f": {"f"}, "g": {"a"}, "x": set()}
+    assert walk.import_cycles(graph) == [["a", "b", "c"], ["d", "e"], ["f"]]
+    assert walk.import_cycles({"a": {"b"}, "b": {"c"}, "c": set()}) == []
+
+
+def test_the_graph_has_submodules_named_in_from_imports() -> None:
+    graph = walk.import_graph()
+    settings = graph["contactmimic.tasks.contact.settings"]
+    assert "contactmimic.tasks.contact.motion_settings" in settings
+    # under TYPE_CHECKING only: not an edge
+    assert "contactmimic.envs.env_cfg" not in settings
+    tree = ast.parse("from contactmimic.mdp import events\nfrom . import b\n")
+    assert list(imported(tree, "contactmimic.sim.a", names=True)) == [
+        "contactmimic.mdp", "contactmimic.mdp.events", "contactmimic.sim", "contactmimic.sim.b"]
+
+
+def test_a_planted_circle_is_found(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A planted import of a module that imports ``errors`` back is a circle, and the picture
+    counts it: the staleness check sees it."""
+    graph = walk.import_graph()
+    back = min(m for m, targets in graph.items()
+               if "contactmimic.errors" in targets and not m.endswith(".__init__"))
+    before = walk.picture()
+    original = walk.imported
+
+    def planted(node: ast.AST, module: str, names: bool = False) -> Iterator[str]:
+        yield from original(node, module, names)
+        if module == "contactmimic.errors":
+            yield back
+
+    monkeypatch.setattr(walk, "imported", planted)
+    (circle,) = walk.import_cycles(walk.import_graph())
+    assert sorted(circle) == sorted(["contactmimic.errors", back])
+    after = walk.picture()
+    assert after != before and "1 import circles between modules" in after

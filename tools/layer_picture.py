@@ -8,7 +8,8 @@ Every module of the package (``src/contactmimic``, and ``tasks/``, ``robots/`` a
 another layer, at the top or inside a function, is counted once per (module, imported
 module). Imports under ``if TYPE_CHECKING:`` are left out (annotations only, nothing runs).
 The same walk is the gate of ``tests/test_layers.py`` (imports point down ``LAYERS``, the
-list of docs/architecture.md's "Layers"), so the picture shows what the gate checks. It is
+list of docs/architecture.md's "Layers"; no import circles between modules,
+``import_cycles`` of ``import_graph``), so the picture shows what the gate checks. It is
 SVG written as text: the same tree gives the same bytes.
 """
 
@@ -18,7 +19,7 @@ import argparse
 import ast
 import math
 from collections import Counter
-from collections.abc import Iterator
+from collections.abc import Collection, Iterator, Mapping
 from pathlib import Path
 from xml.sax.saxutils import escape
 
@@ -80,23 +81,27 @@ def _type_checking(test: ast.expr) -> bool:
         isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
 
 
-def imported(node: ast.AST, module: str) -> Iterator[str]:
+def imported(node: ast.AST, module: str, names: bool = False) -> Iterator[str]:
     """The modules ``node``'s statements import at run time (relative ones resolved against
-    ``module``; ``pkg.__init__`` for a package), skipping ``if TYPE_CHECKING:`` bodies."""
+    ``module``; ``pkg.__init__`` for a package), skipping ``if TYPE_CHECKING:`` bodies. With
+    ``names``, ``from pkg import x`` also gives ``pkg.x`` (a submodule, if there is one)."""
     for child in ast.iter_child_nodes(node):
         if isinstance(child, ast.If) and _type_checking(child.test):
             for stmt in child.orelse:
-                yield from imported(ast.Module(body=[stmt], type_ignores=[]), module)
+                yield from imported(ast.Module(body=[stmt], type_ignores=[]), module, names)
         elif isinstance(child, ast.Import):
             yield from (alias.name for alias in child.names)
         elif isinstance(child, ast.ImportFrom):
             if child.level:
                 base = module.split(".")[:-child.level]
-                yield ".".join([*base, *([child.module] if child.module else [])])
+                source = ".".join([*base, *([child.module] if child.module else [])])
             else:
-                yield child.module or ""
+                source = child.module or ""
+            yield source
+            if names:
+                yield from (f"{source}.{alias.name}" for alias in child.names)
         else:
-            yield from imported(child, module)
+            yield from imported(child, module, names)
 
 
 def layer_imports() -> dict[tuple[str, str], tuple[str, str]]:
@@ -120,6 +125,82 @@ def upward_imports() -> dict[tuple[str, str], str]:
     return {k: f"{a} -> {b}" for k, (a, b) in layer_imports().items() if rank[b] > rank[a]}
 
 
+def import_graph() -> dict[str, set[str]]:
+    """Module -> the package's modules it imports at run time (as ``imported`` walks them: at
+    the top or in a function, not under ``if TYPE_CHECKING:``). ``pkg`` is ``pkg.__init__``;
+    ``from pkg import x`` imports ``pkg.__init__`` and, where ``x`` is a module, ``pkg.x``.
+    The packages Python runs on the way to a module (``a.__init__`` before ``a.b``) are not
+    edges: a package running its own modules from its ``__init__`` is no circle."""
+    paths = dict(modules())
+    graph: dict[str, set[str]] = {}
+    for module, path in paths.items():
+        targets = set()
+        for target in imported(ast.parse(path.read_text()), module, names=True):
+            found = next((t for t in (target, f"{target}.__init__") if t in paths), None)
+            if found is not None and found != module:
+                targets.add(found)
+        graph[module] = targets
+    return graph
+
+
+def import_cycles(graph: Mapping[str, Collection[str]]) -> list[list[str]]:
+    """The import circles of ``graph``: each group of modules that reach one another through
+    their imports (a strongly connected component of two modules or more, or of one that
+    imports itself), as one circle through the group's first module, sorted.
+    ``[a, b, c]`` reads a imports b, b imports c, c imports a."""
+    order: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    groups: list[set[str]] = []
+    for root in sorted(graph):  # Tarjan's, with an explicit stack
+        if root in order:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        order[root] = low[root] = len(order)
+        stack.append(root)
+        while work:
+            here, targets = work[-1]
+            there = next((t for t in targets if t in graph), None)
+            if there is None:
+                work.pop()
+                if work:
+                    low[work[-1][0]] = min(low[work[-1][0]], low[here])
+                if low[here] == order[here]:
+                    group = {here}
+                    while (member := stack.pop()) != here:
+                        group.add(member)
+                    if len(group) > 1 or here in graph[here]:
+                        groups.append(group)
+            elif there not in order:
+                order[there] = low[there] = len(order)
+                stack.append(there)
+                work.append((there, iter(sorted(graph[there]))))
+            elif there in stack:
+                low[here] = min(low[here], order[there])
+    return sorted(_circle(graph, group) for group in groups)
+
+
+def _circle(graph: Mapping[str, Collection[str]], group: set[str]) -> list[str]:
+    """A shortest circle through the first module of ``group`` within it (breadth first)."""
+    start = min(group)
+    came: dict[str, str] = {}
+    frontier = [start]
+    while frontier:
+        step = []
+        for here in frontier:
+            for there in sorted(graph[here]):
+                if there == start:
+                    path = [here]
+                    while path[-1] != start:
+                        path.append(came[path[-1]])
+                    return path[::-1]
+                if there in group and there not in came:
+                    came[there] = here
+                    step.append(there)
+        frontier = step
+    raise AssertionError(f"{sorted(group)} is not a circle")
+
+
 def module_counts() -> Counter[str]:
     return Counter(layer(module) or "" for module, _ in modules())
 
@@ -136,7 +217,7 @@ def picture() -> str:
     rank = {name: i for i, name in enumerate(LAYERS)}
     n = len(LAYERS)
     width = _PAD + _LABEL + n * _CELL + _PAD
-    height = _TOP + n * _ROW + 50
+    height = _TOP + n * _ROW + 64
     most = max(pairs.values(), default=1)
     out = [
         f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
@@ -183,7 +264,10 @@ def picture() -> str:
     out.append(f'<text x="{_PAD}" y="{y}">{sum(sizes.values())} modules, {total} imports '
                f"of another layer, {up} of them up (red; each with its reason in "
                "KNOWN_UPWARD).</text>")
-    out.append(f'<text x="{_PAD}" y="{y + 14}">Grey: the layer itself. (n): the layer\'s '
+    circles = import_cycles(import_graph())
+    out.append(f'<text x="{_PAD}" y="{y + 14}">{len(circles)} import circles between '
+               "modules (run-time imports; the gate allows none).</text>")
+    out.append(f'<text x="{_PAD}" y="{y + 28}">Grey: the layer itself. (n): the layer\'s '
                "modules.</text>")
     out.append("</svg>")
     return "\n".join(out) + "\n"
