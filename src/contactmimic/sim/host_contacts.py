@@ -17,16 +17,13 @@ zero force, as ``mj_contactForce`` gives them.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 import torch
 
 from contactmimic.errors import SimulationBufferOverflowError
-
-if TYPE_CHECKING:
-    from contactmimic.sim.simulator import Simulator
+from contactmimic.sim.host_buffers import HostBuffers
 
 
 @dataclass
@@ -99,7 +96,7 @@ def contact_forces_world(lists: ContactLists, pyramidal: bool) -> np.ndarray:
     return out
 
 
-def check_capacity(sim: Simulator, total: int) -> None:
+def check_capacity(sim: HostBuffers, total: int) -> None:
     """One error line when ``total`` host contacts do not fit ``sim``'s contact buffer."""
     if total > sim.naconmax:
         raise SimulationBufferOverflowError(
@@ -108,7 +105,7 @@ def check_capacity(sim: Simulator, total: int) -> None:
             "SimCfg.contacts_per_world (cm-train --contacts-per-world N) and rerun")
 
 
-def write_contacts(sim: Simulator, lists: ContactLists, pyramidal: bool) -> None:
+def write_contacts(sim: HostBuffers, lists: ContactLists, pyramidal: bool) -> None:
     """``lists`` into ``sim``'s contact buffer (world-major order), forces included when
     the simulator computes them; entries past the count are stale, as mujoco-warp's are
     (forces there are zero)."""

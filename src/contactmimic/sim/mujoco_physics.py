@@ -35,17 +35,14 @@ import os
 import weakref
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 import torch
 import warp as wp
 
+from contactmimic.sim.host_buffers import HostBuffers
 from contactmimic.sim.host_contacts import ContactLists, check_capacity, write_contacts
-
-if TYPE_CHECKING:
-    from contactmimic.sim.simulator import Simulator
 
 _S = mujoco.mjtState
 STATE_IN = (("time", _S.mjSTATE_TIME), ("qpos", _S.mjSTATE_QPOS), ("qvel", _S.mjSTATE_QVEL),
@@ -92,9 +89,11 @@ def _state_spec(names: tuple[str, ...]) -> int:
 
 
 class MujocoPhysics:
-    """Steps every world of ``sim`` with ``mujoco.mj_step`` in ``threads`` threads."""
+    """Steps every world of ``sim`` with ``mujoco.mj_step`` in ``threads`` threads. ``sim``
+    is the ``Simulator`` that holds this engine, seen as the buffers the step reads and
+    writes (``HostBuffers``)."""
 
-    def __init__(self, sim: Simulator, threads: int) -> None:
+    def __init__(self, sim: HostBuffers, threads: int) -> None:
         self.sim = sim
         n = sim.num_worlds
         self.num_worlds = n
