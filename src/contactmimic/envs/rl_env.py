@@ -26,6 +26,7 @@ from contactmimic.managers.command_manager import CommandManager
 from contactmimic.managers.event_manager import EventManager, event_model_fields
 from contactmimic.managers.observation_manager import ObservationManager
 from contactmimic.managers.reward_manager import RewardManager
+from contactmimic.managers.step_cache import StepCache
 from contactmimic.managers.term_cfg import TerminationTermCfg
 from contactmimic.managers.termination_manager import TerminationManager
 from contactmimic.sim.contact_reduction import attach_reducer
@@ -75,6 +76,8 @@ class ManagerBasedRLEnv(VecEnv):
         f = cfg.robot.soft_joint_limit_factor
         self.soft_joint_limits = torch.stack((mid - f * half, mid + f * half), dim=1)
 
+        self.step_cache = StepCache()
+        """What several terms of a step read, built once (``managers/step_cache.py``)."""
         self.load_managers()
         self.reward_manager.void = self.sim.diverged  # diverged worlds earn nothing
 
@@ -179,15 +182,16 @@ class ManagerBasedRLEnv(VecEnv):
         self.action_manager.apply()
         self.sim.physics_step()  # ends with a kinematics pass: body poses are current
         self.episode_length_buf += 1
-        self.command_manager.refresh_state()
-        self._dones.copy_(self.termination_manager.compute())
-        diverged = self.sim.diverged
-        self._rewards.copy_(self.reward_manager.compute(self.step_dt))
-        self._rewards.masked_fill_(diverged, 0.0)  # also what a subclass added on top
-        self._diverged_in_window += diverged.sum()
-        self._time_outs.copy_(self.termination_manager.time_outs)
-        for hook in self._before_reset_hooks:  # none in training
-            hook(self._dones)
+        with self.step_cache.window():  # until the commands advance, terms only read
+            self.command_manager.refresh_state()
+            self._dones.copy_(self.termination_manager.compute())
+            diverged = self.sim.diverged
+            self._rewards.copy_(self.reward_manager.compute(self.step_dt))
+            self._rewards.masked_fill_(diverged, 0.0)  # also what a subclass added on top
+            self._diverged_in_window += diverged.sum()
+            self._time_outs.copy_(self.termination_manager.time_outs)
+            for hook in self._before_reset_hooks:  # none in training
+                hook(self._dones)
         self.command_manager.compute(self.step_dt)
         if self.num_envs == 1 and self.sim.host_physics is not None and not bool(
                 self._dones.any()):
@@ -202,7 +206,8 @@ class ManagerBasedRLEnv(VecEnv):
         self._write_observations()
 
     def _write_observations(self) -> None:
-        obs = self.observation_manager.compute()
+        with self.step_cache.window():
+            obs = self.observation_manager.compute()
         if self.obs_buf is None:
             self.obs_buf = obs.clone()
         else:

@@ -84,7 +84,13 @@ def quat_apply(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
 
 def quat_apply_inverse(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
     """Rotate vectors v by the inverse of unit quaternions q (R^T v)."""
-    return (v.unsqueeze(-2) @ quat_to_matrix(q)).squeeze(-2)
+    return matrix_apply_inverse(quat_to_matrix(q), v)
+
+
+def matrix_apply_inverse(m: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+    """Rotate vectors v by the transposes of rotation matrices m (``quat_apply_inverse``
+    of a matrix already built: the same operations)."""
+    return (v.unsqueeze(-2) @ m).squeeze(-2)
 
 
 def quat_from_euler_xyz(roll: torch.Tensor, pitch: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:

@@ -12,7 +12,9 @@ import torch
 
 from contactmimic.errors import ContactMimicError
 from contactmimic.managers.command_manager import CommandTerm
+from contactmimic.managers.step_cache import shared
 from contactmimic.managers.term_cfg import CommandTermCfg
+from contactmimic.tasks.tracking.mdp.motion_errors import update_error_metrics
 from contactmimic.tasks.tracking.mdp.motion_reference import (
     MotionReference,
     check_variants,
@@ -23,7 +25,6 @@ from contactmimic.tasks.tracking.mdp.reset_noise import check_ranges, range_tens
 from contactmimic.utils.math import (
     quat_apply,
     quat_conj,
-    quat_error_magnitude,
     quat_from_euler_xyz,
     quat_mul,
     yaw_quat,
@@ -142,35 +143,35 @@ class MotionCommand(CommandTerm):
 
     @property
     def joint_pos(self) -> torch.Tensor:
-        return self.ref_joint_pos[self.frame]
+        return shared(self, "joint_pos", lambda: self.ref_joint_pos[self.frame])
 
     @property
     def joint_vel(self) -> torch.Tensor:
-        return self.ref_joint_vel[self.frame]
+        return shared(self, "joint_vel", lambda: self.ref_joint_vel[self.frame])
 
     @property
     def anchor_pos_w(self) -> torch.Tensor:
-        return self.ref_anchor_pos_all[self.frame]
+        return shared(self, "anchor_pos_w", lambda: self.ref_anchor_pos_all[self.frame])
 
     @property
     def anchor_quat_w(self) -> torch.Tensor:
-        return self.ref_anchor_quat_all[self.frame]
+        return shared(self, "anchor_quat_w", lambda: self.ref_anchor_quat_all[self.frame])
 
     @property
     def body_pos_w(self) -> torch.Tensor:
-        return self.ref_body_pos[self.frame]
+        return shared(self, "body_pos_w", lambda: self.ref_body_pos[self.frame])
 
     @property
     def body_quat_w(self) -> torch.Tensor:
-        return self.ref_body_quat[self.frame]
+        return shared(self, "body_quat_w", lambda: self.ref_body_quat[self.frame])
 
     @property
     def body_lin_vel_w(self) -> torch.Tensor:
-        return self.ref_body_lin_vel[self.frame]
+        return shared(self, "body_lin_vel_w", lambda: self.ref_body_lin_vel[self.frame])
 
     @property
     def body_ang_vel_w(self) -> torch.Tensor:
-        return self.ref_body_ang_vel[self.frame]
+        return shared(self, "body_ang_vel_w", lambda: self.ref_body_ang_vel[self.frame])
 
     # ---------------------------------------------------------------- robot side
     @property
@@ -183,19 +184,21 @@ class MotionCommand(CommandTerm):
 
     @property
     def robot_body_pos_w(self) -> torch.Tensor:
-        return self.env.robot.body_pos_w(self.body_ids)
+        return shared(self, "robot_body_pos_w", lambda: self.env.robot.body_pos_w(self.body_ids))
 
     @property
     def robot_body_quat_w(self) -> torch.Tensor:
-        return self.env.robot.body_quat_w(self.body_ids)
+        return shared(self, "robot_body_quat_w", lambda: self.env.robot.body_quat_w(self.body_ids))
 
     @property
     def robot_body_lin_vel_w(self) -> torch.Tensor:
-        return self.env.robot.body_lin_vel_w(self.body_ids)
+        return shared(self, "robot_body_lin_vel_w",
+                      lambda: self.env.robot.body_lin_vel_w(self.body_ids))
 
     @property
     def robot_body_ang_vel_w(self) -> torch.Tensor:
-        return self.env.robot.body_ang_vel_w(self.body_ids)
+        return shared(self, "robot_body_ang_vel_w",
+                      lambda: self.env.robot.body_ang_vel_w(self.body_ids))
 
     @property
     def at_end(self) -> torch.Tensor:
@@ -235,22 +238,7 @@ class MotionCommand(CommandTerm):
         """After the physics: re-express the reference the policy was given around the
         robot's new pose (what rewards and terminations compare) and log the errors."""
         self._refresh_relative()
-        self._update_metrics()
-
-    def _update_metrics(self) -> None:
-        m = self.metrics
-        m["error_anchor_pos"].copy_((self.anchor_pos_w - self.robot_anchor_pos_w).norm(dim=-1))
-        m["error_anchor_rot"].copy_(
-            quat_error_magnitude(self.anchor_quat_w, self.robot_anchor_quat_w)
-        )
-        m["error_body_pos"].copy_(
-            (self.body_pos_relative_w - self.robot_body_pos_w).norm(dim=-1).mean(-1)
-        )
-        m["error_body_rot"].copy_(
-            quat_error_magnitude(self.body_quat_relative_w, self.robot_body_quat_w).mean(-1)
-        )
-        m["error_joint_pos"].copy_((self.joint_pos - self.env.robot.joint_pos).norm(dim=-1))
-        m["error_joint_vel"].copy_((self.joint_vel - self.env.robot.joint_vel).norm(dim=-1))
+        update_error_metrics(self)
 
     def _sampling_probabilities(self) -> torch.Tensor:
         p = self.bin_failed_count + self.adaptive_uniform_ratio / self.num_bins

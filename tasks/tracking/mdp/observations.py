@@ -8,9 +8,17 @@ from typing import TYPE_CHECKING, cast
 
 import torch
 
+from contactmimic.managers.step_cache import shared
 from contactmimic.mdp.deploy_terms import deploy_observation
 from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand
-from contactmimic.utils.math import matrix_first_two_columns, quat_apply_inverse, subtract_frame
+from contactmimic.utils.math import (
+    matrix_apply_inverse,
+    matrix_first_two_columns,
+    quat_conj,
+    quat_mul,
+    quat_to_matrix,
+    subtract_frame,
+)
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
@@ -20,25 +28,44 @@ def _motion(env: ManagerBasedRLEnv, command_name: str) -> MotionCommand:
     return cast(MotionCommand, env.command_manager.get_term(command_name))
 
 
+# shared by several terms of a step (``step_cache.py``) --------------------------
+def reference_anchor_b(cmd: MotionCommand) -> tuple[torch.Tensor, torch.Tensor]:
+    """The reference anchor's pose (position, quaternion) in the robot anchor frame."""
+    return shared(cmd, "reference_anchor_b", lambda: subtract_frame(
+        cmd.robot_anchor_pos_w, cmd.robot_anchor_quat_w, cmd.anchor_pos_w, cmd.anchor_quat_w))
+
+
+def anchor_matrices(cmd: MotionCommand) -> torch.Tensor:
+    """(N, bodies, 3, 3) the robot anchor's rotation matrix, once per tracked body."""
+    nb = cmd.body_ids.numel()
+    return shared(cmd, "anchor_matrices", lambda: quat_to_matrix(
+        cmd.robot_anchor_quat_w[:, None].expand(-1, nb, -1)))
+
+
+def robot_bodies_b(cmd: MotionCommand) -> tuple[torch.Tensor, torch.Tensor]:
+    """The tracked robot bodies' poses (N, bodies, 3) and (N, bodies, 4) in the robot
+    anchor frame (``subtract_frame``'s operations)."""
+    def build() -> tuple[torch.Tensor, torch.Tensor]:
+        nb = cmd.body_ids.numel()
+        rel = cmd.robot_body_pos_w - cmd.robot_anchor_pos_w[:, None].expand(-1, nb, -1)
+        q = cmd.robot_anchor_quat_w[:, None].expand(-1, nb, -1)
+        return (matrix_apply_inverse(anchor_matrices(cmd), rel),
+                quat_mul(quat_conj(q), cmd.robot_body_quat_w))
+
+    return shared(cmd, "robot_bodies_b", build)
+
+
 # reference --------------------------------------------------------------------
 @deploy_observation("reference_anchor_pos_b")
 def motion_anchor_pos_b(env: ManagerBasedRLEnv, command_name: str) -> torch.Tensor:
     """Reference anchor position in the robot anchor frame."""
-    cmd = _motion(env, command_name)
-    pos, _ = subtract_frame(
-        cmd.robot_anchor_pos_w, cmd.robot_anchor_quat_w, cmd.anchor_pos_w, cmd.anchor_quat_w
-    )
-    return pos
+    return reference_anchor_b(_motion(env, command_name))[0]
 
 
 @deploy_observation("reference_anchor_ori_b")
 def motion_anchor_ori_b(env: ManagerBasedRLEnv, command_name: str) -> torch.Tensor:
     """Reference anchor orientation in the robot anchor frame (2 rotation-matrix columns)."""
-    cmd = _motion(env, command_name)
-    _, quat = subtract_frame(
-        cmd.robot_anchor_pos_w, cmd.robot_anchor_quat_w, cmd.anchor_pos_w, cmd.anchor_quat_w
-    )
-    return matrix_first_two_columns(quat)
+    return matrix_first_two_columns(reference_anchor_b(_motion(env, command_name))[1])
 
 
 @deploy_observation("reference_keypoints_b")
@@ -49,8 +76,7 @@ def motion_keypoints_b(env: ManagerBasedRLEnv, command_name: str) -> torch.Tenso
     chair or table of the clip is relative to itself."""
     cmd = _motion(env, command_name)
     rel = cmd.body_pos_w - cmd.robot_anchor_pos_w[:, None]
-    q = cmd.robot_anchor_quat_w[:, None].expand(-1, rel.shape[1], -1)
-    return quat_apply_inverse(q, rel).reshape(env.num_envs, -1)
+    return matrix_apply_inverse(anchor_matrices(cmd), rel).reshape(env.num_envs, -1)
 
 
 @deploy_observation("reference_keypoints_relative_b")
@@ -60,32 +86,16 @@ def motion_keypoints_relative_b(env: ManagerBasedRLEnv, command_name: str) -> to
     They carry the reference's posture but not the robot's offset from the reference."""
     cmd = _motion(env, command_name)
     rel = cmd.body_pos_relative_w - cmd.robot_anchor_pos_w[:, None]
-    q = cmd.robot_anchor_quat_w[:, None].expand(-1, rel.shape[1], -1)
-    return quat_apply_inverse(q, rel).reshape(env.num_envs, -1)
+    return matrix_apply_inverse(anchor_matrices(cmd), rel).reshape(env.num_envs, -1)
 
 
 # privileged -------------------------------------------------------------------
 def robot_body_pos_b(env: ManagerBasedRLEnv, command_name: str) -> torch.Tensor:
     """Tracked robot body positions in the robot anchor frame, (N, 3 * bodies)."""
-    cmd = _motion(env, command_name)
-    nb = cmd.body_ids.numel()
-    pos, _ = subtract_frame(
-        cmd.robot_anchor_pos_w[:, None].expand(-1, nb, -1),
-        cmd.robot_anchor_quat_w[:, None].expand(-1, nb, -1),
-        cmd.robot_body_pos_w,
-        cmd.robot_body_quat_w,
-    )
-    return pos.reshape(env.num_envs, -1)
+    return robot_bodies_b(_motion(env, command_name))[0].reshape(env.num_envs, -1)
 
 
 def robot_body_ori_b(env: ManagerBasedRLEnv, command_name: str) -> torch.Tensor:
     """Tracked robot body orientations in the anchor frame, 2 matrix columns each."""
-    cmd = _motion(env, command_name)
-    nb = cmd.body_ids.numel()
-    _, quat = subtract_frame(
-        cmd.robot_anchor_pos_w[:, None].expand(-1, nb, -1),
-        cmd.robot_anchor_quat_w[:, None].expand(-1, nb, -1),
-        cmd.robot_body_pos_w,
-        cmd.robot_body_quat_w,
-    )
+    quat = robot_bodies_b(_motion(env, command_name))[1]
     return matrix_first_two_columns(quat).reshape(env.num_envs, -1)

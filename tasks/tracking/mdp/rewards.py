@@ -9,7 +9,12 @@ from typing import TYPE_CHECKING, cast
 import torch
 
 from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand
-from contactmimic.utils.math import quat_error_magnitude
+from contactmimic.tasks.tracking.mdp.motion_errors import (
+    anchor_pos_diff,
+    anchor_rot_error,
+    body_pos_diff,
+    body_rot_error,
+)
 
 if TYPE_CHECKING:
     from contactmimic.envs.rl_env import ManagerBasedRLEnv
@@ -23,7 +28,7 @@ def motion_anchor_position_error_exp(
     env: ManagerBasedRLEnv, command_name: str, std: float,
 ) -> torch.Tensor:
     cmd = _motion(env, command_name)
-    err = ((cmd.anchor_pos_w - cmd.robot_anchor_pos_w) ** 2).sum(-1)
+    err = (anchor_pos_diff(cmd) ** 2).sum(-1)
     return torch.exp(-err / std**2)
 
 
@@ -31,7 +36,7 @@ def motion_anchor_orientation_error_exp(
     env: ManagerBasedRLEnv, command_name: str, std: float,
 ) -> torch.Tensor:
     cmd = _motion(env, command_name)
-    err = quat_error_magnitude(cmd.anchor_quat_w, cmd.robot_anchor_quat_w) ** 2
+    err = anchor_rot_error(cmd) ** 2
     return torch.exp(-err / std**2)
 
 
@@ -39,7 +44,7 @@ def motion_body_position_error_exp(
     env: ManagerBasedRLEnv, command_name: str, std: float,
 ) -> torch.Tensor:
     cmd = _motion(env, command_name)
-    err = ((cmd.body_pos_relative_w - cmd.robot_body_pos_w) ** 2).sum(-1).mean(-1)
+    err = (body_pos_diff(cmd) ** 2).sum(-1).mean(-1)
     return torch.exp(-err / std**2)
 
 
@@ -47,7 +52,7 @@ def motion_body_orientation_error_exp(
     env: ManagerBasedRLEnv, command_name: str, std: float,
 ) -> torch.Tensor:
     cmd = _motion(env, command_name)
-    err = (quat_error_magnitude(cmd.body_quat_relative_w, cmd.robot_body_quat_w) ** 2).mean(-1)
+    err = (body_rot_error(cmd) ** 2).mean(-1)
     return torch.exp(-err / std**2)
 
 

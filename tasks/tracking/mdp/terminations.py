@@ -11,6 +11,7 @@ import torch
 
 from contactmimic.mdp.deploy_terms import deploy_failure
 from contactmimic.tasks.tracking.mdp.motion_command import MotionCommand
+from contactmimic.tasks.tracking.mdp.motion_errors import anchor_pos_diff, body_pos_diff
 from contactmimic.utils.math import quat_apply_inverse
 
 if TYPE_CHECKING:
@@ -29,7 +30,7 @@ def motion_ended(env: ManagerBasedRLEnv, command_name: str) -> torch.Tensor:
 @deploy_failure(lambda p: {"anchor_height_m": float(p["threshold"])})
 def bad_anchor_height(env: ManagerBasedRLEnv, command_name: str, threshold: float) -> torch.Tensor:
     cmd = _motion(env, command_name)
-    return (cmd.anchor_pos_w[:, 2] - cmd.robot_anchor_pos_w[:, 2]).abs() > threshold
+    return anchor_pos_diff(cmd)[:, 2].abs() > threshold
 
 
 @deploy_failure(lambda p: {"anchor_gravity_z": float(p["threshold"])})
@@ -55,5 +56,5 @@ def bad_body_height(
         ("tracked_index", tuple(body_names)),
         lambda: torch.tensor([cmd.clip_body_names.index(b) for b in body_names], device=env.device),
     )
-    err = (cmd.body_pos_relative_w[:, idx, 2] - cmd.robot_body_pos_w[:, idx, 2]).abs()
+    err = body_pos_diff(cmd)[:, idx, 2].abs()
     return (err > threshold).any(-1)
