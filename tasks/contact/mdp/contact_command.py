@@ -42,6 +42,7 @@ import torch
 
 from contactmimic.errors import ClipFormatError, ContactMimicError
 from contactmimic.managers.command_manager import CommandTerm
+from contactmimic.managers.step_cache import shared
 from contactmimic.sim.start_clearance import StartClearanceCfg
 from contactmimic.tasks.contact.mdp.contact_command_base import ContactCommandBase
 from contactmimic.tasks.contact.mdp.contact_labels import (
@@ -143,10 +144,13 @@ class ContactMotionCommand(ContactCommandBase):
     @property
     def target_labels(self) -> torch.Tensor:
         """(N, B, P) the commanded c̄ this step, augmentations applied."""
-        removed = self.removed[:, None, None].float() * self.removal_columns
-        return commanded_labels(self.ref_labels[self.frame], self.orig_labels[self.time_steps],
-                                self.task_mask, (self.clip_index == 0) ^ self.flip, removed,
-                                self.override)
+        def build() -> torch.Tensor:
+            removed = self.removed[:, None, None].float() * self.removal_columns
+            return commanded_labels(
+                self.ref_labels[self.frame], self.orig_labels[self.time_steps], self.task_mask,
+                (self.clip_index == 0) ^ self.flip, removed, self.override)
+
+        return shared(self, "target_labels", build)
 
     def _resample(self, env_mask: torch.Tensor) -> None:
         self._count_ends(env_mask)

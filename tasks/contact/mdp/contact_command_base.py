@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 import torch
 
 from contactmimic.errors import ContactMimicError
+from contactmimic.managers.step_cache import shared
 from contactmimic.tasks.contact.mdp.contact_labels import override_indices
 from contactmimic.tasks.contact.mdp.episode_draw import EpisodeDraw
 from contactmimic.tasks.contact.mdp.episode_kind_stats import EpisodeKindStats
@@ -33,6 +34,14 @@ if TYPE_CHECKING:
     from contactmimic.sim.object_view import ObjectView
     from contactmimic.sim.start_clearance import StartClearance
     from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommandCfg
+
+
+def in_contact(env: ManagerBasedRLEnv, contacts: SceneContacts,
+               threshold: float = 1.0) -> torch.Tensor:
+    """(N, B, P) bool: ``contacts.in_contact(threshold)`` once per window of the step (the
+    commands' statistics and the contact terms read it)."""
+    return shared(env, ("in_contact", id(contacts), threshold),
+                  lambda: contacts.in_contact(threshold))
 
 
 class ContactCommandBase(MotionCommand):
@@ -151,7 +160,7 @@ class ContactCommandBase(MotionCommand):
     @property
     def contact_command(self) -> torch.Tensor:
         """(N, B) the conditioning vector c̄[t, b] = max over parts."""
-        return self.target_labels.amax(dim=-1)
+        return shared(self, "contact_command", lambda: self.target_labels.amax(dim=-1))
 
     def set_contact_override(
         self, value: float | None, bodies: Sequence[str] | None = None
@@ -178,7 +187,7 @@ class ContactCommandBase(MotionCommand):
         contacts against the labels the policy was given, counted per kind of episode."""
         super().refresh_state()
         self.kind_stats.count_step(self._episode_kinds(), self.target_labels,
-                                   self.contacts.in_contact(), self.world_task_mask)
+                                   in_contact(self.env, self.contacts), self.world_task_mask)
 
     def _last_frames(self) -> torch.Tensor | int:
         """The last frame of the clip each world follows."""

@@ -12,6 +12,7 @@ from contactmimic.errors import ContactMimicError
 from contactmimic.mdp import contact_math
 from contactmimic.mdp.deploy_terms import deploy_observation
 from contactmimic.tasks.contact.mdp.contact_command import ContactMotionCommand
+from contactmimic.tasks.contact.mdp.contact_command_base import in_contact
 from contactmimic.utils.math import matrix_first_two_columns, subtract_frame
 
 if TYPE_CHECKING:
@@ -34,7 +35,7 @@ def _object(env: ManagerBasedRLEnv) -> SceneContacts:
 
 def actual_contact(env: ManagerBasedRLEnv, threshold: float = 1.0) -> torch.Tensor:
     """(N, B, P) c[b, p] = |F| > threshold newtons."""
-    return _object(env).in_contact(threshold)
+    return in_contact(env, _object(env), threshold)
 
 
 def body_part_distance(env: ManagerBasedRLEnv, kind: DistanceKind = "origin") -> torch.Tensor:

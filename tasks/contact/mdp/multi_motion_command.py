@@ -29,6 +29,7 @@ import torch
 
 from contactmimic.errors import ContactMimicError
 from contactmimic.managers.command_manager import CommandTerm
+from contactmimic.managers.step_cache import shared
 from contactmimic.tasks.contact.mdp.contact_command_base import ContactCommandBase
 from contactmimic.tasks.contact.mdp.contact_labels import commanded_labels
 from contactmimic.tasks.contact.mdp.episode_draw import EpisodeDraw
@@ -183,13 +184,16 @@ class MultiMotionCommand(ContactCommandBase):
     @property
     def target_labels(self) -> torch.Tensor:
         """(N, B, S) the commanded labels (the label motion's, augmentations applied)."""
-        src = self.label_motion
-        near = self.clip_offset[self.near_clips[src]] + torch.minimum(
-            self.time_steps, self.motion_length[src] - 1)
-        task = self.ref_labels[near]
-        labels = torch.where(self.mixed[:, None, None], task, self.ref_labels[self.frame])
-        return commanded_labels(labels, task, self.task_masks[src], ~self.far ^ self.flip,
-                                self.removed[:, None, None].float(), self.override)
+        def build() -> torch.Tensor:
+            src = self.label_motion
+            near = self.clip_offset[self.near_clips[src]] + torch.minimum(
+                self.time_steps, self.motion_length[src] - 1)
+            task = self.ref_labels[near]
+            labels = torch.where(self.mixed[:, None, None], task, self.ref_labels[self.frame])
+            return commanded_labels(labels, task, self.task_masks[src], ~self.far ^ self.flip,
+                                    self.removed[:, None, None].float(), self.override)
+
+        return shared(self, "target_labels", build)
 
     @property
     def world_task_mask(self) -> torch.Tensor:
