@@ -37,7 +37,7 @@ class CommandTerm:
         raise NotImplementedError
 
     def reset(self, env_mask: torch.Tensor) -> dict[str, torch.Tensor]:
-        logs = {k: v.clone() for k, v in self.metrics.items()}
+        logs = _copies(self.metrics)
         for v in self.metrics.values():
             v.masked_fill_(env_mask, 0.0)
         self._resample(env_mask)
@@ -84,6 +84,15 @@ class CommandTerm:
         (e.g. the kinds of episode it started), given the resumed run's record
         (``earlier``; empty for a new run). Empty by default."""
         return {}
+
+
+def _copies(metrics: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """Copies of the metrics, in one stacked copy where they are alike (N,) tensors."""
+    values = list(metrics.values())
+    if len(values) < 2 or any(v.shape != values[0].shape or v.dtype != values[0].dtype
+                              for v in values):
+        return {k: v.clone() for k, v in metrics.items()}
+    return dict(zip(metrics, torch.stack(values).unbind(0), strict=True))
 
 
 TermT = TypeVar("TermT", bound=CommandTerm)

@@ -34,7 +34,7 @@ class RewardManager:
         get zero, in the episode sums too."""
         for i, term in enumerate(self.terms):
             weight = term.cfg.weight
-            self.step_values[i] = term(self.env) * (weight * dt)
+            torch.mul(term(self.env), weight * dt, out=self.step_values[i])
         if self.void is not None:
             self.step_values.masked_fill_(self.void[None, :], 0.0)
         self.reward_buf.zero_()
