@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Hashable, Iterator
 from contextlib import contextmanager
-from typing import TypeVar
+from typing import TypeVar, cast
 
 T = TypeVar("T")
 
@@ -37,7 +37,7 @@ class StepCache:
         if not self._open:
             return build()
         if key in self._values:
-            return self._values[key]  # type: ignore[return-value]  # built by the same key
+            return cast(T, self._values[key])  # built by the same key's build
         value = self._values[key] = build()
         return value
 
