@@ -2,6 +2,8 @@
 
     python tools/profile_env.py --num-envs 4096 --device cuda --steps 10
     python tools/profile_env.py --task Sit-And-Squat --num-envs 4 --device cpu --count-ops
+    python tools/profile_env.py --task Sit-And-Squat --num-envs 4 --device cpu --count-ops \
+        --physics mujoco-warp --by-term    # the ops per manager term and step section
 """
 
 from __future__ import annotations
@@ -9,6 +11,7 @@ from __future__ import annotations
 import collections
 import time
 import traceback
+from collections.abc import Callable
 
 import torch
 from torch.profiler import ProfilerActivity, profile
@@ -18,6 +21,7 @@ from contactmimic.cli.args import Parser, count
 from contactmimic.cli.common import default_warp_cache
 from contactmimic.envs.rl_env import ManagerBasedRLEnv
 from contactmimic.registry import get_task
+from contactmimic.sim.physics_choice import PHYSICS_ENGINES
 
 # Ops that only make views (no kernel launch on a GPU).
 VIEW_OPS = {
@@ -55,6 +59,63 @@ def count_ops(env: ManagerBasedRLEnv, act: torch.Tensor, rows: int) -> None:
         print(f"{n:5d}  {line}")
 
 
+class _Labelled:
+    """A term or a step section whose ops count under ``label`` (``--by-term``)."""
+
+    def __init__(self, fn: Callable[..., object], label: str, stack: list[str]) -> None:
+        self.fn, self.label, self.stack = fn, label, stack
+
+    def __call__(self, *args: object, **kwargs: object) -> object:
+        self.stack.append(self.label)
+        try:
+            return self.fn(*args, **kwargs)
+        finally:
+            self.stack.pop()
+
+    def __getattr__(self, name: str) -> object:  # a class term's reset
+        return getattr(self.fn, name)
+
+
+def count_ops_by_term(env: ManagerBasedRLEnv, act: torch.Tensor) -> None:
+    """The ops (kernels) of one ``env.step`` per term and step section."""
+    stack = ["step (other)"]
+    ops: collections.Counter[str] = collections.Counter()
+    kernels: collections.Counter[str] = collections.Counter()
+    terms = [("reward", t) for t in env.reward_manager.terms]
+    terms += [("termination", t) for t in env.termination_manager.terms]
+    terms += [("observation", t) for g in env.observation_manager.terms.values() for t in g]
+    for kind, term in terms:
+        term.impl = _Labelled(term.impl, f"{kind} {term.name}", stack)
+    sections = {"actions": (env.action_manager, ("process", "apply")),
+                "physics": (env.sim, ("physics_step",)),
+                "reset": (env, ("_reset",)),
+                "observations (manager)": (env, ("_write_observations",)),
+                "terminations (manager)": (env.termination_manager, ("compute",)),
+                "rewards (manager)": (env.reward_manager, ("compute",))}
+    for name, cmd in env.command_manager.terms.items():
+        sections[f"command {name}.refresh_state"] = (cmd, ("refresh_state",))
+        sections[f"command {name}.reset"] = (cmd, ("reset",))
+        sections[f"command {name}.post_reset"] = (cmd, ("post_reset",))
+        sections[f"command {name}.compute"] = (cmd, ("compute",))
+    for label, (obj, methods) in sections.items():
+        for m in methods:
+            setattr(obj, m, _Labelled(getattr(obj, m), label, stack))
+
+    class Counting(TorchDispatchMode):
+        def __torch_dispatch__(self, func: torch._ops.OpOverload, types: tuple[type, ...],
+                               args: tuple[object, ...] = (),
+                               kwargs: dict[str, object] | None = None) -> object:
+            ops[stack[-1]] += 1
+            kernels[stack[-1]] += str(func.overloadpacket) not in VIEW_OPS
+            return func(*args, **(kwargs or {}))
+
+    with Counting():
+        env.step(act)
+    print(f"torch ops per env step: {sum(ops.values())} ({sum(kernels.values())} not views)")
+    for label, n in kernels.most_common():
+        print(f"{n:5d} ({ops[label]:5d} ops)  {label}")
+
+
 def main() -> None:
     p = Parser()
     p.add_argument("--task", default="Track-Stand-Squat")
@@ -68,15 +129,26 @@ def main() -> None:
         help="count the torch ops of one env step (kernel-launching ones apart from views) "
         "and list the source lines that issue the most",
     )
+    p.add_argument("--by-term", action="store_true",
+                   help="with --count-ops: the kernels per term and step section instead")
+    p.add_argument("--physics", choices=PHYSICS_ENGINES, default=None,
+                   help="the physics engine (default: the device's); on a GPU the step runs "
+                   "mujoco-warp, so --physics mujoco-warp counts the ops a GPU step launches")
     args = p.parse_args()
     default_warp_cache()  # warp reads it when it initialises, at the first kernel
     spec = get_task(args.task)
-    env = spec.make_env(spec.env_cfg(), args.num_envs, args.device)
+    cfg = spec.env_cfg()
+    if args.physics is not None:
+        cfg.sim.physics = args.physics
+    env = spec.make_env(cfg, args.num_envs, args.device)
     act = torch.zeros(args.num_envs, env.num_actions, device=env.device)
     for _ in range(5):
         env.step(act)
     if args.count_ops:
-        count_ops(env, act, args.rows)
+        if args.by_term:
+            count_ops_by_term(env, act)
+        else:
+            count_ops(env, act, args.rows)
         return
     cuda = env.device.startswith("cuda")
     acts = [ProfilerActivity.CPU] + ([ProfilerActivity.CUDA] if cuda else [])
