@@ -155,3 +155,30 @@ def test_bench_mjlab_answers_in_one_line_without_mjlab_and_checks_the_clip() -> 
     assert list(clip["body_names"]) == [model.body(i).name for i in range(1, model.nbody)]
     assert list(clip["joint_names"]) == [model.joint(i).name for i in range(1, model.njnt)]
     assert float(clip["fps"]) == 50.0
+
+
+def test_label_off_depth_of_the_shipped_policy() -> None:
+    """tools/label_off_depth.py on the shipped Sit-And-Squat policy (6 worlds, whole clip):
+    the removed set touches nothing (the chair is gone), the label-on set sits on it, and
+    every set's root follows the reference's height within a few centimetres."""
+    import subprocess
+
+    out = subprocess.run(
+        [sys.executable, str(REPO / "tools" / "label_off_depth.py"), "--policy",
+         str(REPO / "policies" / "Sit-And-Squat"), "--worlds", "6"],
+        capture_output=True, text=True, timeout=600, cwd=REPO)
+    assert out.returncode == 0, out.stderr[-2000:]
+    rows = {line.split("|")[1].strip(): line.split("|")[2:4]
+            for line in out.stdout.splitlines()
+            if line.startswith("| ") and not line.startswith("| set ")}
+    assert set(rows) == {"near + off (object there)", "removed (no object)", "near + on"}
+    touching = {name: float(cells[1]) for name, cells in rows.items()}
+    assert touching["removed (no object)"] == 0.0
+    assert touching["near + on"] > 1.0
+    for cells in rows.values():
+        assert abs(float(cells[0].split()[0])) < 5.0  # mean root offset, cm
+    bad = subprocess.run([sys.executable, str(REPO / "tools" / "label_off_depth.py"),
+                          "--policy", "policies/Sit-And-Squat", "--worlds", "4"],
+                         capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert bad.returncode == 2 and bad.stderr.strip().splitlines() == [
+        "error: --worlds 4: pass a multiple of 3 (a third of the worlds per set)"]
