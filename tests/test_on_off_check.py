@@ -20,7 +20,7 @@ from contactmimic.eval.training_curve import load_scalars, on_off_table, run_on_
 from contactmimic.rl.on_off_check import on_off_ratio
 
 CHECK = ("--eval-interval", "1", "--eval-worlds", "2", "--eval-steps", "8")
-METRICS = ("contact_bodies", "contact_impulse_Ns", "failure_rate", "mpjpe_cm")
+METRICS = ("contact_bodies", "contact_impulse_Ns", "failure_rate", "mpjpe_cm", "low_root_offset_cm")
 
 
 def sit_and_squat_run(log_dir: Path, *extra: str) -> Path:
@@ -181,3 +181,22 @@ def test_both_sets_share_one_env_half_each() -> None:
     assert off.failed.tolist() == [False, True] and off.alive.shape == (steps, 2)
     assert off.force[:, :, 0, 0].tolist() == [[2.0, 3.0], [6.0, 7.0], [10.0, 11.0]]
     assert off.object_pos is None
+
+
+def test_low_root_offset_by_hand() -> None:
+    """The root's height above the reference over the steps where the reference root is
+    within 5 cm of its lowest, the other steps and the dead ones left out."""
+    from contactmimic.eval.metrics import Rollout, low_root_offset_cm
+
+    t, e = 4, 2
+    ref = np.zeros((t, e, 1, 3))
+    ref[:, :, 0, 2] = np.array([0.8, 0.52, 0.50, 0.70])[:, None]  # steps 1 and 2 are low
+    body = ref.copy()
+    body[:, 0, 0, 2] += np.array([0.3, 0.01, 0.03, 0.3])  # episode 0: +1 and +3 cm there
+    body[:, 1, 0, 2] -= 0.02  # episode 1: 2 cm below, but its step 2 is not alive
+    alive = np.ones((t, e), dtype=bool)
+    alive[2, 1] = False
+    r = Rollout(dt=0.02, alive=alive, failed=np.zeros(e, dtype=bool),
+                force=np.zeros((t, e, 1, 1)), target_parts=(0,), body_pos=body,
+                ref_body_pos=ref, pelvis_index=0, key_torque=np.zeros((t, e)))
+    assert low_root_offset_cm(r) == pytest.approx([2.0, -2.0])

@@ -67,6 +67,17 @@ def mpjpe_cm(r: Rollout) -> np.ndarray:
     return 100.0 * _mean_over_alive(err, r.alive)
 
 
+def low_root_offset_cm(r: Rollout, within_m: float = 0.05) -> np.ndarray:
+    """(E,) the robot root's height minus the reference root's (cm), mean over the steps
+    where the reference root is within ``within_m`` of its lowest in the rollout: where a
+    reference goes down onto an object (Sit-And-Squat's seat), how far above it the policy
+    stays. Contact tasks' on/off check reports it per set (``rl/on_off_check.py``)."""
+    root = r.body_pos[:, :, r.pelvis_index, 2]
+    ref = r.ref_body_pos[:, :, r.pelvis_index, 2]
+    low = ref <= ref.min(0, keepdims=True) + within_m
+    return 100.0 * _mean_over_alive(root - ref, r.alive & low)
+
+
 def object_displacement(r: Rollout) -> np.ndarray:
     """(E,) distance between the free object's first and last position of the episode (m);
     with several free objects, the largest of their displacements."""

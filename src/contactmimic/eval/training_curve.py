@@ -117,6 +117,8 @@ ON_OFF_COLUMNS = (
     ("off", "near_off/failure_rate"),
     ("MPJPE on (cm)", "near_on/mpjpe_cm"),
     ("off", "near_off/mpjpe_cm"),
+    ("root at the lowest on (cm)", "near_on/low_root_offset_cm"),
+    ("off", "near_off/low_root_offset_cm"),
 )
 """The on/off check's columns (``rl/on_off_check.py``, tags ``OnOffCheck/<set>/<metric>``)."""
 

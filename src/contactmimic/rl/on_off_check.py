@@ -30,6 +30,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import torch
 
 from contactmimic.errors import ContactMimicError
@@ -44,6 +45,10 @@ if TYPE_CHECKING:
 CHECK_SETS = ("near_on", "near_off")
 REPORTED = ("contact_bodies", "contact_impulse_Ns", "failure_rate", "mpjpe_cm")
 """The metrics of each set (``eval/metrics.py`` names), their means over the episodes."""
+LOW_ROOT = "low_root_offset_cm"
+"""Beside them: the root's height above the reference where it is lowest
+(``eval.metrics.low_root_offset_cm``): with the label off, a policy that keeps off the seat
+stays higher than with it on."""
 TAG = "OnOffCheck"
 
 
@@ -167,7 +172,7 @@ class OnOffCheck:
 
     def check(self, iteration: int) -> dict[str, Any]:
         """Run the sets with the current policy; log, record and return the entry."""
-        from contactmimic.eval.metrics import summarize
+        from contactmimic.eval.metrics import low_root_offset_cm, summarize
         from contactmimic.eval.rollout import run_sets, set_steps
 
         start = time.monotonic()
@@ -181,6 +186,9 @@ class OnOffCheck:
         for name, rollout in rollouts.items():
             summary = summarize(rollout)
             sets[name] = {k: _finite(summary[k]["mean"]) for k in REPORTED}
+            offset = low_root_offset_cm(rollout)
+            sets[name][LOW_ROOT] = _finite(float(np.nanmean(offset)) if np.isfinite(offset).any()
+                                           else math.nan)
         cmd = self.env.command_manager.find(ContactReference)
         steps = set_steps(cmd, self.cfg.max_steps)
         entry = {"iteration": iteration, "wall_s": round(time.monotonic() - start, 2),
@@ -228,7 +236,8 @@ def summary_line(entry: dict[str, Any]) -> str:
             f" on / {f(off['contact_bodies'])} off (x{f(ratio['contact_bodies'])}), impulse "
             f"{f(on['contact_impulse_Ns'])} / {f(off['contact_impulse_Ns'])} N s "
             f"(x{f(ratio['contact_impulse_Ns'])}), failure {f(on['failure_rate'])} / "
-            f"{f(off['failure_rate'])}, MPJPE {f(on['mpjpe_cm'])} / {f(off['mpjpe_cm'])} cm "
+            f"{f(off['failure_rate'])}, MPJPE {f(on['mpjpe_cm'])} / {f(off['mpjpe_cm'])} cm, "
+            f"root at the lowest {f(on.get(LOW_ROOT))} / {f(off.get(LOW_ROOT))} cm "
             f"| {entry['wall_s']:.1f}s")
 
 
