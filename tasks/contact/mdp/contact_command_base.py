@@ -89,6 +89,9 @@ class ContactCommandBase(MotionCommand):
             kinds=tuple(k for k, share in self.configured_mix().items() if share > 0),
             num_envs=n, step_dt=env.step_dt, device=dev)
         """The per-kind contact and failure statistics of the log window (``Kind/...``)."""
+        self._kind_tables = (self.draw.kind_table(self.episode_kind_names),
+                             self.draw.kind_table(self.kind_stats.kinds))
+        """The one-hot of every kind and of the counted kinds per ``EpisodeDraw.kind_code``."""
         self.start_clearance: StartClearance | None = start_clearance_of(
             cfg.start_clearance, env, self.metrics)
         """Moves reset robots out of the objects (``sim/start_clearance.py``); None: off."""
@@ -142,6 +145,11 @@ class ContactCommandBase(MotionCommand):
         """(N,) bool per kind of episode, each world in exactly one."""
         return self.draw.kinds(~self.far)
 
+    def _kind_one_hot(self, counted: bool) -> torch.Tensor:
+        """(N, K) float: each world's kind of episode as a one-hot over every kind
+        (``episode_kind_names``) or over those the statistics count (``counted``)."""
+        return self._kind_tables[counted][self.draw.kind_code(self.far)]
+
     def configured_mix(self) -> dict[str, float]:
         """The share of each kind of episode the probabilities give."""
         return self.draw.configured_mix()
@@ -186,7 +194,7 @@ class ContactCommandBase(MotionCommand):
         """After the physics: the motion command's update, then this step's task-pair
         contacts against the labels the policy was given, counted per kind of episode."""
         super().refresh_state()
-        self.kind_stats.count_step(self._episode_kinds(), self.target_labels,
+        self.kind_stats.count_step(self._kind_one_hot(counted=True), self.target_labels,
                                    in_contact(self.env, self.contacts), self.world_task_mask)
 
     def _last_frames(self) -> torch.Tensor | int:
@@ -221,7 +229,7 @@ class ContactCommandBase(MotionCommand):
         env = self.env
         ended = env_mask & (env.episode_length_buf > 0)
         failed = ended & env.termination_manager.terminated
-        self.kind_stats.count_episodes(self._episode_kinds(), ended, failed,
+        self.kind_stats.count_episodes(self._kind_one_hot(counted=True), ended, failed,
                                        env.episode_length_buf)
         return ended, failed
 
@@ -233,7 +241,8 @@ class ContactCommandBase(MotionCommand):
         self.draw.begin_stand(env_mask)
         if self.start_clearance is not None:
             self.start_clearance.apply(env_mask, self.write_reference_state_without_noise)
-        self.mix.count_starts(self._episode_kinds(), self.clip_inflation[self.clip_index],
+        self.mix.count_starts(self._kind_one_hot(counted=False),
+                              self.clip_inflation[self.clip_index],
                               env_mask)
 
     def window_logs(self) -> dict[str, torch.Tensor]:

@@ -48,6 +48,8 @@ class EpisodeDraw:
         """Per world: control steps left in its stand episode; a stand episode ends at 0."""
         self._steps_to_end = torch.zeros(n, dtype=torch.long, device=device)
         """The last reset draw's clip frames left from each world's drawn start frame."""
+        self._bit_weights = torch.tensor([16, 8, 4, 2, 1], device=device)
+        """The weights of (removed, stand, mixed, far, flip) in ``kind_code``."""
 
     @property
     def mixes(self) -> bool:
@@ -92,6 +94,26 @@ class EpisodeDraw:
         if self.mixes:
             kinds[MIXED] = self.mixed
         return kinds
+
+    def kind_code(self, far: torch.Tensor) -> torch.Tensor:
+        """(N,) long: each world's (removed, stand, mixed, far, flip) packed in 5 bits, the
+        row of ``kind_table`` that holds its kind; ``far`` (N,) bool far keypoints."""
+        bits = torch.stack((self.removed, self.stand, self.mixed, far, self.flip), dim=-1)
+        return (bits * self._bit_weights).sum(-1)
+
+    def kind_table(self, names: tuple[str, ...]) -> torch.Tensor:
+        """(32, len(names)) float: row ``kind_code`` holds the 0/1 of each kind in
+        ``names`` that ``kinds`` gives a world of those bits."""
+        rows = []
+        for code in range(32):
+            removed, stand, mixed, far, flip = (torch.tensor([bool(code >> s & 1)])
+                                                for s in (4, 3, 2, 1, 0))
+            draw = EpisodeDraw(1, "cpu", 0.0, 0.0, 0.0, 0.0,
+                               self.mix_prob if self.mixes else None)
+            draw.removed, draw.stand, draw.mixed, draw.flip = removed, stand, mixed, flip
+            kinds = draw.kinds(~far)
+            rows.append([float(kinds[k]) for k in names])
+        return torch.tensor(rows, device=self.device)
 
     def configured_mix(self) -> dict[str, float]:
         """The share of each kind of episode the probabilities give: stand stand_ratio; of

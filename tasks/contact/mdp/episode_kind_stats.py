@@ -60,14 +60,18 @@ class EpisodeKindStats:
                 base + "false_contact" if kind not in NO_OBJECT_KINDS else None,
                 base + "failure_rate", base + "episode_length_s")
 
-    def _one_hot(self, kinds: dict[str, torch.Tensor]) -> torch.Tensor:
+    def _one_hot(self, kinds: dict[str, torch.Tensor] | torch.Tensor) -> torch.Tensor:
+        """(N, K) float: ``kinds`` as it is when a tensor (the one-hot already, e.g. a
+        ``EpisodeDraw.kind_table`` row per world), else its masks of ``self.kinds``."""
+        if isinstance(kinds, torch.Tensor):
+            return kinds
         return torch.stack([kinds[k] for k in self.kinds], dim=1).float()  # (N, K)
 
-    def count_step(self, kinds: dict[str, torch.Tensor], labels: torch.Tensor,
+    def count_step(self, kinds: dict[str, torch.Tensor] | torch.Tensor, labels: torch.Tensor,
                    contact: torch.Tensor, task_mask: torch.Tensor) -> None:
         """Add one step: ``labels`` (N, B, P) the commanded labels the policy was given,
         ``contact`` (N, B, P) bool the actual contacts, ``task_mask`` (B, P) the task
-        pairs; ``kinds`` maps each kind to its (N,) bool world mask."""
+        pairs; ``kinds`` maps each kind to its (N,) bool world mask, or is their (N, K) one-hot."""
         task = task_mask > 0.5
         on = (labels > 0.5) & task
         off = ~(labels > 0.5) & task
@@ -77,7 +81,7 @@ class EpisodeKindStats:
         self.pair_steps.add_(hot.T @ counts.float())
         self.world_steps.add_(hot.sum(0))
 
-    def count_episodes(self, kinds: dict[str, torch.Tensor], ended: torch.Tensor,
+    def count_episodes(self, kinds: dict[str, torch.Tensor] | torch.Tensor, ended: torch.Tensor,
                        failed: torch.Tensor, length_steps: torch.Tensor) -> None:
         """Add the episodes of ``ended`` (N,) bool worlds; ``failed`` those of them ended
         by a termination, ``length_steps`` (N,) the episode lengths in control steps."""

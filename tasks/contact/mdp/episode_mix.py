@@ -19,8 +19,10 @@ class EpisodeMix:
         """The per-episode values are added to the command's ``metrics``."""
         self.kind_names = tuple(kind_names)
         self.metrics = metrics
-        for v in self.kind_names:
-            metrics[f"variant_{v}"] = torch.zeros(num_envs, device=device)
+        self._variants = torch.zeros(len(self.kind_names), num_envs, device=device)
+        """(K, N) the per-episode kind of each world: ``variant_<kind>`` is its row."""
+        for v, row in zip(self.kind_names, self._variants, strict=True):
+            metrics[f"variant_{v}"] = row
         metrics["far_inflation_m"] = torch.zeros(num_envs, device=device)
         """Inflation of the followed far variant per world (0 near), logged per episode."""
         k = len(self.kind_names)
@@ -29,15 +31,14 @@ class EpisodeMix:
         self._started_in_window = torch.zeros(k, device=device)
         self._window_mix = torch.zeros(k, device=device)
 
-    def count_starts(self, kinds: Mapping[str, torch.Tensor], inflation_m: torch.Tensor,
+    def count_starts(self, kinds: torch.Tensor, inflation_m: torch.Tensor,
                      env_mask: torch.Tensor) -> None:
-        """The episodes the worlds in ``env_mask`` start: ``kinds`` (N,) bool per kind,
-        ``inflation_m`` (N,) the inflation of each world's followed clip."""
-        for k, v in kinds.items():
-            self.metrics[f"variant_{k}"].copy_(v.float())
+        """The episodes the worlds in ``env_mask`` start: ``kinds`` (N, K) the one-hot of
+        each world's kind (``kind_names`` order), ``inflation_m`` (N,) the inflation of
+        each world's followed clip."""
+        self._variants.copy_(kinds.T)
         self.metrics["far_inflation_m"].copy_(inflation_m)
-        started = torch.stack(
-            [self.metrics[f"variant_{v}"] for v in self.kind_names]) @ env_mask.float()
+        started = self._variants @ env_mask.float()
         self._started_in_window.add_(started)
         self.episodes_started.add_(started)
 
