@@ -26,7 +26,7 @@ import torch
 
 from contactmimic.errors import ContactMimicError
 from contactmimic.objects.parts import ObjectCfg
-from contactmimic.utils.math import quat_apply_inverse
+from contactmimic.utils.math import matrix_apply_inverse, quat_apply_inverse, quat_to_matrix
 
 _TYPE_CODE: dict[str, int] = {"box": 0, "capsule": 1, "cylinder": 2, "sphere": 3}
 
@@ -35,29 +35,53 @@ _TYPE_CODE: dict[str, int] = {"box": 0, "capsule": 1, "cylinder": 2, "sphere": 3
 quat_rotate_inverse = quat_apply_inverse
 
 
-def primitive_sdf(p: torch.Tensor, types: torch.Tensor, sizes: torch.Tensor) -> torch.Tensor:
+def primitive_sdf(p: torch.Tensor, types: torch.Tensor, sizes: torch.Tensor,
+                  present: Sequence[int] | None = None) -> torch.Tensor:
     """Signed distance of points ``p`` (..., G, 3), each in its primitive's frame, to
     primitives ``types`` (G,) (codes box 0, capsule 1, cylinder 2, sphere 3) of padded
-    MuJoCo sizes ``sizes`` (G, 3). Returns (..., G)."""
+    MuJoCo sizes ``sizes`` (G, 3). ``present``: the codes ``types`` holds, known when the
+    primitives are stacked (only their distances are computed); None: every code. Returns
+    (..., G)."""
+    codes = sorted(_TYPE_CODE.values() if present is None else set(present))
     s0, s1 = sizes[:, 0], sizes[:, 1]
-    zero = p.new_zeros(())
-    # box
+    values = {c: _SDF[c](p, s0, s1, sizes) for c in codes}
+    out = values[codes[-1]]
+    for c in reversed(codes[:-1]):
+        out = torch.where(types == c, values[c], out)
+    return out
+
+
+def _box(p: torch.Tensor, s0: torch.Tensor, s1: torch.Tensor,
+         sizes: torch.Tensor) -> torch.Tensor:
     q = p.abs() - sizes
-    box = q.clamp(min=0.0).norm(dim=-1) + q.amax(dim=-1).clamp(max=0.0)
-    # capsule (segment along z, half-length s1, radius s0)
+    return q.clamp(min=0.0).norm(dim=-1) + q.amax(dim=-1).clamp(max=0.0)
+
+
+def _capsule(p: torch.Tensor, s0: torch.Tensor, s1: torch.Tensor,
+             sizes: torch.Tensor) -> torch.Tensor:
+    """Segment along z, half-length s1, radius s0."""
     zc = torch.maximum(torch.minimum(p[..., 2], s1), -s1)
-    capsule = torch.stack((p[..., 0], p[..., 1], p[..., 2] - zc), dim=-1).norm(dim=-1) - s0
-    # cylinder (radius s0, half-length s1)
+    return torch.stack((p[..., 0], p[..., 1], p[..., 2] - zc), dim=-1).norm(dim=-1) - s0
+
+
+def _cylinder(p: torch.Tensor, s0: torch.Tensor, s1: torch.Tensor,
+              sizes: torch.Tensor) -> torch.Tensor:
+    """Radius s0, half-length s1."""
+    zero = p.new_zeros(())
     dxy = p[..., :2].norm(dim=-1) - s0
     dz = p[..., 2].abs() - s1
-    cylinder = torch.minimum(torch.maximum(dxy, dz), zero) + torch.stack(
+    return torch.minimum(torch.maximum(dxy, dz), zero) + torch.stack(
         (dxy.clamp(min=0.0), dz.clamp(min=0.0)), dim=-1
     ).norm(dim=-1)
-    # sphere
-    sphere = p.norm(dim=-1) - s0
-    return torch.where(
-        types == 0, box, torch.where(types == 1, capsule, torch.where(types == 2, cylinder, sphere))
-    )
+
+
+def _sphere(p: torch.Tensor, s0: torch.Tensor, s1: torch.Tensor,
+            sizes: torch.Tensor) -> torch.Tensor:
+    return p.norm(dim=-1) - s0
+
+
+_SDF = {0: _box, 1: _capsule, 2: _cylinder, 3: _sphere}
+"""The signed distance of each primitive type code."""
 
 
 @dataclass(frozen=True)
@@ -76,6 +100,12 @@ class PartGeometry:
     quat: torch.Tensor
     part_index: torch.Tensor
     part_mask: torch.Tensor
+    type_codes: tuple[int, ...] = tuple(_TYPE_CODE.values())
+    """The codes ``types`` holds (only their distances are computed)."""
+    padded: bool = True
+    """Whether ``part_mask`` has padding (False: every part has Gmax primitives)."""
+    rot: torch.Tensor | None = None
+    """(G, 3, 3) the rotation matrices of ``quat`` (None: built at each call)."""
 
     @property
     def num_parts(self) -> int:
@@ -96,8 +126,11 @@ class PartGeometry:
         p_obj = quat_apply_inverse(obj_quat, points - obj_pos)  # (..., 3) object frame
         sizes = self.sizes.to(points.dtype)
         rel = p_obj.unsqueeze(-2) - self.pos.to(points.dtype)  # (..., G, 3)
-        p_geom = quat_apply_inverse(self.quat.to(points.dtype), rel)
-        return primitive_sdf(p_geom, self.types, sizes)
+        if self.rot is not None and self.rot.dtype == points.dtype:
+            p_geom = matrix_apply_inverse(self.rot, rel)
+        else:
+            p_geom = quat_apply_inverse(self.quat.to(points.dtype), rel)
+        return primitive_sdf(p_geom, self.types, sizes, self.type_codes)
 
     def distance(
         self, points: torch.Tensor, obj_pos: torch.Tensor, obj_quat: torch.Tensor
@@ -105,7 +138,9 @@ class PartGeometry:
         """(..., P) signed distance of each point to the surface of each part."""
         d = self.geom_distance(points, obj_pos, obj_quat)  # (..., G)
         per_part = d[..., self.part_index]  # (..., P, Gmax)
-        return per_part.masked_fill(~self.part_mask, float("inf")).amin(dim=-1)
+        if self.padded:
+            per_part = per_part.masked_fill(~self.part_mask, float("inf"))
+        return per_part.amin(dim=-1)
 
 
 def build_part_geometry(
@@ -136,14 +171,18 @@ def build_part_geometry(
     gmax = max(len(i) for i in groups)
     index = [i + [0] * (gmax - len(i)) for i in groups]
     mask = [[True] * len(i) + [False] * (gmax - len(i)) for i in groups]
+    quats = torch.tensor(quat, dtype=dtype, device=device)
     return PartGeometry(
         part_names=names,
         types=torch.tensor(types, dtype=torch.long, device=device),
         sizes=torch.tensor(sizes, dtype=dtype, device=device),
         pos=torch.tensor(pos, dtype=dtype, device=device),
-        quat=torch.tensor(quat, dtype=dtype, device=device),
+        quat=quats,
         part_index=torch.tensor(index, dtype=torch.long, device=device),
         part_mask=torch.tensor(mask, dtype=torch.bool, device=device),
+        type_codes=tuple(sorted(set(types))),
+        padded=not all(all(row) for row in mask),
+        rot=quat_to_matrix(quats),
     )
 
 
