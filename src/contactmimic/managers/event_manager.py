@@ -86,7 +86,7 @@ class EventManager:
         assert cfg.interval_range_s is not None  # checked when the manager is built
         lo, hi = cfg.interval_range_s
         drawn = torch.rand(self.env.num_envs, device=self.env.device) * (hi - lo) + lo
-        self.time_left[name].copy_(torch.where(env_mask, drawn, self.time_left[name]))
+        torch.where(env_mask, drawn, self.time_left[name], out=self.time_left[name])
 
     def apply(self, mode: str, env_mask: torch.Tensor | None = None, dt: float = 0.0) -> None:
         if mode == "interval":

@@ -111,12 +111,14 @@ class ObjectView(ContactArray):
         sim = self.sim
         if self.fixed:
             k = self._mocap
-            sim.mocap_pos[:, k] = torch.where(m, pose[:, :3], sim.mocap_pos[:, k])
-            sim.mocap_quat[:, k] = torch.where(m, pose[:, 3:], sim.mocap_quat[:, k])
+            mocap_pos, mocap_quat = sim.mocap_pos[:, k], sim.mocap_quat[:, k]
+            torch.where(m, pose[:, :3], mocap_pos, out=mocap_pos)
+            torch.where(m, pose[:, 3:], mocap_quat, out=mocap_quat)
         else:
             a, d = self._qadr, self._dadr
-            sim.qpos[:, a : a + 7] = torch.where(m, pose, sim.qpos[:, a : a + 7])
-            sim.qvel[:, d : d + 6] = torch.where(m, 0.0, sim.qvel[:, d : d + 6])
+            qpos = sim.qpos[:, a : a + 7]
+            torch.where(m, pose, qpos, out=qpos)
+            sim.qvel[:, d : d + 6].masked_fill_(m, 0.0)
 
     def write_pose_or_park(
         self, env_mask: torch.Tensor, pose: torch.Tensor, parked: torch.Tensor

@@ -129,6 +129,19 @@ def check_robot_gains(model: mujoco.MjModel, cfg: RobotCfg) -> None:
                     f"constants (tools/build_g1_mjcf.py for the G1) or fix RobotCfg.{what}")
 
 
+def _as_slice(cols: Sequence[int]) -> slice | None:
+    """``cols`` as a slice where they are one increasing run, else None."""
+    if not cols or list(cols) != list(range(cols[0], cols[0] + len(cols))):
+        return None
+    return slice(cols[0], cols[0] + len(cols))
+
+
+def _write_where(mask: torch.Tensor, src: torch.Tensor, dst: torch.Tensor) -> None:
+    """``dst`` (a view of a state array) takes ``src`` where ``mask`` is true, in place:
+    one kernel, no temporary."""
+    torch.where(mask, src, dst, out=dst)
+
+
 class RobotView:
     """Torch views of the robot's root, joints and bodies across worlds (no copies for
     positions; velocities of bodies are computed from ``cvel``)."""
@@ -147,6 +160,10 @@ class RobotView:
         dev = sim.device
         self.joint_qpos_idx = torch.tensor(qadr, device=dev, dtype=torch.long)
         self.joint_dof_idx = torch.tensor(dadr, device=dev, dtype=torch.long)
+        q_cols, d_cols = _as_slice(qadr), _as_slice(dadr)
+        self._joint_slices = (q_cols, d_cols) if q_cols and d_cols else None
+        """The joints' qpos and qvel columns as slices where both are one run each (the
+        joint state is then written through views), else None."""
         self.root_body_id = int(self.body_ids([root_body])[0])
         root_jnt = int(m.body_jntadr[self.root_body_id])
         if root_jnt < 0 or m.jnt_type[root_jnt] != mujoco.mjtJoint.mjJNT_FREE:
@@ -246,11 +263,10 @@ class RobotView:
         a, d = self.root_qpos_adr, self.root_dof_adr
         m = env_mask[:, None]
         qpos, qvel = self.sim.qpos, self.sim.qvel
-        qpos[:, a : a + 3] = torch.where(m, pos, qpos[:, a : a + 3])
-        qpos[:, a + 3 : a + 7] = torch.where(m, quat, qpos[:, a + 3 : a + 7])
-        qvel[:, d : d + 3] = torch.where(m, lin_vel_w, qvel[:, d : d + 3])
-        ang_b = quat_apply_inverse(quat, ang_vel_w)
-        qvel[:, d + 3 : d + 6] = torch.where(m, ang_b, qvel[:, d + 3 : d + 6])
+        _write_where(m, pos, qpos[:, a : a + 3])
+        _write_where(m, quat, qpos[:, a + 3 : a + 7])
+        _write_where(m, lin_vel_w, qvel[:, d : d + 3])
+        _write_where(m, quat_apply_inverse(quat, ang_vel_w), qvel[:, d + 3 : d + 6])
 
     def add_root_velocity(self, env_mask: torch.Tensor, delta: torch.Tensor) -> None:
         """Add ``delta`` (N, 6) to the root velocity of the worlds in ``env_mask``, in the
@@ -263,6 +279,11 @@ class RobotView:
     ) -> None:
         m = env_mask[:, None]
         qpos, qvel = self.sim.qpos, self.sim.qvel
+        if self._joint_slices is not None:
+            qpos_cols, qvel_cols = self._joint_slices
+            _write_where(m, pos, qpos[:, qpos_cols])
+            _write_where(m, vel, qvel[:, qvel_cols])
+            return
         qpos[:, self.joint_qpos_idx] = torch.where(m, pos, qpos[:, self.joint_qpos_idx])
         qvel[:, self.joint_dof_idx] = torch.where(m, vel, qvel[:, self.joint_dof_idx])
 

@@ -207,7 +207,7 @@ class StartClearance:
         root): the caller refreshes them (the env does after a reset)."""
         self._mask_t.copy_(env_mask)
         self.sim.launch("start_clearance", self._clear)
-        self.shift_m.copy_(torch.where(self._mask_t, self._total_t.norm(dim=-1), self.shift_m))
+        torch.where(self._mask_t, self._total_t.norm(dim=-1), self.shift_m, out=self.shift_m)
         return self._mask_t & (self._penetrating_t > 0)
 
     def apply(self, env_mask: torch.Tensor,
@@ -222,5 +222,5 @@ class StartClearance:
         still = self.separate(env_mask)
         if self.sim.device.type != "cpu" or bool(still.any()):  # the CPU skips an empty write
             write_reference(still)
-        self.on_reference.copy_(torch.where(env_mask, still.float(), self.on_reference))
+        torch.where(env_mask, still.float(), self.on_reference, out=self.on_reference)
         self.shift_m.masked_fill_(still, 0.0)

@@ -156,13 +156,13 @@ class ContactMotionCommand(ContactCommandBase):
         self._count_ends(env_mask)
         far, variant = self.draw.draw(env_mask, self._num_far)
         clip_index = torch.where(far, variant + 1, 0)
-        self.clip_index.copy_(torch.where(env_mask, clip_index, self.clip_index))
+        torch.where(env_mask, clip_index, self.clip_index, out=self.clip_index)
         super()._resample(env_mask)
         self._place_and_count(env_mask)
 
     def _follow(self, env_mask: torch.Tensor, far: bool) -> None:
         index = self.eval_far_index if far else 0
-        self.clip_index.copy_(torch.where(env_mask, index, self.clip_index))
+        self.clip_index.masked_fill_(env_mask, index)
 
 
 @dataclass(kw_only=True)

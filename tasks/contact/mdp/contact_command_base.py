@@ -203,8 +203,8 @@ class ContactCommandBase(MotionCommand):
 
     def _update(self) -> None:
         """Advance the reference by one frame; stand episodes stay at frame 0."""
-        advanced = torch.clamp(self.time_steps + 1, max=self._last_frames())
-        self.time_steps.copy_(torch.where(self.stand, 0, advanced))
+        torch.clamp(self.time_steps + 1, max=self._last_frames(), out=self.time_steps)
+        self.time_steps.masked_fill_(self.stand, 0)
         self.draw.count_stand_step()
         self.refresh_frame()
 

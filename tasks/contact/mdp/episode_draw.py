@@ -73,13 +73,13 @@ class EpisodeDraw:
             assert mixable is not None
             mixed = (torch.rand(n, device=dev) < self.mix_prob) & mixable & kept
             kept = kept & ~mixed
-            self.mixed.copy_(torch.where(env_mask, mixed, self.mixed))
+            torch.where(env_mask, mixed, self.mixed, out=self.mixed)
         far = (torch.rand(n, device=dev) < self.p_far) & (num_far > 0) & kept
         flip = (torch.rand(n, device=dev) < self.p_flip) & kept
         variant = (torch.rand(n, device=dev) * num_far).long().clamp(
             max=(num_far - 1).clamp(min=0))
         for dst, src in ((self.stand, stand), (self.removed, removed), (self.flip, flip)):
-            dst.copy_(torch.where(env_mask, src, dst))
+            torch.where(env_mask, src, dst, out=dst)
         return far, variant
 
     def kinds(self, near: torch.Tensor) -> dict[str, torch.Tensor]:
@@ -152,8 +152,8 @@ class EpisodeDraw:
 
     def begin_stand(self, env_mask: torch.Tensor) -> None:
         """The stand episodes among ``env_mask`` last the frames kept by ``start_frames``."""
-        self.stand_steps_left.copy_(torch.where(env_mask & self.stand, self._steps_to_end,
-                                                self.stand_steps_left))
+        torch.where(env_mask & self.stand, self._steps_to_end, self.stand_steps_left,
+                    out=self.stand_steps_left)
 
     def count_stand_step(self) -> None:
         """One control step of every stand episode gone."""

@@ -225,12 +225,12 @@ class MultiMotionCommand(ContactCommandBase):
         self.motion.copy_(motion)
         far, variant = self.draw.draw(env_mask, self.num_far[motion], self.has_partner[motion])
         near = self.near_clips[motion]
-        self.clip_index.copy_(torch.where(env_mask, torch.where(far, near + 1 + variant, near),
-                                          self.clip_index))
+        torch.where(env_mask, torch.where(far, near + 1 + variant, near), self.clip_index,
+                    out=self.clip_index)
         label_motion = torch.where(self.mixed, self.partner[motion], motion)
-        self.label_motion.copy_(torch.where(env_mask, label_motion, self.label_motion))
-        self.columns.copy_(torch.where(env_mask[:, None], self.motion_columns[motion],
-                                       self.columns))
+        torch.where(env_mask, label_motion, self.label_motion, out=self.label_motion)
+        torch.where(env_mask[:, None], self.motion_columns[motion], self.columns,
+                    out=self.columns)
         self._sample_start_frames(env_mask)
         self._write_reference_state(env_mask)
         self._place_and_count(env_mask)
@@ -278,7 +278,7 @@ class MultiMotionCommand(ContactCommandBase):
         frame = ((bins.float() + torch.rand(n, device=dev)) * self.frames_per_bin[self.motion])
         last = self.clip_length[self.clip_index] - 2
         frame = self._start_frames(torch.minimum(frame.long(), last))
-        self.time_steps.copy_(torch.where(env_mask, frame, self.time_steps))
+        torch.where(env_mask, frame, self.time_steps, out=self.time_steps)
         self.refresh_frame()
         entropy = -(probs * (probs + 1e-12).log()).sum(1) / torch.log(
             self.num_bins_of.float().clamp(min=2.0))

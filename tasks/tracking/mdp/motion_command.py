@@ -266,7 +266,7 @@ class MotionCommand(CommandTerm):
         bins = torch.searchsorted(cdf, u).clamp(max=self.num_bins - 1)
         frame = ((bins.float() + torch.rand(n, device=dev)) * frames_per_bin).long()
         frame = self._start_frames(frame.clamp(max=self.num_frames - 2))
-        self.time_steps.copy_(torch.where(env_mask, frame, self.time_steps))
+        torch.where(env_mask, frame, self.time_steps, out=self.time_steps)
         self.refresh_frame()
         entropy = -(probs * (probs + 1e-12).log()).sum() / math.log(max(self.num_bins, 2))
         self.metrics["sampling_entropy"].copy_(entropy.expand(n))
