@@ -73,10 +73,9 @@ class EpisodeKindStats:
         ``contact`` (N, B, P) bool the actual contacts, ``task_mask`` (B, P) the task
         pairs; ``kinds`` maps each kind to its (N,) bool world mask, or is their (N, K) one-hot."""
         task = task_mask > 0.5
-        on = (labels > 0.5) & task
-        off = ~(labels > 0.5) & task
-        counts = torch.stack((on.sum((1, 2)), (on & contact).sum((1, 2)),
-                              off.sum((1, 2)), (off & contact).sum((1, 2))), dim=1)
+        labelled = labels > 0.5
+        on, off = labelled & task, ~labelled & task
+        counts = torch.stack((on, on & contact, off, off & contact), dim=1).sum((2, 3))
         hot = self._one_hot(kinds)
         self.pair_steps.add_(hot.T @ counts.float())
         self.world_steps.add_(hot.sum(0))
@@ -85,8 +84,7 @@ class EpisodeKindStats:
                        failed: torch.Tensor, length_steps: torch.Tensor) -> None:
         """Add the episodes of ``ended`` (N,) bool worlds; ``failed`` those of them ended
         by a termination, ``length_steps`` (N,) the episode lengths in control steps."""
-        values = torch.stack((ended.float(), failed.float(), length_steps.float() * ended),
-                             dim=1)
+        values = torch.stack((ended, failed, length_steps * ended), dim=1).float()
         self.episodes.add_(self._one_hot(kinds).T @ values)
 
     def window_logs(self) -> dict[str, torch.Tensor]:
