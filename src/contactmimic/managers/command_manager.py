@@ -31,6 +31,9 @@ class CommandTerm:
         self.num_envs = env.num_envs
         self.device = env.device
         self.metrics: dict[str, torch.Tensor] = {}
+        self.metrics_set_by_resample: set[str] = set()
+        """The metrics ``_resample`` writes for every world, masked or not: a reset logs
+        them but does not zero them first (the write replaces them)."""
 
     @property
     def command(self) -> torch.Tensor:
@@ -38,8 +41,9 @@ class CommandTerm:
 
     def reset(self, env_mask: torch.Tensor) -> dict[str, torch.Tensor]:
         logs = _copies(self.metrics)
-        for v in self.metrics.values():
-            v.masked_fill_(env_mask, 0.0)
+        for name, v in self.metrics.items():
+            if name not in self.metrics_set_by_resample:
+                v.masked_fill_(env_mask, 0.0)
         self._resample(env_mask)
         return logs
 

@@ -85,6 +85,7 @@ class ContactCommandBase(MotionCommand):
         self.override = torch.full((n, len(self.body_names)), -1.0, device=dev)
         """Test-time per-body command override: -1 follow the clip, 0 off, 1 on."""
         self.mix = EpisodeMix(self.episode_kind_names, self.metrics, n, dev)
+        self.metrics_set_by_resample.update(self.mix.metric_names)
         self.kind_stats = EpisodeKindStats(
             kinds=tuple(k for k, share in self.configured_mix().items() if share > 0),
             num_envs=n, step_dt=env.step_dt, device=dev)

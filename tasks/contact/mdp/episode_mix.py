@@ -25,6 +25,8 @@ class EpisodeMix:
             metrics[f"variant_{v}"] = row
         metrics["far_inflation_m"] = torch.zeros(num_envs, device=device)
         """Inflation of the followed far variant per world (0 near), logged per episode."""
+        self.metric_names = (*(f"variant_{v}" for v in self.kind_names), "far_inflation_m")
+        """The metrics ``count_starts`` writes, for every world."""
         k = len(self.kind_names)
         self.episodes_started = torch.zeros(k, device=device)
         """Episodes started per kind since the env was built."""

@@ -95,6 +95,7 @@ class MotionCommand(CommandTerm):
             "sampling_top1_bin",
         ):
             self.metrics[key] = torch.zeros(n, device=dev)
+        self.metrics_set_by_resample.update(("sampling_entropy", "sampling_top1_bin"))
 
     def _reference(self, cfg: MotionCommandCfg, env: ManagerBasedRLEnv) -> MotionReference:
         """The clip and its variants (``extra_clip_paths``) stacked along time."""
