@@ -14,13 +14,16 @@ from __future__ import annotations
 import torch
 
 
-def _sets(target: torch.Tensor, valid: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
+def _set(target: torch.Tensor, valid: torch.Tensor | None, positive: bool) -> torch.Tensor:
+    """S+ (``positive``) or S- as 0/1 weights per flattened pair; only the one asked for
+    is built."""
     t = target.flatten(1).float()
+    members = t if positive else 1.0 - t
     if valid is None:
-        return t, 1.0 - t
+        return members
     v = valid.float()
     v = (v[None] if v.dim() == target.dim() - 1 else v).flatten(1).expand_as(t)
-    return t * v, (1.0 - t) * v
+    return members * v
 
 
 def _rate(hits: torch.Tensor, members: torch.Tensor) -> torch.Tensor:
@@ -31,13 +34,13 @@ def _rate(hits: torch.Tensor, members: torch.Tensor) -> torch.Tensor:
 
 def true_positive_rate(target: torch.Tensor, actual: torch.Tensor,
                        valid: torch.Tensor | None = None) -> torch.Tensor:
-    pos, _ = _sets(target, valid)
+    pos = _set(target, valid, positive=True)
     return _rate(actual.flatten(1).float(), pos)
 
 
 def true_negative_rate(target: torch.Tensor, actual: torch.Tensor,
                        valid: torch.Tensor | None = None) -> torch.Tensor:
-    _, neg = _sets(target, valid)
+    neg = _set(target, valid, positive=False)
     return _rate(1.0 - actual.flatten(1).float(), neg)
 
 
@@ -87,14 +90,14 @@ def contact_distance(target: torch.Tensor, distance: torch.Tensor, sigma: float 
 def distance_attraction(target: torch.Tensor, distance: torch.Tensor, sigma: float = 0.2,
                         valid: torch.Tensor | None = None) -> torch.Tensor:
     """r+ = mean over S+ of exp(-d^2 / (2 sigma^2)) (1 over an empty S+)."""
-    pos, _ = _sets(target, valid)
+    pos = _set(target, valid, positive=True)
     return _rate(torch.exp(-(distance.flatten(1) ** 2) / (2.0 * sigma**2)), pos)
 
 
 def distance_penalty(target: torch.Tensor, distance: torch.Tensor, delta: float = 0.05,
                      valid: torch.Tensor | None = None) -> torch.Tensor:
     """r- = -(fraction of S- with d < delta) (0 over an empty S-)."""
-    _, neg = _sets(target, valid)
+    neg = _set(target, valid, positive=False)
     n_neg = neg.sum(-1)
     close = (distance.flatten(1) < delta).float()
     return -torch.where(n_neg > 0, (close * neg).sum(-1) / n_neg.clamp(min=1.0), 0.0)
