@@ -48,6 +48,8 @@ class EpisodeDraw:
         """Per world: control steps left in its stand episode; a stand episode ends at 0."""
         self._steps_to_end = torch.zeros(n, dtype=torch.long, device=device)
         """The last reset draw's clip frames left from each world's drawn start frame."""
+        self._bit_weights = torch.tensor([16, 8, 4, 2, 1], device=device)
+        """The weights of (removed, stand, mixed, far, flip) in ``kind_code``."""
 
     @property
     def mixes(self) -> bool:
@@ -71,13 +73,13 @@ class EpisodeDraw:
             assert mixable is not None
             mixed = (torch.rand(n, device=dev) < self.mix_prob) & mixable & kept
             kept = kept & ~mixed
-            self.mixed.copy_(torch.where(env_mask, mixed, self.mixed))
+            torch.where(env_mask, mixed, self.mixed, out=self.mixed)
         far = (torch.rand(n, device=dev) < self.p_far) & (num_far > 0) & kept
         flip = (torch.rand(n, device=dev) < self.p_flip) & kept
         variant = (torch.rand(n, device=dev) * num_far).long().clamp(
             max=(num_far - 1).clamp(min=0))
         for dst, src in ((self.stand, stand), (self.removed, removed), (self.flip, flip)):
-            dst.copy_(torch.where(env_mask, src, dst))
+            torch.where(env_mask, src, dst, out=dst)
         return far, variant
 
     def kinds(self, near: torch.Tensor) -> dict[str, torch.Tensor]:
@@ -92,6 +94,26 @@ class EpisodeDraw:
         if self.mixes:
             kinds[MIXED] = self.mixed
         return kinds
+
+    def kind_code(self, far: torch.Tensor) -> torch.Tensor:
+        """(N,) long: each world's (removed, stand, mixed, far, flip) packed in 5 bits, the
+        row of ``kind_table`` that holds its kind; ``far`` (N,) bool far keypoints."""
+        bits = torch.stack((self.removed, self.stand, self.mixed, far, self.flip), dim=-1)
+        return (bits * self._bit_weights).sum(-1)
+
+    def kind_table(self, names: tuple[str, ...]) -> torch.Tensor:
+        """(32, len(names)) float: row ``kind_code`` holds the 0/1 of each kind in
+        ``names`` that ``kinds`` gives a world of those bits."""
+        rows = []
+        for code in range(32):
+            removed, stand, mixed, far, flip = (torch.tensor([bool(code >> s & 1)])
+                                                for s in (4, 3, 2, 1, 0))
+            draw = EpisodeDraw(1, "cpu", 0.0, 0.0, 0.0, 0.0,
+                               self.mix_prob if self.mixes else None)
+            draw.removed, draw.stand, draw.mixed, draw.flip = removed, stand, mixed, flip
+            kinds = draw.kinds(~far)
+            rows.append([float(kinds[k]) for k in names])
+        return torch.tensor(rows, device=self.device)
 
     def configured_mix(self) -> dict[str, float]:
         """The share of each kind of episode the probabilities give: stand stand_ratio; of
@@ -130,8 +152,8 @@ class EpisodeDraw:
 
     def begin_stand(self, env_mask: torch.Tensor) -> None:
         """The stand episodes among ``env_mask`` last the frames kept by ``start_frames``."""
-        self.stand_steps_left.copy_(torch.where(env_mask & self.stand, self._steps_to_end,
-                                                self.stand_steps_left))
+        torch.where(env_mask & self.stand, self._steps_to_end, self.stand_steps_left,
+                    out=self.stand_steps_left)
 
     def count_stand_step(self) -> None:
         """One control step of every stand episode gone."""

@@ -95,6 +95,7 @@ class MotionCommand(CommandTerm):
             "sampling_top1_bin",
         ):
             self.metrics[key] = torch.zeros(n, device=dev)
+        self.metrics_set_by_resample.update(("sampling_entropy", "sampling_top1_bin"))
 
     def _reference(self, cfg: MotionCommandCfg, env: ManagerBasedRLEnv) -> MotionReference:
         """The clip and its variants (``extra_clip_paths``) stacked along time."""
@@ -266,7 +267,7 @@ class MotionCommand(CommandTerm):
         bins = torch.searchsorted(cdf, u).clamp(max=self.num_bins - 1)
         frame = ((bins.float() + torch.rand(n, device=dev)) * frames_per_bin).long()
         frame = self._start_frames(frame.clamp(max=self.num_frames - 2))
-        self.time_steps.copy_(torch.where(env_mask, frame, self.time_steps))
+        torch.where(env_mask, frame, self.time_steps, out=self.time_steps)
         self.refresh_frame()
         entropy = -(probs * (probs + 1e-12).log()).sum() / math.log(max(self.num_bins, 2))
         self.metrics["sampling_entropy"].copy_(entropy.expand(n))
