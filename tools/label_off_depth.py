@@ -12,11 +12,15 @@ policy that keeps off the object when told to sits higher in the first than in t
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
 from contactmimic.cli.args import Parser, count, summary
 from contactmimic.cli.common import cpu_torch_threads, default_warp_cache, run_cli
 from contactmimic.errors import ContactMimicError
+
+SETS = ("near + off (object there)", "removed (no object)", "near + on")
+"""The sets, in the order of their blocks of worlds."""
 
 
 def main() -> int:
@@ -35,45 +39,41 @@ def main() -> int:
     import warp as wp
 
     from contactmimic.envs.episode_start import start_episodes
+    from contactmimic.eval.metrics import low_root_heights, low_root_offset_cm
+    from contactmimic.eval.rollout import episodes_of, record_episodes, set_worlds
     from contactmimic.managers.command_protocols import ContactReference
     from contactmimic.rl.policy_loader import PlaySettings, load_policy, policy_file
-    from contactmimic.tasks.contact.mdp import contact_terms
 
     wp.init()
-    path = policy_file(None, args.policy)
-    loaded = load_policy(path, "cpu", PlaySettings(num_envs=args.worlds, obs_noise=False,
-                                                   seed=args.seed))
+    loaded = load_policy(policy_file(None, args.policy), "cpu",
+                         PlaySettings(num_envs=args.worlds, obs_noise=False, seed=args.seed))
     env = loaded.env
     cmd = env.command_manager.find(ContactReference)
-    third = torch.arange(args.worlds) * 3 // args.worlds
-    sets = {"near + off (object there)": third == 0, "removed (no object)": third == 1,
-            "near + on": third == 2}
+    sets = set_worlds(args.worlds, SETS)
 
     def place(worlds: torch.Tensor) -> None:
-        off, removed, on = sets.values()
-        cmd.start_episode(worlds & off, 0, flip=True)
-        cmd.start_episode(worlds & removed, 0, removed=True)
-        cmd.start_episode(worlds & on, 0)
+        for name, block in sets.items():
+            mask = torch.zeros_like(worlds)
+            mask[block] = True
+            cmd.start_episode(worlds & mask, 0, flip=name == SETS[0], removed=name == SETS[1])
 
-    obs = start_episodes(env, place)
-    steps = cmd.num_frames - 1 if args.steps is None else min(args.steps, cmd.num_frames - 1)
-    robot_z, ref_z, touching = [], [], []
-    with torch.inference_mode():
-        for _ in range(steps):
-            obs, _, _, _ = env.step(loaded.policy(obs))
-            robot_z.append(cmd.robot_body_pos_w[:, 0, 2].clone())  # the root body
-            ref_z.append(cmd.body_pos_w[:, 0, 2].clone())
-            touching.append(contact_terms.actual_contact(env).any(-1).sum(-1).float())
-    robot, ref, touch = torch.stack(robot_z), torch.stack(ref_z), torch.stack(touching)
-    low = ref[:, 0] < ref[:, 0].min() + 0.05
-    print(f"{loaded.spec.name}, iteration {loaded.iterations}, {steps} steps, {int(low.sum())} "
-          f"frames with the reference root within 5 cm of its lowest ({float(ref.min()):.3f} m)")
+    rollout = record_episodes(env, loaded.policy, start_episodes(env, place),
+                              loaded.spec.clip_key_joint(cmd.clip.metadata), args.steps)
+    _, counted = low_root_heights(rollout)
+    ref = rollout.ref_body_pos[:, :, rollout.pelvis_index, 2]
+    print(f"{loaded.spec.name}, iteration {loaded.iterations}, {len(rollout.alive)} steps, "
+          f"{int(counted[:, 0].sum())} with the reference root within 5 cm of its lowest "
+          f"({float(ref.min()):.3f} m)")
     print("| set | root - reference, cm: mean (p10, p90) | bodies touching the object |")
     print("|---|---|---|")
-    for name, worlds in sets.items():
-        dz = 100.0 * (robot[:, worlds] - ref[:, worlds])[low]
-        print(f"| {name} | {float(dz.mean()):+.1f} ({float(dz.quantile(0.1)):+.1f}, "
-              f"{float(dz.quantile(0.9)):+.1f}) | {float(touch[:, worlds][low].mean()):.2f} |")
+    for name, block in sets.items():
+        r = episodes_of(rollout, block)
+        offset, counted = low_root_heights(r)
+        touching = (r.force > r.threshold).any(-1).sum(-1)  # (T, E) bodies on any part
+        dz = offset[counted]
+        print(f"| {name} | {float(np.nanmean(low_root_offset_cm(r))):+.1f} "
+              f"({float(np.quantile(dz, 0.1)):+.1f}, {float(np.quantile(dz, 0.9)):+.1f}) | "
+              f"{float(touching[counted].mean()):.2f} |")
     env.close()
     return 0
 

@@ -67,15 +67,22 @@ def mpjpe_cm(r: Rollout) -> np.ndarray:
     return 100.0 * _mean_over_alive(err, r.alive)
 
 
-def low_root_offset_cm(r: Rollout, within_m: float = 0.05) -> np.ndarray:
-    """(E,) the robot root's height minus the reference root's (cm), mean over the steps
-    where the reference root is within ``within_m`` of its lowest in the rollout: where a
-    reference goes down onto an object (Sit-And-Squat's seat), how far above it the policy
-    stays. Contact tasks' on/off check reports it per set (``rl/on_off_check.py``)."""
+def low_root_heights(r: Rollout, within_m: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
+    """(T, E) the robot root's height minus the reference root's (cm), and (T, E) bool the
+    counted steps: alive, with the reference root within ``within_m`` of its lowest in the
+    rollout (where a reference goes down onto an object, e.g. Sit-And-Squat's seat)."""
     root = r.body_pos[:, :, r.pelvis_index, 2]
     ref = r.ref_body_pos[:, :, r.pelvis_index, 2]
     low = ref <= ref.min(0, keepdims=True) + within_m
-    return 100.0 * _mean_over_alive(root - ref, r.alive & low)
+    return 100.0 * (root - ref), r.alive & low
+
+
+def low_root_offset_cm(r: Rollout, within_m: float = 0.05) -> np.ndarray:
+    """(E,) the mean over each episode's ``low_root_heights`` steps: how far above the
+    reference's lowest the policy stays. Contact tasks' on/off check reports it per set
+    (``rl/on_off_check.py``), ``tools/label_off_depth.py`` beside the object removed."""
+    offset, counted = low_root_heights(r, within_m)
+    return _mean_over_alive(offset, counted)
 
 
 def object_displacement(r: Rollout) -> np.ndarray:

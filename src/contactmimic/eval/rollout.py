@@ -118,12 +118,20 @@ def run_sets(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor],
     (``set_worlds``): one episode per world, as ``run_set``. The rollout ends early once
     every episode has ended (one host read per step); the metrics are
     those of the whole clip, which count no step after an episode's end."""
-    cmd = env.command_manager.find(ContactReference)
-    obs = start_sets(env, names)
-    rollout = _record(env, policy, obs, set_steps(cmd, max_steps), key_joint, None, None,
-                      stop_when_ended=True)
+    rollout = record_episodes(env, policy, start_sets(env, names), key_joint, max_steps)
     return {name: episodes_of(rollout, block)
             for name, block in set_worlds(env.num_envs, names).items()}
+
+
+def record_episodes(env: ManagerBasedRLEnv, policy: Callable[[Any], torch.Tensor],
+                    obs: TensorDict, key_joint: str, max_steps: int | None = None) -> Rollout:
+    """One episode per world from the state ``obs`` observes (worlds an
+    ``envs.episode_start.start_episodes`` placement put at frame 0) over the whole clip, or
+    ``max_steps`` of it, ending once every episode has ended; each step records the
+    episode's own state (``_LastState``)."""
+    cmd = env.command_manager.find(ContactReference)
+    return _record(env, policy, obs, set_steps(cmd, max_steps), key_joint, None, None,
+                   stop_when_ended=True)
 
 
 def episodes_of(r: Rollout, worlds: slice) -> Rollout:
